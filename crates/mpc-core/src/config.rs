@@ -1,0 +1,147 @@
+//! The one parameter struct of DESIGN §2–3: plant (zc, g), sampling (dt), horizon (n)
+//! and cost weights (q, r). Defaults are the specification's values.
+//!
+//! Following Clarabel's settings pattern, `Params` is a plain struct with public
+//! fields, a `Default` with the spec values, a by-value builder and `validate()`.
+
+use crate::error::ConfigError;
+
+/// Gravity of DESIGN §2, m/s².
+pub const GRAVITY: f64 = 9.81;
+
+/// Model, horizon and cost parameters shared by every formulation.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Params {
+    /// COM height above the ground, m (DESIGN default 1.05).
+    pub zc: f64,
+    /// Gravity, m/s² (9.81).
+    pub g: f64,
+    /// Sampling period T, s (0.01).
+    pub dt: f64,
+    /// Prediction horizon N in steps (250 = 2.5 s, the benchmark horizon of DESIGN §5).
+    pub n: usize,
+    /// Tracking weight Q (1).
+    pub q: f64,
+    /// Input weight R (1e-6). Only the ratio R/Q enters H.
+    pub r: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            zc: 1.05,
+            g: GRAVITY,
+            dt: 0.01,
+            n: 250,
+            q: 1.0,
+            r: 1e-6,
+        }
+    }
+}
+
+impl Params {
+    pub fn zc(mut self, zc: f64) -> Self {
+        self.zc = zc;
+        self
+    }
+    pub fn g(mut self, g: f64) -> Self {
+        self.g = g;
+        self
+    }
+    pub fn dt(mut self, dt: f64) -> Self {
+        self.dt = dt;
+        self
+    }
+    pub fn n(mut self, n: usize) -> Self {
+        self.n = n;
+        self
+    }
+    pub fn q(mut self, q: f64) -> Self {
+        self.q = q;
+        self
+    }
+    pub fn r(mut self, r: f64) -> Self {
+        self.r = r;
+        self
+    }
+
+    /// Checks every field; call before building anything from the parameters.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, value) in [("zc", self.zc), ("g", self.g), ("dt", self.dt), ("q", self.q)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ConfigError::NotPositive { name, value });
+            }
+        }
+        if !(self.r.is_finite() && self.r >= 0.0) {
+            return Err(ConfigError::Negative {
+                name: "r",
+                value: self.r,
+            });
+        }
+        if self.n == 0 {
+            return Err(ConfigError::EmptyHorizon(self.n));
+        }
+        Ok(())
+    }
+
+    /// w = sqrt(g / zc), the LIPM's natural frequency (DESIGN §2).
+    pub fn omega(&self) -> f64 {
+        (self.g / self.zc).sqrt()
+    }
+
+    /// zc / g, the COP's sensitivity to COM acceleration in the cart-table model.
+    pub fn zc_over_g(&self) -> f64 {
+        self.zc / self.g
+    }
+
+    /// The ratio R/Q that regularises H (DESIGN §3).
+    pub fn input_weight_ratio(&self) -> f64 {
+        self.r / self.q
+    }
+
+    /// Number of steps for a horizon given in seconds, `round(horizon_s / dt)`.
+    pub fn steps_for(&self, horizon_s: f64) -> Result<usize, ConfigError> {
+        let steps = (horizon_s / self.dt).round();
+        if !(steps.is_finite() && steps >= 1.0) {
+            return Err(ConfigError::BadHorizon { horizon_s, dt: self.dt });
+        }
+        Ok(steps as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_spec_values_and_valid() {
+        let p = Params::default();
+        assert_eq!((p.zc, p.g, p.dt, p.n, p.q, p.r), (1.05, 9.81, 0.01, 250, 1.0, 1e-6));
+        assert!(p.validate().is_ok());
+        assert!((p.omega() - (9.81f64 / 1.05).sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn invalid_fields_are_named() {
+        let err = Params::default().dt(-0.01).validate().unwrap_err();
+        assert_eq!(
+            err,
+            ConfigError::NotPositive {
+                name: "dt",
+                value: -0.01
+            }
+        );
+        assert!(Params::default().zc(f64::NAN).validate().is_err());
+        assert!(Params::default().r(-1.0).validate().is_err());
+        assert_eq!(Params::default().n(0).validate(), Err(ConfigError::EmptyHorizon(0)));
+    }
+
+    #[test]
+    fn horizon_seconds_round_to_steps() {
+        let p = Params::default();
+        assert_eq!(p.steps_for(2.5).unwrap(), 250);
+        assert_eq!(p.steps_for(5.5).unwrap(), 550);
+        assert!(p.steps_for(0.001).is_err());
+        assert!(p.steps_for(f64::INFINITY).is_err());
+    }
+}

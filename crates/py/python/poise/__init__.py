@@ -1,0 +1,48 @@
+"""poise: model-predictive balance and walking control for legged robots.
+
+The core is a linear-inverted-pendulum (LIPM) MPC with the centre of pressure as a
+state of its own (formulation D). This package exposes the models, their
+discretisation, the prediction matrices and condensed QP as numpy arrays, and the
+numerical study of the paper's Table II.
+
+Example::
+
+    import poise
+    Ad, Bd = poise.discretize(poise.Formulation.D)
+    At, Bt = poise.prediction_matrices("D", "cop", 250)
+    rows = poise.analyze(horizons=[1.5, 2.5])
+"""
+
+from ._poise import (
+    INV_EPS,
+    ConfigError,
+    Formulation,
+    ModelError,
+    Output,
+    Params,
+    PoiseError,
+    __version__,
+    analyze,
+    continuous,
+    discretize,
+    output_matrix,
+    prediction_matrices,
+    qp_matrices,
+)
+
+__all__ = [
+    "INV_EPS",
+    "ConfigError",
+    "Formulation",
+    "ModelError",
+    "Output",
+    "Params",
+    "PoiseError",
+    "__version__",
+    "analyze",
+    "continuous",
+    "discretize",
+    "output_matrix",
+    "prediction_matrices",
+    "qp_matrices",
+]

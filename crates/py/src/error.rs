@@ -1,0 +1,83 @@
+//! Maps core errors to Python exceptions (polars' `error.rs` pattern).
+//!
+//! Hierarchy: `poise.PoiseError(Exception)`; `ConfigError` and `ModelError` derive
+//! from both `PoiseError` and `ValueError`, so `except ValueError` works as users
+//! expect for bad arguments while `except poise.PoiseError` catches everything ours.
+
+use poise_mpc_core::{ConfigError, ModelError};
+use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
+
+pyo3::create_exception!(
+    poise,
+    PoiseError,
+    PyException,
+    "Base class of every error raised by poise."
+);
+
+static CONFIG_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static MODEL_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+fn subclass(py: Python<'_>, name: &str, doc: &str) -> PyResult<Py<PyType>> {
+    let bases = PyTuple::new(py, [py.get_type::<PoiseError>(), py.get_type::<PyValueError>()])?;
+    let namespace = PyDict::new(py);
+    namespace.set_item("__doc__", doc)?;
+    namespace.set_item("__module__", "poise")?;
+    let class = py.get_type::<PyType>().call1((name, bases, namespace))?;
+    Ok(class.cast_into::<PyType>()?.unbind())
+}
+
+/// Creates the exception classes and adds them to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("PoiseError", py.get_type::<PoiseError>())?;
+    let config = CONFIG_ERROR.get_or_try_init(py, || {
+        subclass(py, "ConfigError", "Invalid parameters or configuration.")
+    })?;
+    let model = MODEL_ERROR.get_or_try_init(py, || {
+        subclass(py, "ModelError", "A request the chosen model cannot answer.")
+    })?;
+    m.add("ConfigError", config.bind(py))?;
+    m.add("ModelError", model.bind(py))?;
+    Ok(())
+}
+
+fn raise(py: Python<'_>, cell: &PyOnceLock<Py<PyType>>, message: String) -> PyErr {
+    match cell.get(py) {
+        Some(class) => PyErr::from_type(class.bind(py).clone(), message),
+        None => PyValueError::new_err(message),
+    }
+}
+
+/// Converts a core error into the matching Python exception.
+pub trait IntoPyErr {
+    fn into_py_err(self) -> PyErr;
+}
+
+impl IntoPyErr for ConfigError {
+    fn into_py_err(self) -> PyErr {
+        Python::attach(|py| raise(py, &CONFIG_ERROR, self.to_string()))
+    }
+}
+
+impl IntoPyErr for ModelError {
+    fn into_py_err(self) -> PyErr {
+        match self {
+            ModelError::Config(err) => err.into_py_err(),
+            other => Python::attach(|py| raise(py, &MODEL_ERROR, other.to_string())),
+        }
+    }
+}
+
+/// `result.map_err(IntoPyErr::into_py_err)` as a method.
+pub trait ResultExt<T> {
+    fn py(self) -> PyResult<T>;
+}
+
+impl<T, E: IntoPyErr> ResultExt<T> for Result<T, E> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(IntoPyErr::into_py_err)
+    }
+}

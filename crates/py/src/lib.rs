@@ -1,0 +1,29 @@
+//! The `poise` Python extension module (`poise._poise`).
+//!
+//! A thin layer: core crates know nothing of Python; this crate converts numpy
+//! arrays at the edge (`convert.rs`), maps errors (`error.rs`), and releases the GIL
+//! around long computations.
+
+mod analysis;
+mod convert;
+mod error;
+mod model;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    error::register(m)?;
+    m.add_class::<model::PyFormulation>()?;
+    m.add_class::<model::PyOutput>()?;
+    m.add_class::<model::PyParams>()?;
+    m.add_function(wrap_pyfunction!(model::continuous, m)?)?;
+    m.add_function(wrap_pyfunction!(model::discretize, m)?)?;
+    m.add_function(wrap_pyfunction!(model::output_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(model::prediction_matrices, m)?)?;
+    m.add_function(wrap_pyfunction!(model::qp_matrices, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::analyze, m)?)?;
+    m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,11 @@
+//! # poise
+//!
+//! Model-predictive balance and walking control for legged robots, built around the
+//! LIPM formulation D: a 4-state model [x, xd, xdd, p] with a jerk input in which the
+//! centre of pressure p is a state of its own.
+//!
+//! This crate re-exports the workspace crates under short names and provides the
+//! `poise` command-line tool. See DESIGN.md for the specification.
+
+/// Models, discretisation, prediction matrices, QP assembly and the numerical study.
+pub use poise_mpc_core as mpc;
