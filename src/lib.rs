@@ -9,3 +9,6 @@
 
 /// Models, discretisation, prediction matrices, QP assembly and the numerical study.
 pub use poise_mpc_core as mpc;
+
+/// Plants and closed-loop machinery (the exact LIPM plant so far).
+pub use poise_sim as sim;

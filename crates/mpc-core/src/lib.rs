@@ -8,17 +8,32 @@
 //! (`CondensedQp::linear_term_into`) write into caller-owned buffers.
 
 pub mod analysis;
+pub mod backend;
+pub mod condensed;
 pub mod config;
+pub mod controller;
 pub mod discretize;
 pub mod error;
+pub mod footsteps;
 pub mod model;
+pub mod mpc_qp;
+pub mod ocp;
+pub mod planner;
 pub mod prediction;
 pub mod qp;
 
 pub use analysis::{analyze, study_cell, StudyCell, DEFAULT_HORIZONS, INV_EPS};
+pub use backend::{QpBackend, QpStatus, SolveInfo};
 pub use config::{Params, GRAVITY};
+pub use controller::{
+    BackendKind, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError,
+};
 pub use discretize::LipmModel;
 pub use error::{ConfigError, ModelError};
+pub use footsteps::{FootstepPlan, Timeline};
 pub use model::{Formulation, Output, ParseError, STUDY_ROWS};
+pub use mpc_qp::ConstraintSet;
+pub use ocp::{OcpDims, OcpQp};
+pub use planner::{plan, Plan, PlannerConfig, PlannerError};
 pub use prediction::PredictionMatrices;
 pub use qp::CondensedQp;

@@ -8,6 +8,7 @@ mod analysis;
 mod convert;
 mod error;
 mod model;
+mod mpc;
 
 use pyo3::prelude::*;
 
@@ -23,6 +24,9 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::prediction_matrices, m)?)?;
     m.add_function(wrap_pyfunction!(model::qp_matrices, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::analyze, m)?)?;
+    m.add_class::<mpc::PyMpc>()?;
+    m.add_function(wrap_pyfunction!(mpc::plan, m)?)?;
+    m.add_function(wrap_pyfunction!(mpc::walk_timeline, m)?)?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

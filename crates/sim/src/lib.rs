@@ -1,6 +1,9 @@
-//! # poise-sim (placeholder)
+//! # poise-sim
 //!
-//! Will hold the LIPM plant (DESIGN §5), the multibody plant with contact (§10),
-//! terrain, disturbances, scenarios, the closed-loop runner, the disturbance
-//! benchmark and MCAP logging. Nothing is implemented yet; the crate exists so the
-//! workspace layout of DESIGN §1 is fixed.
+//! Plants and closed-loop machinery. So far: the exact LIPM plant of DESIGN §5.
+//! Still to come (later issues): scenarios, disturbances, the closed-loop runner,
+//! the disturbance benchmark, MCAP logging and the multibody plant of §10.
+
+pub mod lipm_plant;
+
+pub use lipm_plant::LipmPlant;

@@ -11,6 +11,11 @@ Example::
     Ad, Bd = poise.discretize(poise.Formulation.D)
     At, Bt = poise.prediction_matrices("D", "cop", 250)
     rows = poise.analyze(horizons=[1.5, 2.5])
+
+    mpc = poise.Mpc("D", "cop")                    # the real-time controller, one axis
+    tl = poise.walk_timeline()
+    cmd = mpc.step(0.0, 0.0, 0.0, 0.0, tl["pref"][1:251], tl["pmin"][1:251], tl["pmax"][1:251])
+    plan = poise.plan(duration=100.0)              # one QP over 100 s
 """
 
 from ._poise import (
@@ -18,6 +23,7 @@ from ._poise import (
     ConfigError,
     Formulation,
     ModelError,
+    Mpc,
     Output,
     Params,
     PoiseError,
@@ -26,8 +32,10 @@ from ._poise import (
     continuous,
     discretize,
     output_matrix,
+    plan,
     prediction_matrices,
     qp_matrices,
+    walk_timeline,
 )
 
 __all__ = [
@@ -35,6 +43,7 @@ __all__ = [
     "ConfigError",
     "Formulation",
     "ModelError",
+    "Mpc",
     "Output",
     "Params",
     "PoiseError",
@@ -43,6 +52,8 @@ __all__ = [
     "continuous",
     "discretize",
     "output_matrix",
+    "plan",
     "prediction_matrices",
     "qp_matrices",
+    "walk_timeline",
 ]

@@ -125,3 +125,66 @@ class StudyRow(TypedDict):
 
 def analyze(horizons: Sequence[float] = ..., params: Params | None = None) -> list[StudyRow]:
     """The numerical study (Table II): CN and EV of every formulation and output."""
+
+ConstraintsLike = Literal["hard", "rate_only", "soft"]
+BackendLike = Literal["riccati", "clarabel-sparse", "clarabel-condensed"]
+
+class CommandDict(TypedDict):
+    u0: float
+    cop_rate: float
+    next_cop: float
+    predicted_cop: FloatArray
+    predicted_com: FloatArray
+    inputs: FloatArray
+    status: Literal[
+        "solved", "fast_path", "max_iterations", "primal_infeasible", "dual_infeasible", "numerical_error", "not_solved"
+    ]
+    source: Literal["fast_path", "solver", "soft_fallback", "shifted_plan", "hold"]
+    iterations: int
+    solve_time_s: float
+    primal_residual: float
+
+class Mpc:
+    """The real-time MPC of one axis: built once, stepped per tick without allocating."""
+
+    def __init__(
+        self,
+        formulation: FormulationLike = "D",
+        objective: OutputLike = "cop",
+        params: Params | None = None,
+        *,
+        pd_max: float = 2.0,
+        constraints: ConstraintsLike = "hard",
+        soft_weight: float = 1e4,
+        backend: BackendLike = "riccati",
+        fast_path: bool = True,
+    ) -> None: ...
+    @property
+    def horizon(self) -> int: ...
+    def step(
+        self,
+        x: float,
+        xd: float,
+        xdd: float,
+        p: float,
+        reference: FloatArray,
+        pmin: FloatArray,
+        pmax: FloatArray,
+    ) -> CommandDict:
+        """One tick; arrays have length N (steps 1..N). Raises ValueError on bad input."""
+    def condensed_qp(self) -> dict[str, FloatArray | list[int]]:
+        """The last tick's QP: min 1/2 U'HU + f'U s.t. G U <= b (keys H, f, G, b, slack_weights, slack_of_side)."""
+    def stage_qp(self) -> dict[str, FloatArray]:
+        """The last tick's stage-wise QP (all OcpQp fields)."""
+
+def walk_timeline(seconds: float = 10.0, padding: int = 260, params: Params | None = None) -> dict[str, FloatArray]:
+    """walk-10s references: t, pref, pmin, pmax, cp_ref."""
+
+def plan(
+    duration: float = 100.0,
+    formulation: FormulationLike = "D",
+    objective: OutputLike = "cp",
+    backend: BackendLike = "riccati",
+    params: Params | None = None,
+) -> dict[str, float | int | str | FloatArray]:
+    """One long-horizon QP over the walk-10s pattern continued (DESIGN §6)."""

@@ -1,0 +1,66 @@
+//! The one small trait every QP backend implements, and the status it reports.
+//!
+//! Every backend solves the same stage-wise problem, an [`OcpQp`]: the condensed
+//! backends condense it internally, the sparse ones keep its banded structure. A
+//! backend is built once from an `OcpQp` and captures its constant matrices (A, B, Q,
+//! R, S, D, E); each `solve` then reads only the per-tick vectors (x0, linear costs,
+//! bounds), as HPIPM splits `cond_lhs` from `cond_rhs`.
+
+use crate::ocp::OcpQp;
+use nalgebra::DMatrix;
+
+/// Outcome of one QP solve (HPIPM's status set, plus the fast path).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QpStatus {
+    /// Converged to the requested tolerance.
+    Solved,
+    /// The unconstrained optimum satisfied every constraint; no iterative solver ran.
+    FastPath,
+    /// Stopped at the iteration limit; the iterate is the best available, not optimal.
+    MaxIterations,
+    /// The constraints admit no solution (certificate or detection).
+    PrimalInfeasible,
+    /// The objective is unbounded below (cannot happen with R > 0; kept for completeness).
+    DualInfeasible,
+    /// Non-finite iterates or a failed factorisation.
+    NumericalError,
+    /// No solve has run yet.
+    #[default]
+    NotSolved,
+}
+
+impl QpStatus {
+    /// Whether the solution may be applied as optimal.
+    pub fn is_optimal(self) -> bool {
+        matches!(self, QpStatus::Solved | QpStatus::FastPath)
+    }
+}
+
+/// What a solve reports besides the solution.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct SolveInfo {
+    pub status: QpStatus,
+    /// Iterations of the iterative solver (0 on the fast path).
+    pub iterations: u32,
+    /// Objective of the returned point as [`OcpQp::objective`] defines it (stage-0
+    /// constants and soft penalties included), so backends compare directly.
+    pub objective: f64,
+    /// Largest constraint violation of the returned point (absolute, ∞-norm).
+    pub primal_residual: f64,
+}
+
+/// A QP backend for [`OcpQp`] problems.
+///
+/// Implementations allocate at construction only where they can; whether `solve`
+/// is allocation-free is documented per backend (Clarabel 0.11's is not).
+pub trait QpBackend {
+    /// Human-readable name for reports ("riccati-ipm", "clarabel-sparse", ...).
+    fn name(&self) -> &'static str;
+    /// Solves `qp`, whose matrices must be those the backend was built with.
+    fn solve(&mut self, qp: &OcpQp) -> SolveInfo;
+    /// Inputs of the last solve, nu × N (column k is u_k).
+    fn inputs(&self) -> &DMatrix<f64>;
+    /// States of the last solve, nx × (N + 1) (column 0 is x0).
+    fn states(&self) -> &DMatrix<f64>;
+}

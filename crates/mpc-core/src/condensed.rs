@@ -1,0 +1,324 @@
+//! The condensed form of an [`OcpQp`] (DESIGN §3): states eliminated through the
+//! dynamics, x = Φ x0 + Γ U, leaving the inputs U as the only variables,
+//!
+//!   min ½ Uᵀ H U + fᵀ U   s.t.   G U ≤ b,
+//!
+//! with H, G (and the state sensitivities of f and b) built once, f and b per tick.
+//! [`ClarabelCondensed`] is the paper's QP solved by Clarabel (the reference backend).
+
+use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
+use nalgebra::{DMatrix, DVector, DVectorView};
+
+use crate::backend::{QpBackend, QpStatus, SolveInfo};
+use crate::mpc_qp::Condensing;
+use crate::ocp::{csc_from_triplets, ClarabelSettings, OcpDims, OcpQp, OcpSetupError};
+
+/// One side (lower or upper) of a constraint row at one stage, as a row of G U ≤ b.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ConstraintSide {
+    /// Stage k (N for the terminal rows).
+    pub stage: usize,
+    /// Row within the stage (or terminal) rows.
+    pub row: usize,
+    /// +1 for an upper bound, −1 for a lower bound.
+    pub sign: i8,
+    /// Index of the soft row's violation variable, if the row is soft.
+    pub slack: Option<usize>,
+}
+
+/// H, f and G of the condensed problem, built from an `OcpQp`'s constant matrices.
+///
+/// Only sides whose bound is finite in the `OcpQp` given to `new` exist; later
+/// bounds that are infinite on such a side are clamped to ±[`Self::FAR`].
+#[derive(Debug, Clone)]
+pub struct CondensedOcp {
+    pub dims: OcpDims,
+    pub condensing: Condensing,
+    /// nu N × nu N.
+    pub h: DMatrix<f64>,
+    /// f = f_x x0 + Γᵀ q_stack + r_stack; f_x is nu N × nx.
+    pub f_x: DMatrix<f64>,
+    pub sides: Vec<ConstraintSide>,
+    /// Signed constraint rows over U, one per side.
+    pub g: DMatrix<f64>,
+    /// Signed sensitivity of each side to x0: b = sign·bound − g_x x0.
+    pub g_x: DMatrix<f64>,
+    /// L1 weight of each violation variable.
+    pub slack_weights: Vec<f64>,
+}
+
+impl CondensedOcp {
+    /// A bound far beyond any COP or rate, used where a side exists but is unbounded
+    /// at this tick (keeps the solver's structure fixed without infinite data).
+    pub const FAR: f64 = 1e9;
+
+    pub fn new(qp: &OcpQp) -> Self {
+        let dims = qp.dims;
+        let OcpDims {
+            nx,
+            nu,
+            n,
+            ng,
+            ng_terminal,
+        } = dims;
+        let condensing = Condensing::new(qp);
+        let nv = nu * n;
+        let gamma_k = |k: usize| condensing.gamma.view((k * nx, 0), (nx, nv));
+        let phi_k = |k: usize| condensing.phi.view((k * nx, 0), (nx, nx));
+        let mut h = DMatrix::zeros(nv, nv);
+        let mut f_x = DMatrix::zeros(nv, nx);
+        for k in 1..=n {
+            let qk = if k == n { &qp.q_terminal } else { &qp.q };
+            let q_gamma = qk * gamma_k(k);
+            h += gamma_k(k).transpose() * &q_gamma;
+            f_x += q_gamma.transpose() * phi_k(k);
+        }
+        for k in 0..n {
+            // u_kᵀ S x_k couples block row k with Γ_k and Φ_k.
+            let s_gamma = &qp.s * gamma_k(k);
+            let mut rows = h.view_mut((k * nu, 0), (nu, nv));
+            rows += &s_gamma;
+            let mut cols = h.view_mut((0, k * nu), (nv, nu));
+            cols += s_gamma.transpose();
+            let mut fx_rows = f_x.view_mut((k * nu, 0), (nu, nx));
+            fx_rows += &qp.s * phi_k(k);
+            let mut block = h.view_mut((k * nu, k * nu), (nu, nu));
+            block += &qp.r;
+        }
+        let mut sides = Vec::new();
+        let mut slack_weights = Vec::new();
+        let mut add_row = |stage: usize, row: usize, lo: f64, hi: f64, weight: f64| {
+            let slack = (weight > 0.0 && (lo.is_finite() || hi.is_finite())).then(|| {
+                slack_weights.push(weight);
+                slack_weights.len() - 1
+            });
+            for (sign, bound) in [(1i8, hi), (-1i8, lo)] {
+                if bound.is_finite() {
+                    sides.push(ConstraintSide {
+                        stage,
+                        row,
+                        sign,
+                        slack,
+                    });
+                }
+            }
+        };
+        for k in 0..n {
+            for i in 0..ng {
+                add_row(k, i, qp.lower[(i, k)], qp.upper[(i, k)], qp.soft_weight[i]);
+            }
+        }
+        for i in 0..ng_terminal {
+            add_row(
+                n,
+                i,
+                qp.lower_terminal[i],
+                qp.upper_terminal[i],
+                qp.soft_weight_terminal[i],
+            );
+        }
+        let mut g = DMatrix::zeros(sides.len(), nv);
+        let mut g_x = DMatrix::zeros(sides.len(), nx);
+        for (s, side) in sides.iter().enumerate() {
+            let sign = f64::from(side.sign);
+            let (d_row, e_row) = if side.stage == n {
+                (qp.d_terminal.row(side.row), None)
+            } else {
+                (qp.d.row(side.row), Some(qp.e.row(side.row)))
+            };
+            let mut g_row = d_row * gamma_k(side.stage);
+            if let Some(e_row) = e_row {
+                let mut block = g_row.columns_mut(side.stage * nu, nu);
+                block += e_row;
+            }
+            g.row_mut(s).copy_from(&(g_row * sign));
+            g_x.row_mut(s).copy_from(&(d_row * phi_k(side.stage) * sign));
+        }
+        Self {
+            dims,
+            condensing,
+            h,
+            f_x,
+            sides,
+            g,
+            g_x,
+            slack_weights,
+        }
+    }
+
+    /// Writes f for this tick (allocation-free).
+    pub fn linear_term_into(&self, qp: &OcpQp, f: &mut DVector<f64>) {
+        let OcpDims { nx, nu, n, .. } = self.dims;
+        f.copy_from_slice(qp.r_lin.as_slice());
+        f.gemv(1.0, &self.f_x, &qp.x0, 1.0);
+        let q_stack = DVectorView::from_slice(qp.q_lin.as_slice(), nx * (n + 1));
+        f.gemv_tr(1.0, &self.condensing.gamma, &q_stack, 1.0);
+        debug_assert_eq!(f.len(), nu * n);
+    }
+
+    /// Writes b (one entry per side) for this tick (allocation-free).
+    pub fn bounds_into(&self, qp: &OcpQp, b: &mut DVector<f64>) {
+        let n = self.dims.n;
+        b.gemv(-1.0, &self.g_x, &qp.x0, 0.0);
+        for (s, side) in self.sides.iter().enumerate() {
+            let bound = match (side.stage == n, side.sign > 0) {
+                (false, true) => qp.upper[(side.row, side.stage)],
+                (false, false) => qp.lower[(side.row, side.stage)],
+                (true, true) => qp.upper_terminal[side.row],
+                (true, false) => qp.lower_terminal[side.row],
+            };
+            let signed = f64::from(side.sign) * bound;
+            b[s] += if signed.is_finite() { signed } else { Self::FAR };
+        }
+    }
+
+    /// States of a candidate U by rollout (exact, O(N nx²)).
+    pub fn rollout(qp: &OcpQp, inputs: &DMatrix<f64>, states: &mut DMatrix<f64>) {
+        let OcpDims { nx, n, .. } = qp.dims;
+        states.column_mut(0).copy_from(&qp.x0);
+        for k in 0..n {
+            for i in 0..nx {
+                let mut v = 0.0;
+                for j in 0..nx {
+                    v += qp.a[(i, j)] * states[(j, k)];
+                }
+                for j in 0..qp.dims.nu {
+                    v += qp.b[(i, j)] * inputs[(j, k)];
+                }
+                states[(i, k + 1)] = v;
+            }
+        }
+    }
+}
+
+/// Error building a backend.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BackendSetupError {
+    #[error("invalid QP dimensions: {0}")]
+    Dims(String),
+    #[error("Clarabel setup failed: {0}")]
+    Clarabel(String),
+    #[error(transparent)]
+    Settings(#[from] OcpSetupError),
+}
+
+/// The condensed QP solved by Clarabel, built once and updated in place per tick.
+///
+/// Clarabel 0.11's `solve` allocates (its timers), so this backend is not
+/// allocation-free; it is the reference, not the real-time path.
+pub struct ClarabelCondensed {
+    settings: ClarabelSettings,
+    cond: CondensedOcp,
+    solver: DefaultSolver<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    f: DVector<f64>,
+    bside: DVector<f64>,
+    inputs: DMatrix<f64>,
+    states: DMatrix<f64>,
+}
+
+impl ClarabelCondensed {
+    pub fn new(qp: &OcpQp, settings: ClarabelSettings) -> Result<Self, BackendSetupError> {
+        qp.check_dims().map_err(BackendSetupError::Dims)?;
+        let cond = CondensedOcp::new(qp);
+        let OcpDims { nx, nu, n, .. } = qp.dims;
+        let nv = nu * n;
+        let ns = cond.slack_weights.len();
+        let nz = nv + ns;
+        // P: upper triangle of H, dense, then zero columns for the slacks.
+        let mut p_trip = Vec::new();
+        for j in 0..nv {
+            for i in 0..=j {
+                p_trip.push((i, j, cond.h[(i, j)]));
+            }
+        }
+        let (p, _) = csc_from_triplets(nz, nz, &p_trip);
+        // A: side rows [G, −e_slack], then −v ≤ 0 for every slack.
+        let m = cond.sides.len() + ns;
+        let mut a_trip = Vec::new();
+        for j in 0..nv {
+            for s in 0..cond.sides.len() {
+                a_trip.push((s, j, cond.g[(s, j)]));
+            }
+        }
+        for (s, side) in cond.sides.iter().enumerate() {
+            if let Some(v) = side.slack {
+                a_trip.push((s, nv + v, -1.0));
+            }
+        }
+        for v in 0..ns {
+            a_trip.push((cond.sides.len() + v, nv + v, -1.0));
+        }
+        let (a, _) = csc_from_triplets(m, nz, &a_trip);
+        let mut q = vec![0.0; nz];
+        q[nv..].copy_from_slice(&cond.slack_weights);
+        let b = vec![0.0; m];
+        let cones = [SupportedConeT::NonnegativeConeT(m)];
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings.to_clarabel()?)
+            .map_err(|e| BackendSetupError::Clarabel(e.to_string()))?;
+        Ok(Self {
+            settings,
+            f: DVector::zeros(nv),
+            bside: DVector::zeros(cond.sides.len()),
+            inputs: DMatrix::zeros(nu, n),
+            states: DMatrix::zeros(nx, n + 1),
+            cond,
+            solver,
+            q,
+            b,
+        })
+    }
+
+    /// The condensed data (H, G, ...) this backend solves.
+    pub fn condensed(&self) -> &CondensedOcp {
+        &self.cond
+    }
+}
+
+impl QpBackend for ClarabelCondensed {
+    fn name(&self) -> &'static str {
+        "clarabel-condensed"
+    }
+
+    fn solve(&mut self, qp: &OcpQp) -> SolveInfo {
+        let nv = self.f.len();
+        self.cond.linear_term_into(qp, &mut self.f);
+        self.cond.bounds_into(qp, &mut self.bside);
+        self.q[..nv].copy_from_slice(self.f.as_slice());
+        let nsides = self.bside.len();
+        self.b[..nsides].copy_from_slice(self.bside.as_slice());
+        if self.q.iter().chain(&self.b).any(|v| !v.is_finite()) {
+            return SolveInfo {
+                status: QpStatus::NumericalError,
+                ..SolveInfo::default()
+            };
+        }
+        if self.solver.update_q(&self.q).is_err() || self.solver.update_b(&self.b).is_err() {
+            return SolveInfo {
+                status: QpStatus::NumericalError,
+                ..SolveInfo::default()
+            };
+        }
+        self.solver.solve();
+        let status = self.settings.status_of(self.solver.solution.status);
+        self.inputs
+            .as_mut_slice()
+            .copy_from_slice(&self.solver.solution.x[..nv]);
+        CondensedOcp::rollout(qp, &self.inputs, &mut self.states);
+        SolveInfo {
+            status,
+            iterations: self.solver.info.iterations,
+            objective: qp.objective(&self.states, &self.inputs),
+            primal_residual: qp.max_violation(&self.states, &self.inputs),
+        }
+    }
+
+    fn inputs(&self) -> &DMatrix<f64> {
+        &self.inputs
+    }
+
+    fn states(&self) -> &DMatrix<f64> {
+        &self.states
+    }
+}

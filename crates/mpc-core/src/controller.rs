@@ -1,0 +1,620 @@
+//! The fixed-rate MPC of DESIGN §3 and §9: built once, then `step` every tick
+//! without allocating.
+//!
+//! One `Mpc` controls one horizontal axis. The x and y axes of a biped are
+//! independent in the LIPM (DESIGN §2), so a robot runs two `Mpc`s with the same
+//! config; nothing couples them and each can be stepped on its own thread.
+//!
+//! Per tick: validate the measurement and the preview (typed errors, nothing
+//! changed), write the QP's vectors, try the exact fast path (the unconstrained
+//! optimum, if it satisfies every constraint, is the optimum), otherwise solve with
+//! the configured backend. If that QP has no solution, a defined fallback command
+//! is returned together with the failed status (see [`CommandSource`]).
+//!
+//! ```
+//! use poise_mpc_core::{FootstepPlan, Measurement, Mpc, MpcConfig, Preview};
+//!
+//! let config = MpcConfig::default().horizon(100); // D, COP tracking, Riccati IPM
+//! let mut mpc = Mpc::new(config)?;
+//! let p = config.params;
+//! let plan = FootstepPlan::walk_10s().sample(p.dt, 1200, p.omega());
+//! let k = 0; // tick index; the preview covers steps k+1..k+N
+//! let preview = Preview {
+//!     reference: &plan.pref[k + 1..k + 101],
+//!     pmin: &plan.pmin[k + 1..k + 101],
+//!     pmax: &plan.pmax[k + 1..k + 101],
+//! };
+//! let cmd = mpc.step(&Measurement::default(), &preview)?;
+//! assert!(cmd.status.is_optimal());
+//! let _pd = cmd.cop_rate; // send to the COP actuator / whole-body controller
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::time::{Duration, Instant};
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::backend::{QpBackend, QpStatus};
+use crate::condensed::{BackendSetupError, ClarabelCondensed, CondensedOcp};
+use crate::config::Params;
+use crate::error::ModelError;
+use crate::model::{Formulation, Output};
+use crate::mpc_qp::{ConstraintSet, MpcStructure};
+use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpDims, OcpQp, OcpSetupError, RiccatiIpm};
+
+/// Which QP backend (and so which QP form) the controller uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// Our Riccati-recursion interior-point method on the sparse (stage-wise) form:
+    /// allocation-free, O(N) per iteration. The real-time default.
+    #[default]
+    Riccati,
+    /// Clarabel on the sparse form (reference; allocates per solve).
+    ClarabelSparse,
+    /// Clarabel on the condensed form, the paper's QP (reference; allocates per solve).
+    ClarabelCondensed,
+}
+
+impl BackendKind {
+    pub const ALL: [BackendKind; 3] = [
+        BackendKind::Riccati,
+        BackendKind::ClarabelSparse,
+        BackendKind::ClarabelCondensed,
+    ];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            BackendKind::Riccati => "riccati",
+            BackendKind::ClarabelSparse => "clarabel-sparse",
+            BackendKind::ClarabelCondensed => "clarabel-condensed",
+        }
+    }
+
+    /// Whether the QP is posed condensed (variables U only).
+    pub fn is_condensed(self) -> bool {
+        self == BackendKind::ClarabelCondensed
+    }
+}
+
+/// Everything an [`Mpc`] is built from. Defaults are DESIGN's values with the
+/// proposed formulation D tracking the COP.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MpcConfig {
+    pub formulation: Formulation,
+    /// Tracking objective: `Output::Cop` or `Output::Cp`.
+    pub objective: Output,
+    /// zc, g, T, N, Q, R.
+    pub params: Params,
+    /// COP-rate limit, m/s (DESIGN default 2).
+    pub pd_max: f64,
+    pub constraints: ConstraintSet,
+    pub backend: BackendKind,
+    /// Try the exact unconstrained fast path before the solver.
+    pub fast_path: bool,
+    /// With hard ZMP constraints, re-solve an infeasible QP with soft ZMP rows of
+    /// this L1 weight (the fallback); `None` falls back to the shifted plan directly.
+    pub fallback_soft_weight: Option<f64>,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self {
+            formulation: Formulation::D,
+            objective: Output::Cop,
+            params: Params::default(),
+            pd_max: 2.0,
+            constraints: ConstraintSet::ZmpAndRate,
+            backend: BackendKind::Riccati,
+            fast_path: true,
+            fallback_soft_weight: Some(ConstraintSet::DEFAULT_SOFT_WEIGHT),
+        }
+    }
+}
+
+impl MpcConfig {
+    pub fn formulation(mut self, f: Formulation) -> Self {
+        self.formulation = f;
+        self
+    }
+    pub fn objective(mut self, o: Output) -> Self {
+        self.objective = o;
+        self
+    }
+    pub fn params(mut self, p: Params) -> Self {
+        self.params = p;
+        self
+    }
+    pub fn horizon(mut self, n: usize) -> Self {
+        self.params.n = n;
+        self
+    }
+    pub fn pd_max(mut self, v: f64) -> Self {
+        self.pd_max = v;
+        self
+    }
+    pub fn constraints(mut self, c: ConstraintSet) -> Self {
+        self.constraints = c;
+        self
+    }
+    pub fn backend(mut self, b: BackendKind) -> Self {
+        self.backend = b;
+        self
+    }
+    pub fn fast_path(mut self, on: bool) -> Self {
+        self.fast_path = on;
+        self
+    }
+    pub fn fallback_soft_weight(mut self, w: Option<f64>) -> Self {
+        self.fallback_soft_weight = w;
+        self
+    }
+}
+
+/// Errors building an [`Mpc`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MpcSetupError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("objective must be the COP or the CP, got {0}")]
+    BadObjective(Output),
+    #[error("pd_max must be finite and > 0, got {0}")]
+    BadPdMax(f64),
+    #[error("soft ZMP weight must be finite and > 0, got {0}")]
+    BadSoftWeight(f64),
+    #[error(transparent)]
+    Backend(#[from] BackendSetupError),
+    #[error(transparent)]
+    Ocp(#[from] OcpSetupError),
+}
+
+/// Per-tick input errors. The controller is unchanged by them and the next valid
+/// tick works normally.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum StepError {
+    #[error("measurement `{0}` is not finite")]
+    NonFiniteMeasurement(&'static str),
+    #[error("preview `{name}` has length {got}, expected the horizon {expected}")]
+    PreviewLength {
+        name: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("preview `{name}` is not finite at step {index}")]
+    NonFinitePreview { name: &'static str, index: usize },
+    #[error("preview bounds inverted at step {index}: pmin {pmin} > pmax {pmax}")]
+    InvertedBounds { index: usize, pmin: f64, pmax: f64 },
+}
+
+/// The measured state of one axis (DESIGN §5: the real acceleration, push included,
+/// and the real COP). Each formulation reads what its state holds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Measurement {
+    /// COM position, m.
+    pub x: f64,
+    /// COM velocity, m/s.
+    pub xd: f64,
+    /// COM acceleration, m/s² (w² (x − p) plus anything the COP does not explain).
+    pub xdd: f64,
+    /// COP, m.
+    pub p: f64,
+}
+
+/// The reference and support-polygon bounds over the next N steps (i = 1..N), in
+/// caller-owned buffers of length N.
+#[derive(Debug, Clone, Copy)]
+pub struct Preview<'a> {
+    /// Reference of the tracked output (COP or CP), m.
+    pub reference: &'a [f64],
+    /// Lower SP bound of the COP, m.
+    pub pmin: &'a [f64],
+    /// Upper SP bound of the COP, m.
+    pub pmax: &'a [f64],
+}
+
+/// Where a command came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandSource {
+    /// The unconstrained optimum satisfied every constraint (exact).
+    FastPath,
+    /// The backend solved the QP.
+    Solver,
+    /// The QP had no solution; this is the optimum of the same QP with the ZMP
+    /// constraints softened (exact L1 penalty): it violates the SP as little as the
+    /// penalty allows and keeps the rate limits.
+    SoftFallback,
+    /// No QP could be solved; the previous plan shifted by one step (last input
+    /// repeated), re-predicted from the current measurement.
+    ShiftedPlan,
+    /// No QP could be solved and there is no previous plan: zero input.
+    Hold,
+}
+
+/// The result of one tick. Trajectories borrow the controller's buffers.
+#[derive(Debug, Clone, Copy)]
+pub struct Command<'a> {
+    /// First input u_0 (COP for A/B, COP rate for C/D', jerk for D/E).
+    pub u0: f64,
+    /// COP-rate command pd_cmd of DESIGN §5 for this formulation.
+    pub cop_rate: f64,
+    /// Predicted COP at t_{k+1}.
+    pub next_cop: f64,
+    /// Predicted COP at t_{k+1..k+N}.
+    pub predicted_cop: &'a [f64],
+    /// Predicted COM position at t_{k+1..k+N}.
+    pub predicted_com: &'a [f64],
+    /// The whole input plan u_0..u_{N−1} (nu = 1).
+    pub inputs: &'a [f64],
+    /// Status of this tick's QP (not of the fallback).
+    pub status: QpStatus,
+    pub source: CommandSource,
+    /// Iterations of the backend (0 on the fast path).
+    pub iterations: u32,
+    /// Wall time of the solve (fast path, backend and fallback).
+    pub solve_time: Duration,
+    /// Largest violation of the hard constraints by the returned plan.
+    pub primal_residual: f64,
+}
+
+/// The exact unconstrained optimum, precomputed: U* = K_r zref − K_x x0, with its
+/// own candidate buffers so a rejected candidate never overwrites the last plan.
+struct FastPath {
+    k_x: DMatrix<f64>,
+    k_r: DMatrix<f64>,
+    inputs: DMatrix<f64>,
+    states: DMatrix<f64>,
+}
+
+impl FastPath {
+    /// None when H is not numerically positive definite (then the solver always runs).
+    fn new(structure: &MpcStructure, qp: &OcpQp) -> Option<Self> {
+        let cond = CondensedOcp::new(qp);
+        let OcpDims { nx, n, .. } = qp.dims;
+        let chol = cond.h.clone().cholesky()?;
+        // Γᵀ q_stack = −Btrᵀ zref, Btr row i−1 = c Γ_i (the tracked output's Bt).
+        let mut btr = DMatrix::zeros(n, n);
+        for i in 1..=n {
+            let gi = cond.condensing.gamma.view((i * nx, 0), (nx, n));
+            btr.row_mut(i - 1).copy_from(&(&structure.track_row * gi));
+        }
+        let k_r = chol.solve(&btr.transpose());
+        let k_x = chol.solve(&cond.f_x);
+        Some(Self {
+            k_x,
+            k_r,
+            inputs: DMatrix::zeros(1, n),
+            states: DMatrix::zeros(nx, n + 1),
+        })
+    }
+}
+
+fn make_backend(kind: BackendKind, qp: &OcpQp) -> Result<Box<dyn QpBackend + Send>, MpcSetupError> {
+    Ok(match kind {
+        BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(qp, ClarabelSettings::default())?),
+        BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(qp, ClarabelSettings::default())?),
+        BackendKind::Riccati => Box::new(RiccatiIpm::new(qp, IpmSettings::default())?),
+    })
+}
+
+/// A soft-relaxed twin of the QP, solved when the hard one is infeasible.
+struct SoftFallback {
+    structure: MpcStructure,
+    qp: OcpQp,
+    backend: Box<dyn QpBackend + Send>,
+}
+
+/// The real-time MPC of one axis. See the module documentation.
+pub struct Mpc {
+    config: MpcConfig,
+    structure: MpcStructure,
+    qp: OcpQp,
+    backend: Box<dyn QpBackend + Send>,
+    soft: Option<SoftFallback>,
+    fast: Option<FastPath>,
+    x0: DVector<f64>,
+    /// Plan buffers: inputs (1 × N) and states (nx × (N+1)) of the returned command.
+    inputs: DMatrix<f64>,
+    states: DMatrix<f64>,
+    have_plan: bool,
+    cop: Vec<f64>,
+    com: Vec<f64>,
+}
+
+impl Mpc {
+    /// Validates the config and builds everything: model, At/Bt-equivalent
+    /// structure, backends, fast-path gains and all per-tick buffers.
+    pub fn new(config: MpcConfig) -> Result<Self, MpcSetupError> {
+        if !matches!(config.objective, Output::Cop | Output::Cp) {
+            return Err(MpcSetupError::BadObjective(config.objective));
+        }
+        if !(config.pd_max.is_finite() && config.pd_max > 0.0) {
+            return Err(MpcSetupError::BadPdMax(config.pd_max));
+        }
+        let soft_weights = match config.constraints {
+            ConstraintSet::SoftZmp { weight } => Some(weight),
+            _ => None,
+        };
+        for w in soft_weights.into_iter().chain(config.fallback_soft_weight) {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(MpcSetupError::BadSoftWeight(w));
+            }
+        }
+        let p = &config.params;
+        let structure = MpcStructure::new(
+            config.formulation,
+            config.objective,
+            p,
+            config.pd_max,
+            config.constraints,
+        )?;
+        let qp = structure.template.clone();
+        let backend = make_backend(config.backend, &qp)?;
+        let soft = match (config.constraints.has_hard_zmp(), config.fallback_soft_weight) {
+            (true, Some(weight)) => {
+                let s = MpcStructure::new(
+                    config.formulation,
+                    config.objective,
+                    p,
+                    config.pd_max,
+                    ConstraintSet::SoftZmp { weight },
+                )?;
+                let sqp = s.template.clone();
+                let backend = make_backend(config.backend, &sqp)?;
+                Some(SoftFallback {
+                    structure: s,
+                    qp: sqp,
+                    backend,
+                })
+            }
+            _ => None,
+        };
+        let fast = if config.fast_path {
+            FastPath::new(&structure, &qp)
+        } else {
+            None
+        };
+        let OcpDims { nx, n, .. } = qp.dims;
+        Ok(Self {
+            config,
+            x0: DVector::zeros(nx),
+            inputs: DMatrix::zeros(1, n),
+            states: DMatrix::zeros(nx, n + 1),
+            have_plan: false,
+            cop: vec![0.0; n],
+            com: vec![0.0; n],
+            structure,
+            qp,
+            backend,
+            soft,
+            fast,
+        })
+    }
+
+    pub fn config(&self) -> &MpcConfig {
+        &self.config
+    }
+
+    /// Horizon N.
+    pub fn horizon(&self) -> usize {
+        self.config.params.n
+    }
+
+    /// The stage-wise QP of the last tick (for export and comparison).
+    pub fn last_qp(&self) -> &OcpQp {
+        &self.qp
+    }
+
+    /// Whether the exact fast path is available (H numerically positive definite).
+    pub fn has_fast_path(&self) -> bool {
+        self.fast.is_some()
+    }
+
+    /// Forgets the previous plan (the shifted-plan fallback then holds).
+    pub fn reset(&mut self) {
+        self.have_plan = false;
+    }
+
+    /// One control tick. Allocation-free.
+    pub fn step(&mut self, m: &Measurement, preview: &Preview<'_>) -> Result<Command<'_>, StepError> {
+        self.validate(m, preview)?;
+        let started = Instant::now();
+        self.write_state(m);
+        self.structure
+            .fill(&mut self.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
+        let (status, source, iterations, residual) = self.solve_tick(preview);
+        let solve_time = started.elapsed();
+        Ok(self.command(m, status, source, iterations, solve_time, residual))
+    }
+
+    fn validate(&self, m: &Measurement, preview: &Preview<'_>) -> Result<(), StepError> {
+        for (name, v) in [("x", m.x), ("xd", m.xd), ("xdd", m.xdd), ("p", m.p)] {
+            if !v.is_finite() {
+                return Err(StepError::NonFiniteMeasurement(name));
+            }
+        }
+        let n = self.horizon();
+        for (name, buf) in [
+            ("reference", preview.reference),
+            ("pmin", preview.pmin),
+            ("pmax", preview.pmax),
+        ] {
+            if buf.len() != n {
+                return Err(StepError::PreviewLength {
+                    name,
+                    expected: n,
+                    got: buf.len(),
+                });
+            }
+            if let Some(index) = buf.iter().position(|v| !v.is_finite()) {
+                return Err(StepError::NonFinitePreview { name, index });
+            }
+        }
+        for (index, (&pmin, &pmax)) in preview.pmin.iter().zip(preview.pmax).enumerate() {
+            if pmin > pmax {
+                return Err(StepError::InvertedBounds { index, pmin, pmax });
+            }
+        }
+        Ok(())
+    }
+
+    /// The stage state x0 from the measurement (A/B: [x, xd, p] with p the previous input).
+    fn write_state(&mut self, m: &Measurement) {
+        let values: &[f64] = match self.config.formulation {
+            Formulation::A | Formulation::B | Formulation::C => &[m.x, m.xd, m.p],
+            Formulation::DPrime | Formulation::D => &[m.x, m.xd, m.xdd, m.p],
+            Formulation::E => &[m.x, m.xd, m.xdd],
+        };
+        self.x0.copy_from_slice(values);
+    }
+
+    fn solve_tick(&mut self, preview: &Preview<'_>) -> (QpStatus, CommandSource, u32, f64) {
+        if self.try_fast_path(preview.reference) {
+            return (QpStatus::FastPath, CommandSource::FastPath, 0, 0.0);
+        }
+        let info = self.backend.solve(&self.qp);
+        if info.status.is_optimal() {
+            self.inputs.copy_from(self.backend.inputs());
+            self.states.copy_from(self.backend.states());
+            self.have_plan = true;
+            return (
+                info.status,
+                CommandSource::Solver,
+                info.iterations,
+                info.primal_residual,
+            );
+        }
+        let mut iterations = info.iterations;
+        if let Some(soft) = &mut self.soft {
+            soft.structure
+                .fill(&mut soft.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
+            let relaxed = soft.backend.solve(&soft.qp);
+            iterations += relaxed.iterations;
+            if relaxed.status.is_optimal() {
+                self.inputs.copy_from(soft.backend.inputs());
+                self.states.copy_from(soft.backend.states());
+                self.have_plan = true;
+                return (
+                    info.status,
+                    CommandSource::SoftFallback,
+                    iterations,
+                    relaxed.primal_residual,
+                );
+            }
+        }
+        let source = self.shift_plan();
+        (info.status, source, iterations, f64::NAN)
+    }
+
+    /// Unconstrained optimum and the exactness check; on success it is the plan.
+    fn try_fast_path(&mut self, zref: &[f64]) -> bool {
+        let Some(fast) = &mut self.fast else { return false };
+        let n = self.config.params.n;
+        {
+            let zref = nalgebra::DVectorView::from_slice(zref, n);
+            let mut u = nalgebra::DVectorViewMut::from_slice(fast.inputs.as_mut_slice(), n);
+            u.gemv(1.0, &fast.k_r, &zref, 0.0);
+            u.gemv(-1.0, &fast.k_x, &self.x0, 1.0);
+        }
+        CondensedOcp::rollout(&self.qp, &fast.inputs, &mut fast.states);
+        if !satisfies_constraints(&self.qp, &fast.states, &fast.inputs, FAST_PATH_TOL) {
+            return false;
+        }
+        self.inputs.copy_from(&fast.inputs);
+        self.states.copy_from(&fast.states);
+        self.have_plan = true;
+        true
+    }
+
+    /// Previous inputs shifted by one step, last repeated, re-predicted from x0.
+    fn shift_plan(&mut self) -> CommandSource {
+        let n = self.horizon();
+        if !self.have_plan {
+            self.inputs.fill(0.0);
+            CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
+            return CommandSource::Hold;
+        }
+        let u = self.inputs.as_mut_slice();
+        u.copy_within(1..n, 0);
+        CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
+        CommandSource::ShiftedPlan
+    }
+
+    fn command(
+        &mut self,
+        m: &Measurement,
+        status: QpStatus,
+        source: CommandSource,
+        iterations: u32,
+        solve_time: Duration,
+        primal_residual: f64,
+    ) -> Command<'_> {
+        let n = self.horizon();
+        let nx = self.x0.len();
+        for i in 1..=n {
+            let x = self.states.column(i);
+            self.cop[i - 1] = self.structure.cop_row.iter().zip(x.iter()).map(|(c, v)| c * v).sum();
+            self.com[i - 1] = x[0];
+        }
+        let u0 = self.inputs[0];
+        let next_cop = self.cop[0];
+        let dt = self.config.params.dt;
+        let cop_rate = match self.config.formulation {
+            // DESIGN §5: E commands the COP the CTM predicts for t_{k+1}.
+            Formulation::E => (next_cop - m.p) / dt,
+            _ => self.structure.cop_rate(&self.x0.as_slice()[..nx], u0),
+        };
+        Command {
+            u0,
+            cop_rate,
+            next_cop,
+            predicted_cop: &self.cop,
+            predicted_com: &self.com,
+            inputs: self.inputs.as_slice(),
+            status,
+            source,
+            iterations,
+            solve_time,
+            primal_residual,
+        }
+    }
+}
+
+/// Tolerance of the fast path's feasibility check, m and m/s. The unconstrained
+/// optimum within this of every bound is accepted as the constrained optimum.
+pub const FAST_PATH_TOL: f64 = 1e-9;
+
+/// Whether a plan satisfies every hard side and leaves every soft side unviolated.
+fn satisfies_constraints(qp: &OcpQp, states: &DMatrix<f64>, inputs: &DMatrix<f64>, tol: f64) -> bool {
+    let OcpDims {
+        nx,
+        nu,
+        n,
+        ng,
+        ng_terminal,
+    } = qp.dims;
+    for k in 0..n {
+        for i in 0..ng {
+            let mut g = 0.0;
+            for j in 0..nx {
+                g += qp.d[(i, j)] * states[(j, k)];
+            }
+            for j in 0..nu {
+                g += qp.e[(i, j)] * inputs[(j, k)];
+            }
+            if g < qp.lower[(i, k)] - tol || g > qp.upper[(i, k)] + tol {
+                return false;
+            }
+        }
+    }
+    for i in 0..ng_terminal {
+        let mut g = 0.0;
+        for j in 0..nx {
+            g += qp.d_terminal[(i, j)] * states[(j, n)];
+        }
+        if g < qp.lower_terminal[i] - tol || g > qp.upper_terminal[i] + tol {
+            return false;
+        }
+    }
+    true
+}

@@ -1,0 +1,231 @@
+//! Footstep plans and the references they imply (DESIGN §5 `walk-10s`, §6).
+//!
+//! A sagittal plan is a list of stance-foot centres c_0..c_M. After an initial
+//! double support at c_0, each cycle j = 0..M−1 is a single support on c_j followed
+//! by a double support in which the COP reference ramps linearly to c_{j+1}; then
+//! the robot stands on c_M. The support polygon (SP) is the stance foot in single
+//! support and the hull of both feet in double support.
+
+use crate::error::ConfigError;
+
+/// A sagittal footstep plan with fixed timing.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FootstepPlan {
+    /// Stance foot centres c_0..c_M, m. The last one is where the robot stands.
+    pub positions: Vec<f64>,
+    /// Initial double support at c_0, s.
+    pub initial_double_support: f64,
+    /// Single-support duration, s.
+    pub single_support: f64,
+    /// Double-support duration, s.
+    pub double_support: f64,
+    /// Half the foot length, m.
+    pub foot_half_length: f64,
+}
+
+/// The COP reference and SP bounds at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Support {
+    pub pref: f64,
+    pub pmin: f64,
+    pub pmax: f64,
+}
+
+impl FootstepPlan {
+    /// DESIGN §5 `walk-10s`: 8 steps of 0.2 m, 0.6 s single and 0.2 s double
+    /// support after 1 s of double support, standing at 1.6 m from 7.4 s.
+    pub fn walk_10s() -> Self {
+        Self::straight(8, 0.2)
+    }
+
+    /// `steps` steps of `length` in the walk-10s timing.
+    pub fn straight(steps: usize, length: f64) -> Self {
+        Self {
+            positions: (0..=steps).map(|j| length * j as f64).collect(),
+            initial_double_support: 1.0,
+            single_support: 0.6,
+            double_support: 0.2,
+            foot_half_length: 0.12,
+        }
+    }
+
+    /// The walk-10s pattern continued to fill `duration` seconds, keeping its final
+    /// 2.6 s of standing (the 100 s plan of issue 3 uses this).
+    pub fn walking_for(duration: f64) -> Self {
+        let base = Self::walk_10s();
+        let cycle = base.single_support + base.double_support;
+        let standing = 10.0 - base.end_of_walk();
+        let steps = ((duration - base.initial_double_support - standing) / cycle)
+            .floor()
+            .max(1.0) as usize;
+        Self::straight(steps, 0.2)
+    }
+
+    /// Checks durations and sizes.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, value) in [
+            ("single_support", self.single_support),
+            ("double_support", self.double_support),
+            ("foot_half_length", self.foot_half_length),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ConfigError::NotPositive { name, value });
+            }
+        }
+        if !(self.initial_double_support.is_finite() && self.initial_double_support >= 0.0) {
+            return Err(ConfigError::Negative {
+                name: "initial_double_support",
+                value: self.initial_double_support,
+            });
+        }
+        if self.positions.is_empty() || self.positions.iter().any(|p| !p.is_finite()) {
+            return Err(ConfigError::NotPositive {
+                name: "positions (count, finite)",
+                value: self.positions.len() as f64,
+            });
+        }
+        Ok(())
+    }
+
+    /// Time at which the last double support ends and standing begins.
+    pub fn end_of_walk(&self) -> f64 {
+        let cycles = self.positions.len().saturating_sub(1) as f64;
+        self.initial_double_support + cycles * (self.single_support + self.double_support)
+    }
+
+    /// COP reference and SP at time t.
+    pub fn support_at(&self, t: f64) -> Support {
+        let h = self.foot_half_length;
+        let c = &self.positions;
+        let around = |p: f64| Support {
+            pref: p,
+            pmin: p - h,
+            pmax: p + h,
+        };
+        if t < self.initial_double_support {
+            return around(c[0]);
+        }
+        let cycle = self.single_support + self.double_support;
+        let since = t - self.initial_double_support;
+        // Small epsilon keeps grid instants on exact boundaries in the later phase.
+        let j = ((since + 1e-12) / cycle).floor() as usize;
+        if j + 1 >= c.len() {
+            return around(c[c.len() - 1]);
+        }
+        let phase = since - j as f64 * cycle;
+        if phase < self.single_support - 1e-12 {
+            around(c[j])
+        } else {
+            let s = ((phase - self.single_support) / self.double_support).clamp(0.0, 1.0);
+            Support {
+                pref: c[j] + s * (c[j + 1] - c[j]),
+                pmin: c[j].min(c[j + 1]) - h,
+                pmax: c[j].max(c[j + 1]) + h,
+            }
+        }
+    }
+
+    /// Samples the plan at t_i = i dt for i = 0..samples.
+    pub fn sample(&self, dt: f64, samples: usize, omega: f64) -> Timeline {
+        let mut pref = Vec::with_capacity(samples);
+        let mut pmin = Vec::with_capacity(samples);
+        let mut pmax = Vec::with_capacity(samples);
+        for i in 0..samples {
+            let s = self.support_at(i as f64 * dt);
+            pref.push(s.pref);
+            pmin.push(s.pmin);
+            pmax.push(s.pmax);
+        }
+        let cp_ref = capture_point_reference(&pref, dt, omega);
+        Timeline {
+            dt,
+            pref,
+            pmin,
+            pmax,
+            cp_ref,
+        }
+    }
+}
+
+/// The bounded solution of d/dt xi = w (xi − pref), integrated backward from a
+/// standstill at the last sample (xi = pref there). Exact for a pref that is linear
+/// between samples: on [t0, t0 + h] with slope m, xi(t0) = a + m/w + (xi(t1) − b − m/w) e^{−w h}.
+pub fn capture_point_reference(pref: &[f64], dt: f64, omega: f64) -> Vec<f64> {
+    let mut xi = vec![0.0; pref.len()];
+    let Some(&last) = pref.last() else { return xi };
+    let decay = (-omega * dt).exp();
+    let n = pref.len();
+    xi[n - 1] = last;
+    for i in (0..n - 1).rev() {
+        let (a, b) = (pref[i], pref[i + 1]);
+        let m = (b - a) / dt;
+        xi[i] = a + m / omega + (xi[i + 1] - b - m / omega) * decay;
+    }
+    xi
+}
+
+/// A plan sampled on the MPC grid: t_i = i dt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timeline {
+    pub dt: f64,
+    pub pref: Vec<f64>,
+    pub pmin: Vec<f64>,
+    pub pmax: Vec<f64>,
+    /// Capture-point reference.
+    pub cp_ref: Vec<f64>,
+}
+
+impl Timeline {
+    pub fn len(&self) -> usize {
+        self.pref.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pref.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn walk_10s_matches_design_section_5() {
+        let plan = FootstepPlan::walk_10s();
+        let at = |t: f64| plan.support_at(t);
+        assert_eq!(
+            at(0.5),
+            Support {
+                pref: 0.0,
+                pmin: -0.12,
+                pmax: 0.12
+            }
+        );
+        // j = 2: single support on 0.4 from 2.6 to 3.2, then ramp to 0.6 until 3.4.
+        let ss = at(2.9);
+        assert!((ss.pref - 0.4).abs() < 1e-12 && (ss.pmin - 0.28).abs() < 1e-12);
+        let ds = at(3.3);
+        assert!((ds.pref - 0.5).abs() < 1e-9, "{ds:?}");
+        assert!((ds.pmin - 0.28).abs() < 1e-12 && (ds.pmax - 0.72).abs() < 1e-12);
+        assert!((plan.end_of_walk() - 7.4).abs() < 1e-12);
+        let stand = at(8.0);
+        assert!((stand.pref - 1.6).abs() < 1e-12 && (stand.pmin - 1.48).abs() < 1e-12);
+        assert_eq!(FootstepPlan::walking_for(10.0), plan);
+    }
+
+    /// The CP reference satisfies its ODE: a fine check of d/dt xi = w (xi − pref)
+    /// by central differences, and it ends at the standstill.
+    #[test]
+    fn capture_point_reference_solves_its_ode() {
+        let plan = FootstepPlan::walk_10s();
+        let omega = (9.81f64 / 1.05).sqrt();
+        let dt = 0.001;
+        let tl = plan.sample(dt, 10_001, omega);
+        assert!((tl.cp_ref[10_000] - 1.6).abs() < 1e-12);
+        for i in (1..10_000).step_by(7) {
+            let d = (tl.cp_ref[i + 1] - tl.cp_ref[i - 1]) / (2.0 * dt);
+            let rhs = omega * (tl.cp_ref[i] - tl.pref[i]);
+            assert!((d - rhs).abs() < 2e-3, "t = {}: {d} vs {rhs}", i as f64 * dt);
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! Long-horizon gait planning (DESIGN §6): one QP over the whole footstep plan.
+//!
+//! The footstep plan gives the ZMP reference and support polygon; one QP of the
+//! chosen formulation over the whole duration (N = 10,000 for 100 s at T = 0.01)
+//! gives the nominal COM trajectory. The sparse form with our Riccati IPM costs
+//! O(N) per iteration and memory O(N); the condensed form is offered for short
+//! horizons only, to reproduce the paper's breakdown of C.
+
+use std::time::{Duration, Instant};
+
+use crate::backend::{QpBackend, QpStatus};
+use crate::condensed::ClarabelCondensed;
+use crate::config::Params;
+use crate::controller::BackendKind;
+use crate::error::{ConfigError, ModelError};
+use crate::footsteps::{FootstepPlan, Timeline};
+use crate::model::{Formulation, Output};
+use crate::mpc_qp::{ConstraintSet, MpcStructure};
+use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpSetupError, RiccatiIpm};
+
+/// What to plan and how.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PlannerConfig {
+    pub formulation: Formulation,
+    /// Tracked output: the ZMP (COP) reference or the CP reference.
+    pub objective: Output,
+    /// dt, zc, q, r (n is set from the duration).
+    pub params: Params,
+    pub pd_max: f64,
+    pub backend: BackendKind,
+    /// Plan duration, s.
+    pub duration: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            formulation: Formulation::D,
+            objective: Output::Cop,
+            params: Params::default(),
+            pd_max: 2.0,
+            backend: BackendKind::Riccati,
+            duration: 100.0,
+        }
+    }
+}
+
+/// Largest horizon the condensed form is built for: its dense Γ is nx N × N doubles.
+pub const MAX_CONDENSED_STEPS: usize = 2_000;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlannerError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Setup(#[from] OcpSetupError),
+    #[error(transparent)]
+    Backend(#[from] crate::condensed::BackendSetupError),
+    #[error("the condensed form is dense in N and limited to {max} steps (asked {n}); use the sparse form")]
+    CondensedTooLong { n: usize, max: usize },
+}
+
+/// The planned trajectory and its quality figures.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Plan {
+    pub config: PlannerConfig,
+    pub n: usize,
+    pub status: QpStatus,
+    pub iterations: u32,
+    /// Time to build the QP and the solver, s.
+    pub setup_time: f64,
+    /// Time of the solve alone, s.
+    pub solve_time: f64,
+    /// Largest ZMP-constraint violation of the planned COP, m.
+    pub max_zmp_violation: f64,
+    /// RMS of planned COP − ZMP reference, m.
+    pub rms_cop_error: f64,
+    /// Times t_i = i T, i = 0..N.
+    pub t: Vec<f64>,
+    /// Planned COM position, velocity, COP and COP rate at t_i (rate: i = 0..N−1, last repeated).
+    pub com: Vec<f64>,
+    pub com_velocity: Vec<f64>,
+    pub cop: Vec<f64>,
+    pub cop_rate: Vec<f64>,
+    /// The references the plan tracked.
+    pub pref: Vec<f64>,
+    pub pmin: Vec<f64>,
+    pub pmax: Vec<f64>,
+    /// Capture point of the plan, x + xd / w.
+    pub cp: Vec<f64>,
+}
+
+/// Plans `footsteps` with `config` (see the module documentation).
+pub fn plan(footsteps: &FootstepPlan, config: &PlannerConfig) -> Result<Plan, PlannerError> {
+    footsteps.validate()?;
+    let mut params = config.params;
+    params.n = params.steps_for(config.duration)?;
+    params.validate()?;
+    let n = params.n;
+    if config.backend.is_condensed() && n > MAX_CONDENSED_STEPS {
+        return Err(PlannerError::CondensedTooLong {
+            n,
+            max: MAX_CONDENSED_STEPS,
+        });
+    }
+    let started = Instant::now();
+    let timeline: Timeline = footsteps.sample(params.dt, n + 1, params.omega());
+    let structure = MpcStructure::new(
+        config.formulation,
+        config.objective,
+        &params,
+        config.pd_max,
+        ConstraintSet::ZmpAndRate,
+    )?;
+    let mut qp = structure.template.clone();
+    let reference = match config.objective {
+        Output::Cp => &timeline.cp_ref[1..],
+        _ => &timeline.pref[1..],
+    };
+    // Start at rest at the first reference (A/B/C carry the COP in their stage state).
+    let nx = qp.dims.nx;
+    let mut x0 = nalgebra::DVector::zeros(nx);
+    x0[0] = timeline.pref[0];
+    if let Some(i) = structure.cop_row.iter().position(|&c| c == 1.0) {
+        x0[i] = timeline.pref[0];
+    }
+    structure.fill(&mut qp, &x0, reference, &timeline.pmin[1..], &timeline.pmax[1..]);
+    let mut backend: Box<dyn QpBackend> = match config.backend {
+        BackendKind::Riccati => Box::new(RiccatiIpm::new(&qp, IpmSettings::default())?),
+        BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(&qp, ClarabelSettings::default())?),
+        BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(&qp, ClarabelSettings::default())?),
+    };
+    let setup_time = started.elapsed();
+    let solve_started = Instant::now();
+    let info = backend.solve(&qp);
+    let solve_time: Duration = solve_started.elapsed();
+
+    let states = backend.states();
+    let inputs = backend.inputs();
+    let cop: Vec<f64> = (0..=n)
+        .map(|i| {
+            structure
+                .cop_row
+                .iter()
+                .zip(states.column(i).iter())
+                .map(|(c, v)| c * v)
+                .sum()
+        })
+        .collect();
+    let mut cop_rate: Vec<f64> = (0..n)
+        .map(|i| structure.cop_rate(states.column(i).as_slice(), inputs[(0, i)]))
+        .collect();
+    cop_rate.push(*cop_rate.last().unwrap_or(&0.0));
+    let com: Vec<f64> = (0..=n).map(|i| states[(0, i)]).collect();
+    let com_velocity: Vec<f64> = (0..=n).map(|i| states[(1, i)]).collect();
+    let w = params.omega();
+    let cp = com.iter().zip(&com_velocity).map(|(x, v)| x + v / w).collect();
+    let max_zmp_violation = (1..=n)
+        .map(|i| (timeline.pmin[i] - cop[i]).max(cop[i] - timeline.pmax[i]).max(0.0))
+        .fold(0.0, f64::max);
+    let rms_cop_error = ((1..=n).map(|i| (cop[i] - timeline.pref[i]).powi(2)).sum::<f64>() / n as f64).sqrt();
+    Ok(Plan {
+        config: *config,
+        n,
+        status: info.status,
+        iterations: info.iterations,
+        setup_time: setup_time.as_secs_f64(),
+        solve_time: solve_time.as_secs_f64(),
+        max_zmp_violation,
+        rms_cop_error,
+        t: (0..=n).map(|i| i as f64 * params.dt).collect(),
+        com,
+        com_velocity,
+        cop,
+        cop_rate,
+        pref: timeline.pref.clone(),
+        pmin: timeline.pmin.clone(),
+        pmax: timeline.pmax.clone(),
+        cp,
+    })
+}

@@ -1,0 +1,243 @@
+//! The real-time `Mpc` (issue 3 acceptance): backends agree with each other and with
+//! the exact fast path; every error path returns a typed error and the next tick
+//! recovers; infeasible QPs get the documented fallback.
+
+mod common;
+
+use common::{preview_at, rel_close, walk_timeline, Plant};
+use poise_mpc_core::{
+    BackendKind, CommandSource, ConstraintSet, Formulation, Measurement, Mpc, MpcConfig, Output, Params, Preview,
+    QpStatus, StepError,
+};
+
+fn objectives(f: Formulation) -> &'static [Output] {
+    match f {
+        Formulation::A | Formulation::B => &[Output::Cp],
+        _ => &[Output::Cop, Output::Cp],
+    }
+}
+
+/// A deterministic pseudo-random stream (xorshift), so failures reproduce.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+fn solve(config: MpcConfig, m: &Measurement, preview: &Preview<'_>) -> (Vec<f64>, CommandSource, QpStatus) {
+    let mut mpc = Mpc::new(config).expect("config is valid");
+    let cmd = mpc.step(m, preview).expect("inputs are valid");
+    (cmd.predicted_cop.to_vec(), cmd.source, cmd.status)
+}
+
+/// Condensed equals sparse equals our Riccati IPM equals the fast path, on random
+/// instances of every formulation, with and without active constraints.
+#[test]
+fn backends_and_fast_path_agree_for_every_formulation() {
+    let params = Params::default().n(60);
+    let tl = walk_timeline(&params, 10.0);
+    let mut rng = Rng(0x5eed);
+    let mut solved_constrained = 0;
+    for f in [
+        Formulation::A,
+        Formulation::B,
+        Formulation::C,
+        Formulation::DPrime,
+        Formulation::D,
+        Formulation::E,
+    ] {
+        for &objective in objectives(f) {
+            for trial in 0..4 {
+                let k = (rng.uniform(0.0, 900.0)) as usize;
+                let preview = preview_at(&tl, objective, k, params.n);
+                let p = tl.pref[k] + rng.uniform(-0.05, 0.05);
+                let x = p + rng.uniform(-0.03, 0.03);
+                let push = if trial % 2 == 0 { 0.0 } else { rng.uniform(-1.5, 1.5) };
+                let m = Measurement {
+                    x,
+                    xd: rng.uniform(-0.3, 0.5),
+                    xdd: params.omega().powi(2) * (x - p) + push,
+                    p,
+                };
+                let base = MpcConfig::default()
+                    .formulation(f)
+                    .objective(objective)
+                    .params(params)
+                    .fast_path(false);
+                let (reference, _, status) = solve(base.backend(BackendKind::ClarabelCondensed), &m, &preview);
+                if !status.is_optimal() {
+                    continue;
+                }
+                for kind in [BackendKind::ClarabelSparse, BackendKind::Riccati] {
+                    let (cop, _, st) = solve(base.backend(kind), &m, &preview);
+                    assert!(st.is_optimal(), "{f} {objective} {kind:?}: {st:?}");
+                    let (ok, err) = rel_close(&cop, &reference, 1e-6);
+                    assert!(
+                        ok,
+                        "{f}-{objective} trial {trial} {kind:?} vs condensed: relative error {err:e}"
+                    );
+                }
+                let (cop, source, _) = solve(base.fast_path(true), &m, &preview);
+                let (ok, err) = rel_close(&cop, &reference, 1e-6);
+                assert!(ok, "{f}-{objective} trial {trial} fast path ({source:?}): {err:e}");
+                if source == CommandSource::Solver {
+                    solved_constrained += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        solved_constrained >= 5,
+        "only {solved_constrained} instances had active constraints"
+    );
+}
+
+/// At rest in the middle of the first double support nothing is active: the fast
+/// path is taken and equals the solver's answer.
+#[test]
+fn fast_path_is_taken_when_nothing_is_active() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 3.0);
+    let preview = preview_at(&tl, Output::Cop, 0, params.n);
+    let m = Measurement::default();
+    let (fast, source, status) = solve(MpcConfig::default(), &m, &preview);
+    assert_eq!((source, status), (CommandSource::FastPath, QpStatus::FastPath));
+    let (slow, source, _) = solve(MpcConfig::default().fast_path(false), &m, &preview);
+    assert_eq!(source, CommandSource::Solver);
+    let (ok, err) = rel_close(&fast, &slow, 1e-6);
+    assert!(ok, "fast path vs solver: {err:e}");
+}
+
+#[test]
+fn every_input_error_is_typed_and_the_next_tick_recovers() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 3.0);
+    let good = preview_at(&tl, Output::Cop, 10, params.n);
+    let m = Measurement {
+        x: 0.01,
+        xd: 0.05,
+        xdd: 0.0,
+        p: 0.0,
+    };
+    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let nan = Measurement { xdd: f64::NAN, ..m };
+    assert_eq!(
+        mpc.step(&nan, &good).unwrap_err(),
+        StepError::NonFiniteMeasurement("xdd")
+    );
+    let short = Preview {
+        reference: &tl.pref[..10],
+        ..good
+    };
+    assert!(matches!(
+        mpc.step(&m, &short),
+        Err(StepError::PreviewLength {
+            name: "reference",
+            got: 10,
+            ..
+        })
+    ));
+    let mut pmin = good.pmin.to_vec();
+    pmin[7] = good.pmax[7] + 0.1;
+    let inverted = Preview { pmin: &pmin, ..good };
+    assert!(matches!(
+        mpc.step(&m, &inverted),
+        Err(StepError::InvertedBounds { index: 7, .. })
+    ));
+    let mut pmax = good.pmax.to_vec();
+    pmax[3] = f64::INFINITY;
+    let infinite = Preview { pmax: &pmax, ..good };
+    assert!(matches!(
+        mpc.step(&m, &infinite),
+        Err(StepError::NonFinitePreview { name: "pmax", index: 3 })
+    ));
+    // The controller is unchanged: its next tick equals a fresh controller's.
+    let after = mpc.step(&m, &good).unwrap().predicted_cop.to_vec();
+    let (fresh, _, _) = solve(MpcConfig::default(), &m, &good);
+    assert_eq!(after, fresh);
+}
+
+#[test]
+fn bad_configs_are_rejected() {
+    assert!(Mpc::new(MpcConfig::default().pd_max(0.0)).is_err());
+    assert!(Mpc::new(MpcConfig::default().objective(Output::ComVelocity)).is_err());
+    assert!(Mpc::new(MpcConfig::default().params(Params::default().dt(-1.0))).is_err());
+    assert!(Mpc::new(MpcConfig::default().constraints(ConstraintSet::SoftZmp { weight: f64::NAN })).is_err());
+    assert!(Mpc::new(MpcConfig::default().formulation(Formulation::A).objective(Output::Cop)).is_ok());
+}
+
+/// A measured COP 0.18 m beyond the support polygon (say, the preview moved the SP
+/// under a foot that landed elsewhere) cannot re-enter it at the rate limit in one
+/// step, so the hard QP is infeasible: the status says so, the command is the
+/// soft-relaxed optimum, and the next ordinary tick is solved normally.
+#[test]
+fn infeasible_qp_gets_the_soft_fallback_and_the_controller_recovers() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 3.0);
+    let preview = preview_at(&tl, Output::Cop, 0, params.n);
+    let w2 = params.omega().powi(2);
+    let runaway = Measurement {
+        x: 0.3,
+        xd: 0.0,
+        xdd: w2 * (0.3 - 0.3),
+        p: 0.3,
+    };
+    for kind in BackendKind::ALL {
+        let mut mpc = Mpc::new(MpcConfig::default().backend(kind)).unwrap();
+        let cmd = mpc.step(&runaway, &preview).unwrap();
+        assert_eq!(cmd.status, QpStatus::PrimalInfeasible, "{kind:?}");
+        assert_eq!(cmd.source, CommandSource::SoftFallback, "{kind:?}");
+        assert!(cmd.cop_rate.abs() <= 2.0 + 1e-6, "{kind:?}: rate {}", cmd.cop_rate);
+        let ok = mpc.step(&Measurement::default(), &preview).unwrap();
+        assert!(ok.status.is_optimal(), "{kind:?}: {:?}", ok.status);
+    }
+    // Without the soft fallback the previous plan is shifted; without one, hold.
+    let mut mpc = Mpc::new(MpcConfig::default().fallback_soft_weight(None)).unwrap();
+    assert_eq!(mpc.step(&runaway, &preview).unwrap().source, CommandSource::Hold);
+    mpc.step(&Measurement::default(), &preview).unwrap();
+    assert_eq!(mpc.step(&runaway, &preview).unwrap().source, CommandSource::ShiftedPlan);
+}
+
+/// With soft ZMP constraints the same state is simply solved.
+#[test]
+fn soft_constraints_always_have_a_solution() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 3.0);
+    let preview = preview_at(&tl, Output::Cop, 0, params.n);
+    let runaway = Measurement {
+        x: 0.3,
+        xd: 0.0,
+        xdd: 0.0,
+        p: 0.3,
+    };
+    for kind in BackendKind::ALL {
+        let mut mpc = Mpc::new(MpcConfig::default().backend(kind).constraints(ConstraintSet::soft())).unwrap();
+        let cmd = mpc.step(&runaway, &preview).unwrap();
+        assert_eq!(cmd.status, QpStatus::Solved, "{kind:?}");
+    }
+}
+
+/// D/COP walks walk-10s in closed loop and keeps the COP in the support polygon.
+#[test]
+fn d_cop_walks_walk_10s_in_closed_loop() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 10.0);
+    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
+    let mut plant = Plant::new(&params);
+    for k in 0..1000 {
+        let preview = preview_at(&tl, Output::Cop, k, params.n);
+        let cmd = mpc.step(&plant.measure(0.0), &preview).unwrap();
+        assert!(cmd.status.is_optimal(), "tick {k}: {:?}", cmd.status);
+        plant.step(cmd.cop_rate.clamp(-2.0, 2.0), 0.0, params.dt);
+        assert!(
+            plant.p >= tl.pmin[k + 1] - 1e-3 && plant.p <= tl.pmax[k + 1] + 1e-3,
+            "tick {k}: COP {}",
+            plant.p
+        );
+    }
+    assert!((plant.x - 1.6).abs() < 0.02, "final COM {}", plant.x);
+}

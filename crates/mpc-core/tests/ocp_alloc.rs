@@ -1,0 +1,169 @@
+//! `RiccatiIpm::solve` performs no heap allocation (DESIGN §9), on every path: converged,
+//! fast path, soft rows, infeasible (found early or by the certificate), bad input, bounds
+//! switching between finite and infinite, compile-time and run-time kernel sizes.
+//!
+//! A global allocator is per binary, so this test has a file of its own. The counter only
+//! counts on the thread that switched it on, so the test harness's own threads do not
+//! disturb it.
+
+mod ocp_support;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use ocp_support::*;
+use poise_mpc_core::ocp::{IpmSettings, OcpQp, RiccatiIpm};
+use poise_mpc_core::{QpBackend, QpStatus};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    ALLOCATIONS.store(0, Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    (r, ALLOCATIONS.load(Ordering::Relaxed))
+}
+
+#[test]
+fn riccati_solve_never_allocates() {
+    // The counter works.
+    let (_, n) = count(|| vec![1.0f64; 3]);
+    assert!(n >= 1);
+
+    let mut rng = Rng::new(17);
+    // LIPM D, N = 250 (compile-time kernels), with hard and soft rows.
+    let mut case = LipmCase::new(Variant::D, 250);
+    case.phase = 13;
+    let base = lipm_qp(&case).qp;
+    let mut soft_case = case;
+    soft_case.soft_cop = 1e3;
+    soft_case.soft_rate = 1e3;
+    let soft_base = lipm_qp(&soft_case).qp;
+
+    // Every per-tick variant, prepared before counting.
+    let mut hard_ticks: Vec<(OcpQp, &str)> = Vec::new();
+    for (phase, pushed) in [(13, false), (13, true), (20, true), (37, false)] {
+        let mut qp = base.clone();
+        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
+        hard_ticks.push((qp, "walking"));
+    }
+    let mut qp = base.clone();
+    qp.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    hard_ticks.push((qp, "infeasible: cop beyond rate limit"));
+    let mut qp = hard_ticks[0].0.clone();
+    qp.lower[(0, 40)] = 1.0;
+    qp.upper[(0, 40)] = -1.0;
+    hard_ticks.push((qp, "infeasible: crossed bounds"));
+    let mut qp = hard_ticks[0].0.clone();
+    qp.x0[0] = f64::NAN;
+    hard_ticks.push((qp, "NaN x0"));
+    let mut qp = hard_ticks[1].0.clone();
+    for k in 50..120 {
+        qp.lower[(0, k)] = f64::NEG_INFINITY;
+        qp.upper[(1, k)] = f64::INFINITY;
+    }
+    hard_ticks.push((qp, "bounds switched to infinite"));
+    hard_ticks.push((unbounded(hard_ticks[0].0.clone()), "unconstrained (fast path)"));
+    let wrong = lipm_qp(&LipmCase::new(Variant::D, 100)).qp;
+    hard_ticks.push((wrong, "wrong size"));
+
+    let mut soft_ticks: Vec<(OcpQp, &str)> = Vec::new();
+    for (phase, pushed) in [(13, true), (5, false)] {
+        let mut qp = soft_base.clone();
+        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
+        soft_ticks.push((qp, "soft walking"));
+    }
+    let mut qp = soft_base.clone();
+    qp.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    soft_ticks.push((qp, "soft, infeasible as hard"));
+
+    // Run-time-size kernels (nu = 2) and workspace temporaries (nx = 9).
+    let generic_a = random_qp(&mut rng, 3, 2, 40, 2, 1);
+    let generic_b = random_qp(&mut rng, 9, 2, 30, 2, 1);
+
+    let mut hard = RiccatiIpm::new(&base, IpmSettings::default()).unwrap();
+    let mut warm = RiccatiIpm::new(&base, IpmSettings::default().warm_start(true)).unwrap();
+    let mut soft = RiccatiIpm::new(&soft_base, IpmSettings::default()).unwrap();
+    let mut ga = RiccatiIpm::new(&generic_a, IpmSettings::default()).unwrap();
+    let mut gb = RiccatiIpm::new(&generic_b, IpmSettings::default()).unwrap();
+
+    // Statuses go to a preallocated buffer: pushing within capacity does not allocate.
+    let mut seen = Vec::with_capacity(1000);
+    let (_, allocations) = count(|| {
+        for _ in 0..5 {
+            for (qp, _) in &hard_ticks {
+                seen.push(hard.solve(qp).status);
+                seen.push(warm.solve(qp).status);
+            }
+            for (qp, _) in &soft_ticks {
+                seen.push(soft.solve(qp).status);
+            }
+            seen.push(ga.solve(&generic_a).status);
+            seen.push(gb.solve(&generic_b).status);
+        }
+    });
+    assert_eq!(allocations, 0, "solve allocated {allocations} times");
+    assert!(seen.len() <= 1000);
+    // The paths really were exercised.
+    for want in [
+        QpStatus::Solved,
+        QpStatus::FastPath,
+        QpStatus::PrimalInfeasible,
+        QpStatus::NumericalError,
+    ] {
+        assert!(seen.contains(&want), "no {want:?} among {seen:?}");
+    }
+    // Each kind of tick ends as expected (the last round's statuses).
+    for (qp, label) in hard_ticks.iter().chain(&soft_ticks) {
+        let status = if label.starts_with("soft") {
+            soft.solve(qp).status
+        } else {
+            hard.solve(qp).status
+        };
+        let ok = match *label {
+            l if l.starts_with("infeasible") => status == QpStatus::PrimalInfeasible,
+            "NaN x0" | "wrong size" => status == QpStatus::NumericalError,
+            "unconstrained (fast path)" => status == QpStatus::FastPath,
+            // A push the plan cannot absorb is infeasible; either way not an error.
+            "walking" => status.is_optimal() || status == QpStatus::PrimalInfeasible,
+            _ => status.is_optimal(),
+        };
+        assert!(ok, "{label}: {status:?}");
+    }
+}

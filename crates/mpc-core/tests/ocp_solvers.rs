@@ -1,0 +1,567 @@
+//! `RiccatiIpm` against `ClarabelSparse` (the reference), against dense KKT solves, and on
+//! infeasible, soft, bad and changing inputs.
+//!
+//! The instances are the stage-wise LIPM tracking QPs of DESIGN §3 (formulations D, C, E
+//! and a 5-state augmented D) along a walking-like COP staircase, started from states met
+//! while walking, with and without pushes, plus random generic problems (cross terms,
+//! nu > 1, nx > 6 for the run-time-size kernels and nx > 8 for the workspace temporaries,
+//! soft rows, infinite sides).
+
+mod ocp_support;
+
+use nalgebra::DMatrix;
+use ocp_support::*;
+use poise_mpc_core::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm};
+use poise_mpc_core::{QpBackend, QpStatus};
+
+/// ‖a − b‖ ≤ 1e-6 ‖b‖ + 1e-9 (the acceptance criterion for inputs).
+fn assert_close(a: &DMatrix<f64>, b: &DMatrix<f64>, what: &str) {
+    let d = (a - b).norm();
+    assert!(
+        d <= 1e-6 * b.norm() + 1e-9,
+        "{what}: |Δ| = {d:.3e}, |ref| = {:.3e} (relative {:.3e})",
+        b.norm(),
+        d / b.norm().max(1e-300)
+    );
+}
+
+fn ipm(qp: &OcpQp) -> RiccatiIpm {
+    RiccatiIpm::new(qp, IpmSettings::default()).expect("riccati setup")
+}
+
+fn clarabel(qp: &OcpQp) -> ClarabelSparse {
+    ClarabelSparse::new(qp, ClarabelSettings::default()).expect("clarabel setup")
+}
+
+/// The reference solve: Clarabel at 1e-15 when it reaches that (status `Solved`), else at
+/// its 1e-14 default. On degenerate LIPM instances (weakly active constraints at the ends
+/// of active arcs) 1e-14 can leave ~1e-6 relative error in u, measured against the exact
+/// active-set KKT solution; 1e-15 removes it where Clarabel gets there.
+fn reference(qp: &OcpQp) -> (ClarabelSparse, poise_mpc_core::SolveInfo) {
+    let mut b = ClarabelSparse::new(qp, ClarabelSettings::default().tolerance(1e-15)).expect("clarabel setup");
+    let info = b.solve(qp);
+    if format!("{:?}", b.clarabel_status()) == "Solved" {
+        return (b, info);
+    }
+    let mut b = clarabel(qp);
+    let info = b.solve(qp);
+    (b, info)
+}
+
+/// Solves with both backends; when both are optimal, checks u, the objective and the
+/// reported residual. Returns the two statuses.
+fn compare(qp: &OcpQp, label: &str) -> (QpStatus, QpStatus, usize) {
+    let mut a = ipm(qp);
+    let ia = a.solve(qp);
+    let (b, ib) = reference(qp);
+    let mut active = 0;
+    if ia.status.is_optimal() && ib.status.is_optimal() {
+        assert_close(a.inputs(), b.inputs(), &format!("{label}: inputs"));
+        assert_close(a.states(), b.states(), &format!("{label}: states"));
+        let dj = (ia.objective - ib.objective).abs();
+        assert!(
+            dj <= 1e-8 * (1.0 + ib.objective.abs()),
+            "{label}: objectives {ia:?} vs {ib:?}"
+        );
+        assert!(ia.primal_residual <= 1e-8, "{label}: residual {ia:?}");
+        active = active_sides(qp, b.states(), b.inputs(), 1e-7);
+    }
+    (ia.status, ib.status, active)
+}
+
+#[test]
+fn matches_clarabel_on_lipm_instances() {
+    let mut rng = Rng::new(11);
+    let mut compared = 0;
+    let mut heavily_constrained = 0;
+    for variant in VARIANTS {
+        for n in [20, 100, 250] {
+            for (phase, pushed) in [(0, false), (13, true), (26, false), (31, true)] {
+                let mut case = LipmCase::new(variant, n);
+                case.phase = phase;
+                let mut inst = lipm_qp(&case);
+                inst.qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+                let label = format!("{variant:?} N={n} phase {phase} pushed {pushed}");
+                let (a, b, active) = compare(&inst.qp, &label);
+                if b == QpStatus::PrimalInfeasible {
+                    // A push the plan cannot absorb: both must say so.
+                    assert!(!a.is_optimal(), "{label}: riccati {a:?} but clarabel infeasible");
+                    continue;
+                }
+                assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
+                compared += 1;
+                if active >= 10 {
+                    heavily_constrained += 1;
+                }
+            }
+        }
+    }
+    assert!(compared >= 40, "only {compared} feasible instances");
+    assert!(
+        heavily_constrained >= 5,
+        "only {heavily_constrained} instances with >= 10 active sides"
+    );
+}
+
+/// An independent check of the Riccati solution: the equality-constrained QP with the
+/// sides active at it imposed as equalities, solved by a dense KKT factorisation. This is
+/// the exact optimum when the active set is right, and it is where the differences
+/// between the backends come from on degenerate instances: Clarabel (at 1e-14) is then up
+/// to ~1e-6 (relative, in u) away from it, the Riccati IPM ~1e-12–1e-10.
+#[test]
+fn matches_the_exact_active_set_solution() {
+    let mut rng = Rng::new(21);
+    let mut checked = 0;
+    for variant in VARIANTS {
+        for (phase, pushed) in [(13, true), (29, false)] {
+            let mut case = LipmCase::new(variant, 100);
+            case.phase = phase;
+            let mut qp = lipm_qp(&case).qp;
+            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+            let mut a = ipm(&qp);
+            let info = a.solve(&qp);
+            if info.status == QpStatus::PrimalInfeasible {
+                continue;
+            }
+            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
+            // Sides within 1e-7 count as active: a weakly active side (tiny multiplier) ends
+            // the iteration a few 1e-9 away from its bound, since t = μ / λ.
+            let (u, x) = dense_active_set(&qp, a.states(), a.inputs(), 1e-7);
+            let d = (a.inputs() - &u).norm() / u.norm();
+            assert!(
+                d < 1e-8,
+                "{variant:?} phase {phase}: inputs {d:.2e} from the active-set solution"
+            );
+            assert!((a.states() - &x).norm() <= 1e-8 * x.norm());
+            checked += 1;
+        }
+    }
+    assert!(checked >= 6);
+}
+
+#[test]
+fn matches_clarabel_on_random_generic_instances() {
+    let mut rng = Rng::new(5);
+    // (nx, nu, ng, ng_terminal): compile-time kernels (4, 1), (2, 1); run-time sizes
+    // (3, 2), (7, 1), (5, 3); workspace temporaries (9, 2).
+    for &(nx, nu, ng, ngt) in &[
+        (4, 1, 2, 1),
+        (2, 1, 1, 1),
+        (3, 2, 2, 1),
+        (7, 1, 3, 2),
+        (5, 3, 2, 0),
+        (9, 2, 2, 1),
+    ] {
+        for n in [15, 60] {
+            let qp = random_qp(&mut rng, nx, nu, n, ng, ngt);
+            let label = format!("random nx={nx} nu={nu} ng={ng} ngt={ngt} N={n}");
+            let (a, b, _) = compare(&qp, &label);
+            assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
+        }
+    }
+}
+
+#[test]
+fn unconstrained_instances_equal_the_dense_kkt_solution() {
+    let mut rng = Rng::new(2);
+    let mut lipm = lipm_qp(&LipmCase::new(Variant::D, 30)).qp;
+    lipm.x0 = walking_state(Variant::D, 5, &mut rng, true);
+    let generic = random_qp(&mut rng, 3, 2, 25, 2, 1);
+    for qp in [unbounded(lipm), unbounded(generic)] {
+        let (u_ref, x_ref) = dense_unconstrained(&qp);
+        // Default: the unconstrained start is the answer (FastPath, 0 iterations).
+        let mut a = ipm(&qp);
+        let info = a.solve(&qp);
+        assert_eq!((info.status, info.iterations), (QpStatus::FastPath, 0));
+        let tight = |a: &DMatrix<f64>, b: &DMatrix<f64>| (a - b).norm() <= 1e-9 * b.norm() + 1e-12;
+        assert!(tight(a.inputs(), &u_ref) && tight(a.states(), &x_ref));
+        // Without it: one Newton step solves the equality-constrained QP.
+        let mut a = RiccatiIpm::new(&qp, IpmSettings::default().unconstrained_start(false)).unwrap();
+        let info = a.solve(&qp);
+        assert_eq!(info.status, QpStatus::Solved);
+        assert!(info.iterations <= 2, "{info:?}");
+        assert!(tight(a.inputs(), &u_ref) && tight(a.states(), &x_ref));
+        let mut b = clarabel(&qp);
+        assert_eq!(b.solve(&qp).status, QpStatus::Solved);
+        assert_close(b.inputs(), &u_ref, "clarabel vs dense KKT");
+    }
+}
+
+/// The LIPM instance with the COP 0.3 m outside its first bounds: the rate limit (2 m/s,
+/// 0.02 m per step) cannot bring it back in one step.
+fn cop_beyond_rate_limit(variant: Variant) -> OcpQp {
+    let mut inst = lipm_qp(&LipmCase::new(variant, 60));
+    inst.qp.x0 = lipm_state(variant, 0.3, 0.0, 0.0, 0.0);
+    inst.qp
+}
+
+/// The LIPM instance with upper < lower on the COP row at stage 20.
+fn crossed_bounds(variant: Variant) -> OcpQp {
+    let mut inst = lipm_qp(&LipmCase::new(variant, 60));
+    inst.qp.x0 = lipm_state(variant, 0.0, 0.0, 0.2, 0.0);
+    inst.qp.lower[(0, 20)] = 0.05;
+    inst.qp.upper[(0, 20)] = -0.05;
+    inst.qp
+}
+
+fn soften(mut qp: OcpQp, rho: f64) -> OcpQp {
+    qp.soft_weight.fill(rho);
+    qp.soft_weight_terminal.fill(rho);
+    qp
+}
+
+#[test]
+fn infeasible_hard_instances_are_reported_by_both_backends() {
+    for variant in [Variant::D, Variant::C] {
+        for (name, qp) in [
+            ("cop beyond rate limit", cop_beyond_rate_limit(variant)),
+            ("crossed bounds", crossed_bounds(variant)),
+        ] {
+            let ia = ipm(&qp).solve(&qp);
+            let ib = clarabel(&qp).solve(&qp);
+            assert_eq!(
+                ia.status,
+                QpStatus::PrimalInfeasible,
+                "{variant:?} {name}: riccati {ia:?}"
+            );
+            assert_eq!(
+                ib.status,
+                QpStatus::PrimalInfeasible,
+                "{variant:?} {name}: clarabel {ib:?}"
+            );
+            if name == "crossed bounds" {
+                assert_eq!(ia.iterations, 0, "found before iterating");
+            }
+        }
+    }
+}
+
+#[test]
+fn soft_rows_make_infeasible_instances_solvable_and_agree() {
+    for variant in [Variant::D, Variant::C, Variant::D5] {
+        for (name, qp) in [
+            ("cop beyond rate limit", cop_beyond_rate_limit(variant)),
+            ("crossed bounds", crossed_bounds(variant)),
+        ] {
+            let qp = soften(qp, 1e3);
+            let label = format!("soft {variant:?} {name}");
+            let (a, b, _) = compare(&qp, &label);
+            assert_eq!((a, b), (QpStatus::Solved, QpStatus::Solved), "{label}");
+            // The penalty is really paid: the objective exceeds the hard-free optimum.
+            let mut s = ipm(&qp);
+            let info = s.solve(&qp);
+            let free = unbounded(qp.clone());
+            let free_obj = ipm(&free).solve(&free).objective;
+            assert!(info.objective > free_obj, "{label}: {} <= {free_obj}", info.objective);
+        }
+    }
+    // On a feasible instance a large soft weight is exact: the hard solution.
+    let mut rng = Rng::new(4);
+    let mut hard = lipm_qp(&LipmCase::new(Variant::D, 100)).qp;
+    hard.x0 = walking_state(Variant::D, 0, &mut rng, false);
+    let soft = soften(hard.clone(), 1e3);
+    let mut a = ipm(&hard);
+    let mut b = ipm(&soft);
+    assert!(a.solve(&hard).status.is_optimal() && b.solve(&soft).status.is_optimal());
+    assert_close(b.inputs(), a.inputs(), "exact penalty");
+}
+
+#[test]
+fn solvers_recover_after_bad_and_infeasible_input() {
+    let mut rng = Rng::new(8);
+    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
+    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
+    let mut nan_x0 = good.clone();
+    nan_x0.x0[2] = f64::NAN;
+    let mut nan_bound = good.clone();
+    nan_bound.upper[(1, 7)] = f64::NAN;
+    let mut nan_cost = good.clone();
+    nan_cost.q_lin[(3, 9)] = f64::NAN;
+    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
+    let mut malformed = good.clone();
+    malformed.a = DMatrix::zeros(3, 3);
+    let mut infeasible = good.clone();
+    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+
+    let mut fresh_a = ipm(&good);
+    let mut fresh_b = clarabel(&good);
+    assert!(fresh_a.solve(&good).status.is_optimal());
+    assert!(fresh_b.solve(&good).status.is_optimal());
+
+    let mut a = ipm(&good);
+    let mut b = clarabel(&good);
+    for bad in [&nan_x0, &nan_bound, &nan_cost, &wrong_size, &malformed] {
+        let ia = a.solve(bad);
+        let ib = b.solve(bad);
+        assert_eq!((ia.status, ia.iterations), (QpStatus::NumericalError, 0));
+        assert_eq!(ib.status, QpStatus::NumericalError);
+        assert!(a.inputs().iter().all(|v| v.is_nan()), "outputs flagged unusable");
+    }
+    assert_eq!(a.solve(&infeasible).status, QpStatus::PrimalInfeasible);
+    assert_eq!(b.solve(&infeasible).status, QpStatus::PrimalInfeasible);
+    // Next good solve: exactly the fresh answer (every solve starts afresh).
+    let ia = a.solve(&good);
+    assert_eq!(ia, fresh_a.info());
+    assert_eq!(a.inputs(), fresh_a.inputs());
+    assert!(b.solve(&good).status.is_optimal());
+    assert_close(b.inputs(), fresh_b.inputs(), "clarabel after bad input");
+}
+
+#[test]
+fn bounds_may_switch_between_finite_and_infinite_between_solves() {
+    let mut rng = Rng::new(9);
+    let mut base = lipm_qp(&LipmCase::new(Variant::D, 100)).qp;
+    base.x0 = walking_state(Variant::D, 20, &mut rng, true);
+    let mut patterns = vec![base.clone()];
+    // COP bounds dropped on a stretch, a one-sided rate limit, a finite stage-0 COP bound
+    // (u_0 only: D x0 is a constant), no terminal bound, and back.
+    let mut p = base.clone();
+    for k in 30..60 {
+        p.lower[(0, k)] = f64::NEG_INFINITY;
+        p.upper[(0, k)] = f64::INFINITY;
+    }
+    patterns.push(p);
+    let mut p = base.clone();
+    for k in 0..100 {
+        p.lower[(1, k)] = f64::NEG_INFINITY;
+    }
+    p.lower[(0, 0)] = base.x0[3] - 0.2;
+    p.upper[(0, 0)] = base.x0[3] + 0.2;
+    patterns.push(p);
+    let mut p = base.clone();
+    p.lower_terminal[0] = f64::NEG_INFINITY;
+    p.upper_terminal[0] = f64::INFINITY;
+    patterns.push(p);
+    patterns.push(base.clone());
+
+    let mut a = ipm(&base);
+    let mut b = clarabel(&base);
+    for (i, qp) in patterns.iter().enumerate() {
+        let ia = a.solve(qp);
+        let ib = b.solve(qp);
+        assert!(
+            ia.status.is_optimal() && ib.status.is_optimal(),
+            "pattern {i}: {ia:?} / {ib:?}"
+        );
+        let mut fa = ipm(qp);
+        let mut fb = clarabel(qp);
+        fa.solve(qp);
+        fb.solve(qp);
+        assert_eq!(a.inputs(), fa.inputs(), "pattern {i}: riccati depends on history");
+        assert_close(b.inputs(), fb.inputs(), &format!("pattern {i}: clarabel vs fresh"));
+        assert_close(a.inputs(), b.inputs(), &format!("pattern {i}: riccati vs clarabel"));
+    }
+}
+
+#[test]
+fn reported_objective_and_residual_follow_ocpqp() {
+    let mut rng = Rng::new(12);
+    let mut hard = lipm_qp(&LipmCase::new(Variant::E, 120)).qp;
+    hard.x0 = walking_state(Variant::E, 3, &mut rng, true);
+    let soft = soften(crossed_bounds(Variant::D), 50.0);
+    let generic = random_qp(&mut rng, 4, 2, 30, 2, 1);
+    for qp in [hard, soft, generic] {
+        let mut a = ipm(&qp);
+        let info = a.solve(&qp);
+        assert!(info.status.is_optimal(), "{info:?}");
+        let j = qp.objective(a.states(), a.inputs());
+        assert!(
+            (info.objective - j).abs() <= 1e-12 * (1.0 + j.abs()),
+            "{} vs {j}",
+            info.objective
+        );
+        assert_eq!(info.primal_residual, qp.max_violation(a.states(), a.inputs()));
+        assert!(info.primal_residual < 1e-9);
+        let mut b = clarabel(&qp);
+        let ib = b.solve(&qp);
+        let j = qp.objective(b.states(), b.inputs());
+        assert!((ib.objective - j).abs() <= 1e-12 * (1.0 + j.abs()));
+        assert_eq!(ib.primal_residual, qp.max_violation(b.states(), b.inputs()));
+    }
+}
+
+#[test]
+fn setup_rejects_bad_problems_and_settings() {
+    let good = lipm_qp(&LipmCase::new(Variant::D, 10)).qp;
+    let check = |qp: &OcpQp, want: &dyn Fn(&OcpSetupError) -> bool, what: &str| {
+        let e = RiccatiIpm::new(qp, IpmSettings::default()).expect_err(what);
+        assert!(want(&e), "riccati {what}: {e}");
+        let e = ClarabelSparse::new(qp, ClarabelSettings::default()).expect_err(what);
+        assert!(want(&e), "clarabel {what}: {e}");
+    };
+    let mut qp = good.clone();
+    qp.a[(1, 2)] = f64::NAN;
+    check(&qp, &|e| matches!(e, OcpSetupError::NonFinite("a")), "NaN in A");
+    let mut qp = good.clone();
+    qp.r[(0, 0)] = 0.0;
+    check(
+        &qp,
+        &|e| matches!(e, OcpSetupError::InputHessianNotPositiveDefinite),
+        "R = 0",
+    );
+    let mut qp = good.clone();
+    qp.b = DMatrix::zeros(3, 1);
+    check(&qp, &|e| matches!(e, OcpSetupError::Dims(_)), "B of the wrong size");
+    let mut qp = good.clone();
+    qp.soft_weight[1] = -1.0;
+    check(
+        &qp,
+        &|e| matches!(e, OcpSetupError::NegativeSoftWeight { index: 1, .. }),
+        "negative soft weight",
+    );
+    let mut qp = good.clone();
+    qp.q[(0, 1)] = 1.0;
+    check(&qp, &|e| matches!(e, OcpSetupError::NotSymmetric("q")), "asymmetric Q");
+    let mut qp = good.clone();
+    qp.q_terminal[(0, 0)] = -1.0;
+    check(&qp, &|e| matches!(e, OcpSetupError::NotConvex(_)), "indefinite Q_N");
+    for bad in [
+        IpmSettings::default().step_fraction(1.0),
+        IpmSettings::default().tol_comp(0.0),
+        IpmSettings::default().init_mu(f64::NAN),
+        IpmSettings::default().max_iter(0),
+        IpmSettings::default().reduced_tol_factor(0.5),
+    ] {
+        assert!(
+            matches!(RiccatiIpm::new(&good, bad), Err(OcpSetupError::BadSetting { .. })),
+            "{bad:?}"
+        );
+    }
+    for bad in [
+        ClarabelSettings::default().tolerance(-1.0),
+        ClarabelSettings::default().max_iter(0),
+    ] {
+        assert!(
+            matches!(ClarabelSparse::new(&good, bad), Err(OcpSetupError::BadSetting { .. })),
+            "{bad:?}"
+        );
+    }
+}
+
+#[test]
+fn long_horizon_of_ten_thousand_steps() {
+    // A 100 s plan: the unstable LIPM mode grows 1.03 per step, e^300 over the horizon.
+    let mut rng = Rng::new(1);
+    let mut case = LipmCase::new(Variant::D, 10_000);
+    case.soft_cop = 1e3;
+    case.soft_rate = 1e3;
+    let mut qp = lipm_qp(&case).qp;
+    qp.x0 = walking_state(Variant::D, 0, &mut rng, true);
+    let mut a = ipm(&qp);
+    let info = a.solve(&qp);
+    assert_eq!(info.status, QpStatus::Solved, "{info:?}");
+    assert!(info.primal_residual < 1e-8, "{info:?}");
+    assert!(a.inputs().iter().all(|v| v.is_finite() && v.abs() < 1e4));
+    // Converged, not merely stopped: much tighter tolerances move u by < 1e-8.
+    let mut tight = RiccatiIpm::new(&qp, IpmSettings::default().tolerance(1e-12).tol_comp(1e-18)).unwrap();
+    assert!(tight.solve(&qp).status.is_optimal());
+    let d = (a.inputs() - tight.inputs()).norm() / tight.inputs().norm();
+    assert!(d < 1e-8, "default vs tight: {d:.2e}");
+    // Clarabel on the same 100 s plan (50,000 variables) stops at AlmostSolved, ~2e-6
+    // relative from the Riccati solution (the differences sit in the first and last 5 s):
+    // compare at 1e-5 here.
+    let mut b = clarabel(&qp);
+    let ib = b.solve(&qp);
+    assert!(ib.status.is_optimal(), "{ib:?}");
+    let d = (a.inputs() - b.inputs()).norm() / b.inputs().norm();
+    assert!(d < 1e-5, "riccati vs clarabel at N = 10,000: {d:.2e}");
+    assert!((info.objective - ib.objective).abs() <= 1e-10 * ib.objective.abs());
+}
+
+#[test]
+fn warm_start_reaches_the_cold_solution() {
+    let mut rng = Rng::new(14);
+    let mut qp = lipm_qp(&LipmCase::new(Variant::D, 150)).qp;
+    qp.x0 = walking_state(Variant::D, 30, &mut rng, true);
+    let mut warm = RiccatiIpm::new(&qp, IpmSettings::default().warm_start(true)).unwrap();
+    assert!(warm.solve(&qp).status.is_optimal());
+    qp.x0[1] += 0.01;
+    let mut cold = ipm(&qp);
+    let ic = cold.solve(&qp);
+    let iw = warm.solve(&qp);
+    assert!(ic.status.is_optimal() && iw.status.is_optimal(), "{ic:?} / {iw:?}");
+    assert_close(warm.inputs(), cold.inputs(), "warm vs cold");
+}
+
+/// Manual timing run (release):
+/// `cargo test --release -p poise-mpc-core --test ocp_solvers timing_report -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn timing_report() {
+    use std::time::Instant;
+    let mut rng = Rng::new(3);
+    let time = |s: &mut RiccatiIpm, qp: &OcpQp, reps: usize| {
+        // Warm up (the first solves of a process run slower on this machine).
+        let mut info = s.solve(qp);
+        for _ in 0..reps.min(100) {
+            info = s.solve(qp);
+        }
+        let mut times = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            info = s.solve(qp);
+            times.push(t.elapsed().as_secs_f64());
+        }
+        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        (info, times[times.len() / 2] * 1e3, times[0] * 1e3)
+    };
+    for variant in [Variant::D, Variant::D5] {
+        let mut all = Vec::new();
+        for phase in [0, 7, 13, 21, 29, 35] {
+            for pushed in [false, true] {
+                let mut case = LipmCase::new(variant, 250);
+                case.phase = phase;
+                let mut qp = lipm_qp(&case).qp;
+                qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+                let mut s = ipm(&qp);
+                let (info, med, min) = time(&mut s, &qp, 200);
+                let act = active_sides(&qp, s.states(), s.inputs(), 1e-7);
+                println!(
+                    "riccati-ipm {variant:?} N=250 phase {phase:2} pushed {pushed:5}: {:16} it={:2} active={act:3} \
+                     median {med:.3} ms (min {min:.3})",
+                    format!("{:?}", info.status),
+                    info.iterations
+                );
+                if info.status.is_optimal() {
+                    all.push(med);
+                }
+            }
+        }
+        all.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        println!(
+            "  {variant:?}: median of medians {:.3} ms, max {:.3} ms",
+            all[all.len() / 2],
+            all[all.len() - 1]
+        );
+    }
+    let mut case = LipmCase::new(Variant::D, 250);
+    case.phase = 13;
+    let mut qp = lipm_qp(&case).qp;
+    qp.x0 = walking_state(Variant::D, 13, &mut rng, false);
+    let mut cl = clarabel(&qp);
+    cl.solve(&qp);
+    let t = Instant::now();
+    let b = cl.solve(&qp);
+    println!(
+        "clarabel-sparse D N=250: {:?} it={} {:.3} ms",
+        b.status,
+        b.iterations,
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    for pushed in [false, true] {
+        for soft in [0.0, 1e3] {
+            let mut case = LipmCase::new(Variant::D, 10_000);
+            case.soft_cop = soft;
+            case.soft_rate = soft;
+            let mut qp = lipm_qp(&case).qp;
+            qp.x0 = walking_state(Variant::D, 0, &mut rng, pushed);
+            let mut s = ipm(&qp);
+            let (info, med, _) = time(&mut s, &qp, 5);
+            let act = active_sides(&qp, s.states(), s.inputs(), 1e-7);
+            println!(
+                "riccati-ipm D N=10000 soft {soft} pushed {pushed}: {:?} it={} active={act} median {med:.1} ms",
+                info.status, info.iterations
+            );
+        }
+    }
+}
