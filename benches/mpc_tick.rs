@@ -26,8 +26,9 @@ fn objective(f: Formulation) -> Output {
 }
 
 /// The first tick at or after the push whose QP has active constraints, found with
-/// the configured controller itself.
-fn hard_tick(config: MpcConfig) -> (usize, Measurement) {
+/// the configured controller itself; `None` in the tick's place if no tick of the
+/// recorded push has any (C and D' tracking the COP never look at the COM).
+fn hard_tick(config: MpcConfig) -> (Option<usize>, Measurement) {
     let push_at = 2.40;
     let seq = common::record(config, 4.0, |t| common::impulse(t, push_at, 0.5));
     let tl = common::timeline(&config, 4.0);
@@ -38,10 +39,10 @@ fn hard_tick(config: MpcConfig) -> (usize, Measurement) {
             .step(m, &common::preview(&tl, config.objective, k, config.params.n))
             .expect("valid");
         if cmd.source != CommandSource::FastPath {
-            return (k, *m);
+            return (Some(k), *m);
         }
     }
-    (start, seq[start])
+    (None, seq[start])
 }
 
 fn bench_ticks(c: &mut Criterion) {
@@ -67,15 +68,29 @@ fn bench_ticks(c: &mut Criterion) {
                 let rest = Measurement::default();
                 let pv = common::preview(&tl, config.objective, 0, n);
                 if kind == BackendKind::Riccati {
-                    group.bench_function(BenchmarkId::new(format!("{}/fast-path", f.label()), n), |b| {
+                    // A and B's H is too ill-conditioned for the precomputed fast path.
+                    let source = mpc.step(&rest, &pv).map(|c| c.source);
+                    let case = if source == Ok(CommandSource::FastPath) {
+                        "fast-path"
+                    } else {
+                        "at-rest-solver"
+                    };
+                    group.bench_function(BenchmarkId::new(format!("{}/{case}", f.label()), n), |b| {
                         b.iter(|| mpc.step(&rest, &pv).map(|c| c.u0))
                     });
                 }
                 // Active constraints, the solver forced (fast path off, so the time is the solve).
-                let (k, state) = hard_tick(config);
+                let (found, state) = hard_tick(config);
+                let start = (2.40 / config.params.dt).round() as usize + 5;
+                let k = found.unwrap_or(start);
+                let case = if found.is_some() {
+                    "constrained"
+                } else {
+                    "after-push-unconstrained"
+                };
                 let mut mpc = Mpc::new(config.fast_path(false)).expect("valid config");
                 let pv = common::preview(&tl, config.objective, k, n);
-                group.bench_function(BenchmarkId::new(format!("{}/constrained", f.label()), n), |b| {
+                group.bench_function(BenchmarkId::new(format!("{}/{case}", f.label()), n), |b| {
                     b.iter(|| mpc.step(&state, &pv).map(|c| c.u0))
                 });
             }

@@ -31,6 +31,9 @@ pub struct PlanArgs {
     /// QP form.
     #[arg(long, value_enum, default_value_t = QpForm::Sparse)]
     qp: QpForm,
+    /// COP-rate limit, m/s (below 1 m/s the double-support ramps make it bind).
+    #[arg(long, default_value_t = 2.0)]
+    pd_max: f64,
     /// Use Clarabel instead of the Riccati IPM for the sparse form.
     #[arg(long)]
     clarabel: bool,
@@ -60,7 +63,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         formulation,
         objective,
         params: Params::default(),
-        pd_max: 2.0,
+        pd_max: args.pd_max,
         backend,
         duration: args.duration,
     };

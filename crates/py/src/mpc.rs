@@ -241,7 +241,7 @@ pub fn walk_timeline<'py>(
 /// max_zmp_violation, rms_cop_error and arrays t, com, com_velocity, cop, cop_rate,
 /// pref, pmin, pmax, cp.
 #[pyfunction]
-#[pyo3(signature = (duration = 100.0, formulation = FormulationArg::Name("D".into()), objective = OutputArg::Name("cp".into()), backend = "riccati", params = None))]
+#[pyo3(signature = (duration = 100.0, formulation = FormulationArg::Name("D".into()), objective = OutputArg::Name("cp".into()), backend = "riccati", params = None, pd_max = 2.0))]
 pub fn plan<'py>(
     py: Python<'py>,
     duration: f64,
@@ -249,12 +249,18 @@ pub fn plan<'py>(
     objective: OutputArg,
     backend: &str,
     params: Option<PyParams>,
+    pd_max: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    if !(pd_max.is_finite() && pd_max > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "pd_max must be finite and > 0, got {pd_max}"
+        )));
+    }
     let config = core::PlannerConfig {
         formulation: formulation.resolve()?,
         objective: objective.resolve()?,
         params: params_or_default(params),
-        pd_max: 2.0,
+        pd_max,
         backend: backend_kind(backend)?,
         duration,
     };

@@ -112,20 +112,23 @@ def test_constrained_solution_is_optimal_for_the_exported_qp(timeline):
     assert lam.min() > -1e-6 * max(1.0, np.abs(lam).max()), lam.min()
 
 
-def test_plan_holds_zmp_constraints_and_tracks(timeline):
-    res = poise.plan(duration=10.0)
-    assert res["status"] == "solved" and res["n"] == 1000
+@pytest.mark.parametrize("pd_max,status", [(2.0, "fast_path"), (0.8, "solved")])
+def test_plan_holds_zmp_constraints_and_tracks(timeline, pd_max, status):
+    # pd_max = 2: the nominal plan meets every constraint (exact fast path);
+    # pd_max = 0.8 binds in every double support, where the ramp needs 1 m/s.
+    res = poise.plan(duration=10.0, pd_max=pd_max)
+    assert res["status"] == status and res["n"] == 1000
     assert res["max_zmp_violation"] <= 1e-6
     assert np.all(res["cop"][1:] >= res["pmin"][1:] - 1e-6) and np.all(res["cop"][1:] <= res["pmax"][1:] + 1e-6)
     assert res["rms_cop_error"] < 0.02
-    assert np.max(np.abs(res["cop_rate"])) <= 2.0 + 1e-6
+    assert np.max(np.abs(res["cop_rate"])) <= pd_max + 1e-6
     # The COM ends standing over the last foot.
     assert abs(res["com"][-1] - 1.6) < 0.01 and abs(res["com_velocity"][-1]) < 0.01
 
 
 def test_plan_sparse_equals_clarabel():
-    ours = poise.plan(duration=3.0, backend="riccati")
-    ref = poise.plan(duration=3.0, backend="clarabel-sparse")
+    ours = poise.plan(duration=3.0, backend="riccati", pd_max=0.8)
+    ref = poise.plan(duration=3.0, backend="clarabel-sparse", pd_max=0.8)
     assert ref["status"] == "solved"
     np.testing.assert_allclose(ours["cop"], ref["cop"], atol=1e-6 * np.abs(ref["cop"]).max())
     np.testing.assert_allclose(ours["com"], ref["com"], atol=1e-6 * np.abs(ref["com"]).max())

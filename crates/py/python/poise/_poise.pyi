@@ -186,5 +186,6 @@ def plan(
     objective: OutputLike = "cp",
     backend: BackendLike = "riccati",
     params: Params | None = None,
+    pd_max: float = 2.0,
 ) -> dict[str, float | int | str | FloatArray]:
     """One long-horizon QP over the walk-10s pattern continued (DESIGN §6)."""
