@@ -181,3 +181,54 @@ pub fn plan(footsteps: &FootstepPlan, config: &PlannerConfig) -> Result<Plan, Pl
         cp,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(pd_max: f64, backend: BackendKind, duration: f64) -> PlannerConfig {
+        PlannerConfig {
+            pd_max,
+            backend,
+            duration,
+            objective: Output::Cp,
+            ..PlannerConfig::default()
+        }
+    }
+
+    /// A 20 s plan with a binding rate limit: ZMP constraints hold, the rate limit holds,
+    /// the COP tracks its reference and the COM ends standing over the last foot.
+    #[test]
+    fn plan_holds_constraints_and_tracks() {
+        let steps = FootstepPlan::walking_for(20.0);
+        let p = plan(&steps, &config(0.8, BackendKind::Riccati, 20.0)).unwrap();
+        assert_eq!((p.status, p.n), (QpStatus::Solved, 2000));
+        assert!(p.max_zmp_violation <= 1e-7, "{}", p.max_zmp_violation);
+        assert!(p.cop_rate.iter().all(|v| v.abs() <= 0.8 + 1e-7));
+        assert!(p.rms_cop_error < 0.02, "{}", p.rms_cop_error);
+        let last = *steps.positions.last().unwrap();
+        assert!((p.com[p.n] - last).abs() < 0.01 && p.com_velocity[p.n].abs() < 0.01);
+    }
+
+    /// The Riccati plan equals Clarabel's on the same sparse QP.
+    #[test]
+    fn riccati_plan_equals_clarabel() {
+        let steps = FootstepPlan::walking_for(4.0);
+        let ours = plan(&steps, &config(0.8, BackendKind::Riccati, 4.0)).unwrap();
+        let reference = plan(&steps, &config(0.8, BackendKind::ClarabelSparse, 4.0)).unwrap();
+        let err = ours
+            .cop
+            .iter()
+            .zip(&reference.cop)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "COP differs by {err:e}");
+    }
+
+    #[test]
+    fn condensed_form_refuses_long_horizons() {
+        let steps = FootstepPlan::walking_for(30.0);
+        let err = plan(&steps, &config(2.0, BackendKind::ClarabelCondensed, 30.0)).unwrap_err();
+        assert!(matches!(err, PlannerError::CondensedTooLong { n: 3000, .. }));
+    }
+}
