@@ -6,8 +6,10 @@
 //! R, S, D, E); each `solve` then reads only the per-tick vectors (x0, linear costs,
 //! bounds), as HPIPM splits `cond_lhs` from `cond_rhs`.
 
-use crate::ocp::OcpQp;
 use nalgebra::DMatrix;
+
+use crate::condensed::ClarabelCondensed;
+use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm};
 
 /// Outcome of one QP solve (HPIPM's status set, plus the fast path).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
@@ -63,4 +65,60 @@ pub trait QpBackend {
     fn inputs(&self) -> &DMatrix<f64>;
     /// States of the last solve, nx × (N + 1) (column 0 is x0).
     fn states(&self) -> &DMatrix<f64>;
+}
+
+/// Which QP backend (and so which QP form) the controller uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// Our Riccati-recursion interior-point method on the sparse (stage-wise) form:
+    /// allocation-free, O(N) per iteration. The real-time default.
+    #[default]
+    Riccati,
+    /// Clarabel on the sparse form (reference; allocates per solve).
+    ClarabelSparse,
+    /// Clarabel on the condensed form, the paper's QP (reference; allocates per solve).
+    ClarabelCondensed,
+}
+
+impl BackendKind {
+    pub const ALL: [BackendKind; 3] = [
+        BackendKind::Riccati,
+        BackendKind::ClarabelSparse,
+        BackendKind::ClarabelCondensed,
+    ];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            BackendKind::Riccati => "riccati",
+            BackendKind::ClarabelSparse => "clarabel-sparse",
+            BackendKind::ClarabelCondensed => "clarabel-condensed",
+        }
+    }
+
+    /// Builds this backend for `qp` (whose matrices it captures), with the tuned
+    /// default settings of each solver. The one place a backend is chosen.
+    pub fn build(self, qp: &OcpQp) -> Result<Box<dyn QpBackend + Send>, BackendSetupError> {
+        Ok(match self {
+            BackendKind::Riccati => Box::new(RiccatiIpm::new(qp, IpmSettings::default())?),
+            BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(qp, ClarabelSettings::default())?),
+            BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(qp, ClarabelSettings::default())?),
+        })
+    }
+
+    /// Whether the QP is posed condensed (variables U only).
+    pub fn is_condensed(self) -> bool {
+        self == BackendKind::ClarabelCondensed
+    }
+}
+
+/// Error building a backend.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BackendSetupError {
+    #[error("invalid QP dimensions: {0}")]
+    Dims(String),
+    #[error("Clarabel setup failed: {0}")]
+    Clarabel(String),
+    #[error(transparent)]
+    Ocp(#[from] OcpSetupError),
 }

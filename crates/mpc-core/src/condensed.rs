@@ -9,9 +9,9 @@
 use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
 use nalgebra::{DMatrix, DVector, DVectorView};
 
-use crate::backend::{QpBackend, QpStatus, SolveInfo};
+use crate::backend::{BackendSetupError, QpBackend, QpStatus, SolveInfo};
 use crate::mpc_qp::Condensing;
-use crate::ocp::{csc_from_triplets, ClarabelSettings, OcpDims, OcpQp, OcpSetupError};
+use crate::ocp::{csc_from_triplets, ClarabelSettings, OcpDims, OcpQp};
 
 /// One side (lower or upper) of a constraint row at one stage, as a row of G U ≤ b.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -189,17 +189,6 @@ impl CondensedOcp {
             }
         }
     }
-}
-
-/// Error building a backend.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum BackendSetupError {
-    #[error("invalid QP dimensions: {0}")]
-    Dims(String),
-    #[error("Clarabel setup failed: {0}")]
-    Clarabel(String),
-    #[error(transparent)]
-    Settings(#[from] OcpSetupError),
 }
 
 /// The condensed QP solved by Clarabel, built once and updated in place per tick.

@@ -34,48 +34,13 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::backend::{QpBackend, QpStatus};
-use crate::condensed::{BackendSetupError, ClarabelCondensed, CondensedOcp};
+use crate::backend::{BackendKind, BackendSetupError, QpBackend, QpStatus};
+use crate::condensed::CondensedOcp;
 use crate::config::Params;
 use crate::error::ModelError;
 use crate::model::{Formulation, Output};
 use crate::mpc_qp::{ConstraintSet, MpcStructure};
-use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpDims, OcpQp, OcpSetupError, RiccatiIpm};
-
-/// Which QP backend (and so which QP form) the controller uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum BackendKind {
-    /// Our Riccati-recursion interior-point method on the sparse (stage-wise) form:
-    /// allocation-free, O(N) per iteration. The real-time default.
-    #[default]
-    Riccati,
-    /// Clarabel on the sparse form (reference; allocates per solve).
-    ClarabelSparse,
-    /// Clarabel on the condensed form, the paper's QP (reference; allocates per solve).
-    ClarabelCondensed,
-}
-
-impl BackendKind {
-    pub const ALL: [BackendKind; 3] = [
-        BackendKind::Riccati,
-        BackendKind::ClarabelSparse,
-        BackendKind::ClarabelCondensed,
-    ];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            BackendKind::Riccati => "riccati",
-            BackendKind::ClarabelSparse => "clarabel-sparse",
-            BackendKind::ClarabelCondensed => "clarabel-condensed",
-        }
-    }
-
-    /// Whether the QP is posed condensed (variables U only).
-    pub fn is_condensed(self) -> bool {
-        self == BackendKind::ClarabelCondensed
-    }
-}
+use crate::ocp::{OcpDims, OcpQp};
 
 /// Everything an [`Mpc`] is built from. Defaults are DESIGN's values with the
 /// proposed formulation D tracking the COP.
@@ -164,8 +129,6 @@ pub enum MpcSetupError {
     BadSoftWeight(f64),
     #[error(transparent)]
     Backend(#[from] BackendSetupError),
-    #[error(transparent)]
-    Ocp(#[from] OcpSetupError),
 }
 
 /// Per-tick input errors. The controller is unchanged by them and the next valid
@@ -289,14 +252,6 @@ impl FastPath {
     }
 }
 
-fn make_backend(kind: BackendKind, qp: &OcpQp) -> Result<Box<dyn QpBackend + Send>, MpcSetupError> {
-    Ok(match kind {
-        BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(qp, ClarabelSettings::default())?),
-        BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(qp, ClarabelSettings::default())?),
-        BackendKind::Riccati => Box::new(RiccatiIpm::new(qp, IpmSettings::default())?),
-    })
-}
-
 /// A soft-relaxed twin of the QP, solved when the hard one is infeasible.
 struct SoftFallback {
     structure: MpcStructure,
@@ -349,7 +304,7 @@ impl Mpc {
             config.constraints,
         )?;
         let qp = structure.template.clone();
-        let backend = make_backend(config.backend, &qp)?;
+        let backend = config.backend.build(&qp)?;
         let soft = match (config.constraints.has_hard_zmp(), config.fallback_soft_weight) {
             (true, Some(weight)) => {
                 let s = MpcStructure::new(
@@ -360,7 +315,7 @@ impl Mpc {
                     ConstraintSet::SoftZmp { weight },
                 )?;
                 let sqp = s.template.clone();
-                let backend = make_backend(config.backend, &sqp)?;
+                let backend = config.backend.build(&sqp)?;
                 Some(SoftFallback {
                     structure: s,
                     qp: sqp,

@@ -23,11 +23,9 @@ pub mod prediction;
 pub mod qp;
 
 pub use analysis::{analyze, study_cell, StudyCell, DEFAULT_HORIZONS, INV_EPS};
-pub use backend::{QpBackend, QpStatus, SolveInfo};
+pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo};
 pub use config::{Params, GRAVITY};
-pub use controller::{
-    BackendKind, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError,
-};
+pub use controller::{Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
 pub use discretize::LipmModel;
 pub use error::{ConfigError, ModelError};
 pub use footsteps::{FootstepPlan, Timeline};

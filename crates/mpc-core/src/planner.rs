@@ -8,15 +8,12 @@
 
 use std::time::{Duration, Instant};
 
-use crate::backend::{QpBackend, QpStatus};
-use crate::condensed::ClarabelCondensed;
+use crate::backend::{BackendKind, QpStatus};
 use crate::config::Params;
-use crate::controller::BackendKind;
 use crate::error::{ConfigError, ModelError};
 use crate::footsteps::{FootstepPlan, Timeline};
 use crate::model::{Formulation, Output};
 use crate::mpc_qp::{ConstraintSet, MpcStructure};
-use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpSetupError, RiccatiIpm};
 
 /// What to plan and how.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -55,9 +52,7 @@ pub enum PlannerError {
     #[error(transparent)]
     Model(#[from] ModelError),
     #[error(transparent)]
-    Setup(#[from] OcpSetupError),
-    #[error(transparent)]
-    Backend(#[from] crate::condensed::BackendSetupError),
+    Backend(#[from] crate::backend::BackendSetupError),
     #[error("the condensed form is dense in N and limited to {max} steps (asked {n}); use the sparse form")]
     CondensedTooLong { n: usize, max: usize },
 }
@@ -127,11 +122,7 @@ pub fn plan(footsteps: &FootstepPlan, config: &PlannerConfig) -> Result<Plan, Pl
         x0[i] = timeline.pref[0];
     }
     structure.fill(&mut qp, &x0, reference, &timeline.pmin[1..], &timeline.pmax[1..]);
-    let mut backend: Box<dyn QpBackend> = match config.backend {
-        BackendKind::Riccati => Box::new(RiccatiIpm::new(&qp, IpmSettings::default())?),
-        BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(&qp, ClarabelSettings::default())?),
-        BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(&qp, ClarabelSettings::default())?),
-    };
+    let mut backend = config.backend.build(&qp)?;
     let setup_time = started.elapsed();
     let solve_started = Instant::now();
     let info = backend.solve(&qp);
