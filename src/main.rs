@@ -5,7 +5,10 @@
 //! one clear message and exit code 1, never as a panic.
 
 mod analyze_cmd;
+mod bench_cmd;
+mod figures;
 mod plan_cmd;
+mod run_cmd;
 mod svg_plot;
 
 use clap::{Parser, Subcommand};
@@ -16,10 +19,11 @@ use clap::{Parser, Subcommand};
     version,
     about = "Model-predictive balance and walking control (LIPM formulation D)"
 )]
-#[command(arg_required_else_help = true)]
 struct Cli {
+    /// With no subcommand: the main job, a walk-10s closed loop of D tracking the
+    /// COP under a 0.5 m/s² impulse (`poise run` with its defaults, plotted).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -28,13 +32,20 @@ enum Command {
     Analyze(analyze_cmd::AnalyzeArgs),
     /// Plan the COM over a whole footstep plan with one long-horizon QP (DESIGN §6).
     Plan(plan_cmd::PlanArgs),
+    /// One closed-loop walk with a push: survived or failed, why, SP margin, tick times.
+    Run(run_cmd::RunArgs),
+    /// Maximal rejectable push per formulation and objective (paper Table III, Figs 7-9).
+    BenchDisturbance(bench_cmd::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Analyze(args) => analyze_cmd::run(&args),
-        Command::Plan(args) => plan_cmd::run(&args),
+        None => run_cmd::run(&run_cmd::RunArgs::main_job()),
+        Some(Command::Analyze(args)) => analyze_cmd::run(&args),
+        Some(Command::Plan(args)) => plan_cmd::run(&args),
+        Some(Command::Run(args)) => run_cmd::run(&args),
+        Some(Command::BenchDisturbance(args)) => bench_cmd::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

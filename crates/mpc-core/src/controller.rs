@@ -365,6 +365,12 @@ impl Mpc {
         self.fast.is_some()
     }
 
+    /// The COP predicted at t_{k+1..k+N} by the last tick (the same buffer the last
+    /// [`Command`] borrowed), for callers that step several axes before logging.
+    pub fn predicted_cop(&self) -> &[f64] {
+        &self.cop
+    }
+
     /// Forgets the previous plan (the shifted-plan fallback then holds).
     pub fn reset(&mut self) {
         self.have_plan = false;

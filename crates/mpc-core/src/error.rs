@@ -18,6 +18,9 @@ pub enum ConfigError {
     /// A horizon in seconds that does not give a whole, positive number of steps.
     #[error("horizon {horizon_s} s is not a positive multiple of dt = {dt} s")]
     BadHorizon { horizon_s: f64, dt: f64 },
+    /// A stance whose reference lies outside its support, or non-finite.
+    #[error("`{name}` must be finite with pmin <= pref <= pmax")]
+    BadStance { name: &'static str },
 }
 
 /// A request the chosen model cannot answer.

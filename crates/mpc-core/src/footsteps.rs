@@ -5,6 +5,10 @@
 //! by a double support in which the COP reference ramps linearly to c_{j+1}; then
 //! the robot stands on c_M. The support polygon (SP) is the stance foot in single
 //! support and the hull of both feet in double support.
+//!
+//! One `FootstepPlan` describes one axis. The sagittal walk-10s needs nothing more;
+//! the lateral axis of a 2-D walk starts and ends on both feet side by side, which
+//! the optional [`Stance`] overrides describe (see `poise_sim::scenario`).
 
 use crate::error::ConfigError;
 
@@ -19,8 +23,25 @@ pub struct FootstepPlan {
     pub single_support: f64,
     /// Double-support duration, s.
     pub double_support: f64,
-    /// Half the foot length, m.
+    /// Half the foot's extent along this axis, m (its half-length sagittally,
+    /// half-width laterally).
     pub foot_half_length: f64,
+    /// COP reference and SP before the first single support; `None` is the
+    /// foot at c_0 (both feet side by side along this axis, as in walk-10s).
+    #[serde(default)]
+    pub initial_stance: Option<Stance>,
+    /// COP reference and SP once the walk ends; `None` stands on c_M. When set, the
+    /// last double support ramps the reference to this stance's `pref`.
+    #[serde(default)]
+    pub final_stance: Option<Stance>,
+}
+
+/// A double stance on both feet: the reference and the SP along one axis.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Stance {
+    pub pref: f64,
+    pub pmin: f64,
+    pub pmax: f64,
 }
 
 /// The COP reference and SP bounds at one instant.
@@ -46,6 +67,8 @@ impl FootstepPlan {
             single_support: 0.6,
             double_support: 0.2,
             foot_half_length: 0.12,
+            initial_stance: None,
+            final_stance: None,
         }
     }
 
@@ -84,6 +107,16 @@ impl FootstepPlan {
                 value: self.positions.len() as f64,
             });
         }
+        for (name, stance) in [
+            ("initial_stance", self.initial_stance),
+            ("final_stance", self.final_stance),
+        ] {
+            let Some(s) = stance else { continue };
+            let finite = s.pref.is_finite() && s.pmin.is_finite() && s.pmax.is_finite();
+            if !(finite && s.pmin <= s.pref && s.pref <= s.pmax) {
+                return Err(ConfigError::BadStance { name });
+            }
+        }
         Ok(())
     }
 
@@ -102,23 +135,32 @@ impl FootstepPlan {
             pmin: p - h,
             pmax: p + h,
         };
+        let stance = |s: Stance| Support {
+            pref: s.pref,
+            pmin: s.pmin,
+            pmax: s.pmax,
+        };
         if t < self.initial_double_support {
-            return around(c[0]);
+            return self.initial_stance.map_or_else(|| around(c[0]), stance);
         }
         let cycle = self.single_support + self.double_support;
         let since = t - self.initial_double_support;
         // Small epsilon keeps grid instants on exact boundaries in the later phase.
         let j = ((since + 1e-12) / cycle).floor() as usize;
         if j + 1 >= c.len() {
-            return around(c[c.len() - 1]);
+            return self.final_stance.map_or_else(|| around(c[c.len() - 1]), stance);
         }
         let phase = since - j as f64 * cycle;
         if phase < self.single_support - 1e-12 {
             around(c[j])
         } else {
             let s = ((phase - self.single_support) / self.double_support).clamp(0.0, 1.0);
+            let target = match self.final_stance {
+                Some(f) if j + 2 == c.len() => f.pref,
+                _ => c[j + 1],
+            };
             Support {
-                pref: c[j] + s * (c[j + 1] - c[j]),
+                pref: c[j] + s * (target - c[j]),
                 pmin: c[j].min(c[j + 1]) - h,
                 pmax: c[j].max(c[j + 1]) + h,
             }

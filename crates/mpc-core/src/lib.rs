@@ -28,7 +28,7 @@ pub use config::{Params, GRAVITY};
 pub use controller::{Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
 pub use discretize::LipmModel;
 pub use error::{ConfigError, ModelError};
-pub use footsteps::{FootstepPlan, Timeline};
+pub use footsteps::{FootstepPlan, Stance, Support, Timeline};
 pub use model::{Formulation, Output, ParseError, STUDY_ROWS};
 pub use mpc_qp::ConstraintSet;
 pub use ocp::{OcpDims, OcpQp};

@@ -1,9 +1,18 @@
 //! # poise-sim
 //!
-//! Plants and closed-loop machinery. So far: the exact LIPM plant of DESIGN §5.
-//! Still to come (later issues): scenarios, disturbances, the closed-loop runner,
-//! the disturbance benchmark, MCAP logging and the multibody plant of §10.
+//! Plants and closed-loop machinery (DESIGN §5): the exact LIPM plant, walking
+//! scenarios, pushes, the closed-loop runner and the disturbance-rejection
+//! benchmark. Still to come (later issues): the multibody plant of §10.
 
+pub mod benchmark;
+pub mod disturbance;
 pub mod lipm_plant;
+pub mod runner;
+pub mod scenario;
+pub mod scheme;
 
+pub use disturbance::Disturbance;
 pub use lipm_plant::LipmPlant;
+pub use runner::{run, FailReason, Failure, NoObserver, Outcome, RunConfig, RunError, RunResult, TickObserver};
+pub use scenario::{Scenario, StepTiming};
+pub use scheme::{ConstraintMode, QpForm, Scheme};

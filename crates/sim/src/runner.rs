@@ -1,0 +1,598 @@
+//! The closed loop of DESIGN §5: the MPC at 1/T = 100 Hz, the exact LIPM plant at
+//! 1/Tsim = 1 kHz, one independent controller and plant per axis.
+//!
+//! Each tick t_k the controller measures x, xd, the real acceleration (push
+//! included) and p*; it returns a COP-rate command by the formulation's rule (for
+//! E clip: the CTM's COP clipped into SP(t_{k+1})); the actuator saturates it to
+//! ±pd_max and the plant integrates ten 1 ms steps with the COP moving linearly.
+//! A run fails at the first of: p* outside the SP by more than 1 mm at a plant step;
+//! a QP that is not solved (hard protocol; under the soft one the controller's
+//! fallback is applied and counted); a non-finite state or |x − pref| > 1 m.
+//!
+//! The loop allocates nothing per tick: traces are reserved for the whole run.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use poise_mpc_core::{
+    BackendKind, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpStatus, Timeline,
+};
+
+use crate::disturbance::{Disturbance, DisturbanceError};
+use crate::lipm_plant::LipmPlant;
+use crate::scenario::{Scenario, ScenarioError};
+use crate::scheme::{ConstraintMode, Scheme};
+
+/// Axis names, in `Scenario::axes` order.
+pub const AXIS_NAMES: [&str; 2] = ["x", "y"];
+
+/// When a run counts as failed (DESIGN §5's rules, with its numbers as defaults).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct FailureRules {
+    /// p* may leave the SP by this much, m.
+    pub sp_tolerance: f64,
+    /// |x − pref| beyond this is divergence, m.
+    pub max_tracking_error: f64,
+}
+
+impl Default for FailureRules {
+    fn default() -> Self {
+        Self {
+            sp_tolerance: 1e-3,
+            max_tracking_error: 1.0,
+        }
+    }
+}
+
+/// Everything a closed-loop run is built from, except the scenario and the push.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RunConfig {
+    pub scheme: Scheme,
+    pub objective: Output,
+    /// zc, g, T, N, Q, R of the MPC (the plant uses the same zc and g).
+    pub params: Params,
+    /// COP-rate limit of the actuator and of the QP, m/s.
+    pub pd_max: f64,
+    pub constraints: ConstraintMode,
+    pub backend: BackendKind,
+    pub fast_path: bool,
+    /// Plant steps per MPC tick (T / Tsim).
+    pub substeps: usize,
+    pub rules: FailureRules,
+}
+
+impl Default for RunConfig {
+    /// DESIGN §5: D tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s,
+    /// hard constraints, Tsim = 1 ms.
+    fn default() -> Self {
+        Self {
+            scheme: Scheme::Formulation(poise_mpc_core::Formulation::D),
+            objective: Output::Cop,
+            params: Params::default(),
+            pd_max: 2.0,
+            constraints: ConstraintMode::Hard,
+            backend: BackendKind::default(),
+            fast_path: true,
+            substeps: 10,
+            rules: FailureRules::default(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// The MPC of one axis. Under the hard protocol an infeasible QP is a failure,
+    /// so there is no soft fallback.
+    pub fn mpc_config(&self) -> MpcConfig {
+        MpcConfig::default()
+            .formulation(self.scheme.formulation())
+            .objective(self.objective)
+            .params(self.params)
+            .pd_max(self.pd_max)
+            .constraints(self.scheme.constraint_set(self.constraints))
+            .backend(self.backend)
+            .fast_path(self.fast_path)
+            .fallback_soft_weight(None)
+    }
+}
+
+/// Why a run could not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Mpc(#[from] MpcSetupError),
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Disturbance(#[from] DisturbanceError),
+    #[error("{got} pushes for a scenario with {axes} axes")]
+    PushCount { got: usize, axes: usize },
+    #[error("substeps must be >= 1")]
+    NoSubsteps,
+}
+
+/// Why a run failed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FailReason {
+    /// The real COP left the SP by more than the tolerance.
+    CopOutsideSupport {
+        axis: usize,
+        cop: f64,
+        pmin: f64,
+        pmax: f64,
+    },
+    /// The QP was not solved (infeasible, iteration limit or numerical failure).
+    QpNotSolved { axis: usize, status: QpStatus },
+    /// A non-finite state or the COM too far from the reference.
+    Diverged { axis: usize, x: f64, pref: f64 },
+    /// The controller rejected its input (cannot happen with finite plant states).
+    Controller { axis: usize },
+}
+
+impl FailReason {
+    /// A short, stable name: "cop_outside_support", "qp_not_solved", ...
+    pub fn kind(&self) -> &'static str {
+        match self {
+            FailReason::CopOutsideSupport { .. } => "cop_outside_support",
+            FailReason::QpNotSolved { .. } => "qp_not_solved",
+            FailReason::Diverged { .. } => "diverged",
+            FailReason::Controller { .. } => "controller",
+        }
+    }
+
+    /// The kind with its detail, for reports: "qp_not_solved (x: primal_infeasible)".
+    pub fn describe(&self) -> String {
+        let axis_name = |a: usize| AXIS_NAMES.get(a).copied().unwrap_or("?");
+        match *self {
+            FailReason::CopOutsideSupport { axis, cop, pmin, pmax } => {
+                let by = (pmin - cop).max(cop - pmax);
+                format!("cop_outside_support ({}: {:.1} mm outside)", axis_name(axis), by * 1e3)
+            }
+            FailReason::QpNotSolved { axis, status } => {
+                let status = serde_json::to_value(status)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_owned))
+                    .unwrap_or_default();
+                format!("qp_not_solved ({}: {status})", axis_name(axis))
+            }
+            FailReason::Diverged { axis, x, pref } => {
+                format!("diverged ({}: |x - pref| = {:.3} m)", axis_name(axis), (x - pref).abs())
+            }
+            FailReason::Controller { axis } => format!("controller ({}: input rejected)", axis_name(axis)),
+        }
+    }
+}
+
+/// A failure and when it happened.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Failure {
+    pub time: f64,
+    pub reason: FailReason,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    Survived,
+    Failed(Failure),
+    /// Stopped by the caller's flag (Ctrl-C) at this time.
+    Interrupted {
+        time: f64,
+    },
+}
+
+/// Median, p99 and max of a set of durations, µs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Percentiles {
+    pub median: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// Nearest-rank percentiles (sorts a copy).
+    pub fn of(samples: &[f64]) -> Self {
+        if samples.is_empty() {
+            return Self::default();
+        }
+        let mut s = samples.to_vec();
+        s.sort_by(f64::total_cmp);
+        let rank = |q: f64| s[((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1];
+        Self {
+            median: rank(0.5),
+            p99: rank(0.99),
+            max: s[s.len() - 1],
+        }
+    }
+}
+
+/// One axis at one tick, as the observer sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct AxisTick<'a> {
+    pub measurement: Measurement,
+    /// Measured capture point x + xd / w.
+    pub cp: f64,
+    pub pref: f64,
+    pub cp_ref: f64,
+    pub pmin: f64,
+    pub pmax: f64,
+    /// Push at t_k, m/s².
+    pub a_ext: f64,
+    pub u0: f64,
+    pub cop_rate_cmd: f64,
+    pub cop_rate_applied: f64,
+    pub next_cop: f64,
+    pub predicted_cop: &'a [f64],
+    pub status: QpStatus,
+    pub source: CommandSource,
+    pub iterations: u32,
+    pub solve_time_us: f64,
+    pub primal_residual: f64,
+}
+
+/// Sees every tick of a run, e.g. to log it. Must not block: it runs in the loop.
+pub trait TickObserver {
+    fn on_tick(&mut self, t: f64, axes: &[AxisTick<'_>]);
+}
+
+/// Observes nothing.
+pub struct NoObserver;
+
+impl TickObserver for NoObserver {
+    fn on_tick(&mut self, _t: f64, _axes: &[AxisTick<'_>]) {}
+}
+
+/// Per-tick traces of one axis (index i is t_i = i T).
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct AxisTrace {
+    pub x: Vec<f64>,
+    pub xd: Vec<f64>,
+    pub xdd: Vec<f64>,
+    /// Real COP p*.
+    pub p: Vec<f64>,
+    pub cp: Vec<f64>,
+    pub pref: Vec<f64>,
+    pub cp_ref: Vec<f64>,
+    pub pmin: Vec<f64>,
+    pub pmax: Vec<f64>,
+    pub a_ext: Vec<f64>,
+    pub cop_rate_cmd: Vec<f64>,
+    pub cop_rate_applied: Vec<f64>,
+    pub next_cop: Vec<f64>,
+    pub iterations: Vec<u32>,
+    pub solve_time_us: Vec<f64>,
+    pub status: Vec<QpStatus>,
+    pub source: Vec<CommandSource>,
+}
+
+impl AxisTrace {
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Self {
+            x: v(),
+            xd: v(),
+            xdd: v(),
+            p: v(),
+            cp: v(),
+            pref: v(),
+            cp_ref: v(),
+            pmin: v(),
+            pmax: v(),
+            a_ext: v(),
+            cop_rate_cmd: v(),
+            cop_rate_applied: v(),
+            next_cop: v(),
+            iterations: Vec::with_capacity(n),
+            solve_time_us: v(),
+            status: Vec::with_capacity(n),
+            source: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, a: &AxisTick<'_>) {
+        let m = a.measurement;
+        self.x.push(m.x);
+        self.xd.push(m.xd);
+        self.xdd.push(m.xdd);
+        self.p.push(m.p);
+        self.cp.push(a.cp);
+        self.pref.push(a.pref);
+        self.cp_ref.push(a.cp_ref);
+        self.pmin.push(a.pmin);
+        self.pmax.push(a.pmax);
+        self.a_ext.push(a.a_ext);
+        self.cop_rate_cmd.push(a.cop_rate_cmd);
+        self.cop_rate_applied.push(a.cop_rate_applied);
+        self.next_cop.push(a.next_cop);
+        self.iterations.push(a.iterations);
+        self.solve_time_us.push(a.solve_time_us);
+        self.status.push(a.status);
+        self.source.push(a.source);
+    }
+}
+
+/// The result of one closed-loop run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunResult {
+    pub outcome: Outcome,
+    /// Ticks whose command exceeded pd_max and was saturated (all axes).
+    pub saturated_ticks: usize,
+    /// Soft protocol only: ticks whose QP the solver did not solve, where the
+    /// controller's fallback (the shifted plan) was applied.
+    pub unsolved_ticks: usize,
+    /// Largest |p* − SP centre| / SP half-width over all plant steps and axes:
+    /// 1 is the edge, above 1 is outside.
+    pub max_sp_usage: f64,
+    /// Wall time of the controller per tick (all axes), µs.
+    pub tick_time_us: Percentiles,
+    /// Tick times t_i.
+    pub t: Vec<f64>,
+    pub axes: Vec<AxisTrace>,
+    /// Wall time of each tick, µs.
+    pub tick_times_us: Vec<f64>,
+}
+
+impl RunResult {
+    pub fn survived(&self) -> bool {
+        self.outcome == Outcome::Survived
+    }
+
+    pub fn failure(&self) -> Option<Failure> {
+        match self.outcome {
+            Outcome::Failed(f) => Some(f),
+            _ => None,
+        }
+    }
+}
+
+/// One axis's controller, plant, push and sampled plan.
+struct Axis<'s> {
+    mpc: Mpc,
+    plant: LipmPlant,
+    push: &'s Disturbance,
+    plan: &'s poise_mpc_core::FootstepPlan,
+    timeline: Timeline,
+}
+
+/// Runs `scenario` in closed loop with one push per axis (missing axes get none).
+///
+/// `stop`, when given, is polled every tick (a Ctrl-C flag); the run then ends as
+/// [`Outcome::Interrupted`].
+pub fn run(
+    scenario: &Scenario,
+    pushes: &[Disturbance],
+    config: &RunConfig,
+    observer: &mut dyn TickObserver,
+    stop: Option<&AtomicBool>,
+) -> Result<RunResult, RunError> {
+    scenario.validate()?;
+    if pushes.len() > scenario.axes.len() {
+        return Err(RunError::PushCount {
+            got: pushes.len(),
+            axes: scenario.axes.len(),
+        });
+    }
+    for p in pushes {
+        p.validate()?;
+    }
+    if config.substeps == 0 {
+        return Err(RunError::NoSubsteps);
+    }
+    let p = config.params;
+    let (dt, n) = (p.dt, p.n);
+    let ticks = (scenario.duration / dt).round() as usize;
+    let none = Disturbance::None;
+    let mut axes = scenario
+        .axes
+        .iter()
+        .enumerate()
+        .map(|(i, plan)| {
+            Ok(Axis {
+                mpc: Mpc::new(config.mpc_config())?,
+                plant: LipmPlant::new(&p, config.pd_max),
+                push: pushes.get(i).unwrap_or(&none),
+                plan,
+                timeline: plan.sample(dt, ticks + n + 1, p.omega()),
+            })
+        })
+        .collect::<Result<Vec<_>, RunError>>()?;
+    for a in &mut axes {
+        // Start at rest on the initial reference.
+        let x0 = a.timeline.pref[0];
+        a.plant.x = x0;
+        a.plant.p = x0;
+    }
+
+    let axis_count = axes.len();
+    let mut traces: Vec<AxisTrace> = (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect();
+    let mut t_trace = Vec::with_capacity(ticks);
+    let mut tick_times = Vec::with_capacity(ticks);
+    let mut ticks_out: [Option<TickScalars>; 2] = [None, None];
+    let mut saturated_ticks = 0;
+    let mut unsolved_ticks = 0;
+    let mut max_sp_usage = 0.0f64;
+    let h = dt / config.substeps as f64;
+    let omega = p.omega();
+    let mut outcome = Outcome::Survived;
+
+    'ticks: for k in 0..ticks {
+        let t = k as f64 * dt;
+        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            outcome = Outcome::Interrupted { time: t };
+            break;
+        }
+        let started = Instant::now();
+        for (i, a) in axes.iter_mut().enumerate() {
+            let a_ext = a.push.accel_at(t);
+            let m = a.plant.measure(a_ext);
+            let tl = &a.timeline;
+            let window = k + 1..k + 1 + n;
+            let reference = match config.objective {
+                Output::Cp => &tl.cp_ref[window.clone()],
+                _ => &tl.pref[window.clone()],
+            };
+            let preview = Preview {
+                reference,
+                pmin: &tl.pmin[window.clone()],
+                pmax: &tl.pmax[window],
+            };
+            let cmd = match a.mpc.step(&m, &preview) {
+                Ok(cmd) => cmd,
+                Err(_) => {
+                    outcome = Outcome::Failed(Failure {
+                        time: t,
+                        reason: FailReason::Controller { axis: i },
+                    });
+                    break 'ticks;
+                }
+            };
+            let cop_rate_cmd = if config.scheme.clips() {
+                // DESIGN §5 "E clip": the CTM's COP clipped into SP(t_{k+1}).
+                let p_cmd = cmd.next_cop.clamp(tl.pmin[k + 1], tl.pmax[k + 1]);
+                (p_cmd - m.p) / dt
+            } else {
+                cmd.cop_rate
+            };
+            let applied = a.plant.saturate(cop_rate_cmd);
+            ticks_out[i] = Some(TickScalars {
+                measurement: m,
+                a_ext,
+                u0: cmd.u0,
+                cop_rate_cmd,
+                cop_rate_applied: applied,
+                next_cop: cmd.next_cop,
+                status: cmd.status,
+                source: cmd.source,
+                iterations: cmd.iterations,
+                solve_time_us: cmd.solve_time.as_secs_f64() * 1e6,
+                primal_residual: cmd.primal_residual,
+            });
+        }
+        tick_times.push(started.elapsed().as_secs_f64() * 1e6);
+
+        // Observe and record this tick before judging it, so the trace shows the failure.
+        let mut views: [Option<AxisTick<'_>>; 2] = [None, None];
+        for (i, a) in axes.iter().enumerate() {
+            let s = ticks_out[i].expect("every axis stepped");
+            views[i] = Some(AxisTick {
+                measurement: s.measurement,
+                cp: s.measurement.x + s.measurement.xd / omega,
+                pref: a.timeline.pref[k],
+                cp_ref: a.timeline.cp_ref[k],
+                pmin: a.timeline.pmin[k],
+                pmax: a.timeline.pmax[k],
+                a_ext: s.a_ext,
+                u0: s.u0,
+                cop_rate_cmd: s.cop_rate_cmd,
+                cop_rate_applied: s.cop_rate_applied,
+                next_cop: s.next_cop,
+                predicted_cop: a.mpc.predicted_cop(),
+                status: s.status,
+                source: s.source,
+                iterations: s.iterations,
+                solve_time_us: s.solve_time_us,
+                primal_residual: s.primal_residual,
+            });
+        }
+        let views: [AxisTick<'_>; 2] = [
+            views[0].expect("axis 0 exists"),
+            views[1].unwrap_or_else(|| views[0].expect("axis 0 exists")),
+        ];
+        observer.on_tick(t, &views[..axis_count]);
+        t_trace.push(t);
+        for (trace, view) in traces.iter_mut().zip(&views[..axis_count]) {
+            trace.push(view);
+        }
+
+        for (i, view) in views[..axis_count].iter().enumerate() {
+            if !view.status.is_optimal() && config.constraints == ConstraintMode::Soft {
+                // A soft QP always has a solution; when the solver still misses it
+                // (far from recoverable, the slacks make it ill-conditioned) the
+                // controller's fallback command is applied and the run goes on,
+                // to fail physically if it must.
+                unsolved_ticks += 1;
+            } else if !view.status.is_optimal() {
+                outcome = Outcome::Failed(Failure {
+                    time: t,
+                    reason: FailReason::QpNotSolved {
+                        axis: i,
+                        status: view.status,
+                    },
+                });
+                break 'ticks;
+            }
+            if (view.cop_rate_cmd - view.cop_rate_applied).abs() > 1e-12 {
+                saturated_ticks += 1;
+            }
+        }
+
+        for s in 0..config.substeps {
+            let ts = t + s as f64 * h;
+            let t_end = t + (s + 1) as f64 * h;
+            for (i, a) in axes.iter_mut().enumerate() {
+                let pd = ticks_out[i].expect("every axis stepped").cop_rate_applied;
+                a.plant.advance(pd, a.push.accel_at(ts), h);
+                let sp = a.plan.support_at(t_end);
+                let (x, cop) = (a.plant.x, a.plant.p);
+                let half = 0.5 * (sp.pmax - sp.pmin);
+                if half > 0.0 {
+                    max_sp_usage = max_sp_usage.max((cop - 0.5 * (sp.pmax + sp.pmin)).abs() / half);
+                }
+                if !(x.is_finite() && a.plant.xd.is_finite() && cop.is_finite())
+                    || (x - sp.pref).abs() > config.rules.max_tracking_error
+                {
+                    outcome = Outcome::Failed(Failure {
+                        time: t_end,
+                        reason: FailReason::Diverged {
+                            axis: i,
+                            x,
+                            pref: sp.pref,
+                        },
+                    });
+                    break 'ticks;
+                }
+                let tol = config.rules.sp_tolerance;
+                if cop < sp.pmin - tol || cop > sp.pmax + tol {
+                    outcome = Outcome::Failed(Failure {
+                        time: t_end,
+                        reason: FailReason::CopOutsideSupport {
+                            axis: i,
+                            cop,
+                            pmin: sp.pmin,
+                            pmax: sp.pmax,
+                        },
+                    });
+                    break 'ticks;
+                }
+            }
+        }
+    }
+
+    Ok(RunResult {
+        outcome,
+        saturated_ticks,
+        unsolved_ticks,
+        max_sp_usage,
+        tick_time_us: Percentiles::of(&tick_times),
+        t: t_trace,
+        axes: traces,
+        tick_times_us: tick_times,
+    })
+}
+
+/// What the loop keeps of one axis's command between stepping and recording.
+#[derive(Debug, Clone, Copy)]
+struct TickScalars {
+    measurement: Measurement,
+    a_ext: f64,
+    u0: f64,
+    cop_rate_cmd: f64,
+    cop_rate_applied: f64,
+    next_cop: f64,
+    status: QpStatus,
+    source: CommandSource,
+    iterations: u32,
+    solve_time_us: f64,
+    primal_residual: f64,
+}

@@ -1,0 +1,236 @@
+//! `poise bench-disturbance`: the maximal rejectable push of each controller while
+//! walking walk-10s (DESIGN §5, the paper's Table III), and its Figs 7–9.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::Context as _;
+use clap::Args;
+use poise::mpc::{Formulation, Output};
+use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell};
+use poise::sim::{ConstraintMode, Disturbance, NoObserver, QpForm, RunConfig, Scenario, Scheme};
+
+use crate::figures;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// QP form: condensed (the paper's) or sparse.
+    #[arg(long, default_value = "condensed")]
+    qp: String,
+    /// ZMP constraints: hard (the paper's protocol: infeasible = failure) or soft.
+    #[arg(long, default_value = "hard")]
+    constraints: String,
+    /// Backend instead of the QP form's default.
+    #[arg(long)]
+    backend: Option<String>,
+    /// Rows to run (comma-separated): C, D, E, Eclip, D', ...
+    #[arg(long, default_value = "C,D,E,Eclip")]
+    formulations: String,
+    /// Objectives (comma-separated): cop, cp.
+    #[arg(long, default_value = "cop,cp")]
+    objectives: String,
+    /// Write the table as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write the paper's Figs 7–9 (SVG) into this directory.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    let qp: QpForm = args.qp.parse().map_err(anyhow::Error::msg)?;
+    let constraints: ConstraintMode = args.constraints.parse().map_err(anyhow::Error::msg)?;
+    let schemes = args
+        .formulations
+        .split(',')
+        .map(|s| s.parse::<Scheme>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let objectives = args
+        .objectives
+        .split(',')
+        .map(|s| s.parse::<Output>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut config = BenchConfig {
+        qp,
+        constraints,
+        schemes,
+        objectives,
+        ..BenchConfig::default()
+    };
+    if let Some(name) = &args.backend {
+        config.base.backend = crate::run_cmd::parse_backend(name)?;
+    }
+    let total = config.schemes.len() * config.objectives.len() * config.pushes.len();
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} cells  {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let done = AtomicUsize::new(0);
+    let report = bench_disturbance(&config, &|cell: &Cell| {
+        done.fetch_add(1, Ordering::Relaxed);
+        bar.inc(1);
+        bar.set_message(format!(
+            "{} {} {}: {}",
+            cell.formulation,
+            cell.objective.label(),
+            cell.disturbance,
+            fmt_accel(cell.max_accel)
+        ));
+    })?;
+    bar.finish_and_clear();
+    print!("{}", render_table(&report));
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = &args.plot {
+        write_figures(dir, &config)?;
+    }
+    Ok(())
+}
+
+fn fmt_accel(a: Option<f64>) -> String {
+    a.map_or_else(|| "fails unpushed".into(), |a| format!("{a:.2} m/s²"))
+}
+
+/// The Table III analog as text: max push (ratio to the column's best) per cell,
+/// then the first failure of each cell.
+pub fn render_table(report: &BenchReport) -> String {
+    use std::fmt::Write as _;
+    let p = &report.params;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Maximal rejectable push, m/s² (ratio to the column's best) | {} | {} QP ({}) | {} constraints | N = {}, Q = {}, R = {:e}, pd_max = {} m/s | {:.0} s",
+        p.scenario, p.qp.label(), p.backend, p.constraints.label(), p.n, p.q, p.r, p.pd_max, report.elapsed_s
+    );
+    let mut columns: Vec<&str> = Vec::new();
+    let mut rows: Vec<(Scheme, Output)> = Vec::new();
+    for c in &report.cells {
+        if !columns.contains(&c.disturbance.as_str()) {
+            columns.push(&c.disturbance);
+        }
+        if !rows.contains(&(c.formulation, c.objective)) {
+            rows.push((c.formulation, c.objective));
+        }
+    }
+    let _ = write!(out, "{:<12}", "");
+    for col in &columns {
+        let _ = write!(out, "{col:>16}");
+    }
+    out.push('\n');
+    for &(scheme, objective) in &rows {
+        let _ = write!(out, "{:<12}", format!("{scheme} {}", objective.label().to_uppercase()));
+        for col in &columns {
+            let cell = report
+                .cells
+                .iter()
+                .find(|c| c.formulation == scheme && c.objective == objective && c.disturbance == *col);
+            let text = match cell {
+                Some(Cell {
+                    max_accel: Some(a),
+                    ratio: Some(r),
+                    ..
+                }) => format!("{a:.2} ({r:.2})"),
+                Some(_) => "fails".into(),
+                None => "-".into(),
+            };
+            let _ = write!(out, "{text:>16}");
+        }
+        out.push('\n');
+    }
+    let _ = writeln!(out, "first failures:");
+    for c in &report.cells {
+        if let (Some(a), Some(t), Some(reason)) = (c.fail_accel, c.fail_time, &c.fail_reason) {
+            let _ = writeln!(
+                out,
+                "  {:<12} {:<8} {a:>5.2} m/s² at t = {t:.2} s: {reason}",
+                format!("{} {}", c.formulation, c.objective.label().to_uppercase()),
+                c.disturbance
+            );
+        }
+    }
+    out
+}
+
+/// File name, title, push, and the controllers compared.
+type FigureSpec = (&'static str, &'static str, Disturbance, Vec<(Scheme, Output)>);
+
+/// The paper's Figs 7–9 as closed loops of the same runner.
+fn write_figures(dir: &Path, bench: &BenchConfig) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let scenario = Scenario::walk_10s();
+    let cfg = |scheme: Scheme, objective: Output| RunConfig {
+        scheme,
+        objective,
+        constraints: bench.constraints,
+        backend: bench.qp.backend(),
+        ..bench.base
+    };
+    let f = Scheme::Formulation;
+    let figs: [FigureSpec; 3] = [
+        (
+            "fig7_constant_push.svg",
+            "Fig 7: constant 0.15 m/s² push, COP tracking",
+            Disturbance::constant(0.15),
+            vec![
+                (f(Formulation::C), Output::Cop),
+                (f(Formulation::E), Output::Cop),
+                (f(Formulation::D), Output::Cop),
+            ],
+        ),
+        (
+            "fig8_impulse.svg",
+            "Fig 8: 0.5 m/s² impulse at 2.4 s, COP tracking",
+            Disturbance::impulse(2.4, 0.5),
+            vec![(f(Formulation::E), Output::Cop), (f(Formulation::D), Output::Cop)],
+        ),
+        (
+            "fig9_cop_vs_cp.svg",
+            "Fig 9: D tracking the COP vs the CP after a 1 m/s² impulse at 2.4 s",
+            Disturbance::impulse(2.4, 1.0),
+            vec![(f(Formulation::D), Output::Cop), (f(Formulation::D), Output::Cp)],
+        ),
+    ];
+    for (file, title, push, rows) in figs {
+        let results = rows
+            .iter()
+            .map(|&(s, o)| {
+                poise::sim::run(
+                    &scenario,
+                    std::slice::from_ref(&push),
+                    &cfg(s, o),
+                    &mut NoObserver,
+                    None,
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let runs: Vec<(String, &poise::sim::RunResult, bool)> = rows
+            .iter()
+            .zip(&results)
+            .map(|(&(s, o), r)| {
+                let verdict = match r.failure() {
+                    None => "survives".to_string(),
+                    Some(f) => format!("fails at {:.2} s: {}", f.time, f.reason.describe()),
+                };
+                (
+                    format!("{s} {} — {verdict}", o.label().to_uppercase()),
+                    r,
+                    o == Output::Cp,
+                )
+            })
+            .collect();
+        figures::write_runs(&dir.join(file), title, &runs)?;
+    }
+    Ok(())
+}

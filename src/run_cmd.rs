@@ -1,0 +1,165 @@
+//! `poise run`: one closed-loop walk (DESIGN §5) with a push, summarised, plotted
+//! and optionally logged. `poise` with no arguments runs its defaults.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Args;
+use poise::mpc::{BackendKind, Output};
+use poise::sim::runner::AXIS_NAMES;
+use poise::sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
+
+use crate::figures;
+
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Scenario: walk-10s (sagittal) or walk-10s-2d (with lateral sway).
+    #[arg(long, default_value = "walk-10s")]
+    pub scenario: String,
+    /// Controller: C, D, D', E or Eclip (E with clipping instead of ZMP constraints).
+    #[arg(long, default_value = "D")]
+    pub formulation: String,
+    /// Tracked output: cop or cp.
+    #[arg(long, default_value = "cop")]
+    pub objective: String,
+    /// Push along x: none, const:A, const:A:START:END, imp:START:DURATION:A (m/s², s).
+    #[arg(long, default_value = "imp:2.4:0.05:0.5")]
+    pub push: String,
+    /// Push along y (2-D scenarios).
+    #[arg(long, default_value = "none")]
+    pub push_y: String,
+    /// ZMP constraints: hard (the paper's protocol) or soft (exact L1 slack).
+    #[arg(long, default_value = "hard")]
+    pub constraints: String,
+    /// QP form: condensed or sparse.
+    #[arg(long, default_value = "sparse")]
+    pub qp: String,
+    /// Backend instead of the QP form's default: riccati, clarabel-sparse, clarabel-condensed.
+    #[arg(long)]
+    pub backend: Option<String>,
+    /// Override the scenario's duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the traces as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Write SVG figures into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+}
+
+impl RunArgs {
+    /// The README's main job: walk-10s, D tracking the COP, a 0.5 m/s² impulse at 2.4 s.
+    pub fn main_job() -> Self {
+        Self {
+            scenario: "walk-10s".into(),
+            formulation: "D".into(),
+            objective: "cop".into(),
+            push: "imp:2.4:0.05:0.5".into(),
+            push_y: "none".into(),
+            constraints: "hard".into(),
+            qp: "sparse".into(),
+            backend: None,
+            duration: None,
+            json: None,
+            plot: Some(PathBuf::from("poise-run")),
+        }
+    }
+}
+
+/// Parses the flags into a scenario, pushes and run config.
+pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunConfig)> {
+    let mut scenario = Scenario::by_name(&args.scenario)?;
+    if let Some(d) = args.duration {
+        scenario.duration = d;
+    }
+    let scheme: Scheme = args.formulation.parse()?;
+    let objective: Output = args.objective.parse()?;
+    let constraints: ConstraintMode = args.constraints.parse().map_err(anyhow::Error::msg)?;
+    let qp: QpForm = args.qp.parse().map_err(anyhow::Error::msg)?;
+    let backend = match &args.backend {
+        None => qp.backend(),
+        Some(name) => parse_backend(name)?,
+    };
+    let mut pushes = vec![args.push.parse::<Disturbance>().context("--push")?];
+    if scenario.axes.len() > 1 {
+        pushes.push(args.push_y.parse::<Disturbance>().context("--push-y")?);
+    } else if args.push_y != "none" {
+        anyhow::bail!("--push-y needs a 2-D scenario (walk-10s-2d)");
+    }
+    let config = RunConfig {
+        scheme,
+        objective,
+        constraints,
+        backend,
+        ..RunConfig::default()
+    };
+    Ok((scenario, pushes, config))
+}
+
+pub fn parse_backend(name: &str) -> anyhow::Result<BackendKind> {
+    BackendKind::ALL
+        .into_iter()
+        .find(|b| b.label() == name)
+        .with_context(|| {
+            let known: Vec<_> = BackendKind::ALL.iter().map(|b| b.label()).collect();
+            format!("unknown backend `{name}` ({})", known.join(", "))
+        })
+}
+
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let (scenario, pushes, config) = setup(args)?;
+    let result = poise::sim::run(&scenario, &pushes, &config, &mut NoObserver, None)?;
+    print_summary(&scenario, &pushes, &config, &result);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string(&result)?;
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = &args.plot {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let name = format!("{} {}", config.scheme, config.objective.label().to_uppercase());
+        figures::write_runs(
+            &dir.join("run.svg"),
+            &format!("poise run: {} — {name}, push {}", scenario.name, pushes[0]),
+            &[(name, &result, config.objective == Output::Cp)],
+        )?;
+    }
+    Ok(())
+}
+
+fn print_summary(scenario: &Scenario, pushes: &[Disturbance], config: &RunConfig, r: &RunResult) {
+    let pushes: Vec<String> = pushes
+        .iter()
+        .enumerate()
+        .map(|(i, p)| format!("{}: {p}", AXIS_NAMES[i]))
+        .collect();
+    println!(
+        "{} | {} tracking the {} | {} constraints | backend {} | push {}",
+        scenario.name,
+        config.scheme,
+        config.objective.label().to_uppercase(),
+        config.constraints.label(),
+        config.backend.label(),
+        pushes.join(", ")
+    );
+    match r.outcome {
+        Outcome::Survived => println!("survived {:.2} s", scenario.duration),
+        Outcome::Failed(f) => println!("FAILED at t = {:.3} s: {}", f.time, f.reason.describe()),
+        Outcome::Interrupted { time } => println!("interrupted at t = {time:.3} s"),
+    }
+    println!(
+        "max SP margin used {:.1}% of the half-width | saturated commands {} of {} ticks",
+        100.0 * r.max_sp_usage,
+        r.saturated_ticks,
+        r.t.len()
+    );
+    let ticks = &r.tick_time_us;
+    println!(
+        "controller tick ({} axes): median {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+        r.axes.len(),
+        ticks.median,
+        ticks.p99,
+        ticks.max
+    );
+}
