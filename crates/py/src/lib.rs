@@ -9,6 +9,7 @@ mod convert;
 mod error;
 mod model;
 mod mpc;
+mod sim;
 
 use pyo3::prelude::*;
 
@@ -27,6 +28,8 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mpc::PyMpc>()?;
     m.add_function(wrap_pyfunction!(mpc::plan, m)?)?;
     m.add_function(wrap_pyfunction!(mpc::walk_timeline, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::run, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::bench_disturbance, m)?)?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 use crate::convert;
 use crate::model::{params_or_default, FormulationArg, OutputArg, PyParams};
 
-fn backend_kind(name: &str) -> PyResult<core::BackendKind> {
+pub(crate) fn backend_kind(name: &str) -> PyResult<core::BackendKind> {
     core::BackendKind::ALL
         .into_iter()
         .find(|b| b.label() == name)
@@ -34,7 +34,7 @@ fn constraint_set(name: &str, soft_weight: f64) -> PyResult<core::ConstraintSet>
     }
 }
 
-fn status_label(s: core::QpStatus) -> &'static str {
+pub(crate) fn status_label(s: core::QpStatus) -> &'static str {
     match s {
         core::QpStatus::Solved => "solved",
         core::QpStatus::FastPath => "fast_path",
@@ -46,7 +46,7 @@ fn status_label(s: core::QpStatus) -> &'static str {
     }
 }
 
-fn source_label(s: core::CommandSource) -> &'static str {
+pub(crate) fn source_label(s: core::CommandSource) -> &'static str {
     match s {
         core::CommandSource::FastPath => "fast_path",
         core::CommandSource::Solver => "solver",

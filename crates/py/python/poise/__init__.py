@@ -16,6 +16,8 @@ Example::
     tl = poise.walk_timeline()
     cmd = mpc.step(0.0, 0.0, 0.0, 0.0, tl["pref"][1:251], tl["pmin"][1:251], tl["pmax"][1:251])
     plan = poise.plan(duration=100.0)              # one QP over 100 s
+    res = poise.run(push="imp:2.4:0.05:0.5")       # a closed-loop walk, numpy traces
+    table = poise.bench_disturbance(formulations=["D"], objectives=["cop"])
 """
 
 from ._poise import (
@@ -29,12 +31,14 @@ from ._poise import (
     PoiseError,
     __version__,
     analyze,
+    bench_disturbance,
     continuous,
     discretize,
     output_matrix,
     plan,
     prediction_matrices,
     qp_matrices,
+    run,
     walk_timeline,
 )
 
@@ -49,11 +53,13 @@ __all__ = [
     "PoiseError",
     "__version__",
     "analyze",
+    "bench_disturbance",
     "continuous",
     "discretize",
     "output_matrix",
     "plan",
     "prediction_matrices",
     "qp_matrices",
+    "run",
     "walk_timeline",
 ]

@@ -189,3 +189,78 @@ def plan(
     pd_max: float = 2.0,
 ) -> dict[str, float | int | str | FloatArray]:
     """One long-horizon QP over the walk-10s pattern continued (DESIGN §6)."""
+
+SchemeLike = Literal["C", "D", "D'", "E", "Eclip", "A", "B"]
+
+class Failure(TypedDict):
+    time: float
+    kind: Literal["cop_outside_support", "qp_not_solved", "diverged", "controller"]
+    reason: str
+
+class TickTimes(TypedDict):
+    median: float
+    p99: float
+    max: float
+
+class RunResult(TypedDict):
+    survived: bool
+    outcome: Literal["survived", "failed", "interrupted"]
+    failure: Failure | None
+    saturated_ticks: int
+    unsolved_ticks: int
+    max_sp_usage: float
+    tick_time_us: TickTimes
+    t: FloatArray
+    axes: dict[str, dict[str, FloatArray | list[str]]]
+
+def run(
+    scenario: Literal["walk-10s", "walk-10s-2d"] = "walk-10s",
+    formulation: SchemeLike = "D",
+    objective: OutputLike = "cop",
+    push: str = "none",
+    push_y: str = "none",
+    push_profile: npt.ArrayLike | None = None,
+    push_profile_dt: float = 0.001,
+    push_profile_start: float = 0.0,
+    constraints: Literal["hard", "soft"] = "hard",
+    qp: Literal["condensed", "sparse"] = "sparse",
+    backend: BackendLike | None = None,
+    duration: float | None = None,
+    params: Params | None = None,
+    pd_max: float = 2.0,
+) -> RunResult:
+    """One closed-loop walk (DESIGN §5): MPC at 100 Hz, exact LIPM plant at 1 kHz.
+
+    ``push`` is ``"none"``, ``"const:A"``, ``"const:A:START:END"`` or
+    ``"imp:START:DURATION:A"`` (m/s², s); ``push_profile`` gives a sampled push
+    instead. ``axes`` maps "x" (and "y") to per-tick traces: x, xd, xdd, p, cp,
+    pref, cp_ref, pmin, pmax, a_ext, cop_rate_cmd, cop_rate_applied, next_cop,
+    solve_time_us, iterations, status, source.
+    """
+
+class BenchCell(TypedDict):
+    formulation: str
+    objective: Literal["cop", "cp"]
+    disturbance: Literal["const", "imp2.40", "imp2.60", "imp2.80"]
+    max_accel: float | None
+    ratio: float | None
+    fail_reason: str | None
+    fail_kind: str | None
+    fail_accel: float | None
+    fail_time: float | None
+    saturated_ticks: int | None
+    runs: int
+
+class BenchReport(TypedDict):
+    params: dict[str, object]
+    cells: list[BenchCell]
+    elapsed_s: float
+
+def bench_disturbance(
+    qp: Literal["condensed", "sparse"] = "condensed",
+    constraints: Literal["hard", "soft"] = "hard",
+    formulations: Sequence[SchemeLike] = ("C", "D", "E", "Eclip"),
+    objectives: Sequence[OutputLike] = ("cop", "cp"),
+    backend: BackendLike | None = None,
+) -> BenchReport:
+    """Maximal rejectable push per controller (paper Table III), as ``poise bench-disturbance --json``."""

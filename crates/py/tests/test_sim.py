@@ -1,0 +1,80 @@
+"""poise.run and poise.bench_disturbance: the closed loop of DESIGN §5 from Python,
+checked against the physics it must obey (not against recorded numbers)."""
+
+import numpy as np
+import pytest
+
+import poise
+
+OMEGA = np.sqrt(9.81 / 1.05)
+
+
+def test_unpushed_walk_survives_and_obeys_the_lipm():
+    r = poise.run()
+    assert r["survived"] and r["outcome"] == "survived" and r["failure"] is None
+    x = r["axes"]["x"]
+    t = r["t"]
+    assert t.shape == (1000,) and np.allclose(np.diff(t), 0.01)
+    # The measured acceleration is the LIPM's, w²(x − p*), with no push.
+    assert np.allclose(x["xdd"], OMEGA**2 * (x["x"] - x["p"]), atol=1e-9)
+    assert np.allclose(x["cp"], x["x"] + x["xd"] / OMEGA)
+    # COP inside the SP at every tick, and the walk ends standing at 1.6 m.
+    assert np.all(x["p"] >= x["pmin"] - 1e-3) and np.all(x["p"] <= x["pmax"] + 1e-3)
+    assert abs(x["x"][-1] - 1.6) < 0.01
+    # The plant applies the saturated command: p* moves by pd* T per tick.
+    assert np.allclose(np.diff(x["p"]), x["cop_rate_applied"][:-1] * 0.01, atol=1e-12)
+    assert set(x["status"]) <= {"fast_path", "solved"}
+
+
+def test_an_impulse_shows_in_the_measurement_and_a_big_one_fails():
+    r = poise.run(push="imp:2.4:0.05:1.0")
+    x = r["axes"]["x"]
+    pushed = r["t"][x["a_ext"] != 0.0]
+    assert np.allclose(pushed, [2.40, 2.41, 2.42, 2.43, 2.44])
+    assert r["survived"]
+    big = poise.run(push="imp:2.4:0.05:4.0")
+    assert not big["survived"] and big["failure"]["kind"] == "qp_not_solved"
+    assert 2.4 <= big["failure"]["time"] < 2.5
+    soft = poise.run(push="imp:2.4:0.05:4.0", constraints="soft")
+    assert soft["survived"]
+
+
+def test_profile_push_equals_the_parsed_impulse():
+    a = poise.run(push="imp:2.4:0.05:0.8")
+    profile = np.zeros(10_000)
+    profile[2400:2450] = 0.8
+    b = poise.run(push_profile=profile, push_profile_dt=0.001)
+    assert np.array_equal(a["axes"]["x"]["x"], b["axes"]["x"]["x"])
+
+
+def test_two_axes_run_and_bad_arguments_raise_value_error():
+    r = poise.run(scenario="walk-10s-2d", push_y="const:0.05")
+    assert set(r["axes"]) == {"x", "y"} and r["survived"]
+    assert np.all(r["axes"]["y"]["a_ext"] == 0.05)
+    for kwargs in (
+        {"scenario": "moonwalk"},
+        {"formulation": "F"},
+        {"push": "kick:1"},
+        {"push_y": "const:0.1"},
+        {"constraints": "squishy"},
+        {"qp": "dense"},
+        {"backend": "osqp"},
+        {"pd_max": -1.0},
+    ):
+        with pytest.raises(ValueError):
+            poise.run(**kwargs)
+
+
+def test_bench_disturbance_one_row():
+    rep = poise.bench_disturbance(formulations=["D"], objectives=["cop"], qp="sparse")
+    cells = rep["cells"]
+    assert [c["disturbance"] for c in cells] == ["const", "imp2.40", "imp2.60", "imp2.80"]
+    for c in cells:
+        assert c["formulation"] == "D" and c["ratio"] == 1.0
+        a = c["max_accel"]
+        assert a is not None and 0.0 < a < 10.0
+        # The reported threshold is a bracket: a survives, a + 0.01 does not.
+        assert c["fail_accel"] == pytest.approx(a + 0.01)
+    const = cells[0]["max_accel"]
+    assert poise.run(push=f"const:{const}")["survived"]
+    assert not poise.run(push=f"const:{const + 0.01}")["survived"]
