@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::Context as _;
 use clap::Args;
 use poise::mpc::{Formulation, Output};
-use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell};
+use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell, PushShape};
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, QpForm, RunConfig, Scenario, Scheme};
 
 use crate::figures;
@@ -29,6 +29,9 @@ pub struct BenchArgs {
     /// Objectives (comma-separated): cop, cp.
     #[arg(long, default_value = "cop,cp")]
     objectives: String,
+    /// Columns (comma-separated): const, imp2.40, imp2.60, imp2.80 (impN: 50 ms from N s).
+    #[arg(long, default_value = "const,imp2.40,imp2.60,imp2.80")]
+    pushes: String,
     /// Write the table as JSON.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -53,11 +56,17 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         .split(',')
         .map(|s| s.parse::<Output>())
         .collect::<Result<Vec<_>, _>>()?;
+    let pushes = args
+        .pushes
+        .split(',')
+        .map(parse_push_shape)
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let mut config = BenchConfig {
         qp,
         constraints,
         schemes,
         objectives,
+        pushes,
         ..BenchConfig::default()
     };
     if let Some(name) = &args.backend {
@@ -97,6 +106,18 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         write_figures(dir, &config)?;
     }
     Ok(())
+}
+
+fn parse_push_shape(s: &str) -> anyhow::Result<PushShape> {
+    let s = s.trim();
+    if s == "const" {
+        return Ok(PushShape::Constant);
+    }
+    s.strip_prefix("imp")
+        .and_then(|t| t.parse::<f64>().ok())
+        .filter(|t| t.is_finite() && *t >= 0.0)
+        .map(|start| PushShape::Impulse { start })
+        .with_context(|| format!("unknown push column `{s}` (const, imp2.40, ...)"))
 }
 
 fn fmt_accel(a: Option<f64>) -> String {

@@ -105,3 +105,92 @@ fn bad_arguments_fail_with_a_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("dt"));
 }
+
+#[test]
+fn run_prints_a_summary_and_writes_json_and_svg() {
+    let dir = temp_dir("run");
+    let json = dir.join("run.json");
+    let out = poise(&[
+        "run",
+        "--scenario",
+        "walk-10s",
+        "--formulation",
+        "D",
+        "--objective",
+        "cop",
+        "--push",
+        "imp:2.6:0.05:1.0",
+        "--json",
+        json.to_str().unwrap(),
+        "--plot",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.contains("survived 10.00 s"), "{out}");
+    assert!(out.contains("max SP margin used") && out.contains("p99"), "{out}");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["outcome"]["outcome"], "survived");
+    assert_eq!(doc["axes"][0]["x"].as_array().unwrap().len(), 1000);
+    assert_svg(&dir.join("run.svg"));
+
+    let failed = poise(&["run", "--formulation", "E", "--push", "imp:2.4:0.05:2.0"]);
+    assert!(failed.contains("FAILED at t = 2.4"), "{failed}");
+    // Bad flags are one clear error, not a panic.
+    let out = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(["run", "--push", "kick:3"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("error:") && err.contains("kick:3") && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bench_disturbance_writes_the_table_json() {
+    let dir = temp_dir("bench");
+    let json = dir.join("table.json");
+    let out = poise(&[
+        "bench-disturbance",
+        "--qp",
+        "sparse",
+        "--formulations",
+        "D,E",
+        "--objectives",
+        "cop",
+        "--pushes",
+        "const",
+        "--quiet",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.contains("D COP") && out.contains("E COP"), "{out}");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["params"]["n"], 250);
+    let cells = doc["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 2);
+    for c in cells {
+        assert_eq!(c["disturbance"], "const");
+        assert!(c["max_accel"].as_f64().unwrap() > 0.0);
+        assert!(c["fail_reason"].is_string() && c["saturated_ticks"].is_u64());
+    }
+    let best = cells.iter().filter(|c| c["ratio"] == 1.0).count();
+    assert_eq!(best, 1, "exactly one row is the column's best");
+}
+
+#[test]
+fn no_arguments_runs_the_main_job() {
+    let dir = temp_dir("main-job");
+    let out = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .current_dir(&dir)
+        .output()
+        .expect("binary runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("walk-10s | D tracking the COP") && text.contains("survived"),
+        "{text}"
+    );
+    assert_svg(&dir.join("poise-run").join("run.svg"));
+}

@@ -78,3 +78,15 @@ def test_bench_disturbance_one_row():
     const = cells[0]["max_accel"]
     assert poise.run(push=f"const:{const}")["survived"]
     assert not poise.run(push=f"const:{const + 0.01}")["survived"]
+
+
+def test_the_figure_example_runs(tmp_path):
+    pytest.importorskip("matplotlib")
+    import runpy
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "figures.py"
+    module = runpy.run_path(str(example), run_name="figures")
+    module["main"](str(tmp_path))
+    for name in ("fig7_constant_push.png", "fig8_impulse.png", "fig9_cop_vs_cp.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
