@@ -176,7 +176,7 @@ pub struct Preview<'a> {
 }
 
 /// Where a command came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CommandSource {
     /// The unconstrained optimum satisfied every constraint (exact).
@@ -191,6 +191,7 @@ pub enum CommandSource {
     /// repeated), re-predicted from the current measurement.
     ShiftedPlan,
     /// No QP could be solved and there is no previous plan: zero input.
+    #[default]
     Hold,
 }
 

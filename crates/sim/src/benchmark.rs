@@ -240,40 +240,39 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
                 .flat_map(move |&o| config.pushes.iter().map(move |&p| (s, o, p)))
         })
         .collect();
-    // Setup errors (a bad config) surface once, before the parallel work.
-    for &(scheme, objective, _) in &jobs {
-        let rc = cell_config(config, scheme, objective, backend);
-        poise_mpc_core::Mpc::new(rc.mpc_config())?;
-    }
     let mut cells = jobs
         .into_par_iter()
         .map(|(scheme, objective, push)| {
             let rc = cell_config(config, scheme, objective, backend);
             let search = max_rejectable(&config.search, |a| {
-                let r = run(&config.scenario, &[push.at(a)], &rc, &mut NoObserver, None)
-                    .expect("the configuration was validated above");
-                match r.failure() {
-                    None => Ok(r.saturated_ticks),
-                    Some(f) => Err(f),
+                match run(&config.scenario, &[push.at(a)], &rc, &mut NoObserver, None) {
+                    Ok(r) => r.failure().map_or(Ok(r.saturated_ticks), |f| Err(Err(f))),
+                    Err(setup) => Err(Ok(setup)),
                 }
             });
+            // A setup error fails at the first trial, so it is the first failure.
+            let first_failure = match search.first_failure {
+                Some((_, Ok(setup))) => return Err(setup),
+                Some((a, Err(f))) => Some((a, f)),
+                None => None,
+            };
             let cell = Cell {
                 formulation: scheme,
                 objective,
                 disturbance: push.label(),
                 max_accel: search.max_accel,
                 ratio: None,
-                fail_reason: search.first_failure.map(|(_, f)| f.reason.describe()),
-                fail_kind: search.first_failure.map(|(_, f)| f.reason.kind().to_string()),
-                fail_accel: search.first_failure.map(|(a, _)| a),
-                fail_time: search.first_failure.map(|(_, f)| f.time),
+                fail_reason: first_failure.map(|(_, f)| f.reason.describe()),
+                fail_kind: first_failure.map(|(_, f)| f.reason.kind().to_string()),
+                fail_accel: first_failure.map(|(a, _)| a),
+                fail_time: first_failure.map(|(_, f)| f.time),
                 saturated_ticks: search.at_max,
                 runs: search.runs,
             };
             on_cell(&cell);
-            cell
+            Ok(cell)
         })
-        .collect::<Vec<_>>();
+        .collect::<Result<Vec<_>, RunError>>()?;
     fill_ratios(&mut cells);
     let p = config.base.params;
     Ok(BenchReport {

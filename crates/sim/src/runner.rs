@@ -408,7 +408,7 @@ pub fn run(
     let mut traces: Vec<AxisTrace> = (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect();
     let mut t_trace = Vec::with_capacity(ticks);
     let mut tick_times = Vec::with_capacity(ticks);
-    let mut ticks_out: [Option<TickScalars>; 2] = [None, None];
+    let mut ticks_out = [TickScalars::default(); 2];
     let mut saturated_ticks = 0;
     let mut unsolved_ticks = 0;
     let mut max_sp_usage = 0.0f64;
@@ -455,7 +455,7 @@ pub fn run(
                 cmd.cop_rate
             };
             let applied = a.plant.saturate(cop_rate_cmd);
-            ticks_out[i] = Some(TickScalars {
+            ticks_out[i] = TickScalars {
                 measurement: m,
                 a_ext,
                 u0: cmd.u0,
@@ -467,15 +467,14 @@ pub fn run(
                 iterations: cmd.iterations,
                 solve_time_us: cmd.solve_time.as_secs_f64() * 1e6,
                 primal_residual: cmd.primal_residual,
-            });
+            };
         }
         tick_times.push(started.elapsed().as_secs_f64() * 1e6);
 
         // Observe and record this tick before judging it, so the trace shows the failure.
-        let mut views: [Option<AxisTick<'_>>; 2] = [None, None];
-        for (i, a) in axes.iter().enumerate() {
-            let s = ticks_out[i].expect("every axis stepped");
-            views[i] = Some(AxisTick {
+        let view = |i: usize| {
+            let (s, a) = (&ticks_out[i], &axes[i]);
+            AxisTick {
                 measurement: s.measurement,
                 cp: s.measurement.x + s.measurement.xd / omega,
                 pref: a.timeline.pref[k],
@@ -493,12 +492,10 @@ pub fn run(
                 iterations: s.iterations,
                 solve_time_us: s.solve_time_us,
                 primal_residual: s.primal_residual,
-            });
-        }
-        let views: [AxisTick<'_>; 2] = [
-            views[0].expect("axis 0 exists"),
-            views[1].unwrap_or_else(|| views[0].expect("axis 0 exists")),
-        ];
+            }
+        };
+        // A 1-axis run fills the second slot with a copy it never exposes.
+        let views = [view(0), view(axis_count - 1)];
         observer.on_tick(t, &views[..axis_count]);
         t_trace.push(t);
         for (trace, view) in traces.iter_mut().zip(&views[..axis_count]) {
@@ -531,7 +528,7 @@ pub fn run(
             let ts = t + s as f64 * h;
             let t_end = t + (s + 1) as f64 * h;
             for (i, a) in axes.iter_mut().enumerate() {
-                let pd = ticks_out[i].expect("every axis stepped").cop_rate_applied;
+                let pd = ticks_out[i].cop_rate_applied;
                 a.plant.advance(pd, a.push.accel_at(ts), h);
                 let sp = a.plan.support_at(t_end);
                 let (x, cop) = (a.plant.x, a.plant.p);
@@ -582,7 +579,7 @@ pub fn run(
 }
 
 /// What the loop keeps of one axis's command between stepping and recording.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct TickScalars {
     measurement: Measurement,
     a_ext: f64,
