@@ -5,5 +5,6 @@
 //! the disturbance benchmark, MCAP logging and the multibody plant of §10.
 
 pub mod lipm_plant;
+pub mod log;
 
 pub use lipm_plant::LipmPlant;

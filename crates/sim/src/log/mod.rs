@@ -1,0 +1,87 @@
+//! MCAP logging of closed-loop runs (DESIGN §8), kept off the control path (§9).
+//!
+//! The control loop fills a [`LogSample`] per MPC tick and hands it to a [`LogSink`].
+//! [`McapLogger`] is the sink that writes: a pool of samples, all allocated by
+//! [`McapLogger::create`], circulates between the control thread and a writer thread
+//! over two lock-free SPSC rings (one carries filled samples to the writer, the other
+//! returns empty ones). Recording never blocks, locks or allocates: when no empty
+//! sample is free the tick is dropped and counted. The writer thread serialises each
+//! sample to JSON, one MCAP channel per signal group (`/state`, `/reference`,
+//! `/command`, `/solver`, `/disturbance`), each with a JSON schema so Foxglove plots
+//! it as it is, and finishes a chunk and hands it to the OS at least every
+//! `flush_interval`, so a killed process leaves a file readable up to its last chunk.
+//! [`read_log`] reads such files back into columns, finalised or not.
+//! [`NoLog`] is the sink that keeps nothing, so runners can be generic over logging.
+
+mod interrupt;
+mod reader;
+mod sample;
+mod schema;
+mod writer;
+
+pub use interrupt::install_interrupt_flag;
+pub use reader::{read_log, ChannelData, Column, LogData};
+pub use sample::{AxisSample, LogSample, MAX_AXES};
+pub use schema::{Group, GROUPS};
+pub use writer::{LogCompression, LogSummary, LoggerConfig, McapLogger};
+
+/// What can go wrong creating, writing or reading a log.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// The logger configuration is unusable.
+    #[error("invalid logger configuration: {0}")]
+    Config(String),
+    /// Creating, writing or reading the file failed.
+    #[error("log file I/O: {0}")]
+    Io(#[from] std::io::Error),
+    /// The MCAP library refused a record.
+    #[error("MCAP: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A message could not be encoded or decoded as JSON.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// The file is not an MCAP file, or a message is not what poise writes.
+    #[error("not a poise log: {0}")]
+    Format(String),
+    /// The Ctrl-C handler could not be installed.
+    #[error("cannot install the interrupt handler: {0}")]
+    Interrupt(String),
+    /// The writer thread panicked; the file is left as the OS has it.
+    #[error("the log writer thread panicked")]
+    WriterPanicked,
+}
+
+/// Where a runner puts one [`LogSample`] per tick. Implementations never block.
+pub trait LogSink {
+    /// Whether samples are kept at all; a runner may skip filling work when not.
+    fn enabled(&self) -> bool {
+        true
+    }
+
+    /// Fills a sample in place and queues it. Returns false when the sample was not
+    /// kept (no free slot, or a sink that keeps nothing); `fill` is then not called.
+    ///
+    /// The sample passed to `fill` is recycled and still holds an older tick's values:
+    /// write every field that matters, and write `predicted_cop` in place (it has
+    /// length N) so that the call does not allocate.
+    fn record_with<F: FnOnce(&mut LogSample)>(&mut self, fill: F) -> bool;
+
+    /// Copies `sample` into a free slot and queues it (see [`LogSink::record_with`]).
+    fn record(&mut self, sample: &LogSample) -> bool {
+        self.record_with(|slot| slot.copy_from(sample))
+    }
+}
+
+/// The sink that keeps nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoLog;
+
+impl LogSink for NoLog {
+    fn enabled(&self) -> bool {
+        false
+    }
+
+    fn record_with<F: FnOnce(&mut LogSample)>(&mut self, _fill: F) -> bool {
+        false
+    }
+}
