@@ -1,0 +1,115 @@
+//! `record` allocates nothing on the calling thread after `McapLogger::create`
+//! (DESIGN §9). Its own test binary: the counting allocator is global.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use poise_sim::log::{LogSample, LogSink, LoggerConfig, McapLogger};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Only the thread under test counts; the writer thread allocates freely.
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if ARMED.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+const N: usize = 250;
+
+#[test]
+fn the_counter_counts() {
+    assert!(allocations_in(|| drop(std::hint::black_box(vec![1.0f64; N]))) >= 1);
+}
+
+#[test]
+fn record_does_not_allocate() {
+    let dir = std::env::temp_dir().join(format!("poise-alloc-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("alloc.mcap");
+    let config = LoggerConfig {
+        capacity: 2048,
+        ..LoggerConfig::new(N)
+    };
+    let mut logger = McapLogger::create(&path, config).unwrap();
+    let mut source = LogSample::new(N, 2);
+    source.axes[1].status = "Solved";
+    let predicted: Vec<f64> = (0..N).map(|i| i as f64 * 1e-3).collect();
+    let n = allocations_in(|| {
+        for k in 0..500 {
+            logger.record_with(|s| {
+                s.t = k as f64 * 0.01;
+                for axis in &mut s.axes {
+                    axis.x = k as f64;
+                    axis.status = "Solved";
+                    axis.source = "Qp";
+                    axis.predicted_cop.copy_from_slice(&predicted);
+                }
+            });
+            source.t = (500 + k) as f64 * 0.01;
+            logger.record(&source);
+        }
+    });
+    assert_eq!(n, 0, "1000 record calls allocated {n} times");
+    assert_eq!((logger.recorded(), logger.dropped()), (1000, 0));
+    let summary = logger.finish().unwrap();
+    assert_eq!(summary.written, 1000);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn dropping_does_not_allocate() {
+    let dir = std::env::temp_dir().join(format!("poise-alloc-drop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = LoggerConfig {
+        capacity: 1,
+        ..LoggerConfig::new(N)
+    };
+    let mut logger = McapLogger::create(dir.join("drop.mcap"), config).unwrap();
+    let n = allocations_in(|| {
+        for k in 0..1000 {
+            logger.record_with(|s| s.t = k as f64);
+        }
+    });
+    assert_eq!(n, 0, "record with a full ring allocated {n} times");
+    assert!(logger.dropped() > 0);
+    logger.finish().unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}
