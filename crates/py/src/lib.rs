@@ -7,6 +7,7 @@
 mod analysis;
 mod convert;
 mod error;
+mod mcap;
 mod model;
 mod mpc;
 
@@ -27,6 +28,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<mpc::PyMpc>()?;
     m.add_function(wrap_pyfunction!(mpc::plan, m)?)?;
     m.add_function(wrap_pyfunction!(mpc::walk_timeline, m)?)?;
+    mcap::register(m)?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

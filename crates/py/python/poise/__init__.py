@@ -31,11 +31,14 @@ from ._poise import (
     analyze,
     continuous,
     discretize,
+    log_truncated,
     output_matrix,
     plan,
     prediction_matrices,
     qp_matrices,
+    read_log,
     walk_timeline,
+    write_synthetic_log,
 )
 
 __all__ = [
@@ -51,9 +54,12 @@ __all__ = [
     "analyze",
     "continuous",
     "discretize",
+    "log_truncated",
     "output_matrix",
     "plan",
     "prediction_matrices",
     "qp_matrices",
+    "read_log",
     "walk_timeline",
+    "write_synthetic_log",
 ]

@@ -1,6 +1,7 @@
 """Type stubs of the native module ``poise._poise``."""
 
-from typing import Final, Literal, Sequence, TypedDict, Union
+import os
+from typing import Any, Final, Literal, Sequence, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -189,3 +190,48 @@ def plan(
     pd_max: float = 2.0,
 ) -> dict[str, float | int | str | FloatArray]:
     """One long-horizon QP over the walk-10s pattern continued (DESIGN §6)."""
+
+# --- MCAP logs (DESIGN §8) ---------------------------------------------------
+
+def read_log(path: str | os.PathLike[str], strict: bool = False) -> dict[str, dict[str, npt.NDArray[Any]]]:
+    """Reads a poise MCAP log into columns: topic -> field -> array.
+
+    Topics are ``/state``, ``/reference``, ``/command``, ``/solver``, ``/disturbance``.
+    Fields are ``t`` (s), ``log_time_ns`` (uint64) and ``<axis>.<name>`` (e.g. ``x.xd``);
+    numbers are float64 (``null``, i.e. a non-finite value, reads as NaN), strings are
+    a numpy unicode array, and ``<axis>.predicted_cop`` is 2-D, (ticks, N).
+
+    The file is streamed from its start, so a log whose writer was killed reads up to
+    its last complete chunk; ``strict=True`` raises ``PoiseError`` for such a file
+    instead. Raises ``OSError`` (e.g. ``FileNotFoundError``) when it cannot be read and
+    ``PoiseError`` when it is not an MCAP log of JSON messages.
+    """
+
+def log_truncated(path: str | os.PathLike[str]) -> str | None:
+    """Why reading the log stopped before its end (unfinalised file), or None if complete."""
+
+class LogSummary(TypedDict):
+    path: str
+    recorded: int
+    written: int
+    messages: int
+    bytes: int
+
+def write_synthetic_log(
+    path: str | os.PathLike[str],
+    samples: int,
+    horizon: int,
+    axes: int = 2,
+    pace_s: float = 0.0,
+    chunk_size: int = 1048576,
+    flush_interval_s: float = 1.0,
+    compression: Literal["zstd", "none"] = "zstd",
+) -> LogSummary:
+    """Writes ``samples`` ticks of closed-form values through poise's real MCAP logger.
+
+    For tests of log readers: tick k has ``t = 0.01 k``, ``x.x = k / 1000``,
+    ``y.x = -k / 1000``, ``x.predicted_cop[i] = t + i / 1000`` (``y``: ``t - i / 1000``),
+    ``iterations = k`` and status ``"Solved"``. ``pace_s`` sleeps between ticks, so a
+    test can kill the process mid-run; the GIL is released throughout. Raises
+    ``ValueError`` for bad arguments and ``OSError`` when the file cannot be written.
+    """
