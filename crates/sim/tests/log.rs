@@ -9,7 +9,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use poise_sim::log::{
-    install_interrupt_flag, read_log, Column, LogData, LogSample, LogSink, LoggerConfig, McapLogger, GROUPS,
+    install_interrupt_flag, read_log, Column, LogData, LogSample, LogSink, LoggerConfig, McapLogger, NoLog, GROUPS,
 };
 
 const N: usize = 250;
@@ -69,6 +69,10 @@ fn synthetic(k: usize, rng: &mut Rng, sample: &mut LogSample) {
         // A NaN now and then: written as null, read back as NaN.
         a.primal_residual = if k % 97 == 3 { f64::NAN } else { rng.value() };
         a.a_ext = rng.value();
+        if k == 1 {
+            // Extremes: the smallest subnormal, the largest finite, -0.0, 0.1 + 0.2.
+            (a.x, a.xd, a.xdd, a.p) = (5e-324, f64::MAX, -0.0, 0.1 + 0.2);
+        }
     }
 }
 
@@ -170,6 +174,16 @@ fn round_trip_is_exact() {
         }
     }
     std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn no_log_keeps_nothing_and_the_logger_can_move_to_a_control_thread() {
+    fn is_send<T: Send>() {}
+    is_send::<McapLogger>();
+    let mut sink = NoLog;
+    assert!(!sink.enabled());
+    assert!(!sink.record(&LogSample::new(N, 2)));
+    assert!(!sink.record_with(|_| panic!("NoLog must not call fill")));
 }
 
 #[test]
