@@ -12,6 +12,31 @@
 //! `flush_interval`, so a killed process leaves a file readable up to its last chunk.
 //! [`read_log`] reads such files back into columns, finalised or not.
 //! [`NoLog`] is the sink that keeps nothing, so runners can be generic over logging.
+//!
+//! ```no_run
+//! use poise_sim::log::{install_interrupt_flag, read_log, LogSink, LoggerConfig, McapLogger};
+//! use std::sync::atomic::Ordering;
+//!
+//! # fn main() -> Result<(), poise_sim::log::LogError> {
+//! let stop = install_interrupt_flag()?; // Ctrl-C ends the run cleanly
+//! let mut log = McapLogger::create("run.mcap", LoggerConfig::new(250))?; // allocates
+//! for k in 0..1000 {
+//!     if stop.load(Ordering::Relaxed) {
+//!         break;
+//!     }
+//!     // ... one MPC tick ...
+//!     log.record_with(|s| {
+//!         s.t = k as f64 * 0.01; // never blocks, never allocates
+//!         s.axes[0].x = 0.0;
+//!         s.axes[0].predicted_cop.fill(0.0);
+//!     });
+//! }
+//! let summary = log.finish()?; // summary section, index, footer
+//! let data = read_log(&summary.path)?;
+//! assert_eq!(data.channel("/state").map(|c| c.rows), Some(summary.written as usize));
+//! # Ok(())
+//! # }
+//! ```
 
 mod interrupt;
 mod reader;
