@@ -7,6 +7,7 @@
 pub mod benchmark;
 pub mod disturbance;
 pub mod lipm_plant;
+pub mod log;
 pub mod runner;
 pub mod scenario;
 pub mod scheme;

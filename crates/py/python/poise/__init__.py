@@ -34,12 +34,15 @@ from ._poise import (
     bench_disturbance,
     continuous,
     discretize,
+    log_truncated,
     output_matrix,
     plan,
     prediction_matrices,
     qp_matrices,
     run,
+    read_log,
     walk_timeline,
+    write_synthetic_log,
 )
 
 __all__ = [
@@ -56,10 +59,13 @@ __all__ = [
     "bench_disturbance",
     "continuous",
     "discretize",
+    "log_truncated",
     "output_matrix",
     "plan",
     "prediction_matrices",
     "qp_matrices",
     "run",
+    "read_log",
     "walk_timeline",
+    "write_synthetic_log",
 ]
