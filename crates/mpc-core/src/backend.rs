@@ -9,6 +9,7 @@
 use nalgebra::DMatrix;
 
 use crate::condensed::ClarabelCondensed;
+use crate::dual_active_set::{DasSettings, DualActiveSet};
 use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm};
 
 /// Outcome of one QP solve (HPIPM's status set, plus the fast path).
@@ -79,13 +80,18 @@ pub enum BackendKind {
     ClarabelSparse,
     /// Clarabel on the condensed form, the paper's QP (reference; allocates per solve).
     ClarabelCondensed,
+    /// Our warm-started Goldfarb–Idnani dual active-set method on the condensed form:
+    /// allocation-free, exact L1 soft rows, early infeasibility detection. Needs H
+    /// numerically positive definite (not A/B at long horizons, DESIGN §4).
+    DualActiveSet,
 }
 
 impl BackendKind {
-    pub const ALL: [BackendKind; 3] = [
+    pub const ALL: [BackendKind; 4] = [
         BackendKind::Riccati,
         BackendKind::ClarabelSparse,
         BackendKind::ClarabelCondensed,
+        BackendKind::DualActiveSet,
     ];
 
     pub fn label(self) -> &'static str {
@@ -93,6 +99,7 @@ impl BackendKind {
             BackendKind::Riccati => "riccati",
             BackendKind::ClarabelSparse => "clarabel-sparse",
             BackendKind::ClarabelCondensed => "clarabel-condensed",
+            BackendKind::DualActiveSet => "dual-active-set",
         }
     }
 
@@ -103,12 +110,13 @@ impl BackendKind {
             BackendKind::Riccati => Box::new(RiccatiIpm::new(qp, IpmSettings::default())?),
             BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(qp, ClarabelSettings::default())?),
             BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(qp, ClarabelSettings::default())?),
+            BackendKind::DualActiveSet => Box::new(DualActiveSet::new(qp, DasSettings::default())?),
         })
     }
 
     /// Whether the QP is posed condensed (variables U only).
     pub fn is_condensed(self) -> bool {
-        self == BackendKind::ClarabelCondensed
+        matches!(self, BackendKind::ClarabelCondensed | BackendKind::DualActiveSet)
     }
 }
 
@@ -119,6 +127,11 @@ pub enum BackendSetupError {
     Dims(String),
     #[error("Clarabel setup failed: {0}")]
     Clarabel(String),
+    /// The condensed Hessian H is not numerically positive definite: its Cholesky
+    /// factorisation failed, or its smallest pivot L_ii² is only `ratio` × max H_ii
+    /// (below the backend's `pd_tol`).
+    #[error("condensed Hessian H is not numerically positive definite (pivot ratio {ratio:.2e})")]
+    NotPositiveDefinite { ratio: f64 },
     #[error(transparent)]
     Ocp(#[from] OcpSetupError),
 }

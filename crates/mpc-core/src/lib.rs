@@ -13,6 +13,7 @@ pub mod condensed;
 pub mod config;
 pub mod controller;
 pub mod discretize;
+pub mod dual_active_set;
 pub mod error;
 pub mod footsteps;
 pub mod model;
@@ -27,6 +28,7 @@ pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo
 pub use config::{Params, GRAVITY};
 pub use controller::{Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
 pub use discretize::LipmModel;
+pub use dual_active_set::{DasSettings, DualActiveSet, WarmStart};
 pub use error::{ConfigError, ModelError};
 pub use footsteps::{FootstepPlan, Timeline};
 pub use model::{Formulation, Output, ParseError, STUDY_ROWS};
