@@ -6,8 +6,8 @@ mod common;
 
 use common::{preview_at, rel_close, walk_timeline, Plant};
 use poise_mpc_core::{
-    BackendKind, CommandSource, ConstraintSet, Formulation, Measurement, Mpc, MpcConfig, Output, Params, Preview,
-    QpStatus, StepError,
+    BackendKind, BackendSetupError, CommandSource, ConstraintSet, DasSettings, DualActiveSet, Formulation, Measurement,
+    Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpBackend, QpStatus, StepError, WarmStart,
 };
 
 fn objectives(f: Formulation) -> &'static [Output] {
@@ -72,7 +72,14 @@ fn backends_and_fast_path_agree_for_every_formulation() {
                 if !status.is_optimal() {
                     continue;
                 }
-                for kind in [BackendKind::ClarabelSparse, BackendKind::Riccati] {
+                for kind in [
+                    BackendKind::ClarabelSparse,
+                    BackendKind::Riccati,
+                    BackendKind::DualActiveSet,
+                ] {
+                    if kind == BackendKind::DualActiveSet && !dual_active_set_applies(base) {
+                        continue;
+                    }
                     let (cop, _, st) = solve(base.backend(kind), &m, &preview);
                     assert!(st.is_optimal(), "{f} {objective} {kind:?}: {st:?}");
                     let (ok, err) = rel_close(&cop, &reference, 1e-6);
@@ -94,6 +101,21 @@ fn backends_and_fast_path_agree_for_every_formulation() {
         solved_constrained >= 5,
         "only {solved_constrained} instances had active constraints"
     );
+}
+
+/// Whether the dual active-set backend accepts this config's condensed H. Only A and B
+/// may be refused (their H is the ill-conditioned one, DESIGN §4); C, D', D and E must
+/// be accepted.
+fn dual_active_set_applies(config: MpcConfig) -> bool {
+    match Mpc::new(config.backend(BackendKind::DualActiveSet)) {
+        Ok(_) => true,
+        Err(MpcSetupError::Backend(BackendSetupError::NotPositiveDefinite { .. }))
+            if matches!(config.formulation, Formulation::A | Formulation::B) =>
+        {
+            false
+        }
+        Err(e) => panic!("{}: {e}", config.formulation),
+    }
 }
 
 /// At rest in the middle of the first double support nothing is active: the fast
@@ -240,4 +262,79 @@ fn d_cop_walks_walk_10s_in_closed_loop() {
         );
     }
     assert!((plant.x - 1.6).abs() < 0.02, "final COM {}", plant.x);
+}
+
+/// The dual active-set backend on every constraint set, in closed loop with pushes: each
+/// tick's answer (warm-started from the last active set, the default, and shifted by a
+/// stage) equals a cold solve of the same QP, statuses included; soft and rate-only QPs
+/// are always solved. Formulations C, D and E.
+#[test]
+fn dual_active_set_warm_start_equals_cold_in_closed_loop() {
+    let params = Params::default().n(100);
+    let tl = walk_timeline(&params, 10.0);
+    let mut checked = [0usize; 3];
+    for (f, constraints) in [
+        (Formulation::D, ConstraintSet::ZmpAndRate),
+        (Formulation::D, ConstraintSet::soft()),
+        (Formulation::D, ConstraintSet::SoftZmp { weight: 0.2 }),
+        (Formulation::E, ConstraintSet::ZmpAndRate),
+        (Formulation::C, ConstraintSet::RateOnly),
+    ] {
+        let config = MpcConfig::default()
+            .formulation(f)
+            .params(params)
+            .constraints(constraints)
+            .backend(BackendKind::DualActiveSet)
+            .fast_path(false);
+        let mut mpc = Mpc::new(config).unwrap();
+        let cold_settings = DasSettings::default().warm_start(WarmStart::Off);
+        let mut cold = DualActiveSet::new(mpc.last_qp(), cold_settings).unwrap();
+        let mut shifted =
+            DualActiveSet::new(mpc.last_qp(), DasSettings::default().warm_start(WarmStart::Shifted)).unwrap();
+        let mut plant = Plant::new(&params);
+        let (mut it_warm, mut it_cold, mut it_shifted) = (0u32, 0u32, 0u32);
+        for k in 0..400 {
+            let push = match k {
+                150..=154 | 250..=254 => 2.0,
+                300..=340 => -0.4,
+                _ => 0.0,
+            };
+            let preview = preview_at(&tl, Output::Cop, k, params.n);
+            let cmd = mpc.step(&plant.measure(push), &preview).unwrap();
+            let (status, source, iterations) = (cmd.status, cmd.source, cmd.iterations);
+            let inputs = cmd.inputs.to_vec();
+            let cop_rate = cmd.cop_rate;
+            let qp = mpc.last_qp();
+            let ic = cold.solve(qp);
+            let is = shifted.solve(qp);
+            assert_eq!(ic.status, status, "{f} {constraints:?} tick {k}");
+            assert_eq!(is.status, status, "{f} {constraints:?} tick {k} shifted");
+            if source == CommandSource::Solver {
+                let (ok, err) = rel_close(&inputs, cold.inputs().as_slice(), 1e-9);
+                assert!(ok, "{f} {constraints:?} tick {k}: warm vs cold {err:e}");
+                let (ok, err) = rel_close(shifted.inputs().as_slice(), cold.inputs().as_slice(), 1e-9);
+                assert!(ok, "{f} {constraints:?} tick {k}: shifted vs cold {err:e}");
+                it_warm += iterations;
+                it_cold += ic.iterations;
+                it_shifted += is.iterations;
+                checked[0] += 1;
+            }
+            if constraints != ConstraintSet::ZmpAndRate {
+                assert!(status.is_optimal(), "{f} {constraints:?} tick {k}: {status:?}");
+            }
+            if status == QpStatus::PrimalInfeasible {
+                checked[1] += 1;
+            }
+            if status == QpStatus::Solved && iterations > 0 {
+                checked[2] += 1;
+            }
+            plant.step(cop_rate.clamp(-2.0, 2.0), push, params.dt);
+        }
+        println!(
+            "{f} {constraints:?}: iterations warm (unshifted, default) {it_warm}, shifted {it_shifted}, cold {it_cold}"
+        );
+        // The default warm start is the one that helps (iteration counts, not timing).
+        assert!(it_warm <= it_shifted && it_warm <= it_cold, "{f} {constraints:?}");
+    }
+    assert!(checked[0] > 1000 && checked[1] > 0 && checked[2] > 200, "{checked:?}");
 }

@@ -107,12 +107,12 @@ impl DualActiveSet {
     }
 
     /// Seeds the iterate: cold, or from the last optimal working set.
-    fn start(&mut self) -> bool {
+    fn start(&mut self) {
         let warm = self.settings.warm_start != WarmStart::Off
             && !(self.prev_active.is_empty() && self.prev_saturated.is_empty());
         if !warm {
             self.it.reset_cold(&self.tick);
-            return false;
+            return;
         }
         let shift = self.settings.warm_start == WarmStart::Shifted;
         let sides = &self.sides;
@@ -121,7 +121,6 @@ impl DualActiveSet {
         let saturated = self.prev_saturated.iter().filter_map(|&s| map(s));
         self.it
             .reset_warm(&self.sides, &self.tick, &self.settings, active, saturated);
-        true
     }
 
     fn remember(&mut self) {
@@ -150,14 +149,17 @@ impl QpBackend for DualActiveSet {
         if !self.tick.fill(&self.cond, &self.sides, qp) {
             return self.fail(QpStatus::NumericalError);
         }
-        let warm = self.start();
+        self.start();
         let outcome = self.it.run(qp, &self.sides, &self.tick, &self.settings);
         let status = match outcome {
             Outcome::Optimal => {
                 // Exact solve on the final working set (removes incremental drift).
                 self.it.equality_solve(&self.sides, &self.tick);
                 self.it.primal(qp, &self.sides, &self.tick);
-                let untouched = !warm && self.it.iterations == 0;
+                // The unconstrained optimum, feasible as it is (also when a warm start
+                // was tried and fully dropped): the same status as the fast path.
+                let untouched =
+                    self.it.iterations == 0 && self.it.act.is_empty() && !self.it.state.contains(&SideState::Saturated);
                 if untouched {
                     QpStatus::FastPath
                 } else {

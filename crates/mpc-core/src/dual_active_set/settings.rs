@@ -13,8 +13,11 @@ pub enum WarmStart {
     /// is stage k − 1 of this one, the receding horizon of DESIGN §3); stage 0 is dropped
     /// and terminal rows stay (and seed stage N − 1 when they are the same row).
     Shifted,
-    /// The previous optimal active set as it was (best when the same QP is re-solved or
-    /// the preview did not advance, e.g. after fast-path ticks).
+    /// The previous optimal active set as it was. The default: in closed loop the active
+    /// rows are mostly those of a push recovery, anchored at the current tick rather than
+    /// at absolute time (D and E keep a measured push in the prediction, DESIGN §5), and
+    /// on walk-10s with pushes (tests/controller.rs) this needs ~4–5× fewer iterations
+    /// than `Shifted` and ~20× fewer than a cold start.
     Unshifted,
 }
 
@@ -36,7 +39,7 @@ pub struct DasSettings {
     /// a pivot L_ii² below this fraction of max H_ii (a cheap bound on cond(H); default
     /// 1e-14). Formulations A and B at long horizons fail it (DESIGN §4).
     pub pd_tol: f64,
-    /// Seed each solve with the previous optimal active set (default `Shifted`).
+    /// Seed each solve with the previous optimal active set (default `Unshifted`).
     pub warm_start: WarmStart,
 }
 
@@ -47,7 +50,7 @@ impl Default for DasSettings {
             primal_tol: 1e-9,
             dependency_tol: 1e-10,
             pd_tol: 1e-14,
-            warm_start: WarmStart::Shifted,
+            warm_start: WarmStart::Unshifted,
         }
     }
 }
