@@ -54,7 +54,7 @@ fn bench_ticks(c: &mut Criterion) {
         group.warm_up_time(Duration::from_millis(500));
         for f in Formulation::ALL {
             for n in HORIZONS {
-                if kind == BackendKind::ClarabelCondensed && n > 250 {
+                if kind.is_condensed() && n > 250 {
                     continue; // dense Clarabel at N = 500 takes seconds per solve
                 }
                 let config = MpcConfig::default()
@@ -62,6 +62,9 @@ fn bench_ticks(c: &mut Criterion) {
                     .objective(objective(f))
                     .horizon(n)
                     .backend(kind);
+                if kind == BackendKind::DualActiveSet && Mpc::new(config).is_err() {
+                    continue; // H not numerically positive definite (A, B)
+                }
                 let tl = common::timeline(&config, 4.0);
                 // Unconstrained-feasible: at rest in the initial double support.
                 let mut mpc = Mpc::new(config).expect("valid config");

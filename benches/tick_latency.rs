@@ -92,6 +92,7 @@ fn main() {
             (BackendKind::Riccati, 5),
             (BackendKind::ClarabelSparse, 1),
             (BackendKind::ClarabelCondensed, 1),
+            (BackendKind::DualActiveSet, 1),
         ] {
             if backend == BackendKind::ClarabelCondensed && *name != "impulse 0.5 m/s2 @2.40" {
                 continue; // ~0.1-1 s per solve: one scenario is enough to show it

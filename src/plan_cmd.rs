@@ -14,6 +14,9 @@ pub enum QpForm {
     Sparse,
     /// Condensed form (variables U only), solved by Clarabel; N ≤ 2000.
     Condensed,
+    /// Condensed form solved by our dual active-set method (needs H numerically
+    /// positive definite, so not A/B at long horizons); N ≤ 2000.
+    CondensedDas,
 }
 
 #[derive(Args, Debug)]
@@ -56,6 +59,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let objective: Output = args.objective.parse()?;
     let backend = match (args.qp, args.clarabel) {
         (QpForm::Condensed, _) => BackendKind::ClarabelCondensed,
+        (QpForm::CondensedDas, _) => BackendKind::DualActiveSet,
         (QpForm::Sparse, true) => BackendKind::ClarabelSparse,
         (QpForm::Sparse, false) => BackendKind::Riccati,
     };

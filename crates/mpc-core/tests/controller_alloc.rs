@@ -1,33 +1,46 @@
-//! DESIGN §9: after construction the tick allocates nothing. A counting global
+//! DESIGN §9: after construction the tick allocates nothing, with the Riccati IPM and
+//! with the dual active-set backend. A counting global
 //! allocator watches 1,000 closed-loop ticks of walk-10s with pushes, infeasible
 //! ticks (the SP moved away from the measured COP) and every input error.
 
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{preview_at, walk_timeline, Plant};
 use poise_mpc_core::{BackendKind, CommandSource, ConstraintSet, Measurement, Mpc, MpcConfig, Output, Params, Preview};
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Only the thread that switched counting on counts, so the test harness's own
+    // threads (e.g. its "running for over 60 seconds" notice) do not disturb it.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        note();
         unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        note();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -35,7 +48,7 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn closed_loop_allocations(config: MpcConfig) -> (usize, [usize; 5]) {
+fn closed_loop_allocations(config: MpcConfig, ticks: usize) -> (usize, [usize; 5]) {
     let params = config.params;
     let n = params.n;
     let tl = walk_timeline(&params, 10.0);
@@ -50,8 +63,8 @@ fn closed_loop_allocations(config: MpcConfig) -> (usize, [usize; 5]) {
     };
     let mut sources = [0usize; 5];
     ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
-    for k in 0..1000 {
+    COUNTING.with(|c| c.set(true));
+    for k in 0..ticks {
         let push = match k {
             // Impulses of 2 m/s² for 50 ms: ZMP and rate constraints activate.
             240..=244 | 260..=264 | 280..=284 => 2.0,
@@ -88,7 +101,7 @@ fn closed_loop_allocations(config: MpcConfig) -> (usize, [usize; 5]) {
         }] += 1;
         plant.step(cmd.cop_rate.clamp(-2.0, 2.0), push, params.dt);
     }
-    COUNTING.store(false, Ordering::SeqCst);
+    COUNTING.with(|c| c.set(false));
     (ALLOCATIONS.load(Ordering::SeqCst), sources)
 }
 
@@ -103,7 +116,7 @@ fn the_tick_never_allocates() {
         MpcConfig::default().params(Params::default().n(100)).fast_path(false),
     ] {
         assert_eq!(config.backend, BackendKind::Riccati);
-        let (allocations, sources) = closed_loop_allocations(config);
+        let (allocations, sources) = closed_loop_allocations(config, 1000);
         assert_eq!(
             allocations, 0,
             "{:?}/{:?}: {allocations} allocations; sources {sources:?}",
@@ -112,6 +125,33 @@ fn the_tick_never_allocates() {
         if config == MpcConfig::default() {
             // D sees the pushes: the loop really exercised the solver and the fallback.
             // (C tracking the COP never looks at the COM, so its ticks stay on the fast path.)
+            assert!(sources[1] > 0 && sources[2] > 0, "sources {sources:?}");
+        }
+    }
+}
+
+/// The same loop with the dual active-set backend (its warm start, soft fallback and
+/// infeasible ticks included), at N = 100 to keep the test short: hard (D, E), soft and
+/// rate-only constraint sets.
+#[test]
+fn the_tick_never_allocates_with_the_dual_active_set() {
+    let base = MpcConfig::default()
+        .params(Params::default().n(100))
+        .backend(BackendKind::DualActiveSet);
+    for config in [
+        base,
+        base.fast_path(false),
+        base.constraints(ConstraintSet::soft()),
+        base.constraints(ConstraintSet::RateOnly),
+        base.formulation(poise_mpc_core::Formulation::E),
+    ] {
+        let (allocations, sources) = closed_loop_allocations(config, 600);
+        assert_eq!(
+            allocations, 0,
+            "{:?}/{:?}: {allocations} allocations; sources {sources:?}",
+            config.formulation, config.constraints
+        );
+        if config == base.fast_path(false) {
             assert!(sources[1] > 0 && sources[2] > 0, "sources {sources:?}");
         }
     }

@@ -1,5 +1,6 @@
-//! `RiccatiIpm::solve` performs no heap allocation (DESIGN §9), on every path: converged,
-//! fast path, soft rows, infeasible (found early or by the certificate), bad input, bounds
+//! `RiccatiIpm::solve` and `DualActiveSet::solve` perform no heap allocation (DESIGN §9),
+//! on every path: converged, fast path, soft rows (saturated multipliers included),
+//! warm starts, infeasible (found early or by the certificate), bad input, bounds
 //! switching between finite and infinite, compile-time and run-time kernel sizes.
 //!
 //! A global allocator is per binary, so this test has a file of its own. The counter only
@@ -14,7 +15,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use ocp_support::*;
 use poise_mpc_core::ocp::{IpmSettings, OcpQp, RiccatiIpm};
-use poise_mpc_core::{QpBackend, QpStatus};
+use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
 
 struct Counting;
 
@@ -165,5 +166,85 @@ fn riccati_solve_never_allocates() {
             _ => status.is_optimal(),
         };
         assert!(ok, "{label}: {status:?}");
+    }
+}
+
+#[test]
+fn dual_active_set_solve_never_allocates() {
+    let mut rng = Rng::new(23);
+    let mut case = LipmCase::new(Variant::D, 250);
+    case.phase = 13;
+    let base = lipm_qp(&case).qp;
+    let mut soft_case = case;
+    soft_case.soft_cop = 0.05; // small: rows saturate
+    let soft_base = lipm_qp(&soft_case).qp;
+    let mut ticks: Vec<(OcpQp, &str)> = Vec::new();
+    for (phase, pushed) in [(13, false), (13, true), (20, true), (37, false), (21, true)] {
+        let mut qp = base.clone();
+        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
+        ticks.push((qp, "walking"));
+    }
+    let mut qp = base.clone();
+    qp.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    ticks.push((qp, "infeasible: cop beyond rate limit"));
+    let mut qp = ticks[0].0.clone();
+    qp.lower[(0, 40)] = 1.0;
+    qp.upper[(0, 40)] = -1.0;
+    ticks.push((qp, "infeasible: crossed bounds"));
+    let mut qp = ticks[0].0.clone();
+    qp.x0[0] = f64::NAN;
+    ticks.push((qp, "NaN x0"));
+    ticks.push((unbounded(ticks[1].0.clone()), "unconstrained"));
+    ticks.push((lipm_qp(&LipmCase::new(Variant::D, 100)).qp, "wrong size"));
+    let mut soft_ticks = Vec::new();
+    for (phase, pushed) in [(13, true), (5, false)] {
+        let mut qp = soft_base.clone();
+        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
+        soft_ticks.push(qp);
+    }
+    let mut qp = soft_base.clone();
+    qp.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    soft_ticks.push(qp);
+    let mut qp = soft_ticks[0].clone();
+    qp.lower[(0, 40)] = 1.0;
+    qp.upper[(0, 40)] = -1.0;
+    soft_ticks.push(qp);
+    let generic = random_qp(&mut rng, 3, 2, 40, 2, 1);
+
+    let mut solvers: Vec<DualActiveSet> = [WarmStart::Off, WarmStart::Shifted, WarmStart::Unshifted]
+        .into_iter()
+        .map(|w| DualActiveSet::new(&base, DasSettings::default().warm_start(w)).unwrap())
+        .collect();
+    let mut soft = DualActiveSet::new(&soft_base, DasSettings::default()).unwrap();
+    let mut gen = DualActiveSet::new(&generic, DasSettings::default()).unwrap();
+    let mut capped = DualActiveSet::new(&base, DasSettings::default().max_iter(3)).unwrap();
+
+    let mut seen = Vec::with_capacity(1000);
+    let (_, allocations) = count(|| {
+        for _ in 0..3 {
+            for (qp, _) in &ticks {
+                for s in solvers.iter_mut() {
+                    seen.push(s.solve(qp).status);
+                }
+                seen.push(capped.solve(qp).status);
+            }
+            for qp in &soft_ticks {
+                seen.push(soft.solve(qp).status);
+            }
+            seen.push(gen.solve(&generic).status);
+        }
+    });
+    assert_eq!(allocations, 0, "solve allocated {allocations} times");
+    for want in [
+        QpStatus::Solved,
+        QpStatus::FastPath,
+        QpStatus::PrimalInfeasible,
+        QpStatus::NumericalError,
+        QpStatus::MaxIterations,
+    ] {
+        assert!(seen.contains(&want), "no {want:?} among {seen:?}");
+    }
+    for qp in &soft_ticks {
+        assert!(soft.solve(qp).status.is_optimal());
     }
 }

@@ -18,7 +18,7 @@ fn backend_kind(name: &str) -> PyResult<core::BackendKind> {
         .find(|b| b.label() == name)
         .ok_or_else(|| {
             PyValueError::new_err(format!(
-                "unknown backend `{name}` (riccati, clarabel-sparse, clarabel-condensed)"
+                "unknown backend `{name}` (riccati, clarabel-sparse, clarabel-condensed, dual-active-set)"
             ))
         })
 }
@@ -65,7 +65,8 @@ fn source_label(s: core::CommandSource) -> &'static str {
 ///     pd_max: COP-rate limit, m/s.
 ///     constraints: "hard" (ZMP and rate), "rate_only" (E clip) or "soft" (L1 ZMP).
 ///     soft_weight: L1 weight of soft ZMP rows (and of the infeasibility fallback).
-///     backend: "riccati" (ours, allocation-free), "clarabel-sparse" or "clarabel-condensed".
+///     backend: "riccati" (ours, allocation-free), "dual-active-set" (ours, condensed,
+///         allocation-free, warm-started), "clarabel-sparse" or "clarabel-condensed".
 ///     fast_path: try the exact unconstrained optimum first.
 ///
 /// Raises:

@@ -127,7 +127,7 @@ def analyze(horizons: Sequence[float] = ..., params: Params | None = None) -> li
     """The numerical study (Table II): CN and EV of every formulation and output."""
 
 ConstraintsLike = Literal["hard", "rate_only", "soft"]
-BackendLike = Literal["riccati", "clarabel-sparse", "clarabel-condensed"]
+BackendLike = Literal["riccati", "clarabel-sparse", "clarabel-condensed", "dual-active-set"]
 
 class CommandDict(TypedDict):
     u0: float
