@@ -812,3 +812,38 @@ fn dual_active_set_warm_start_reaches_the_cold_solution() {
         println!("{mode:?}: warm {it_warm} iterations, cold {it_cold}");
     }
 }
+
+/// Manual timing of the dual active-set backend against the Riccati IPM on hard ticks
+/// (cold and warm from the same tick's active set):
+/// `cargo test -p poise-mpc-core --test ocp_solvers das_timing_report -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn das_timing_report() {
+    use std::time::Instant;
+    let mut rng = Rng::new(3);
+    for (phase, pushed) in [(13, true), (21, true), (29, false), (35, true)] {
+        let mut case = LipmCase::new(Variant::D, 250);
+        case.phase = phase;
+        let mut qp = lipm_qp(&case).qp;
+        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
+        let mut r = ipm(&qp);
+        let mut c = das(&qp);
+        let mut w = DualActiveSet::new(&qp, DasSettings::default()).unwrap();
+        w.solve(&qp);
+        let mut time = |s: &mut dyn QpBackend| {
+            let t = Instant::now();
+            let mut info = s.solve(&qp);
+            for _ in 0..9 {
+                info = s.solve(&qp);
+            }
+            (info, t.elapsed().as_secs_f64() * 1e2)
+        };
+        let (ir, tr) = time(&mut r);
+        let (ic, tc) = time(&mut c);
+        let (iw, tw) = time(&mut w);
+        println!(
+            "D N=250 phase {phase} pushed {pushed}: riccati {:?} it={} {tr:.2} ms | das cold {:?} it={} active={} {tc:.2} ms | das warm it={} {tw:.2} ms",
+            ir.status, ir.iterations, ic.status, ic.iterations, c.active_count(), iw.iterations
+        );
+    }
+}
