@@ -830,7 +830,7 @@ fn das_timing_report() {
         let mut c = das(&qp);
         let mut w = DualActiveSet::new(&qp, DasSettings::default()).unwrap();
         w.solve(&qp);
-        let mut time = |s: &mut dyn QpBackend| {
+        let time = |s: &mut dyn QpBackend| {
             let t = Instant::now();
             let mut info = s.solve(&qp);
             for _ in 0..9 {
