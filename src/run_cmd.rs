@@ -1,11 +1,13 @@
 //! `poise run`: one closed-loop walk (DESIGN §5) with a push, summarised, plotted
 //! and optionally logged. `poise` with no arguments runs its defaults.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
 use poise::mpc::{BackendKind, Output};
+use poise::sim::log::{install_interrupt_flag, LogObserver, LoggerConfig, McapLogger};
 use poise::sim::runner::AXIS_NAMES;
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
 
@@ -40,6 +42,9 @@ pub struct RunArgs {
     /// Override the scenario's duration, s.
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Log every tick to this MCAP file (Foxglove-ready JSON channels).
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
     /// Write the traces as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -61,6 +66,7 @@ impl RunArgs {
             qp: "sparse".into(),
             backend: None,
             duration: None,
+            log: Some(PathBuf::from("poise-run.mcap")),
             json: None,
             plot: Some(PathBuf::from("poise-run")),
         }
@@ -109,7 +115,42 @@ pub fn parse_backend(name: &str) -> anyhow::Result<BackendKind> {
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let (scenario, pushes, config) = setup(args)?;
-    let result = poise::sim::run(&scenario, &pushes, &config, &mut NoObserver, None)?;
+    // Ctrl-C ends the run at the next tick; the log is then finalised as usual.
+    let stop = install_interrupt_flag()?;
+    let result = match &args.log {
+        None => poise::sim::run(&scenario, &pushes, &config, &mut NoObserver, Some(&stop))?,
+        Some(path) => {
+            let mut log_config = LoggerConfig::new(config.params.n);
+            log_config.axis_names = AXIS_NAMES[..scenario.axes.len()]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            log_config.metadata = BTreeMap::from([
+                ("scenario".to_string(), scenario.name.clone()),
+                ("formulation".to_string(), config.scheme.label().to_string()),
+                ("objective".to_string(), config.objective.label().to_string()),
+                ("constraints".to_string(), config.constraints.label().to_string()),
+                ("backend".to_string(), config.backend.label().to_string()),
+                (
+                    "push".to_string(),
+                    pushes.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", "),
+                ),
+            ]);
+            let logger = McapLogger::create(path, log_config)
+                .with_context(|| format!("cannot create the log {}", path.display()))?;
+            let mut observer = LogObserver::new(logger);
+            let result = poise::sim::run(&scenario, &pushes, &config, &mut observer, Some(&stop))?;
+            let summary = observer.into_inner().finish()?;
+            println!(
+                "wrote {} ({} ticks, {} dropped, {:.1} MB)",
+                summary.path.display(),
+                summary.written,
+                summary.dropped,
+                summary.bytes as f64 / 1e6
+            );
+            result
+        }
+    };
     print_summary(&scenario, &pushes, &config, &result);
     if let Some(path) = &args.json {
         let text = serde_json::to_string(&result)?;

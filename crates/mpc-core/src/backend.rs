@@ -34,6 +34,19 @@ pub enum QpStatus {
 }
 
 impl QpStatus {
+    /// The snake_case name used in logs and JSON: "solved", "primal_infeasible", ...
+    pub fn label(self) -> &'static str {
+        match self {
+            QpStatus::Solved => "solved",
+            QpStatus::FastPath => "fast_path",
+            QpStatus::MaxIterations => "max_iterations",
+            QpStatus::PrimalInfeasible => "primal_infeasible",
+            QpStatus::DualInfeasible => "dual_infeasible",
+            QpStatus::NumericalError => "numerical_error",
+            QpStatus::NotSolved => "not_solved",
+        }
+    }
+
     /// Whether the solution may be applied as optimal.
     pub fn is_optimal(self) -> bool {
         matches!(self, QpStatus::Solved | QpStatus::FastPath)

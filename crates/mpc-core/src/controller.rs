@@ -195,6 +195,19 @@ pub enum CommandSource {
     Hold,
 }
 
+impl CommandSource {
+    /// The snake_case name used in logs and JSON: "fast_path", "solver", ...
+    pub fn label(self) -> &'static str {
+        match self {
+            CommandSource::FastPath => "fast_path",
+            CommandSource::Solver => "solver",
+            CommandSource::SoftFallback => "soft_fallback",
+            CommandSource::ShiftedPlan => "shifted_plan",
+            CommandSource::Hold => "hold",
+        }
+    }
+}
+
 /// The result of one tick. Trajectories borrow the controller's buffers.
 #[derive(Debug, Clone, Copy)]
 pub struct Command<'a> {

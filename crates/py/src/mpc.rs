@@ -35,25 +35,11 @@ fn constraint_set(name: &str, soft_weight: f64) -> PyResult<core::ConstraintSet>
 }
 
 pub(crate) fn status_label(s: core::QpStatus) -> &'static str {
-    match s {
-        core::QpStatus::Solved => "solved",
-        core::QpStatus::FastPath => "fast_path",
-        core::QpStatus::MaxIterations => "max_iterations",
-        core::QpStatus::PrimalInfeasible => "primal_infeasible",
-        core::QpStatus::DualInfeasible => "dual_infeasible",
-        core::QpStatus::NumericalError => "numerical_error",
-        core::QpStatus::NotSolved => "not_solved",
-    }
+    s.label()
 }
 
 pub(crate) fn source_label(s: core::CommandSource) -> &'static str {
-    match s {
-        core::CommandSource::FastPath => "fast_path",
-        core::CommandSource::Solver => "solver",
-        core::CommandSource::SoftFallback => "soft_fallback",
-        core::CommandSource::ShiftedPlan => "shifted_plan",
-        core::CommandSource::Hold => "hold",
-    }
+    s.label()
 }
 
 /// The real-time MPC of one axis (DESIGN §3, §9), built once and stepped per tick.

@@ -4,6 +4,7 @@
 use numpy::PyReadonlyArray1;
 use poise_mpc_core as core;
 use poise_sim::benchmark::{bench_disturbance as bench, BenchConfig};
+use poise_sim::log::{LogObserver, LoggerConfig, McapLogger};
 use poise_sim::runner::{AxisTrace, AXIS_NAMES};
 use poise_sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -113,6 +114,7 @@ fn result_dict<'py>(py: Python<'py>, r: &RunResult) -> PyResult<Bound<'py, PyDic
 ///     backend: an explicit backend name instead.
 ///     duration: override the scenario's duration, s.
 ///     params, pd_max: MPC parameters and the COP-rate limit.
+///     log: write every tick to this MCAP file (read it with `poise.read_log`).
 ///
 /// Returns:
 ///     dict with "survived", "outcome", "failure" (None or time/kind/reason),
@@ -122,7 +124,8 @@ fn result_dict<'py>(py: Python<'py>, r: &RunResult) -> PyResult<Bound<'py, PyDic
 #[pyo3(signature = (
     scenario = "walk-10s", formulation = "D", objective = "cop", push = "none", push_y = "none",
     push_profile = None, push_profile_dt = 0.001, push_profile_start = 0.0,
-    constraints = "hard", qp = "sparse", backend = None, duration = None, params = None, pd_max = 2.0
+    constraints = "hard", qp = "sparse", backend = None, duration = None, params = None, pd_max = 2.0,
+    log = None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
@@ -141,6 +144,7 @@ pub fn run<'py>(
     duration: Option<f64>,
     params: Option<PyParams>,
     pd_max: f64,
+    log: Option<std::path::PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut scenario = Scenario::by_name(scenario).map_err(value_error)?;
     if let Some(d) = duration {
@@ -169,9 +173,28 @@ pub fn run<'py>(
         backend: backend_or_form(backend, qp)?,
         ..RunConfig::default()
     };
-    let result = py
-        .detach(|| poise_sim::run(&scenario, &pushes, &config, &mut NoObserver, None))
-        .map_err(value_error)?;
+    let result = match log {
+        None => py
+            .detach(|| poise_sim::run(&scenario, &pushes, &config, &mut NoObserver, None))
+            .map_err(value_error)?,
+        Some(path) => {
+            let mut log_config = LoggerConfig::new(config.params.n);
+            log_config.axis_names = AXIS_NAMES[..scenario.axes.len()]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            let logger = McapLogger::create(&path, log_config).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            let mut observer = LogObserver::new(logger);
+            let result = py
+                .detach(|| poise_sim::run(&scenario, &pushes, &config, &mut observer, None))
+                .map_err(value_error)?;
+            observer
+                .into_inner()
+                .finish()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            result
+        }
+    };
     result_dict(py, &result)
 }
 

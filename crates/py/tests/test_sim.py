@@ -90,3 +90,23 @@ def test_the_figure_example_runs(tmp_path):
     module["main"](str(tmp_path))
     for name in ("fig7_constant_push.png", "fig8_impulse.png", "fig9_cop_vs_cp.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_a_logged_run_reads_back_equal_in_mcap_and_poise(tmp_path):
+    mcap_reader = pytest.importorskip("mcap.reader")
+    import json
+
+    path = tmp_path / "run.mcap"
+    r = poise.run(scenario="walk-10s-2d", push="imp:2.4:0.05:1.0", log=str(path))
+    x = r["axes"]["x"]
+    with open(path, "rb") as f:
+        states = [json.loads(m.data) for _, _, m in mcap_reader.make_reader(f).iter_messages(topics=["/state"])]
+    assert len(states) == len(r["t"])
+    assert [s["x"]["p"] for s in states] == list(x["p"])
+    assert [s["y"]["x"] for s in states] == list(r["axes"]["y"]["x"])
+    log = poise.read_log(str(path))
+    assert np.array_equal(log["/state"]["x.x"], x["x"])
+    assert np.array_equal(log["/disturbance"]["x.a_ext"], x["a_ext"])
+    assert log["/command"]["x.predicted_cop"].shape == (len(r["t"]), 250)
+    assert np.array_equal(log["/command"]["x.predicted_cop"][:, 0], x["next_cop"])
+    assert list(log["/solver"]["x.status"]) == x["status"]

@@ -135,9 +135,8 @@ impl QpForm {
     /// Our fast backend for this form.
     pub fn backend(self) -> BackendKind {
         match self {
-            // The condensed form's own solver lands with the dual active-set
-            // backend; until then the sparse IPM stands in.
-            QpForm::Condensed => BackendKind::Riccati,
+            // Warm-started dual active set on U (Goldfarb–Idnani): the paper's QP.
+            QpForm::Condensed => BackendKind::DualActiveSet,
             QpForm::Sparse => BackendKind::Riccati,
         }
     }

@@ -229,6 +229,7 @@ def run(
     duration: float | None = None,
     params: Params | None = None,
     pd_max: float = 2.0,
+    log: str | os.PathLike[str] | None = None,
 ) -> RunResult:
     """One closed-loop walk (DESIGN §5): MPC at 100 Hz, exact LIPM plant at 1 kHz.
 

@@ -39,12 +39,14 @@
 //! ```
 
 mod interrupt;
+mod observer;
 mod reader;
 mod sample;
 mod schema;
 mod writer;
 
 pub use interrupt::install_interrupt_flag;
+pub use observer::{fill_sample, LogObserver};
 pub use reader::{read_log, ChannelData, Column, LogData};
 pub use sample::{AxisSample, LogSample, MAX_AXES};
 pub use schema::{Group, GROUPS};
