@@ -196,6 +196,9 @@ pub struct Cell {
     pub fail_time: Option<f64>,
     /// Saturated command ticks in the run at `max_accel`.
     pub saturated_ticks: Option<usize>,
+    /// Soft protocol: ticks of that run whose QP the solver missed, where the
+    /// controller's shifted-plan fallback was applied.
+    pub unsolved_ticks: Option<usize>,
     pub runs: usize,
 }
 
@@ -246,7 +249,9 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
             let rc = cell_config(config, scheme, objective, backend);
             let search = max_rejectable(&config.search, |a| {
                 match run(&config.scenario, &[push.at(a)], &rc, &mut NoObserver, None) {
-                    Ok(r) => r.failure().map_or(Ok(r.saturated_ticks), |f| Err(Err(f))),
+                    Ok(r) => r
+                        .failure()
+                        .map_or(Ok((r.saturated_ticks, r.unsolved_ticks)), |f| Err(Err(f))),
                     Err(setup) => Err(Ok(setup)),
                 }
             });
@@ -266,7 +271,8 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
                 fail_kind: first_failure.map(|(_, f)| f.reason.kind().to_string()),
                 fail_accel: first_failure.map(|(a, _)| a),
                 fail_time: first_failure.map(|(_, f)| f.time),
-                saturated_ticks: search.at_max,
+                saturated_ticks: search.at_max.map(|(s, _)| s),
+                unsolved_ticks: search.at_max.map(|(_, u)| u),
                 runs: search.runs,
             };
             on_cell(&cell);
@@ -370,6 +376,7 @@ mod tests {
             fail_accel: None,
             fail_time: None,
             saturated_ticks: None,
+            unsolved_ticks: None,
             runs: 0,
         };
         let d = Scheme::Formulation(poise_mpc_core::Formulation::D);

@@ -27,9 +27,15 @@ fn rms(a: &[f64], b: &[f64]) -> f64 {
 /// close to the reference, and it ends standing at 1.6 m. The exceptions are C and
 /// D' tracking the COP: their cost does not see the COM at all (the COM mode has
 /// eigenvalue e^{wT} > 1 in RESULTS.md's EV column), so the COM falls away while
-/// the COP tracks perfectly; the benchmark reports them as failing unpushed.
+/// the COP tracks perfectly; the benchmark reports them as failing unpushed. A and B
+/// have no COP output (DESIGN §2) and track the CP.
 #[test]
 fn every_scheme_tracks_walk_10s_without_a_push() {
+    for scheme in [Formulation::A, Formulation::B].map(Scheme::Formulation) {
+        let r = walk(&config(scheme, Output::Cp), Disturbance::None);
+        assert_eq!(r.outcome, Outcome::Survived, "{scheme} CP");
+        assert!((r.axes[0].x[999] - 1.6).abs() < 0.01);
+    }
     let schemes = [
         Scheme::Formulation(Formulation::C),
         Scheme::Formulation(Formulation::DPrime),

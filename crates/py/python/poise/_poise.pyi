@@ -251,6 +251,7 @@ class BenchCell(TypedDict):
     fail_accel: float | None
     fail_time: float | None
     saturated_ticks: int | None
+    unsolved_ticks: int | None
     runs: int
 
 class BenchReport(TypedDict):
