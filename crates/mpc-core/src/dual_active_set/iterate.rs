@@ -157,6 +157,21 @@ impl Iterate {
                 self.state[s] = SideState::Active;
             }
         }
+        self.settle(sides, tick);
+    }
+
+    /// Warm start from the working set this iterate already holds (the last solve's
+    /// optimum): its factorisation depends only on which sides are active, since H and
+    /// G are constant, so it is kept as it is. Only the multipliers are recomputed for
+    /// this tick's f and b. O(nv q) instead of the O(nv q²) of rebuilding.
+    pub fn rewarm(&mut self, sides: &Sides, tick: &Tick) {
+        self.iterations = 0;
+        self.settle(sides, tick);
+    }
+
+    /// Solves on the working set and drops sides until every multiplier is within
+    /// its box: a valid GI start however poor the guess.
+    fn settle(&mut self, sides: &Sides, tick: &Tick) {
         loop {
             self.equality_solve(sides, tick);
             let scale = 1.0 + self.nu.iter().fold(0.0f64, |m, v| m.max(v.abs()));

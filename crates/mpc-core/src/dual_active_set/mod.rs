@@ -44,6 +44,11 @@ pub struct DualActiveSet {
     /// The last optimal working set (side, direction) and saturated sides: the warm start.
     prev_active: Vec<(usize, f64)>,
     prev_saturated: Vec<usize>,
+    /// The iterate still holds the last optimum's working set and factorisation.
+    holds_prev: bool,
+    /// Consecutive warm starts that reused the factorisation; it is rebuilt every
+    /// [`Self::REBUILD_EVERY`] so incremental rounding cannot accumulate.
+    reuses: u32,
     inputs: DMatrix<f64>,
     states: DMatrix<f64>,
     scratch: Vec<f64>,
@@ -67,6 +72,8 @@ impl DualActiveSet {
             it: Iterate::new(&sides),
             prev_active: Vec::with_capacity(nv),
             prev_saturated: Vec::with_capacity(ns),
+            holds_prev: false,
+            reuses: 0,
             inputs: DMatrix::zeros(nu, n),
             states: DMatrix::zeros(nx, n + 1),
             scratch: vec![0.0; nx],
@@ -90,13 +97,18 @@ impl DualActiveSet {
         self.it.act.len()
     }
 
+    /// Warm starts between rebuilds of the active-set factorisation.
+    pub const REBUILD_EVERY: u32 = 64;
+
     /// Forgets the warm start (the next solve is cold).
     pub fn reset(&mut self) {
         self.prev_active.clear();
         self.prev_saturated.clear();
+        self.holds_prev = false;
     }
 
     fn fail(&mut self, status: QpStatus) -> SolveInfo {
+        self.holds_prev = false;
         self.inputs.fill(f64::NAN);
         self.states.fill(f64::NAN);
         self.info = SolveInfo {
@@ -115,6 +127,13 @@ impl DualActiveSet {
             return;
         }
         let shift = self.settings.warm_start == WarmStart::Shifted;
+        let reuse = !shift && std::mem::take(&mut self.holds_prev) && self.reuses < Self::REBUILD_EVERY;
+        if reuse {
+            self.reuses += 1;
+            self.it.rewarm(&self.sides, &self.tick);
+            return;
+        }
+        self.reuses = 0;
         let sides = &self.sides;
         let map = |s: usize| if shift { sides.shifted[s] } else { Some(s) };
         let active = self.prev_active.iter().filter_map(|&(s, dir)| map(s).map(|t| (t, dir)));
@@ -124,6 +143,7 @@ impl DualActiveSet {
     }
 
     fn remember(&mut self) {
+        self.holds_prev = true;
         self.prev_active.clear();
         self.prev_saturated.clear();
         for (&s, &dir) in self.it.act.iter().zip(&self.it.dir) {
@@ -150,6 +170,7 @@ impl QpBackend for DualActiveSet {
             return self.fail(QpStatus::NumericalError);
         }
         self.start();
+        self.holds_prev = false;
         let outcome = self.it.run(qp, &self.sides, &self.tick, &self.settings);
         let status = match outcome {
             Outcome::Optimal => {
