@@ -14,12 +14,11 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use poise_mpc_core::{
-    BackendKind, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpStatus, Timeline,
-};
+use poise_mpc_core::{BackendKind, CommandSource, Measurement, MpcConfig, MpcSetupError, Output, Params, QpStatus};
 
 use crate::disturbance::{Disturbance, DisturbanceError};
-use crate::lipm_plant::LipmPlant;
+use crate::lipm_controller::{AxisCommand, LipmController};
+use crate::lipm_world::LipmWorld;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::scheme::{ConstraintMode, Scheme};
 
@@ -346,16 +345,8 @@ impl RunResult {
     }
 }
 
-/// One axis's controller, plant, push and sampled plan.
-struct Axis<'s> {
-    mpc: Mpc,
-    plant: LipmPlant,
-    push: &'s Disturbance,
-    plan: &'s poise_mpc_core::FootstepPlan,
-    timeline: Timeline,
-}
-
-/// Runs `scenario` in closed loop with one push per axis (missing axes get none).
+/// Runs `scenario` in closed loop with one push per axis (missing axes get none):
+/// a [`LipmController`] against a [`LipmWorld`].
 ///
 /// `stop`, when given, is polled every tick (a Ctrl-C flag); the run then ends as
 /// [`Outcome::Interrupted`].
@@ -366,54 +357,20 @@ pub fn run(
     observer: &mut dyn TickObserver,
     stop: Option<&AtomicBool>,
 ) -> Result<RunResult, RunError> {
-    scenario.validate()?;
-    if pushes.len() > scenario.axes.len() {
-        return Err(RunError::PushCount {
-            got: pushes.len(),
-            axes: scenario.axes.len(),
-        });
-    }
-    for p in pushes {
-        p.validate()?;
-    }
-    if config.substeps == 0 {
-        return Err(RunError::NoSubsteps);
-    }
-    let p = config.params;
-    let (dt, n) = (p.dt, p.n);
-    let ticks = (scenario.duration / dt).round() as usize;
-    let none = Disturbance::None;
-    let mut axes = scenario
-        .axes
-        .iter()
-        .enumerate()
-        .map(|(i, plan)| {
-            Ok(Axis {
-                mpc: Mpc::new(config.mpc_config())?,
-                plant: LipmPlant::new(&p, config.pd_max),
-                push: pushes.get(i).unwrap_or(&none),
-                plan,
-                timeline: plan.sample(dt, ticks + n + 1, p.omega()),
-            })
-        })
-        .collect::<Result<Vec<_>, RunError>>()?;
-    for a in &mut axes {
-        // Start at rest on the initial reference.
-        let x0 = a.timeline.pref[0];
-        a.plant.x = x0;
-        a.plant.p = x0;
-    }
-
-    let axis_count = axes.len();
+    let mut world = LipmWorld::new(scenario, pushes, config)?;
+    let mut controller = LipmController::new(scenario, config)?;
+    let ticks = controller.ticks();
+    let axis_count = world.axis_count();
+    let omega = config.params.omega();
+    let dt = config.params.dt;
     let mut traces: Vec<AxisTrace> = (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect();
     let mut t_trace = Vec::with_capacity(ticks);
     let mut tick_times = Vec::with_capacity(ticks);
-    let mut ticks_out = [TickScalars::default(); 2];
+    let mut measured = [Measurement::default(); 2];
+    let mut commands = [AxisCommand::default(); 2];
+    let mut applied = [0.0; 2];
     let mut saturated_ticks = 0;
     let mut unsolved_ticks = 0;
-    let mut max_sp_usage = 0.0f64;
-    let h = dt / config.substeps as f64;
-    let omega = p.omega();
     let mut outcome = Outcome::Survived;
 
     'ticks: for k in 0..ticks {
@@ -423,22 +380,10 @@ pub fn run(
             break;
         }
         let started = Instant::now();
-        for (i, a) in axes.iter_mut().enumerate() {
-            let a_ext = a.push.accel_at(t);
-            let m = a.plant.measure(a_ext);
-            let tl = &a.timeline;
-            let window = k + 1..k + 1 + n;
-            let reference = match config.objective {
-                Output::Cp => &tl.cp_ref[window.clone()],
-                _ => &tl.pref[window.clone()],
-            };
-            let preview = Preview {
-                reference,
-                pmin: &tl.pmin[window.clone()],
-                pmax: &tl.pmax[window],
-            };
-            let cmd = match a.mpc.step(&m, &preview) {
-                Ok(cmd) => cmd,
+        for i in 0..axis_count {
+            measured[i] = world.measure(i, t);
+            match controller.step(i, k, &measured[i]) {
+                Ok(cmd) => commands[i] = cmd,
                 Err(_) => {
                     outcome = Outcome::Failed(Failure {
                         time: t,
@@ -446,52 +391,32 @@ pub fn run(
                     });
                     break 'ticks;
                 }
-            };
-            let cop_rate_cmd = if config.scheme.clips() {
-                // DESIGN §5 "E clip": the CTM's COP clipped into SP(t_{k+1}).
-                let p_cmd = cmd.next_cop.clamp(tl.pmin[k + 1], tl.pmax[k + 1]);
-                (p_cmd - m.p) / dt
-            } else {
-                cmd.cop_rate
-            };
-            let applied = a.plant.saturate(cop_rate_cmd);
-            ticks_out[i] = TickScalars {
-                measurement: m,
-                a_ext,
-                u0: cmd.u0,
-                cop_rate_cmd,
-                cop_rate_applied: applied,
-                next_cop: cmd.next_cop,
-                status: cmd.status,
-                source: cmd.source,
-                iterations: cmd.iterations,
-                solve_time_us: cmd.solve_time.as_secs_f64() * 1e6,
-                primal_residual: cmd.primal_residual,
-            };
+            }
+            applied[i] = world.saturate(i, commands[i].cop_rate_cmd);
         }
         tick_times.push(started.elapsed().as_secs_f64() * 1e6);
 
         // Observe and record this tick before judging it, so the trace shows the failure.
         let view = |i: usize| {
-            let (s, a) = (&ticks_out[i], &axes[i]);
+            let (m, c, tl) = (measured[i], commands[i], controller.timeline(i));
             AxisTick {
-                measurement: s.measurement,
-                cp: s.measurement.x + s.measurement.xd / omega,
-                pref: a.timeline.pref[k],
-                cp_ref: a.timeline.cp_ref[k],
-                pmin: a.timeline.pmin[k],
-                pmax: a.timeline.pmax[k],
-                a_ext: s.a_ext,
-                u0: s.u0,
-                cop_rate_cmd: s.cop_rate_cmd,
-                cop_rate_applied: s.cop_rate_applied,
-                next_cop: s.next_cop,
-                predicted_cop: a.mpc.predicted_cop(),
-                status: s.status,
-                source: s.source,
-                iterations: s.iterations,
-                solve_time_us: s.solve_time_us,
-                primal_residual: s.primal_residual,
+                measurement: m,
+                cp: m.x + m.xd / omega,
+                pref: tl.pref[k],
+                cp_ref: tl.cp_ref[k],
+                pmin: tl.pmin[k],
+                pmax: tl.pmax[k],
+                a_ext: world.push_at(i, t),
+                u0: c.u0,
+                cop_rate_cmd: c.cop_rate_cmd,
+                cop_rate_applied: applied[i],
+                next_cop: c.next_cop,
+                predicted_cop: controller.predicted_cop(i),
+                status: c.status,
+                source: c.source,
+                iterations: c.iterations,
+                solve_time_us: c.solve_time_us,
+                primal_residual: c.primal_residual,
             }
         };
         // A 1-axis run fills the second slot with a copy it never exposes.
@@ -524,45 +449,9 @@ pub fn run(
             }
         }
 
-        for s in 0..config.substeps {
-            let ts = t + s as f64 * h;
-            let t_end = t + (s + 1) as f64 * h;
-            for (i, a) in axes.iter_mut().enumerate() {
-                let pd = ticks_out[i].cop_rate_applied;
-                a.plant.advance(pd, a.push.accel_at(ts), h);
-                let sp = a.plan.support_at(t_end);
-                let (x, cop) = (a.plant.x, a.plant.p);
-                let half = 0.5 * (sp.pmax - sp.pmin);
-                if half > 0.0 {
-                    max_sp_usage = max_sp_usage.max((cop - 0.5 * (sp.pmax + sp.pmin)).abs() / half);
-                }
-                if !(x.is_finite() && a.plant.xd.is_finite() && cop.is_finite())
-                    || (x - sp.pref).abs() > config.rules.max_tracking_error
-                {
-                    outcome = Outcome::Failed(Failure {
-                        time: t_end,
-                        reason: FailReason::Diverged {
-                            axis: i,
-                            x,
-                            pref: sp.pref,
-                        },
-                    });
-                    break 'ticks;
-                }
-                let tol = config.rules.sp_tolerance;
-                if cop < sp.pmin - tol || cop > sp.pmax + tol {
-                    outcome = Outcome::Failed(Failure {
-                        time: t_end,
-                        reason: FailReason::CopOutsideSupport {
-                            axis: i,
-                            cop,
-                            pmin: sp.pmin,
-                            pmax: sp.pmax,
-                        },
-                    });
-                    break 'ticks;
-                }
-            }
+        if let Err(f) = world.advance(t, &applied[..axis_count]) {
+            outcome = Outcome::Failed(f);
+            break;
         }
     }
 
@@ -570,26 +459,10 @@ pub fn run(
         outcome,
         saturated_ticks,
         unsolved_ticks,
-        max_sp_usage,
+        max_sp_usage: world.max_sp_usage(),
         tick_time_us: Percentiles::of(&tick_times),
         t: t_trace,
         axes: traces,
         tick_times_us: tick_times,
     })
-}
-
-/// What the loop keeps of one axis's command between stepping and recording.
-#[derive(Debug, Clone, Copy, Default)]
-struct TickScalars {
-    measurement: Measurement,
-    a_ext: f64,
-    u0: f64,
-    cop_rate_cmd: f64,
-    cop_rate_applied: f64,
-    next_cop: f64,
-    status: QpStatus,
-    source: CommandSource,
-    iterations: u32,
-    solve_time_us: f64,
-    primal_residual: f64,
 }
