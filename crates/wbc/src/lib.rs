@@ -1,6 +1,45 @@
-//! # poise-wbc (placeholder)
+//! # poise-wbc
 //!
-//! Will hold the URDF → multibody `Model`, the rigid-body algorithms over a
-//! `Model`/`Data` split (RNEA, CRBA, ABA, Jacobians, COM) and the whole-body
-//! inverse-dynamics QP of DESIGN §7. Nothing is implemented yet, and nothing here
-//! pretends to be: the crate exists so the workspace layout of DESIGN §1 is fixed.
+//! Rigid-body dynamics for the whole-body controller of DESIGN §7: a URDF becomes
+//! an immutable [`Model`]; [`Data::new`] sizes every buffer; the algorithms are
+//! free functions over `(&Model, &mut Data, ...)` that allocate nothing
+//! (DESIGN §9), following Pinocchio's layout and conventions exactly so results
+//! compare one to one with it (the fixtures in `fixtures/`):
+//!
+//! - q = [base position (3), base quaternion xyzw (4), joints]; v = [base linear,
+//!   base angular] in the base frame, then joint rates; spatial vectors are
+//!   `[linear; angular]`; gravity (0, 0, -9.81).
+//! - [`rnea`], [`nonlinear_effects`], [`generalized_gravity`], [`crba`] (full
+//!   symmetric M), [`aba`], [`forward_kinematics`], [`frame_placements`],
+//!   [`compute_joint_jacobians`] + [`frame_jacobian`], [`frame_acceleration`]
+//!   (the drift J̇v), [`center_of_mass`], [`jacobian_center_of_mass`].
+//!
+//! The whole-body QP itself is a later increment.
+
+pub mod aba;
+pub mod com;
+pub mod crba;
+pub mod data;
+pub mod error;
+pub mod jacobian;
+pub mod joint;
+pub mod kinematics;
+pub mod model;
+pub mod rnea;
+pub mod spatial;
+pub mod urdf;
+
+pub use aba::aba;
+pub use com::{center_of_mass, jacobian_center_of_mass};
+pub use crba::crba;
+pub use data::Data;
+pub use error::{DynamicsError, UrdfError};
+pub use jacobian::{compute_joint_jacobians, frame_jacobian};
+pub use joint::{integrate, neutral, random_configuration, JointKind};
+pub use kinematics::{
+    compute_drift_kinematics, forward_kinematics, forward_kinematics_acc, frame_acceleration, frame_placement,
+    frame_placements, frame_velocity,
+};
+pub use model::{BaseKind, Frame, FrameKind, JointModel, Model, ReferenceFrame};
+pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
+pub use spatial::{Force, Inertia, Motion, Se3};

@@ -1,0 +1,71 @@
+//! Centre of mass and its Jacobian (Pinocchio `centerOfMass`,
+//! `jacobianCenterOfMass`): the COM task and the MPC's COM measurement (DESIGN §7,
+//! §11). Subtree masses and COMs accumulate toward the root; column k of the COM
+//! Jacobian is the velocity, due to joint k, of the COM of the subtree it moves,
+//! weighted by that subtree's mass fraction. `inertias[0]` (links welded to the
+//! world) is excluded, as in Pinocchio. Allocation-free.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use crate::error::{check_vec, DynamicsError};
+use crate::spatial::{ang, lin};
+use crate::{Data, Model};
+
+/// COM (world) for q; writes `data.com`.
+pub fn center_of_mass<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>) -> Result<&'d Vector3<f64>, DynamicsError> {
+    check_vec("q", model.nq, q)?;
+    crate::kinematics::placements(model, data, q);
+    subtrees(model, data);
+    Ok(&data.com)
+}
+
+fn subtrees(model: &Model, data: &mut Data) {
+    for i in 0..model.njoints() {
+        data.subtree_mass[i] = 0.0;
+        data.subtree_com[i] = Vector3::zeros();
+    }
+    for i in (1..model.njoints()).rev() {
+        let b = &model.inertias[i];
+        data.subtree_mass[i] += b.mass;
+        data.subtree_com[i] += data.o_m_i[i].act_point(&b.lever) * b.mass;
+        let p = model.joints[i].parent;
+        let (m, c) = (data.subtree_mass[i], data.subtree_com[i]);
+        data.subtree_mass[p] += m;
+        data.subtree_com[p] += c;
+    }
+    for i in 0..model.njoints() {
+        let m = data.subtree_mass[i];
+        if m > 0.0 {
+            data.subtree_com[i] /= m;
+        }
+    }
+    data.com = data.subtree_com[0];
+}
+
+/// COM Jacobian (3 × nv) for q; also updates `data.com` and the world joint
+/// Jacobians. Writes and returns `data.jacobian_com`.
+pub fn jacobian_center_of_mass<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+) -> Result<&'d DMatrix<f64>, DynamicsError> {
+    check_vec("q", model.nq, q)?;
+    crate::kinematics::placements(model, data, q);
+    subtrees(model, data);
+    crate::jacobian::fill_world_columns(model, data);
+    let total = data.subtree_mass[0];
+    let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
+    for i in 1..model.njoints() {
+        let j = &model.joints[i];
+        let (m, c) = (data.subtree_mass[i], data.subtree_com[i]);
+        for k in 0..j.nv() {
+            let col = j.idx_v + k;
+            let w = nalgebra::Vector6::from_iterator(data.jacobian.column(col).iter().copied());
+            let vel = lin(&w) + ang(&w).cross(&c);
+            for r in 0..3 {
+                data.jacobian_com[(r, col)] = vel[r] * m * scale;
+            }
+        }
+    }
+    Ok(&data.jacobian_com)
+}

@@ -1,0 +1,302 @@
+//! URDF (parsed by urdf-rs) to [`Model`], as Pinocchio's `buildModelFromUrdf`:
+//! a depth-first walk from the single root link, child joints visited in name
+//! order (urdfdom keeps joints in a sorted map, so Pinocchio's joint order is
+//! this one); fixed joints merge the child link's inertia into the parent body
+//! and keep the link as a frame. Everything is validated before use; bad content
+//! is a [`UrdfError`] naming the element, never a panic (DESIGN §9).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{DVector, Matrix3, Rotation3, Vector3};
+
+use crate::error::UrdfError;
+use crate::joint::JointKind;
+use crate::model::{BaseKind, Frame, FrameKind, JointModel, Model};
+use crate::spatial::{Inertia, Se3};
+
+impl Model {
+    /// Load a URDF file.
+    pub fn from_urdf(path: impl AsRef<Path>, base: BaseKind) -> Result<Model, UrdfError> {
+        let text = std::fs::read_to_string(path.as_ref())
+            .map_err(|e| UrdfError::Parse(format!("{}: {e}", path.as_ref().display())))?;
+        Model::from_urdf_str(&text, base)
+    }
+
+    /// Build from URDF text.
+    pub fn from_urdf_str(text: &str, base: BaseKind) -> Result<Model, UrdfError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+        build(&robot, base)
+    }
+}
+
+fn pose(p: &urdf_rs::Pose) -> Option<Se3> {
+    let (x, r) = (p.xyz.0, p.rpy.0);
+    if x.iter().chain(r.iter()).all(|v| v.is_finite()) {
+        let rot = Rotation3::from_euler_angles(r[0], r[1], r[2]);
+        Some(Se3::new(*rot.matrix(), Vector3::new(x[0], x[1], x[2])))
+    } else {
+        None
+    }
+}
+
+fn inertial(link: &urdf_rs::Link) -> Result<Inertia, UrdfError> {
+    let bad = |reason: &str| UrdfError::BadInertial {
+        link: link.name.clone(),
+        reason: reason.to_string(),
+    };
+    let i = &link.inertial;
+    let m = i.mass.value;
+    if !m.is_finite() || m < 0.0 {
+        return Err(bad("mass must be finite and non-negative"));
+    }
+    let t = &i.inertia;
+    let ic = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+    if !ic.iter().all(|v| v.is_finite()) {
+        return Err(bad("inertia tensor is not finite"));
+    }
+    let origin = pose(&i.origin).ok_or_else(|| bad("inertial origin is not finite"))?;
+    Ok(Inertia {
+        mass: m,
+        lever: origin.translation,
+        inertia: origin.rotation * ic * origin.rotation.transpose(),
+    })
+}
+
+struct Builder<'a> {
+    robot: &'a urdf_rs::Robot,
+    children: HashMap<&'a str, Vec<usize>>,
+    joints: Vec<JointModel>,
+    inertias: Vec<Inertia>,
+    frames: Vec<Frame>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    vel: Vec<f64>,
+    eff: Vec<f64>,
+    nq: usize,
+    nv: usize,
+}
+
+fn build(robot: &urdf_rs::Robot, base: BaseKind) -> Result<Model, UrdfError> {
+    if robot.links.is_empty() {
+        return Err(UrdfError::Empty);
+    }
+    let mut links: HashMap<&str, &urdf_rs::Link> = HashMap::new();
+    for l in &robot.links {
+        if links.insert(l.name.as_str(), l).is_some() {
+            return Err(UrdfError::DuplicateLink(l.name.clone()));
+        }
+    }
+    let mut parent_of: HashMap<&str, &str> = HashMap::new();
+    let mut names: HashMap<&str, ()> = HashMap::new();
+    let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
+    for (k, j) in robot.joints.iter().enumerate() {
+        if names.insert(j.name.as_str(), ()).is_some() {
+            return Err(UrdfError::DuplicateJoint(j.name.clone()));
+        }
+        if !links.contains_key(j.parent.link.as_str()) {
+            return Err(UrdfError::MissingParent {
+                joint: j.name.clone(),
+                link: j.parent.link.clone(),
+            });
+        }
+        if !links.contains_key(j.child.link.as_str()) {
+            return Err(UrdfError::MissingChild {
+                joint: j.name.clone(),
+                link: j.child.link.clone(),
+            });
+        }
+        if let Some(first) = parent_of.insert(j.child.link.as_str(), j.name.as_str()) {
+            return Err(UrdfError::MultipleParents {
+                link: j.child.link.clone(),
+                first: first.to_string(),
+                second: j.name.clone(),
+            });
+        }
+        children.entry(j.parent.link.as_str()).or_default().push(k);
+    }
+    for c in children.values_mut() {
+        c.sort_by(|&a, &b| robot.joints[a].name.cmp(&robot.joints[b].name));
+    }
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_of.contains_key(n))
+        .collect();
+    let root = match roots.as_slice() {
+        [] => return Err(UrdfError::Cycle(robot.links[0].name.clone())),
+        [r] => *r,
+        [a, b, ..] => return Err(UrdfError::MultipleRoots(a.to_string(), b.to_string())),
+    };
+
+    let mut b = Builder {
+        robot,
+        children,
+        joints: vec![JointModel {
+            name: "universe".into(),
+            kind: JointKind::Universe,
+            parent: 0,
+            placement: Se3::identity(),
+            idx_q: 0,
+            idx_v: 0,
+        }],
+        inertias: vec![Inertia::zero()],
+        frames: vec![Frame {
+            name: "universe".into(),
+            kind: FrameKind::FixedJoint,
+            parent_joint: 0,
+            placement: Se3::identity(),
+        }],
+        lower: vec![],
+        upper: vec![],
+        vel: vec![],
+        eff: vec![],
+        nq: 0,
+        nv: 0,
+    };
+    let mut attach = 0;
+    if base == BaseKind::Floating {
+        attach = b.add_joint("root_joint", JointKind::FreeFlyer, 0, Se3::identity());
+        let m = f64::MAX;
+        b.lower.extend([-m; 7]);
+        b.upper.extend([m; 7]);
+        b.vel.extend([m; 6]);
+        b.eff.extend([m; 6]);
+    }
+    let mut visited = 0usize;
+    b.visit(&links, root, attach, Se3::identity(), &mut visited)?;
+    if visited != robot.links.len() {
+        let lost = robot
+            .links
+            .iter()
+            .find(|l| parent_of.contains_key(l.name.as_str()) && !b.frames.iter().any(|f| f.name == l.name))
+            .map(|l| l.name.clone())
+            .unwrap_or_default();
+        return Err(UrdfError::Cycle(lost));
+    }
+    Ok(Model {
+        name: robot.name.clone(),
+        nq: b.nq,
+        nv: b.nv,
+        joints: b.joints,
+        inertias: b.inertias,
+        frames: b.frames,
+        gravity: Vector3::new(0.0, 0.0, -9.81),
+        lower_position_limit: DVector::from_vec(b.lower),
+        upper_position_limit: DVector::from_vec(b.upper),
+        velocity_limit: DVector::from_vec(b.vel),
+        effort_limit: DVector::from_vec(b.eff),
+    })
+}
+
+impl<'a> Builder<'a> {
+    fn add_joint(&mut self, name: &str, kind: JointKind, parent: usize, placement: Se3) -> usize {
+        self.joints.push(JointModel {
+            name: name.to_string(),
+            kind,
+            parent,
+            placement,
+            idx_q: self.nq,
+            idx_v: self.nv,
+        });
+        self.nq += kind.nq();
+        self.nv += kind.nv();
+        self.inertias.push(Inertia::zero());
+        self.joints.len() - 1
+    }
+
+    /// Pre-order walk (Pinocchio's `parseTree`): the link's body, then each child
+    /// joint and its whole subtree before the next sibling.
+    fn visit(
+        &mut self,
+        links: &HashMap<&'a str, &'a urdf_rs::Link>,
+        name: &'a str,
+        joint: usize,
+        place: Se3,
+        visited: &mut usize,
+    ) -> Result<(), UrdfError> {
+        *visited += 1;
+        let link = links[name];
+        let body = inertial(link)?.transformed(&place);
+        self.inertias[joint] = self.inertias[joint].add(&body);
+        self.frames.push(Frame {
+            name: name.to_string(),
+            kind: FrameKind::Body,
+            parent_joint: joint,
+            placement: place,
+        });
+        let kids = self.children.get(name).cloned().unwrap_or_default();
+        for k in kids {
+            let robot = self.robot;
+            let j = &robot.joints[k];
+            let bad = |reason: &str| UrdfError::BadJoint {
+                joint: j.name.clone(),
+                reason: reason.to_string(),
+            };
+            let origin = pose(&j.origin).ok_or_else(|| bad("origin is not finite"))?;
+            let at = place.compose(&origin);
+            use urdf_rs::JointType as T;
+            let axis = || -> Result<Vector3<f64>, UrdfError> {
+                let a = Vector3::from(j.axis.xyz.0);
+                let n = a.norm();
+                if !n.is_finite() || n < 1e-12 {
+                    return Err(bad("axis must be finite and non-zero"));
+                }
+                Ok(a / n)
+            };
+            let kind = match j.joint_type {
+                T::Fixed => None,
+                T::Revolute => Some(JointKind::Revolute { axis: axis()? }),
+                T::Continuous => Some(JointKind::RevoluteUnbounded { axis: axis()? }),
+                T::Prismatic => Some(JointKind::Prismatic { axis: axis()? }),
+                ref other => {
+                    return Err(UrdfError::UnsupportedJoint {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}").to_lowercase(),
+                    })
+                }
+            };
+            let child = j.child.link.as_str();
+            match kind {
+                None => {
+                    self.frames.push(Frame {
+                        name: j.name.clone(),
+                        kind: FrameKind::FixedJoint,
+                        parent_joint: joint,
+                        placement: at,
+                    });
+                    self.visit(links, child, joint, at, visited)?;
+                }
+                Some(kind) => {
+                    let l = &j.limit;
+                    if ![l.lower, l.upper, l.effort, l.velocity].iter().all(|v| v.is_finite()) {
+                        return Err(bad("limits are not finite"));
+                    }
+                    if let JointKind::RevoluteUnbounded { .. } = kind {
+                        // Pinocchio's bounds on (cos, sin).
+                        self.lower.extend([-1.01, -1.01]);
+                        self.upper.extend([1.01, 1.01]);
+                    } else {
+                        if l.lower > l.upper {
+                            return Err(bad("lower position limit exceeds upper"));
+                        }
+                        self.lower.push(l.lower);
+                        self.upper.push(l.upper);
+                    }
+                    self.vel.push(l.velocity);
+                    self.eff.push(l.effort);
+                    let id = self.add_joint(&j.name, kind, joint, at);
+                    self.frames.push(Frame {
+                        name: j.name.clone(),
+                        kind: FrameKind::Joint,
+                        parent_joint: id,
+                        placement: Se3::identity(),
+                    });
+                    self.visit(links, child, id, Se3::identity(), visited)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
