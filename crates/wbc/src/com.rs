@@ -12,7 +12,11 @@ use crate::spatial::{ang, lin};
 use crate::{Data, Model};
 
 /// COM (world) for q; writes `data.com`.
-pub fn center_of_mass<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>) -> Result<&'d Vector3<f64>, DynamicsError> {
+pub fn center_of_mass<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+) -> Result<&'d Vector3<f64>, DynamicsError> {
     check_vec("q", model.nq, q)?;
     crate::kinematics::placements(model, data, q);
     subtrees(model, data);

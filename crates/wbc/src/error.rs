@@ -19,7 +19,11 @@ pub enum UrdfError {
     #[error("joint `{joint}`: child link `{link}` does not exist")]
     MissingChild { joint: String, link: String },
     #[error("link `{link}` is the child of more than one joint (`{first}`, `{second}`)")]
-    MultipleParents { link: String, first: String, second: String },
+    MultipleParents {
+        link: String,
+        first: String,
+        second: String,
+    },
     #[error("the kinematic graph has a cycle through link `{0}`")]
     Cycle(String),
     #[error("the URDF has several root links (`{0}`, `{1}`); a tree has one")]
@@ -67,11 +71,7 @@ pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Resu
     }
 }
 
-pub(crate) fn check_vec(
-    what: &'static str,
-    expected: usize,
-    x: &nalgebra::DVector<f64>,
-) -> Result<(), DynamicsError> {
+pub(crate) fn check_vec(what: &'static str, expected: usize, x: &nalgebra::DVector<f64>) -> Result<(), DynamicsError> {
     check_len(what, expected, x.len())?;
     if x.iter().all(|v| v.is_finite()) {
         Ok(())

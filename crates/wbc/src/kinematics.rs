@@ -58,7 +58,13 @@ pub fn compute_drift_kinematics(
     Ok(())
 }
 
-pub(crate) fn motion_pass(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>, a: Option<&DVector<f64>>) {
+pub(crate) fn motion_pass(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    a: Option<&DVector<f64>>,
+) {
     placements(model, data, q);
     for i in 1..model.njoints() {
         let j = &model.joints[i];
@@ -128,8 +134,6 @@ pub(crate) fn express(o_m_f: &Se3, m: &Motion, rf: ReferenceFrame) -> Motion {
     match rf {
         ReferenceFrame::Local => *m,
         ReferenceFrame::World => o_m_f.act_motion(m),
-        ReferenceFrame::LocalWorldAligned => {
-            join(&(o_m_f.rotation * lin(m)), &(o_m_f.rotation * ang(m)))
-        }
+        ReferenceFrame::LocalWorldAligned => join(&(o_m_f.rotation * lin(m)), &(o_m_f.rotation * ang(m))),
     }
 }

@@ -62,7 +62,14 @@ pub(crate) fn minus_gravity(model: &Model) -> Motion {
     join(&(-model.gravity), &nalgebra::Vector3::zeros())
 }
 
-fn pass(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>, a: Option<&DVector<f64>>, out: Out) {
+fn pass(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: Option<&DVector<f64>>,
+    a: Option<&DVector<f64>>,
+    out: Out,
+) {
     crate::kinematics::placements(model, data, q);
     data.v[0] = Motion::zeros();
     data.a_gf[0] = minus_gravity(model);

@@ -31,49 +31,110 @@ fn close(what: &str, got: &[f64], want: &[f64]) {
 }
 
 fn check(robot: &str, base: BaseKind) {
-    let tag = if base == BaseKind::Floating { "floating" } else { "fixed" };
+    let tag = if base == BaseKind::Floating {
+        "floating"
+    } else {
+        "fixed"
+    };
     let text = std::fs::read_to_string(dir().join(format!("fixtures/{robot}_{tag}.json"))).unwrap();
     let fx: Value = serde_json::from_str(&text).unwrap();
     let model = Model::from_urdf(dir().join(format!("robots/{robot}.urdf")), base).unwrap();
     assert_eq!(model.nq, fx["nq"].as_u64().unwrap() as usize);
     assert_eq!(model.nv, fx["nv"].as_u64().unwrap() as usize);
     let names: Vec<&str> = model.joints.iter().skip(1).map(|j| j.name.as_str()).collect();
-    let want: Vec<&str> = fx["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    let want: Vec<&str> = fx["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
     assert_eq!(names, want, "{robot} {tag}: joint order");
     close("neutral", neutral(&model).as_slice(), vecf(&fx["neutral"]).as_slice());
-    close("lower", model.lower_position_limit.as_slice(), vecf(&fx["lower"]).as_slice());
-    close("upper", model.upper_position_limit.as_slice(), vecf(&fx["upper"]).as_slice());
+    close(
+        "lower",
+        model.lower_position_limit.as_slice(),
+        vecf(&fx["lower"]).as_slice(),
+    );
+    close(
+        "upper",
+        model.upper_position_limit.as_slice(),
+        vecf(&fx["upper"]).as_slice(),
+    );
     close("effort", model.effort_limit.as_slice(), vecf(&fx["effort"]).as_slice());
-    close("velocity", model.velocity_limit.as_slice(), vecf(&fx["velocity"]).as_slice());
+    close(
+        "velocity",
+        model.velocity_limit.as_slice(),
+        vecf(&fx["velocity"]).as_slice(),
+    );
     let mut data = Data::new(&model);
     let mut jac = DMatrix::zeros(6, model.nv);
     let mut qi = DVector::zeros(model.nq);
     for (n, s) in fx["samples"].as_array().unwrap().iter().enumerate() {
         let w = |k: &str| format!("{robot} {tag} #{n} {k}");
         let (q, v, a, t) = (vecf(&s["q"]), vecf(&s["v"]), vecf(&s["a"]), vecf(&s["tau_in"]));
-        close(&w("tau"), rnea(&model, &mut data, &q, &v, &a).unwrap().as_slice(), vecf(&s["tau"]).as_slice());
-        close(&w("h"), nonlinear_effects(&model, &mut data, &q, &v).unwrap().as_slice(), vecf(&s["h"]).as_slice());
-        close(&w("g"), generalized_gravity(&model, &mut data, &q).unwrap().as_slice(), vecf(&s["g"]).as_slice());
-        close(&w("M"), crba(&model, &mut data, &q).unwrap().as_slice(), matf(&s["M"]).as_slice());
-        close(&w("ddq"), aba(&model, &mut data, &q, &v, &t).unwrap().as_slice(), vecf(&s["ddq"]).as_slice());
+        close(
+            &w("tau"),
+            rnea(&model, &mut data, &q, &v, &a).unwrap().as_slice(),
+            vecf(&s["tau"]).as_slice(),
+        );
+        close(
+            &w("h"),
+            nonlinear_effects(&model, &mut data, &q, &v).unwrap().as_slice(),
+            vecf(&s["h"]).as_slice(),
+        );
+        close(
+            &w("g"),
+            generalized_gravity(&model, &mut data, &q).unwrap().as_slice(),
+            vecf(&s["g"]).as_slice(),
+        );
+        close(
+            &w("M"),
+            crba(&model, &mut data, &q).unwrap().as_slice(),
+            matf(&s["M"]).as_slice(),
+        );
+        close(
+            &w("ddq"),
+            aba(&model, &mut data, &q, &v, &t).unwrap().as_slice(),
+            vecf(&s["ddq"]).as_slice(),
+        );
         integrate(&model, &q, &v, 0.1, &mut qi).unwrap();
         close(&w("integrate"), qi.as_slice(), vecf(&s["q_int"]).as_slice());
-        close(&w("com"), center_of_mass(&model, &mut data, &q).unwrap().as_slice(), vecf(&s["com"]).as_slice());
-        close(&w("Jcom"), jacobian_center_of_mass(&model, &mut data, &q).unwrap().as_slice(), matf(&s["Jcom"]).as_slice());
+        close(
+            &w("com"),
+            center_of_mass(&model, &mut data, &q).unwrap().as_slice(),
+            vecf(&s["com"]).as_slice(),
+        );
+        close(
+            &w("Jcom"),
+            jacobian_center_of_mass(&model, &mut data, &q).unwrap().as_slice(),
+            matf(&s["Jcom"]).as_slice(),
+        );
         compute_joint_jacobians(&model, &mut data, &q).unwrap();
         let frames = s["frames"].as_object().unwrap();
         for (name, e) in frames {
             let f = model.frame_id(name).unwrap_or_else(|| panic!("frame {name}"));
             let p = data.o_m_f[f];
-            close(&w(&format!("{name} R")), p.rotation.as_slice(), matf(&e["R"]).as_slice());
-            close(&w(&format!("{name} p")), p.translation.as_slice(), vecf(&e["p"]).as_slice());
+            close(
+                &w(&format!("{name} R")),
+                p.rotation.as_slice(),
+                matf(&e["R"]).as_slice(),
+            );
+            close(
+                &w(&format!("{name} p")),
+                p.translation.as_slice(),
+                vecf(&e["p"]).as_slice(),
+            );
             for (key, rf) in [
                 ("local", ReferenceFrame::Local),
                 ("world", ReferenceFrame::World),
                 ("local_world_aligned", ReferenceFrame::LocalWorldAligned),
             ] {
                 frame_jacobian(&model, &data, f, rf, &mut jac).unwrap();
-                close(&w(&format!("{name} J_{key}")), jac.as_slice(), matf(&e[format!("J_{key}")]).as_slice());
+                close(
+                    &w(&format!("{name} J_{key}")),
+                    jac.as_slice(),
+                    matf(&e[format!("J_{key}")]).as_slice(),
+                );
             }
         }
         compute_drift_kinematics(&model, &mut data, &q, &v).unwrap();
@@ -85,7 +146,11 @@ fn check(robot: &str, base: BaseKind) {
                 ("local_world_aligned", ReferenceFrame::LocalWorldAligned),
             ] {
                 let d = frame_acceleration(&model, &data, f, rf).unwrap();
-                close(&w(&format!("{name} dJv_{key}")), d.as_slice(), vecf(&e[format!("dJv_{key}")]).as_slice());
+                close(
+                    &w(&format!("{name} dJv_{key}")),
+                    d.as_slice(),
+                    vecf(&e[format!("dJv_{key}")]).as_slice(),
+                );
             }
         }
     }
