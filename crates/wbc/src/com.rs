@@ -73,3 +73,45 @@ pub fn jacobian_center_of_mass<'d>(
     }
     Ok(&data.jacobian_com)
 }
+
+/// Centroidal momentum matrix Ag (Orin & Goswami; Pinocchio `computeCentroidalMap`):
+/// `Ag v = [linear momentum; angular momentum about the COM]`, world axes. Composite
+/// inertias of each subtree in world coordinates times the world joint columns,
+/// shifted from the world origin to the COM. Also updates `data.com`. Writes and
+/// returns `data.centroidal_map`.
+pub fn centroidal_map<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+) -> Result<&'d DMatrix<f64>, DynamicsError> {
+    check_vec("q", model.nq, q)?;
+    crate::kinematics::placements(model, data, q);
+    subtrees(model, data);
+    crate::jacobian::fill_world_columns(model, data);
+    for i in 1..model.njoints() {
+        data.ycrb[i] = model.inertias[i].transformed(&data.o_m_i[i]).matrix();
+    }
+    for i in (1..model.njoints()).rev() {
+        let p = model.joints[i].parent;
+        if p > 0 {
+            let y = data.ycrb[i];
+            data.ycrb[p] += y;
+        }
+    }
+    let c = data.com;
+    for i in 1..model.njoints() {
+        let j = &model.joints[i];
+        for k in 0..j.nv() {
+            let col = j.idx_v + k;
+            let w = nalgebra::Vector6::from_iterator(data.jacobian.column(col).iter().copied());
+            let h = data.ycrb[i] * w;
+            let (f, n) = (lin(&h), ang(&h));
+            let n_g = n - c.cross(&f);
+            for r in 0..3 {
+                data.centroidal_map[(r, col)] = f[r];
+                data.centroidal_map[(3 + r, col)] = n_g[r];
+            }
+        }
+    }
+    Ok(&data.centroidal_map)
+}

@@ -39,6 +39,8 @@ pub struct Data {
     pub com: Vector3<f64>,
     /// COM Jacobian (3 × nv).
     pub jacobian_com: DMatrix<f64>,
+    /// Centroidal momentum matrix Ag (6 × nv): `Ag v` is the momentum about the COM, world axes.
+    pub centroidal_map: DMatrix<f64>,
     // Work buffers.
     pub(crate) ycrb: Vec<Matrix6<f64>>,
     pub(crate) pa: Vec<Force>,
@@ -71,6 +73,7 @@ impl Data {
             jacobian: DMatrix::zeros(6, nv),
             com: Vector3::zeros(),
             jacobian_com: DMatrix::zeros(3, nv),
+            centroidal_map: DMatrix::zeros(6, nv),
             ycrb: vec![Matrix6::zeros(); nj],
             pa: vec![Force::zeros(); nj],
             c: vec![Motion::zeros(); nj],

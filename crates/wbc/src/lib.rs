@@ -12,7 +12,8 @@
 //! - [`rnea`], [`nonlinear_effects`], [`generalized_gravity`], [`crba`] (full
 //!   symmetric M), [`aba`], [`forward_kinematics`], [`frame_placements`],
 //!   [`compute_joint_jacobians`] + [`frame_jacobian`], [`frame_acceleration`]
-//!   (the drift J̇v), [`center_of_mass`], [`jacobian_center_of_mass`].
+//!   (the drift J̇v), [`center_of_mass`], [`jacobian_center_of_mass`],
+//!   [`centroidal_map`] (the centroidal momentum matrix).
 //!
 //! The whole-body QP itself is a later increment.
 
@@ -30,7 +31,7 @@ pub mod spatial;
 pub mod urdf;
 
 pub use aba::aba;
-pub use com::{center_of_mass, jacobian_center_of_mass};
+pub use com::{center_of_mass, centroidal_map, jacobian_center_of_mass};
 pub use crba::crba;
 pub use data::Data;
 pub use error::{DynamicsError, UrdfError};

@@ -105,6 +105,9 @@ fn algorithms_do_not_allocate() {
         count("jacobian_center_of_mass", || {
             std::hint::black_box(jacobian_center_of_mass(&model, &mut data, &q).unwrap())
         });
+        count("centroidal_map", || {
+            std::hint::black_box(centroidal_map(&model, &mut data, &q).unwrap())
+        });
         count("integrate", || integrate(&model, &q, &v, 1e-3, &mut q2).unwrap());
         count("random_configuration", || {
             random_configuration(&model, 3, &mut q2).unwrap()

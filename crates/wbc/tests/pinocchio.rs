@@ -109,6 +109,11 @@ fn check(robot: &str, base: BaseKind) {
             jacobian_center_of_mass(&model, &mut data, &q).unwrap().as_slice(),
             matf(&s["Jcom"]).as_slice(),
         );
+        close(
+            &w("Ag"),
+            centroidal_map(&model, &mut data, &q).unwrap().as_slice(),
+            matf(&s["Ag"]).as_slice(),
+        );
         compute_joint_jacobians(&model, &mut data, &q).unwrap();
         let frames = s["frames"].as_object().unwrap();
         for (name, e) in frames {
