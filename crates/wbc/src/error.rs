@@ -79,3 +79,27 @@ pub(crate) fn check_vec(what: &'static str, expected: usize, x: &nalgebra::DVect
         Err(DynamicsError::NonFinite(what))
     }
 }
+
+/// Why the whole-body controller could not be built or could not run a tick
+/// (DESIGN §7, §9). After a per-tick error the controller stays usable.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum WbcError {
+    #[error("setting `{name}` = {value}: {reason}")]
+    BadSetting {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("frame `{0}` does not exist in the model")]
+    UnknownFrame(String),
+    #[error("the whole-body QP needs a floating-base model")]
+    NotFloating,
+    #[error("Clarabel setup failed: {0}")]
+    Solver(String),
+    #[error("Clarabel refused a data update (structure changed)")]
+    Update,
+    #[error("the reference contains a non-finite value")]
+    NonFiniteReference,
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}

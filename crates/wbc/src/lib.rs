@@ -15,26 +15,33 @@
 //!   (the drift J̇v), [`center_of_mass`], [`jacobian_center_of_mass`],
 //!   [`centroidal_map`] (the centroidal momentum matrix).
 //!
-//! The whole-body QP itself is a later increment.
+//! The whole-body inverse-dynamics QP (DESIGN §7, paper eqs 22–25) is
+//! [`WholeBodyController`] in [`id_qp`], its task kernels in [`tasks`].
 
 pub mod aba;
 pub mod com;
 pub mod crba;
 pub mod data;
 pub mod error;
+pub mod id_qp;
 pub mod jacobian;
 pub mod joint;
 pub mod kinematics;
 pub mod model;
 pub mod rnea;
 pub mod spatial;
+pub mod tasks;
 pub mod urdf;
 
 pub use aba::aba;
 pub use com::{center_of_mass, centroidal_map, jacobian_center_of_mass};
 pub use crba::crba;
 pub use data::Data;
-pub use error::{DynamicsError, UrdfError};
+pub use error::{DynamicsError, UrdfError, WbcError};
+pub use id_qp::{
+    ContactSet, FootConfig, FootReference, TaskErrors, WbcConfig, WbcOutput, WbcReference, WbcStatus, WbcWeights,
+    WholeBodyController,
+};
 pub use jacobian::{compute_joint_jacobians, frame_jacobian};
 pub use joint::{integrate, neutral, random_configuration, JointKind};
 pub use kinematics::{

@@ -1,0 +1,1096 @@
+//! The whole-body inverse-dynamics QP of DESIGN §7 (paper eqs 22–25), posed for
+//! Clarabel 0.11 and built once per robot and contact set.
+//!
+//! # Decision variable
+//!
+//! X = [q̈ (nv), τ (the actuated dofs: nv − 6 for a floating base), f (3 per sole
+//! corner, 4 corners per stance foot, world axes)]. Each foot's contact wrench is
+//! parametrised by **four corner forces** at the corners of its sole rectangle
+//! ([`FootConfig::corners`]): then each friction cone is an exact Clarabel
+//! second-order cone per corner, ‖f_t‖ ≤ μ f_n, unilaterality is f_n ≥ f_min, and
+//! the centre of pressure stays inside the sole (a convex combination of the
+//! corners) without any further row — paper eq. 25's COP constraint holds by
+//! construction. The foot wrench at the sole frame origin is
+//! `[Σ f_i; Σ r_i × f_i]` ([`WbcOutput::wrench`]).
+//!
+//! # Rows (Clarabel form A X + s = b, s ∈ K)
+//!
+//! * zero cone, eq. 23: `M q̈ − Sᵀ τ − Σ J_cᵀ f = −h` (nv rows; J_c the linear
+//!   LOCAL_WORLD_ALIGNED Jacobian of each corner);
+//! * zero cone, eq. 24: `J_foot q̈ = −J̇_foot v` (6 per stance foot, LWA);
+//! * nonnegative cone, eq. 25: `τ ≤ τ_max`, `−τ ≤ τ_max` (URDF effort limits ×
+//!   [`WbcConfig::torque_limit_scale`]), `−n·f_i ≤ −f_min` per corner;
+//! * second-order cones, eq. 25: `(μ n·f_i, t₁·f_i, t₂·f_i) ∈ SOC(3)` per corner,
+//!   n, t₁, t₂ the sole frame's z, x, y axes.
+//!
+//! # Cost (eq. 22), ½ Σ w ‖A_t X − b_t‖²
+//!
+//! COM acceleration `J_com q̈ + J̇_com v = a*_com + kp (c* − c) + kd (ċ* − ċ)`;
+//! swing-foot acceleration (feet not in the contact set) `J_foot q̈ + J̇ v =` a PD
+//! on the placement ([`crate::tasks::placement_error`]); per-foot COP
+//! `Σ (n·f_i)(p_i − r*)_{xy} = 0` (normal-force weighted, optional); posture on the
+//! one-dof joints; and regularisation of q̈, τ and f.
+//!
+//! # Fixed structure, per-tick values
+//!
+//! One Clarabel solver per contact set ([`ContactSet::Both`], `Left`, `Right`) is
+//! set up in [`WholeBodyController::new`] with presolve and zero dropping off
+//! (chordal decomposition is not compiled in); the sparsity is structural (M: dofs on one branch; Jacobians:
+//! the foot's supporting dofs; P: the q̈ block and each foot's force block dense,
+//! τ diagonal), so a numerically zero entry stays in the pattern. Each tick fills
+//! dense buffers, gathers the structural entries and calls `update_P/q/A/b`.
+//! Switching the contact set selects another prebuilt solver.
+//!
+//! # Real time
+//!
+//! [`WholeBodyController::prepare`] (dynamics, task rows, matrix filling and the
+//! Clarabel `update_*` calls) and [`WholeBodyController::finish`] (extraction,
+//! fallback) do not allocate (tests/wbc_alloc.rs). Clarabel 0.11's `solve()`
+//! **does** allocate: its timers (`Timers` keeps a `HashMap` of named sections
+//! created on the first start of each) and the info/print paths; it is the only
+//! allocating call of a tick, isolated in [`WholeBodyController::solve_qp`].
+//!
+//! # Failure
+//!
+//! If Clarabel does not return `Solved`/`AlmostSolved`, or the solution is not
+//! finite, [`WholeBodyController::finish`] returns the **safe output**: q̈ = 0,
+//! the contact forces of the last feasible solve for the feet of the current set
+//! (zero for a foot that was not in contact then), and gravity-compensation
+//! torques `τ = clamp(S (g(q) − Σ J_cᵀ f_last), ±τ_max)`, with
+//! `fallback = true` and the solver status. Always finite and bounded.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, DVector, Vector2, Vector3, Vector6};
+
+use crate::error::WbcError;
+use crate::model::ReferenceFrame;
+use crate::spatial::{Motion, Se3};
+use crate::tasks;
+use crate::{Data, Model};
+
+/// Which feet are in rigid contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactSet {
+    Both,
+    Left,
+    Right,
+}
+
+impl ContactSet {
+    const ALL: [ContactSet; 3] = [ContactSet::Both, ContactSet::Left, ContactSet::Right];
+    fn index(self) -> usize {
+        match self {
+            ContactSet::Both => 0,
+            ContactSet::Left => 1,
+            ContactSet::Right => 2,
+        }
+    }
+    /// Whether foot 0 (left) / 1 (right) is in contact.
+    pub fn has(self, foot: usize) -> bool {
+        matches!(
+            (self, foot),
+            (ContactSet::Both, _) | (ContactSet::Left, 0) | (ContactSet::Right, 1)
+        )
+    }
+}
+
+/// A foot: its sole frame and the four corners of its sole rectangle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FootConfig {
+    /// Frame name (a URDF link); contact rows act on this frame.
+    pub frame: String,
+    /// Sole corners in that frame (m). Their convex hull is the support polygon.
+    pub corners: [Vector3<f64>; 4],
+}
+
+impl FootConfig {
+    /// Unitree G1 (29 dof rev 1.0): the `*_ankle_roll_link` frames, and the sole
+    /// rectangle of the URDF's four collision spheres on each foot (centres at
+    /// x = −0.05 m / 0.12 m, y = ±0.025 m (heel) / ±0.03 m (toe), z = −0.03 m,
+    /// radius 0.005 m), so the corners sit on the sphere bottoms, z = −0.035 m.
+    pub fn g1(left: bool) -> FootConfig {
+        let name = if left {
+            "left_ankle_roll_link"
+        } else {
+            "right_ankle_roll_link"
+        };
+        FootConfig {
+            frame: name.to_string(),
+            corners: [
+                Vector3::new(-0.05, 0.025, -0.035),
+                Vector3::new(-0.05, -0.025, -0.035),
+                Vector3::new(0.12, 0.03, -0.035),
+                Vector3::new(0.12, -0.03, -0.035),
+            ],
+        }
+    }
+}
+
+/// Task weights of the cost (eq. 22).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WbcWeights {
+    pub com: f64,
+    pub swing: f64,
+    pub cop: f64,
+    pub posture: f64,
+    pub qdd_reg: f64,
+    pub tau_reg: f64,
+    pub force_reg: f64,
+}
+
+impl Default for WbcWeights {
+    fn default() -> Self {
+        Self {
+            com: 1e3,
+            swing: 1e2,
+            cop: 1e-3,
+            posture: 1e-1,
+            qdd_reg: 1e-6,
+            tau_reg: 1e-6,
+            force_reg: 1e-7,
+        }
+    }
+}
+
+/// Settings of the whole-body QP; `Default` holds the G1 values. Builder methods
+/// per field (Clarabel style), checked by [`WbcConfig::validate`] in `new`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WbcConfig {
+    /// Left foot, right foot.
+    pub feet: [FootConfig; 2],
+    /// Friction coefficient μ (default 0.7).
+    pub friction: f64,
+    /// Minimum normal force per corner, N (default 0).
+    pub min_normal_force: f64,
+    /// Multiplies the URDF effort limits (default 1).
+    pub torque_limit_scale: f64,
+    pub weights: WbcWeights,
+    /// COM PD gains (default 50, 2√50).
+    pub com_kp: f64,
+    pub com_kd: f64,
+    /// Swing-foot placement PD gains (default 400, 40).
+    pub swing_kp: f64,
+    pub swing_kd: f64,
+    /// Posture PD gains (default 20, 2√20).
+    pub posture_kp: f64,
+    pub posture_kd: f64,
+    /// Clarabel iteration limit (default 100).
+    pub max_iter: u32,
+    /// Clarabel gap and feasibility tolerances (default 1e-10).
+    pub tolerance: f64,
+}
+
+impl Default for WbcConfig {
+    fn default() -> Self {
+        Self {
+            feet: [FootConfig::g1(true), FootConfig::g1(false)],
+            friction: 0.7,
+            min_normal_force: 0.0,
+            torque_limit_scale: 1.0,
+            weights: WbcWeights::default(),
+            com_kp: 50.0,
+            com_kd: 2.0 * 50f64.sqrt(),
+            swing_kp: 400.0,
+            swing_kd: 40.0,
+            posture_kp: 20.0,
+            posture_kd: 2.0 * 20f64.sqrt(),
+            max_iter: 100,
+            tolerance: 1e-10,
+        }
+    }
+}
+
+impl WbcConfig {
+    pub fn feet(mut self, left: FootConfig, right: FootConfig) -> Self {
+        self.feet = [left, right];
+        self
+    }
+    pub fn friction(mut self, mu: f64) -> Self {
+        self.friction = mu;
+        self
+    }
+    pub fn min_normal_force(mut self, f: f64) -> Self {
+        self.min_normal_force = f;
+        self
+    }
+    pub fn torque_limit_scale(mut self, s: f64) -> Self {
+        self.torque_limit_scale = s;
+        self
+    }
+    pub fn weights(mut self, w: WbcWeights) -> Self {
+        self.weights = w;
+        self
+    }
+    pub fn com_gains(mut self, kp: f64, kd: f64) -> Self {
+        self.com_kp = kp;
+        self.com_kd = kd;
+        self
+    }
+    pub fn swing_gains(mut self, kp: f64, kd: f64) -> Self {
+        self.swing_kp = kp;
+        self.swing_kd = kd;
+        self
+    }
+    pub fn posture_gains(mut self, kp: f64, kd: f64) -> Self {
+        self.posture_kp = kp;
+        self.posture_kd = kd;
+        self
+    }
+    pub fn max_iter(mut self, n: u32) -> Self {
+        self.max_iter = n;
+        self
+    }
+    pub fn tolerance(mut self, t: f64) -> Self {
+        self.tolerance = t;
+        self
+    }
+
+    /// Every number finite; μ, tolerance, limit scale > 0; weights, gains,
+    /// min normal force ≥ 0; max_iter ≥ 1.
+    pub fn validate(&self) -> Result<(), WbcError> {
+        let w = &self.weights;
+        let nonneg = [
+            ("min_normal_force", self.min_normal_force),
+            ("weights.com", w.com),
+            ("weights.swing", w.swing),
+            ("weights.cop", w.cop),
+            ("weights.posture", w.posture),
+            ("weights.qdd_reg", w.qdd_reg),
+            ("weights.tau_reg", w.tau_reg),
+            ("weights.force_reg", w.force_reg),
+            ("com_kp", self.com_kp),
+            ("com_kd", self.com_kd),
+            ("swing_kp", self.swing_kp),
+            ("swing_kd", self.swing_kd),
+            ("posture_kp", self.posture_kp),
+            ("posture_kd", self.posture_kd),
+        ];
+        for (name, value) in nonneg {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(WbcError::BadSetting {
+                    name,
+                    value,
+                    reason: "must be finite and >= 0",
+                });
+            }
+        }
+        for (name, value) in [
+            ("friction", self.friction),
+            ("tolerance", self.tolerance),
+            ("torque_limit_scale", self.torque_limit_scale),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(WbcError::BadSetting {
+                    name,
+                    value,
+                    reason: "must be finite and > 0",
+                });
+            }
+        }
+        if self.max_iter == 0 {
+            return Err(WbcError::BadSetting {
+                name: "max_iter",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        for f in &self.feet {
+            if f.corners.iter().any(|c| !c.iter().all(|x| x.is_finite())) {
+                return Err(WbcError::BadSetting {
+                    name: "feet.corners",
+                    value: f64::NAN,
+                    reason: "must be finite",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A foot placement target (for a swing foot), LOCAL_WORLD_ALIGNED velocity and
+/// acceleration feed-forward.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootReference {
+    pub placement: Se3,
+    pub velocity: Motion,
+    pub acceleration: Motion,
+}
+
+/// The per-tick reference: contact set, COM command from the MPC, swing-foot
+/// targets, optional COP references (world x, y) and the posture q*.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WbcReference {
+    pub contacts: ContactSet,
+    /// Desired COM acceleration (the MPC command), world.
+    pub com_acc: Vector3<f64>,
+    /// COM position and velocity references for the PD feedback.
+    pub com_pos: Vector3<f64>,
+    pub com_vel: Vector3<f64>,
+    /// Left, right foot targets (used when the foot is not in the contact set).
+    pub feet: [FootReference; 2],
+    /// COP references per foot, world x and y (used when the foot is in contact).
+    pub cop: [Option<Vector2<f64>>; 2],
+    /// Posture reference q* (nq; only the one-dof joints are used).
+    pub posture: DVector<f64>,
+}
+
+impl WbcReference {
+    /// Hold the current state: COM at its current position and velocity, zero COM
+    /// acceleration, feet at their current placements, posture q* = q, both feet
+    /// in contact. Allocates (construction only).
+    pub fn hold(
+        controller: &WholeBodyController,
+        data: &mut Data,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+    ) -> Result<Self, WbcError> {
+        let model = &controller.model;
+        let jc = crate::jacobian_center_of_mass(model, data, q)?;
+        let com_vel = Vector3::from_iterator((jc * v).iter().copied());
+        let com_pos = data.com;
+        crate::frame_placements(model, data);
+        let feet = controller.foot_frames.map(|f| FootReference {
+            placement: data.o_m_f[f],
+            velocity: Motion::zeros(),
+            acceleration: Motion::zeros(),
+        });
+        Ok(WbcReference {
+            contacts: ContactSet::Both,
+            com_acc: Vector3::zeros(),
+            com_pos,
+            com_vel,
+            feet,
+            cop: [None, None],
+            posture: q.clone(),
+        })
+    }
+}
+
+/// Solver outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WbcStatus {
+    Solved,
+    /// Clarabel's reduced tolerances; the solution is used.
+    AlmostSolved,
+    MaxIterations,
+    PrimalInfeasible,
+    DualInfeasible,
+    NumericalError,
+    NotSolved,
+}
+
+impl WbcStatus {
+    fn of(s: SolverStatus) -> WbcStatus {
+        match s {
+            SolverStatus::Solved => WbcStatus::Solved,
+            SolverStatus::AlmostSolved => WbcStatus::AlmostSolved,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => WbcStatus::MaxIterations,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => WbcStatus::PrimalInfeasible,
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => WbcStatus::DualInfeasible,
+            SolverStatus::NumericalError | SolverStatus::InsufficientProgress | SolverStatus::CallbackTerminated => {
+                WbcStatus::NumericalError
+            }
+            SolverStatus::Unsolved => WbcStatus::NotSolved,
+        }
+    }
+    /// Whether the QP solution is used (`Solved` or `AlmostSolved`).
+    pub fn usable(self) -> bool {
+        matches!(self, WbcStatus::Solved | WbcStatus::AlmostSolved)
+    }
+}
+
+/// Per-task errors `A_t X − b_t` of the returned solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskErrors {
+    /// Achieved minus desired COM acceleration (desired includes the PD term).
+    pub com_acc: Vector3<f64>,
+    /// Swing-foot acceleration error norm per foot (0 for a stance foot).
+    pub swing: [f64; 2],
+    /// COP minus reference per foot (0 without a reference or contact).
+    pub cop: [Vector2<f64>; 2],
+    /// Norm of the joint acceleration minus the posture PD acceleration.
+    pub posture: f64,
+}
+
+/// Output of one tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WbcOutput {
+    pub qdd: DVector<f64>,
+    /// Actuated torques (nv − 6 for a floating base), in dof order.
+    pub tau: DVector<f64>,
+    /// Corner forces per foot (world axes), zero for a foot not in contact.
+    pub forces: [[Vector3<f64>; 4]; 2],
+    /// Wrench per foot at its sole frame origin, world axes, `[force; torque]`.
+    pub wrench: [Vector6<f64>; 2],
+    /// COP per foot (world), `None` without contact or with zero normal force.
+    pub cop: [Option<Vector3<f64>>; 2],
+    pub contacts: ContactSet,
+    pub errors: TaskErrors,
+    pub status: WbcStatus,
+    /// True when the safe output replaced the QP solution.
+    pub fallback: bool,
+    pub iterations: u32,
+    /// Clarabel's solve time, s.
+    pub solve_time: f64,
+}
+
+/// One contact set's QP: Clarabel solver, dense fill buffers, structural entries.
+struct ContactQp {
+    set: ContactSet,
+    /// Stance feet (0 left, 1 right) in variable order.
+    stance: Vec<usize>,
+    n: usize,
+    solver: DefaultSolver<f64>,
+    p_dense: DMatrix<f64>,
+    a_dense: DMatrix<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    p_nz: Vec<(usize, usize)>,
+    a_nz: Vec<(usize, usize)>,
+    p_val: Vec<f64>,
+    a_val: Vec<f64>,
+    /// First row of the torque, normal-force and SOC blocks.
+    row_tau: usize,
+    row_fn: usize,
+    row_soc: usize,
+}
+
+/// The whole-body inverse-dynamics controller (DESIGN §7, paper eqs 22–25).
+pub struct WholeBodyController {
+    model: Model,
+    config: WbcConfig,
+    foot_frames: [usize; 2],
+    /// Velocity indices of the actuated dofs.
+    actuated: Vec<usize>,
+    tau_max: DVector<f64>,
+    qps: Vec<ContactQp>,
+    active: usize,
+    // Per-tick scratch.
+    j_foot: [DMatrix<f64>; 2],
+    j_point: DMatrix<f64>,
+    drift_foot: [Motion; 2],
+    com_des: Vector3<f64>,
+    com_drift: Vector3<f64>,
+    swing_des: [Motion; 2],
+    posture_des: DVector<f64>,
+    cop_ref: [Option<Vector2<f64>>; 2],
+    /// Corner positions (world) and sole axes per foot.
+    corner_world: [[Vector3<f64>; 4]; 2],
+    sole_axes: [[Vector3<f64>; 3]; 2],
+    last_forces: [[Vector3<f64>; 4]; 2],
+    tau_full: DVector<f64>,
+    out: WbcOutput,
+}
+
+const NC: usize = 4;
+
+impl WholeBodyController {
+    /// Loads nothing: takes a floating-base `model`, resolves the foot frames, and
+    /// sets up one Clarabel QP per contact set (the only allocating call).
+    pub fn new(model: Model, config: WbcConfig) -> Result<Self, WbcError> {
+        config.validate()?;
+        let floating = model
+            .joints
+            .get(1)
+            .map(|j| j.kind == crate::JointKind::FreeFlyer)
+            .unwrap_or(false);
+        if !floating {
+            return Err(WbcError::NotFloating);
+        }
+        let mut foot_frames = [0usize; 2];
+        for (k, f) in config.feet.iter().enumerate() {
+            foot_frames[k] = model
+                .frame_id(&f.frame)
+                .ok_or_else(|| WbcError::UnknownFrame(f.frame.clone()))?;
+        }
+        let nv = model.nv;
+        let actuated: Vec<usize> = (6..nv).collect();
+        let tau_max = DVector::from_fn(actuated.len(), |k, _| {
+            let e = model.effort_limit[actuated[k]];
+            if e > 0.0 && e.is_finite() {
+                e * config.torque_limit_scale
+            } else {
+                1e4
+            }
+        });
+        let dof_joint = dof_joints(&model);
+        let mut qps = Vec::with_capacity(3);
+        for set in ContactSet::ALL {
+            qps.push(build_qp(&model, &config, set, &foot_frames, &dof_joint, &tau_max)?);
+        }
+        let na = actuated.len();
+        let z3 = Vector3::zeros();
+        let out = WbcOutput {
+            qdd: DVector::zeros(nv),
+            tau: DVector::zeros(na),
+            forces: [[z3; 4]; 2],
+            wrench: [Vector6::zeros(); 2],
+            cop: [None, None],
+            contacts: ContactSet::Both,
+            errors: TaskErrors {
+                com_acc: z3,
+                swing: [0.0; 2],
+                cop: [Vector2::zeros(); 2],
+                posture: 0.0,
+            },
+            status: WbcStatus::NotSolved,
+            fallback: false,
+            iterations: 0,
+            solve_time: 0.0,
+        };
+        Ok(WholeBodyController {
+            foot_frames,
+            actuated,
+            tau_max,
+            qps,
+            active: 0,
+            j_foot: [DMatrix::zeros(6, nv), DMatrix::zeros(6, nv)],
+            j_point: DMatrix::zeros(3, nv),
+            drift_foot: [Motion::zeros(); 2],
+            com_des: z3,
+            com_drift: z3,
+            swing_des: [Motion::zeros(); 2],
+            posture_des: DVector::zeros(nv),
+            cop_ref: [None, None],
+            corner_world: [[z3; 4]; 2],
+            sole_axes: [[z3; 3]; 2],
+            last_forces: [[z3; 4]; 2],
+            tau_full: DVector::zeros(nv),
+            out,
+            model,
+            config,
+        })
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+    pub fn config(&self) -> &WbcConfig {
+        &self.config
+    }
+    /// Frame indices of the left and right sole frames.
+    pub fn foot_frames(&self) -> [usize; 2] {
+        self.foot_frames
+    }
+    /// Torque limits of the actuated dofs.
+    pub fn torque_limits(&self) -> &DVector<f64> {
+        &self.tau_max
+    }
+    /// Sole corners in the world from the last `prepare`.
+    pub fn corners_world(&self) -> &[[Vector3<f64>; 4]; 2] {
+        &self.corner_world
+    }
+    /// Last output.
+    pub fn output(&self) -> &WbcOutput {
+        &self.out
+    }
+
+    /// One control tick: [`Self::prepare`], [`Self::solve_qp`], [`Self::finish`].
+    /// Returns the output held in the controller (no per-tick allocation besides
+    /// Clarabel's `solve`).
+    pub fn step(
+        &mut self,
+        data: &mut Data,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        reference: &WbcReference,
+    ) -> Result<&WbcOutput, WbcError> {
+        self.prepare(data, q, v, reference)?;
+        self.solve_qp();
+        self.finish(data, q, v)
+    }
+
+    /// Stage 1 (allocation-free): dynamics and kinematics at (q, v), task rows,
+    /// dense fill, gather and Clarabel `update_P/q/A/b` for `reference.contacts`.
+    pub fn prepare(
+        &mut self,
+        data: &mut Data,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        r: &WbcReference,
+    ) -> Result<(), WbcError> {
+        let model = &self.model;
+        let nv = model.nv;
+        check_reference(model, r)?;
+        crate::crba(model, data, q)?;
+        crate::nonlinear_effects(model, data, q, v)?;
+        crate::jacobian_center_of_mass(model, data, q)?;
+        crate::compute_drift_kinematics(model, data, q, v)?;
+        self.com_drift = tasks::com_drift(model, data);
+        let com_vel = data.jacobian_com.clone_owned_into_vel(v);
+        let cfg = &self.config;
+        self.com_des = r.com_acc + (r.com_pos - data.com) * cfg.com_kp + (r.com_vel - com_vel) * cfg.com_kd;
+        for k in 0..2 {
+            let f = self.foot_frames[k];
+            crate::frame_jacobian(model, data, f, ReferenceFrame::LocalWorldAligned, &mut self.j_foot[k])?;
+            self.drift_foot[k] = crate::frame_acceleration(model, data, f, ReferenceFrame::LocalWorldAligned)?;
+            let o_m_f = data.o_m_f[f];
+            let rot = o_m_f.rotation;
+            self.sole_axes[k] = [
+                rot.column(2).into_owned(),
+                rot.column(0).into_owned(),
+                rot.column(1).into_owned(),
+            ];
+            for c in 0..NC {
+                self.corner_world[k][c] = o_m_f.act_point(&cfg.feet[k].corners[c]);
+            }
+            let vel = crate::frame_velocity(model, data, f, ReferenceFrame::LocalWorldAligned)?;
+            let fr = &r.feet[k];
+            let err = tasks::placement_error(&fr.placement, &o_m_f);
+            self.swing_des[k] = tasks::pd(&fr.acceleration, &err, &(fr.velocity - vel), cfg.swing_kp, cfg.swing_kd);
+        }
+        self.posture_des.fill(0.0);
+        tasks::posture_acceleration(
+            model,
+            &r.posture,
+            q,
+            v,
+            cfg.posture_kp,
+            cfg.posture_kd,
+            &mut self.posture_des,
+        );
+        self.cop_ref = r.cop;
+        self.active = r.contacts.index();
+        let qp = &mut self.qps[self.active];
+        let na = self.actuated.len();
+        let w = &cfg.weights;
+        // A: EoM and contact rows.
+        let a = &mut qp.a_dense;
+        a.view_mut((0, 0), (nv, nv)).copy_from(&data.mass_matrix);
+        for (k, &d) in self.actuated.iter().enumerate() {
+            a[(d, nv + k)] = -1.0;
+        }
+        for i in 0..nv {
+            qp.b[i] = -data.nle[i];
+        }
+        let mut row = nv;
+        for (s, &foot) in qp.stance.iter().enumerate() {
+            let o = data.o_m_f[self.foot_frames[foot]].translation;
+            for c in 0..NC {
+                let rc = self.corner_world[foot][c] - o;
+                tasks::point_jacobian(&self.j_foot[foot], &rc, &mut self.j_point);
+                let col0 = nv + na + 3 * (NC * s + c);
+                for ax in 0..3 {
+                    for i in 0..nv {
+                        a[(i, col0 + ax)] = -self.j_point[(ax, i)];
+                    }
+                }
+            }
+            a.view_mut((row, 0), (6, nv)).copy_from(&self.j_foot[foot]);
+            for i in 0..6 {
+                qp.b[row + i] = -self.drift_foot[foot][i];
+            }
+            row += 6;
+        }
+        // Torque limits.
+        for k in 0..na {
+            a[(qp.row_tau + k, nv + k)] = 1.0;
+            qp.b[qp.row_tau + k] = self.tau_max[k];
+            a[(qp.row_tau + na + k, nv + k)] = -1.0;
+            qp.b[qp.row_tau + na + k] = self.tau_max[k];
+        }
+        // Unilateral and SOC rows.
+        for (s, &foot) in qp.stance.iter().enumerate() {
+            let [n, t1, t2] = self.sole_axes[foot];
+            for c in 0..NC {
+                let col0 = nv + na + 3 * (NC * s + c);
+                let rn = qp.row_fn + NC * s + c;
+                let rs = qp.row_soc + 3 * (NC * s + c);
+                for ax in 0..3 {
+                    a[(rn, col0 + ax)] = -n[ax];
+                    a[(rs, col0 + ax)] = -cfg.friction * n[ax];
+                    a[(rs + 1, col0 + ax)] = -t1[ax];
+                    a[(rs + 2, col0 + ax)] = -t2[ax];
+                }
+                qp.b[rn] = -cfg.min_normal_force;
+                qp.b[rs] = 0.0;
+                qp.b[rs + 1] = 0.0;
+                qp.b[rs + 2] = 0.0;
+            }
+        }
+        // Cost.
+        let p = &mut qp.p_dense;
+        p.fill(0.0);
+        qp.q.iter_mut().for_each(|x| *x = 0.0);
+        let mut qv = nalgebra::DVectorViewMut::from_slice(&mut qp.q, qp.n);
+        // COM: J_com qdd = com_des - drift.
+        let bc = self.com_des - self.com_drift;
+        p.view_mut((0, 0), (nv, nv))
+            .gemm_tr(w.com, &data.jacobian_com, &data.jacobian_com, 1.0);
+        qv.rows_mut(0, nv).gemv_tr(-w.com, &data.jacobian_com, &bc, 1.0);
+        for foot in 0..2 {
+            if !r.contacts.has(foot) && w.swing > 0.0 {
+                let bs = self.swing_des[foot] - self.drift_foot[foot];
+                p.view_mut((0, 0), (nv, nv))
+                    .gemm_tr(w.swing, &self.j_foot[foot], &self.j_foot[foot], 1.0);
+                qv.rows_mut(0, nv).gemv_tr(-w.swing, &self.j_foot[foot], &bs, 1.0);
+            }
+        }
+        for j in model.joints.iter().skip(1) {
+            if j.nq() == 1 && j.nv() == 1 {
+                p[(j.idx_v, j.idx_v)] += w.posture;
+                qv[j.idx_v] -= w.posture * self.posture_des[j.idx_v];
+            }
+        }
+        for i in 0..nv {
+            p[(i, i)] += w.qdd_reg;
+        }
+        for k in 0..na {
+            p[(nv + k, nv + k)] += w.tau_reg;
+        }
+        for i in nv + na..qp.n {
+            p[(i, i)] += w.force_reg;
+        }
+        for (s, &foot) in qp.stance.iter().enumerate() {
+            if let Some(cr) = self.cop_ref[foot] {
+                let n = self.sole_axes[foot][0];
+                for ax in 0..2 {
+                    // Row: Σ_c (p_c − r)_ax nᵀ f_c.
+                    for c1 in 0..NC {
+                        let g1 = self.corner_world[foot][c1][ax] - cr[ax];
+                        for c2 in 0..NC {
+                            let g2 = self.corner_world[foot][c2][ax] - cr[ax];
+                            let (o1, o2) = (nv + na + 3 * (NC * s + c1), nv + na + 3 * (NC * s + c2));
+                            for x1 in 0..3 {
+                                for x2 in 0..3 {
+                                    p[(o1 + x1, o2 + x2)] += w.cop * g1 * g2 * n[x1] * n[x2];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (k, &(i, j)) in qp.p_nz.iter().enumerate() {
+            qp.p_val[k] = qp.p_dense[(i, j)];
+        }
+        for (k, &(i, j)) in qp.a_nz.iter().enumerate() {
+            qp.a_val[k] = qp.a_dense[(i, j)];
+        }
+        let ok = qp.solver.update_P(&qp.p_val).is_ok()
+            && qp.solver.update_A(&qp.a_val).is_ok()
+            && qp.solver.update_q(&qp.q).is_ok()
+            && qp.solver.update_b(&qp.b).is_ok();
+        if ok {
+            Ok(())
+        } else {
+            Err(WbcError::Update)
+        }
+    }
+
+    /// Stage 2: Clarabel's `solve()` on the active contact set. **Allocates**
+    /// (Clarabel 0.11's timers); the only allocating call of a tick.
+    pub fn solve_qp(&mut self) {
+        self.qps[self.active].solver.solve();
+    }
+
+    /// Stage 3 (allocation-free): extract the solution, or the safe output.
+    pub fn finish(&mut self, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Result<&WbcOutput, WbcError> {
+        let model = &self.model;
+        let nv = model.nv;
+        let na = self.actuated.len();
+        let qp = &self.qps[self.active];
+        let sol = &qp.solver.solution;
+        let status = WbcStatus::of(sol.status);
+        let finite = sol.x.iter().all(|x| x.is_finite());
+        let out = &mut self.out;
+        out.status = status;
+        out.iterations = sol.iterations;
+        out.solve_time = sol.solve_time;
+        out.contacts = qp.set;
+        out.fallback = !(status.usable() && finite);
+        let z3 = Vector3::zeros();
+        out.forces = [[z3; 4]; 2];
+        if !out.fallback {
+            for i in 0..nv {
+                out.qdd[i] = sol.x[i];
+            }
+            for k in 0..na {
+                out.tau[k] = sol.x[nv + k];
+            }
+            for (s, &foot) in qp.stance.iter().enumerate() {
+                for c in 0..NC {
+                    let o = nv + na + 3 * (NC * s + c);
+                    out.forces[foot][c] = Vector3::new(sol.x[o], sol.x[o + 1], sol.x[o + 2]);
+                }
+            }
+            self.last_forces = out.forces;
+        } else {
+            // Safe output: qdd = 0, last feasible forces on the current stance feet,
+            // gravity compensation clamped to the limits.
+            out.qdd.fill(0.0);
+            crate::generalized_gravity(model, data, q)?;
+            self.tau_full.copy_from(&data.g);
+            for (s, &foot) in qp.stance.iter().enumerate() {
+                for c in 0..NC {
+                    let f = self.last_forces[foot][c];
+                    let f = if f.iter().all(|x| x.is_finite()) { f } else { z3 };
+                    out.forces[foot][c] = f;
+                    let o = nv + na + 3 * (NC * s + c);
+                    for ax in 0..3 {
+                        for i in 0..nv {
+                            // A's force columns hold −J_cᵀ.
+                            self.tau_full[i] += qp.a_dense[(i, o + ax)] * f[ax];
+                        }
+                    }
+                }
+            }
+            for (k, &d) in self.actuated.iter().enumerate() {
+                let t = self.tau_full[d];
+                out.tau[k] = if t.is_finite() {
+                    t.clamp(-self.tau_max[k], self.tau_max[k])
+                } else {
+                    0.0
+                };
+            }
+        }
+        // Wrenches, COPs, task errors.
+        for foot in 0..2 {
+            let o = data.o_m_f[self.foot_frames[foot]].translation;
+            let (mut fsum, mut tsum, mut fn_sum, mut cop) = (z3, z3, 0.0, z3);
+            let n = self.sole_axes[foot][0];
+            for c in 0..NC {
+                let f = out.forces[foot][c];
+                let pc = self.corner_world[foot][c];
+                fsum += f;
+                tsum += (pc - o).cross(&f);
+                let fnc = n.dot(&f);
+                fn_sum += fnc;
+                cop += pc * fnc;
+            }
+            out.wrench[foot] = Vector6::new(fsum.x, fsum.y, fsum.z, tsum.x, tsum.y, tsum.z);
+            out.cop[foot] = if qp.set.has(foot) && fn_sum > 1e-9 {
+                Some(cop / fn_sum)
+            } else {
+                None
+            };
+            out.errors.cop[foot] = match (out.cop[foot], self.cop_ref[foot]) {
+                (Some(c), Some(r)) => Vector2::new(c.x - r.x, c.y - r.y),
+                _ => Vector2::zeros(),
+            };
+            out.errors.swing[foot] = if qp.set.has(foot) {
+                0.0
+            } else {
+                let mut e = 0.0;
+                for i in 0..6 {
+                    let ai = self.j_foot[foot].row(i).dot(&out.qdd.transpose()) + self.drift_foot[foot][i];
+                    e += (ai - self.swing_des[foot][i]).powi(2);
+                }
+                e.sqrt()
+            };
+        }
+        let mut com = self.com_drift - self.com_des;
+        for r in 0..3 {
+            com[r] += data.jacobian_com.row(r).dot(&out.qdd.transpose());
+        }
+        out.errors.com_acc = com;
+        let mut pe = 0.0;
+        for j in model.joints.iter().skip(1) {
+            if j.nq() == 1 && j.nv() == 1 {
+                pe += (out.qdd[j.idx_v] - self.posture_des[j.idx_v]).powi(2);
+            }
+        }
+        out.errors.posture = pe.sqrt();
+        let _ = v;
+        Ok(&self.out)
+    }
+}
+
+trait VelOf {
+    fn clone_owned_into_vel(&self, v: &DVector<f64>) -> Vector3<f64>;
+}
+impl VelOf for DMatrix<f64> {
+    /// `J v` for a 3 × nv Jacobian without a heap result.
+    fn clone_owned_into_vel(&self, v: &DVector<f64>) -> Vector3<f64> {
+        let mut out = Vector3::zeros();
+        for r in 0..3 {
+            out[r] = self.row(r).dot(&v.transpose());
+        }
+        out
+    }
+}
+
+fn check_reference(model: &Model, r: &WbcReference) -> Result<(), WbcError> {
+    crate::error::check_vec("reference.posture", model.nq, &r.posture)?;
+    let vecs_finite = r
+        .com_acc
+        .iter()
+        .chain(r.com_pos.iter())
+        .chain(r.com_vel.iter())
+        .all(|x| x.is_finite());
+    let feet_finite = r.feet.iter().all(|f| {
+        f.placement
+            .rotation
+            .iter()
+            .chain(f.placement.translation.iter())
+            .chain(f.velocity.iter())
+            .chain(f.acceleration.iter())
+            .all(|x| x.is_finite())
+    });
+    let cop_finite = r.cop.iter().flatten().all(|c| c.iter().all(|x| x.is_finite()));
+    if vecs_finite && feet_finite && cop_finite {
+        Ok(())
+    } else {
+        Err(WbcError::NonFiniteReference)
+    }
+}
+
+/// Joint index of each velocity dof.
+fn dof_joints(model: &Model) -> Vec<usize> {
+    let mut out = vec![0; model.nv];
+    for (i, j) in model.joints.iter().enumerate().skip(1) {
+        for k in 0..j.nv() {
+            out[j.idx_v + k] = i;
+        }
+    }
+    out
+}
+
+fn supports(model: &Model, joint: usize) -> Vec<bool> {
+    let mut s = vec![false; model.njoints()];
+    for j in model.support(joint) {
+        s[j] = true;
+    }
+    s
+}
+
+fn build_qp(
+    model: &Model,
+    cfg: &WbcConfig,
+    set: ContactSet,
+    foot_frames: &[usize; 2],
+    dof_joint: &[usize],
+    tau_max: &DVector<f64>,
+) -> Result<ContactQp, WbcError> {
+    let nv = model.nv;
+    let na = nv - 6;
+    let stance: Vec<usize> = (0..2).filter(|&f| set.has(f)).collect();
+    let ns = stance.len();
+    let n = nv + na + 3 * NC * ns;
+    let m_eq = nv + 6 * ns;
+    let row_tau = m_eq;
+    let row_fn = row_tau + 2 * na;
+    let row_soc = row_fn + NC * ns;
+    let m = row_soc + 3 * NC * ns;
+    let mut am = DMatrix::from_element(m, n, false);
+    // M: dofs on one branch.
+    let sup: Vec<Vec<bool>> = (0..model.njoints()).map(|j| supports(model, j)).collect();
+    for i in 0..nv {
+        for j in 0..nv {
+            let (ji, jj) = (dof_joint[i], dof_joint[j]);
+            am[(i, j)] = sup[ji][jj] || sup[jj][ji];
+        }
+    }
+    for k in 0..na {
+        am[(6 + k, nv + k)] = true;
+        am[(row_tau + k, nv + k)] = true;
+        am[(row_tau + na + k, nv + k)] = true;
+    }
+    for (s, &foot) in stance.iter().enumerate() {
+        let fj = model.frames[foot_frames[foot]].parent_joint;
+        for i in 0..nv {
+            if sup[fj][dof_joint[i]] {
+                for c in 0..3 * NC {
+                    am[(i, nv + na + 3 * NC * s + c)] = true;
+                }
+                for r in 0..6 {
+                    am[(nv + 6 * s + r, i)] = true;
+                }
+            }
+        }
+        for c in 0..NC {
+            let col0 = nv + na + 3 * (NC * s + c);
+            for ax in 0..3 {
+                am[(row_fn + NC * s + c, col0 + ax)] = true;
+                for r in 0..3 {
+                    am[(row_soc + 3 * (NC * s + c) + r, col0 + ax)] = true;
+                }
+            }
+        }
+    }
+    let mut pm = DMatrix::from_element(n, n, false);
+    for j in 0..nv {
+        for i in 0..=j {
+            pm[(i, j)] = true;
+        }
+    }
+    for i in 0..n {
+        pm[(i, i)] = true;
+    }
+    for s in 0..ns {
+        let o = nv + na + 3 * NC * s;
+        for j in 0..3 * NC {
+            for i in 0..=j {
+                pm[(o + i, o + j)] = true;
+            }
+        }
+    }
+    let (p_csc, p_nz) = pattern(&pm, |i, j| if i == j { 1.0 } else { 0.0 });
+    let (a_csc, a_nz) = pattern(&am, |_, _| 0.0);
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(m_eq),
+        SupportedConeT::NonnegativeConeT(2 * na + NC * ns),
+    ];
+    for _ in 0..NC * ns {
+        cones.push(SupportedConeT::SecondOrderConeT(3));
+    }
+    let mut b = vec![0.0; m];
+    for k in 0..na {
+        b[row_tau + k] = tau_max[k];
+        b[row_tau + na + k] = tau_max[k];
+    }
+    let q = vec![0.0; n];
+    let settings = DefaultSettingsBuilder::default()
+        .max_iter(cfg.max_iter)
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .tol_gap_abs(cfg.tolerance)
+        .tol_gap_rel(cfg.tolerance)
+        .tol_feas(cfg.tolerance)
+        .build()
+        .map_err(|e| WbcError::Solver(e.to_string()))?;
+    let solver =
+        DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, settings).map_err(|e| WbcError::Solver(e.to_string()))?;
+    let (np, na_nz) = (p_nz.len(), a_nz.len());
+    Ok(ContactQp {
+        set,
+        stance,
+        n,
+        solver,
+        p_dense: DMatrix::zeros(n, n),
+        a_dense: DMatrix::zeros(m, n),
+        q,
+        b,
+        p_nz,
+        a_nz,
+        p_val: vec![0.0; np],
+        a_val: vec![0.0; na_nz],
+        row_tau,
+        row_fn,
+        row_soc,
+    })
+}
+
+/// CSC pattern of a boolean mask (column-major), initial values from `init`, and
+/// the (row, col) of every stored entry.
+fn pattern(mask: &DMatrix<bool>, init: impl Fn(usize, usize) -> f64) -> (CscMatrix<f64>, Vec<(usize, usize)>) {
+    let (m, n) = mask.shape();
+    let mut colptr = Vec::with_capacity(n + 1);
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    let mut nz = Vec::new();
+    colptr.push(0);
+    for j in 0..n {
+        for i in 0..m {
+            if mask[(i, j)] {
+                rowval.push(i);
+                nzval.push(init(i, j));
+                nz.push((i, j));
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    (CscMatrix::new(m, n, colptr, rowval, nzval), nz)
+}

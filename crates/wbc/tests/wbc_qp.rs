@@ -1,0 +1,259 @@
+//! Acceptance tests of the whole-body inverse-dynamics QP (DESIGN §7, paper eqs
+//! 22–25) on the Unitree G1: the returned (q̈, τ, f) satisfy the floating-base
+//! equations of motion (checked through ABA), the stance feet do not accelerate,
+//! cones and torque limits hold, the COM task is met, and failures are bounded.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use poise_wbc::*;
+
+fn g1() -> Model {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
+    Model::from_urdf(path, BaseKind::Floating).unwrap()
+}
+
+/// Slightly bent knees (feet stay flat: hip pitch + knee + ankle pitch = 0), base
+/// at 0.75 m, and a small generic velocity so h and J̇v are exercised.
+fn state(model: &Model) -> (DVector<f64>, DVector<f64>) {
+    let mut q = neutral(model);
+    q[2] = 0.75;
+    for side in ["left", "right"] {
+        for (j, a) in [("hip_pitch", -0.3), ("knee", 0.6), ("ankle_pitch", -0.3)] {
+            let id = model.joint_id(&format!("{side}_{j}_joint")).unwrap();
+            q[model.joints[id].idx_q] = a;
+        }
+    }
+    let v = DVector::from_fn(model.nv, |i, _| 0.05 * (i as f64 * 0.7).sin());
+    (q, v)
+}
+
+struct Check {
+    eom: f64,
+    aba: f64,
+    contact: f64,
+    cone: f64,
+    torque: f64,
+}
+
+/// Independent checks of an output: generalized contact force from the returned
+/// foot wrenches through the LWA foot Jacobians (not the QP's corner columns).
+fn check(ctl: &WholeBodyController, q: &DVector<f64>, v: &DVector<f64>, out: &WbcOutput) -> Check {
+    let model = ctl.model();
+    let nv = model.nv;
+    let mut d = Data::new(model);
+    let mut gen = DVector::zeros(nv);
+    for k in 0..out.tau.len() {
+        gen[6 + k] = out.tau[k];
+    }
+    compute_joint_jacobians(model, &mut d, q).unwrap();
+    let mut j = DMatrix::zeros(6, nv);
+    let mut jf = [DMatrix::zeros(6, nv), DMatrix::zeros(6, nv)];
+    for foot in 0..2 {
+        frame_jacobian(
+            model,
+            &d,
+            ctl.foot_frames()[foot],
+            ReferenceFrame::LocalWorldAligned,
+            &mut j,
+        )
+        .unwrap();
+        gen += j.transpose() * out.wrench[foot];
+        jf[foot].copy_from(&j);
+    }
+    let m = crba(model, &mut d, q).unwrap().clone();
+    let h = nonlinear_effects(model, &mut d, q, v).unwrap().clone();
+    let eom = (&m * &out.qdd + &h - &gen).amax();
+    let a = aba(model, &mut d, q, v, &gen).unwrap().clone();
+    let aba_err = (&a - &out.qdd).amax();
+    compute_drift_kinematics(model, &mut d, q, v).unwrap();
+    let mut contact: f64 = 0.0;
+    for foot in 0..2 {
+        if out.contacts.has(foot) {
+            let drift =
+                frame_acceleration(model, &d, ctl.foot_frames()[foot], ReferenceFrame::LocalWorldAligned).unwrap();
+            contact = contact.max((&jf[foot] * &out.qdd + drift).amax());
+        }
+    }
+    // Cones in the sole frame (flat feet: world z within rounding; use the frame).
+    let mu = ctl.config().friction;
+    let mut cone: f64 = f64::NEG_INFINITY;
+    for foot in 0..2 {
+        let r = d.o_m_f[ctl.foot_frames()[foot]].rotation;
+        for f in &out.forces[foot] {
+            let fl = r.transpose() * f;
+            let viol = (fl.x * fl.x + fl.y * fl.y).sqrt() - mu * fl.z;
+            cone = cone.max(viol).max(-fl.z);
+        }
+    }
+    let lim = ctl.torque_limits();
+    let torque = (0..out.tau.len())
+        .map(|k| out.tau[k].abs() - lim[k])
+        .fold(f64::NEG_INFINITY, f64::max);
+    Check {
+        eom,
+        aba: aba_err,
+        contact,
+        cone,
+        torque,
+    }
+}
+
+/// COM acceleration J_com q̈ + J̇_com v, the drift by a central second difference of
+/// the COM along q(t) = integrate(q, v t) (constant v: q̈ = 0).
+fn com_acc(model: &Model, q: &DVector<f64>, v: &DVector<f64>, qdd: &DVector<f64>) -> Vector3<f64> {
+    let mut d = Data::new(model);
+    let jc = jacobian_center_of_mass(model, &mut d, q).unwrap().clone();
+    let h = 1e-4;
+    let mut qp = q.clone();
+    let mut qm = q.clone();
+    integrate(model, q, v, h, &mut qp).unwrap();
+    integrate(model, q, v, -h, &mut qm).unwrap();
+    let c0 = *center_of_mass(model, &mut d, q).unwrap();
+    let cp = *center_of_mass(model, &mut d, &qp).unwrap();
+    let cm = *center_of_mass(model, &mut d, &qm).unwrap();
+    let drift = (cp - 2.0 * c0 + cm) / (h * h);
+    Vector3::from_iterator((jc * qdd).iter().copied()) + drift
+}
+
+fn setup() -> (WholeBodyController, Data, DVector<f64>, DVector<f64>, WbcReference) {
+    let model = g1();
+    let (q, v) = state(&model);
+    let mut data = Data::new(&model);
+    let ctl = WholeBodyController::new(model, WbcConfig::default()).unwrap();
+    let r = WbcReference::hold(&ctl, &mut data, &q, &v).unwrap();
+    (ctl, data, q, v, r)
+}
+
+#[test]
+fn com_drift_matches_finite_difference() {
+    let model = g1();
+    let (q, v) = state(&model);
+    let v = v * 20.0;
+    let mut d = Data::new(&model);
+    compute_drift_kinematics(&model, &mut d, &q, &v).unwrap();
+    let drift = tasks::com_drift(&model, &d);
+    let fd = com_acc(&model, &q, &v, &DVector::zeros(model.nv));
+    assert!((drift - fd).amax() < 1e-5 * (1.0 + fd.amax()), "{drift} vs {fd}");
+}
+
+#[test]
+fn standing_two_feet() {
+    let (mut ctl, mut data, q, v, mut r) = setup();
+    r.com_acc = Vector3::new(0.1, 0.05, 0.0);
+    let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    assert_eq!(out.status, WbcStatus::Solved);
+    assert!(!out.fallback);
+    let c = check(&ctl, &q, &v, &out);
+    println!(
+        "two feet: eom {:.2e} aba {:.2e} contact {:.2e} cone {:.2e} torque {:.2e} com err {:.2e} iters {} time {:.2e}",
+        c.eom,
+        c.aba,
+        c.contact,
+        c.cone,
+        c.torque,
+        out.errors.com_acc.amax(),
+        out.iterations,
+        out.solve_time
+    );
+    assert!(c.eom < 1e-8, "EoM residual {}", c.eom);
+    assert!(c.aba < 1e-8, "ABA mismatch {}", c.aba);
+    assert!(c.contact < 1e-8, "contact acceleration {}", c.contact);
+    assert!(c.cone < 1e-7, "cone violation {}", c.cone);
+    assert!(c.torque < 1e-7, "torque limit violation {}", c.torque);
+    // The COM acceleration (independent FD drift) matches the command (PD terms are
+    // zero: the reference holds the current COM position and velocity).
+    let a = com_acc(ctl.model(), &q, &v, &out.qdd);
+    assert!((a - r.com_acc).amax() < 1e-3, "COM acc {a} vs {}", r.com_acc);
+    assert!(out.errors.com_acc.amax() < 1e-3);
+    // Weight is carried: total normal force ≈ m g (+ m a_z).
+    let fz = out.wrench[0].z + out.wrench[1].z;
+    let mg = ctl.model().total_mass() * 9.81;
+    assert!((fz - mg).abs() < 0.05 * mg, "fz {fz} vs mg {mg}");
+    // COPs inside the soles (by construction) and reported.
+    assert!(out.cop[0].is_some() && out.cop[1].is_some());
+}
+
+#[test]
+fn huge_com_command_is_bounded_and_reported() {
+    // 100 m/s² sideways needs ~100 m/s² / 9.81 ≫ μ of tangential force: the cones
+    // cap it. The COM task is a cost, so the QP stays feasible: status Solved, every
+    // constraint holds, and the shortfall is reported in errors.com_acc.
+    let (mut ctl, mut data, q, v, mut r) = setup();
+    r.com_acc = Vector3::new(0.0, 100.0, 0.0);
+    let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    assert!(out.status.usable(), "{:?}", out.status);
+    assert!(out.qdd.iter().chain(out.tau.iter()).all(|x| x.is_finite()));
+    let c = check(&ctl, &q, &v, &out);
+    println!(
+        "huge: com err {:.3} eom {:.2e} cone {:.2e}",
+        out.errors.com_acc.norm(),
+        c.eom,
+        c.cone
+    );
+    assert!(out.errors.com_acc.norm() > 50.0, "{}", out.errors.com_acc);
+    assert!(c.eom < 1e-7 && c.contact < 1e-7 && c.cone < 1e-7 && c.torque < 1e-7);
+    // Achieved lateral COM acceleration ≤ μ (g + a_z) (friction bound on all feet).
+    let a = com_acc(ctl.model(), &q, &v, &out.qdd);
+    assert!(a.y.abs() <= ctl.config().friction * (9.81 + a.z) + 1e-3, "{a}");
+}
+
+#[test]
+fn failed_solve_returns_the_safe_output() {
+    let model = g1();
+    let (q, v) = state(&model);
+    let mut data = Data::new(&model);
+    let mut ctl = WholeBodyController::new(model, WbcConfig::default().max_iter(1)).unwrap();
+    let r = WbcReference::hold(&ctl, &mut data, &q, &v).unwrap();
+    let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    assert_eq!(out.status, WbcStatus::MaxIterations);
+    assert!(out.fallback);
+    assert!(out.qdd.iter().all(|&x| x == 0.0));
+    let lim = ctl.torque_limits();
+    assert!((0..out.tau.len()).all(|k| out.tau[k].is_finite() && out.tau[k].abs() <= lim[k]));
+    // No feasible solve yet: the forces are zero and tau is clamped gravity torque.
+    let g = generalized_gravity(ctl.model(), &mut data, &q).unwrap().clone();
+    for k in 0..out.tau.len() {
+        assert!((out.tau[k] - g[6 + k].clamp(-lim[k], lim[k])).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn single_foot_contact() {
+    let (mut ctl, mut data, q, v, mut r) = setup();
+    for (set, stance) in [(ContactSet::Left, 0), (ContactSet::Right, 1)] {
+        r.contacts = set;
+        r.com_acc = Vector3::zeros();
+        let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+        assert!(out.status.usable(), "{:?}", out.status);
+        let c = check(&ctl, &q, &v, &out);
+        println!(
+            "{set:?}: eom {:.2e} aba {:.2e} contact {:.2e} swing err {:.2e}",
+            c.eom,
+            c.aba,
+            c.contact,
+            out.errors.swing[1 - stance]
+        );
+        assert!(c.contact < 1e-8, "stance acceleration {}", c.contact);
+        assert!(c.eom < 1e-8 && c.aba < 1e-8);
+        assert!(c.cone < 1e-7 && c.torque < 1e-7);
+        assert!(out.forces[1 - stance].iter().all(|f| f.norm() == 0.0));
+        assert!(out.cop[1 - stance].is_none());
+    }
+    // And back to both feet.
+    r.contacts = ContactSet::Both;
+    let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    assert!(out.status.usable());
+    assert!(check(&ctl, &q, &v, &out).contact < 1e-8);
+}
+
+#[test]
+fn bad_reference_is_an_error_and_controller_stays_usable() {
+    let (mut ctl, mut data, q, v, mut r) = setup();
+    r.com_acc.x = f64::NAN;
+    assert_eq!(
+        ctl.step(&mut data, &q, &v, &r).unwrap_err(),
+        WbcError::NonFiniteReference
+    );
+    r.com_acc.x = 0.0;
+    assert!(ctl.step(&mut data, &q, &v, &r).unwrap().status.usable());
+    assert!(WholeBodyController::new(g1(), WbcConfig::default().friction(-1.0)).is_err());
+}
