@@ -618,7 +618,8 @@ impl WholeBodyController {
         crate::jacobian_center_of_mass(model, data, q)?;
         crate::compute_drift_kinematics(model, data, q, v)?;
         self.com_drift = tasks::com_drift(model, data);
-        let com_vel = data.jacobian_com.clone_owned_into_vel(v);
+        let jc = &data.jacobian_com;
+        let com_vel = Vector3::new(row_dot(jc, 0, v), row_dot(jc, 1, v), row_dot(jc, 2, v));
         let cfg = &self.config;
         self.com_des = r.com_acc + (r.com_pos - data.com) * cfg.com_kp + (r.com_vel - com_vel) * cfg.com_kd;
         for k in 0..2 {
@@ -874,7 +875,7 @@ impl WholeBodyController {
             } else {
                 let mut e = 0.0;
                 for i in 0..6 {
-                    let ai = self.j_foot[foot].row(i).dot(&out.qdd.transpose()) + self.drift_foot[foot][i];
+                    let ai = row_dot(&self.j_foot[foot], i, &out.qdd) + self.drift_foot[foot][i];
                     e += (ai - self.swing_des[foot][i]).powi(2);
                 }
                 e.sqrt()
@@ -882,7 +883,7 @@ impl WholeBodyController {
         }
         let mut com = self.com_drift - self.com_des;
         for r in 0..3 {
-            com[r] += data.jacobian_com.row(r).dot(&out.qdd.transpose());
+            com[r] += row_dot(&data.jacobian_com, r, &out.qdd);
         }
         out.errors.com_acc = com;
         let mut pe = 0.0;
@@ -897,18 +898,10 @@ impl WholeBodyController {
     }
 }
 
-trait VelOf {
-    fn clone_owned_into_vel(&self, v: &DVector<f64>) -> Vector3<f64>;
-}
-impl VelOf for DMatrix<f64> {
-    /// `J v` for a 3 × nv Jacobian without a heap result.
-    fn clone_owned_into_vel(&self, v: &DVector<f64>) -> Vector3<f64> {
-        let mut out = Vector3::zeros();
-        for r in 0..3 {
-            out[r] = self.row(r).dot(&v.transpose());
-        }
-        out
-    }
+/// Row r of `m` times `x`, without a temporary (`row.dot(&x.transpose())`
+/// allocates the transpose).
+fn row_dot(m: &DMatrix<f64>, r: usize, x: &DVector<f64>) -> f64 {
+    (0..m.ncols()).map(|c| m[(r, c)] * x[c]).sum()
 }
 
 fn check_reference(model: &Model, r: &WbcReference) -> Result<(), WbcError> {

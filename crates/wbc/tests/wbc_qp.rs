@@ -3,6 +3,8 @@
 //! equations of motion (checked through ABA), the stance feet do not accelerate,
 //! cones and torque limits hold, the COM task is met, and failures are bounded.
 
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, DVector, Vector3};
 use poise_wbc::*;
 
@@ -256,4 +258,28 @@ fn bad_reference_is_an_error_and_controller_stays_usable() {
     r.com_acc.x = 0.0;
     assert!(ctl.step(&mut data, &q, &v, &r).unwrap().status.usable());
     assert!(WholeBodyController::new(g1(), WbcConfig::default().friction(-1.0)).is_err());
+}
+
+/// Prints the mean tick time over 200 ticks (run with `--release --nocapture`);
+/// timing is reported, never asserted (DESIGN §9).
+#[test]
+fn timing_report() {
+    let (mut ctl, mut data, q, v, mut r) = setup();
+    r.com_acc = Vector3::new(0.1, 0.05, 0.0);
+    let n = 200;
+    let t0 = std::time::Instant::now();
+    let mut solve = 0.0;
+    let mut iters = 0;
+    for _ in 0..n {
+        let out = ctl.step(&mut data, &q, &v, &r).unwrap();
+        solve += out.solve_time;
+        iters += out.iterations;
+    }
+    let tick = t0.elapsed().as_secs_f64() / n as f64;
+    println!(
+        "G1 two feet: tick {:.3} ms, Clarabel solve {:.3} ms, {:.1} iterations",
+        tick * 1e3,
+        solve / n as f64 * 1e3,
+        iters as f64 / n as f64
+    );
 }

@@ -1,0 +1,68 @@
+//! The whole-body QP tick is allocation-free outside Clarabel's `solve()` (DESIGN
+//! §9): a counting global allocator around `prepare` (dynamics, task rows, matrix
+//! fill, `update_P/q/A/b`) and `finish` (extraction, safe output). `solve_qp`
+//! (Clarabel 0.11's `solve`, which allocates in its timers) is measured and
+//! reported, not asserted. One test in this binary, so no other test thread
+//! allocates meanwhile.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{DVector, Vector3};
+use poise_wbc::*;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<R>(f: impl FnOnce() -> R) -> usize {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    std::hint::black_box(f());
+    ALLOCS.load(Ordering::SeqCst) - before
+}
+
+#[test]
+fn tick_is_allocation_free_outside_solve() {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    drop(std::hint::black_box(vec![1u8; 64]));
+    assert!(ALLOCS.load(Ordering::SeqCst) > before, "counter sees allocations");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
+    let model = Model::from_urdf(path, BaseKind::Floating).unwrap();
+    let mut q = neutral(&model);
+    q[2] = 0.75;
+    let v = DVector::from_fn(model.nv, |i, _| 0.05 * (i as f64 * 0.7).sin());
+    let mut data = Data::new(&model);
+    for max_iter in [100, 1] {
+        // max_iter = 1 drives `finish` through the safe-output path.
+        let cfg = WbcConfig::default().max_iter(max_iter);
+        let mut ctl = WholeBodyController::new(model.clone(), cfg).unwrap();
+        let mut r = WbcReference::hold(&ctl, &mut data, &q, &v).unwrap();
+        r.com_acc = Vector3::new(0.1, 0.05, 0.0);
+        r.cop = [Some(nalgebra::Vector2::new(0.0, 0.1)), None];
+        for set in [ContactSet::Both, ContactSet::Left, ContactSet::Right, ContactSet::Both] {
+            r.contacts = set;
+            let n = count(|| ctl.prepare(&mut data, &q, &v, &r).unwrap());
+            assert_eq!(n, 0, "prepare allocated {n} times ({set:?})");
+            let s = count(|| ctl.solve_qp());
+            let n = count(|| ctl.finish(&mut data, &q, &v).unwrap().status);
+            assert_eq!(n, 0, "finish allocated {n} times ({set:?}, max_iter {max_iter})");
+            println!("{set:?} max_iter {max_iter}: Clarabel solve allocated {s} times");
+        }
+    }
+}
