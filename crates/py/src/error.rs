@@ -1,10 +1,11 @@
 //! Maps core errors to Python exceptions (polars' `error.rs` pattern).
 //!
-//! Hierarchy: `poise.PoiseError(Exception)`; `ConfigError` and `ModelError` derive
-//! from both `PoiseError` and `ValueError`, so `except ValueError` works as users
+//! Hierarchy: `poise.PoiseError(Exception)`; `ConfigError`, `ModelError` and
+//! `UrdfError` derive from both `PoiseError` and `ValueError`, so `except ValueError` works as users
 //! expect for bad arguments while `except poise.PoiseError` catches everything ours.
 
 use poise_mpc_core::{ConfigError, ModelError};
+use poise_wbc::{DynamicsError, UrdfError};
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -19,6 +20,7 @@ pyo3::create_exception!(
 
 static CONFIG_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static MODEL_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+static URDF_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 fn subclass(py: Python<'_>, name: &str, doc: &str) -> PyResult<Py<PyType>> {
     let bases = PyTuple::new(py, [py.get_type::<PoiseError>(), py.get_type::<PyValueError>()])?;
@@ -39,7 +41,11 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let model = MODEL_ERROR.get_or_try_init(py, || {
         subclass(py, "ModelError", "A request the chosen model cannot answer.")
     })?;
+    let urdf = URDF_ERROR.get_or_try_init(py, || {
+        subclass(py, "UrdfError", "A URDF that cannot become a robot model.")
+    })?;
     m.add("ConfigError", config.bind(py))?;
+    m.add("UrdfError", urdf.bind(py))?;
     m.add("ModelError", model.bind(py))?;
     Ok(())
 }
@@ -69,6 +75,24 @@ impl IntoPyErr for ModelError {
             other => Python::attach(|py| raise(py, &MODEL_ERROR, other.to_string())),
         }
     }
+}
+
+impl IntoPyErr for UrdfError {
+    fn into_py_err(self) -> PyErr {
+        Python::attach(|py| raise(py, &URDF_ERROR, self.to_string()))
+    }
+}
+
+/// Bad input to a rigid-body algorithm (wrong size, NaN): a `ModelError`.
+impl IntoPyErr for DynamicsError {
+    fn into_py_err(self) -> PyErr {
+        Python::attach(|py| raise(py, &MODEL_ERROR, self.to_string()))
+    }
+}
+
+/// A `ModelError` with a message (for checks made in the binding itself).
+pub fn model_error(message: String) -> PyErr {
+    Python::attach(|py| raise(py, &MODEL_ERROR, message))
 }
 
 /// `result.map_err(IntoPyErr::into_py_err)` as a method.

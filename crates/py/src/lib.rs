@@ -11,6 +11,7 @@ mod mcap;
 mod model;
 mod mpc;
 mod sim;
+mod wbc;
 
 use pyo3::prelude::*;
 
@@ -32,6 +33,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::run, m)?)?;
     m.add_function(wrap_pyfunction!(sim::bench_disturbance, m)?)?;
     mcap::register(m)?;
+    m.add_class::<wbc::PyRobot>()?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -18,6 +18,11 @@ Example::
     plan = poise.plan(duration=100.0)              # one QP over 100 s
     res = poise.run(push="imp:2.4:0.05:0.5")       # a closed-loop walk, numpy traces
     table = poise.bench_disturbance(formulations=["D"], objectives=["cop"])
+
+    robot = poise.Robot.builtin("g1")             # rigid-body dynamics, Pinocchio conventions
+    q = robot.neutral()
+    M = robot.mass_matrix(q)
+    J = robot.frame_jacobian(q, "left_ankle_roll_link")
 """
 
 from ._poise import (
@@ -29,6 +34,8 @@ from ._poise import (
     Output,
     Params,
     PoiseError,
+    Robot,
+    UrdfError,
     __version__,
     analyze,
     bench_disturbance,
@@ -54,6 +61,8 @@ __all__ = [
     "Output",
     "Params",
     "PoiseError",
+    "Robot",
+    "UrdfError",
     "__version__",
     "analyze",
     "bench_disturbance",
