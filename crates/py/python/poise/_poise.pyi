@@ -17,7 +17,11 @@ class ConfigError(PoiseError, ValueError):
     """Invalid parameters or configuration."""
 
 class ModelError(PoiseError, ValueError):
-    """A request the chosen model cannot answer (e.g. the COP of A or B)."""
+    """A request the chosen model cannot answer (e.g. the COP of A or B), or bad
+    input to a rigid-body algorithm (wrong length, NaN)."""
+
+class UrdfError(PoiseError, ValueError):
+    """A URDF that cannot become a robot model."""
 
 class Formulation:
     """A state-space formulation of the LIPM (DESIGN §2)."""
@@ -311,3 +315,86 @@ def write_synthetic_log(
     test can kill the process mid-run; the GIL is released throughout. Raises
     ``ValueError`` for bad arguments and ``OSError`` when the file cannot be written.
     """
+
+ReferenceFrameName = Literal["local_world_aligned", "local", "world"]
+FrameLike = Union[str, int]
+
+class Robot:
+    """A robot model (from URDF) with its rigid-body dynamics, in Pinocchio's conventions.
+
+    ``q = [base position (3), base quaternion xyzw (4), joints]`` and
+    ``v = [base linear, base angular]`` in the base frame, then joint rates, for a
+    floating base. Spatial vectors are ``[linear; angular]``; gravity (0, 0, -9.81).
+    Each Robot owns its model and one workspace, so calls allocate only their
+    numpy result. Array arguments are 1-D float64 arrays; a wrong length or a NaN
+    raises ``ModelError`` (a ``ValueError``), an unknown frame ``ValueError``.
+    """
+
+    @staticmethod
+    def from_urdf(path: str | os.PathLike[str], floating_base: bool = True) -> Robot:
+        """Loads a URDF file (raises ``UrdfError``)."""
+    @staticmethod
+    def from_urdf_string(text: str, floating_base: bool = True) -> Robot:
+        """Builds a robot from URDF text (raises ``UrdfError``)."""
+    @staticmethod
+    def builtin(
+        name: Literal["g1", "g1_29dof_rev_1_0", "simple_humanoid", "solo12"], floating_base: bool = True
+    ) -> Robot:
+        """A URDF embedded in the wheel (Unitree G1 29 DoF, simple_humanoid, Solo-12)."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def floating_base(self) -> bool: ...
+    @property
+    def joint_names(self) -> list[str]:
+        """Moving joints in Pinocchio's order, without "universe"."""
+    @property
+    def frame_names(self) -> list[str]:
+        """Every frame, "universe" first; the index is the frame id."""
+    @property
+    def lower_position_limit(self) -> FloatArray: ...
+    @property
+    def upper_position_limit(self) -> FloatArray: ...
+    @property
+    def velocity_limit(self) -> FloatArray: ...
+    @property
+    def effort_limit(self) -> FloatArray: ...
+    @property
+    def total_mass(self) -> float: ...
+    def frame_id(self, name: str) -> int: ...
+    def neutral(self) -> FloatArray:
+        """The neutral configuration (nq)."""
+    def random_configuration(self, seed: int = 0) -> FloatArray:
+        """A reproducible random configuration inside the position limits (nq)."""
+    def integrate(self, q: FloatArray, v: FloatArray, dt: float) -> FloatArray:
+        """``q ⊕ v dt`` on the configuration manifold (nq)."""
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """M(q) by CRBA, full symmetric (nv × nv)."""
+    def rnea(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+        """Inverse dynamics tau = M a + h (nv)."""
+    def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """h(q, v) = C(q, v) v + g(q) (nv)."""
+    def gravity(self, q: FloatArray) -> FloatArray:
+        """g(q) (nv)."""
+    def aba(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """Forward dynamics ddq = M⁻¹ (tau - h) by ABA (nv)."""
+    def frame_placement(self, q: FloatArray, frame: FrameLike) -> FloatArray:
+        """World placement of a frame, 4 × 4 homogeneous."""
+    def frame_jacobian(
+        self, q: FloatArray, frame: FrameLike, reference: ReferenceFrameName = "local_world_aligned"
+    ) -> FloatArray:
+        """Frame Jacobian, 6 × nv, rows [linear; angular]."""
+    def frame_acceleration_drift(
+        self, q: FloatArray, v: FloatArray, frame: FrameLike, reference: ReferenceFrameName = "local_world_aligned"
+    ) -> FloatArray:
+        """The drift ``J̇ v`` (6): ``getFrameJacobianTimeVariation(rf) @ v`` in Pinocchio."""
+    def com(self, q: FloatArray) -> FloatArray:
+        """Centre of mass, world (3)."""
+    def com_jacobian(self, q: FloatArray) -> FloatArray:
+        """COM Jacobian (3 × nv)."""
+    def centroidal_map(self, q: FloatArray) -> FloatArray:
+        """Centroidal momentum matrix Ag (6 × nv)."""
