@@ -1,49 +1,44 @@
 //! Composite rigid-body algorithm (Featherstone's CRBA; Pinocchio `crba.hxx`):
 //! the joint-space inertia matrix M(q), written in full (both triangles) to
-//! `data.mass_matrix`. Backward pass: composite inertias `Ycrb` accumulate toward
-//! the root; each joint's force columns `Ycrb S` are carried up its support to
-//! fill its row of M. Allocation-free (fixed-size 6×6 blocks).
+//! `data.mass_matrix`. Backward pass over world-frame composite inertias (see
+//! [`crba`]). Allocation-free (fixed-size 6×6 blocks).
 
-use nalgebra::{DMatrix, DVector, Matrix6};
+use nalgebra::{DMatrix, DVector, Vector6};
 
 use crate::error::{check_vec, DynamicsError};
 use crate::{Data, Model};
 
-/// M(q); writes and returns `data.mass_matrix`.
+/// M(q); writes and returns `data.mass_matrix` (and the world joint Jacobian
+/// columns into `data.jacobian`, as Pinocchio's `crba` fills `data.J`).
+///
+/// Pinocchio's world-frame variant: composite inertias `oYcrb` in world
+/// coordinates accumulate toward the root; for each motion-subspace column
+/// `S_ik` (world) the force `F = oYcrb_i S_ik` pairs with the world columns of
+/// every supporting joint, `M[jr, ik] = S_jr · F`. No 6×6 products per ancestor.
 pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>) -> Result<&'d DMatrix<f64>, DynamicsError> {
     check_vec("q", model.nq, q)?;
     crate::kinematics::placements(model, data, q);
+    crate::jacobian::fill_world_columns(model, data);
     for i in 1..model.njoints() {
-        data.ycrb[i] = model.inertias[i].matrix();
+        data.ycrb[i] = model.inertias[i].transformed(&data.o_m_i[i]).matrix();
     }
     for i in (1..model.njoints()).rev() {
         let ji = &model.joints[i];
-        let ni = ji.nv();
-        let mut f = Matrix6::zeros();
-        for k in 0..ni {
-            f.set_column(k, &(data.ycrb[i] * ji.kind.subspace_col(k)));
-        }
-        let mut j = i;
-        loop {
-            let jj = &model.joints[j];
-            for r in 0..jj.nv() {
-                let s = jj.kind.subspace_col(r);
-                for k in 0..ni {
-                    let val = s.dot(&f.column(k));
-                    data.mass_matrix[(jj.idx_v + r, ji.idx_v + k)] = val;
-                    data.mass_matrix[(ji.idx_v + k, jj.idx_v + r)] = val;
+        for k in 0..ji.nv() {
+            let col = ji.idx_v + k;
+            let f: Vector6<f64> = data.ycrb[i] * data.jacobian.fixed_view::<6, 1>(0, col);
+            for j in model.support(i) {
+                let jj = &model.joints[j];
+                for r in 0..jj.nv() {
+                    let row = jj.idx_v + r;
+                    let val = data.jacobian.fixed_view::<6, 1>(0, row).dot(&f);
+                    data.mass_matrix[(row, col)] = val;
+                    data.mass_matrix[(col, row)] = val;
                 }
             }
-            if jj.parent == 0 {
-                break;
-            }
-            let x = data.li_m_i[j].force_matrix();
-            f = x * f;
-            j = jj.parent;
         }
         if ji.parent > 0 {
-            let x = data.li_m_i[i].force_matrix();
-            let y = x * data.ycrb[i] * x.transpose();
+            let y = data.ycrb[i];
             data.ycrb[ji.parent] += y;
         }
     }
