@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::Args;
 use poise::mpc::{BackendKind, Output};
-use poise::sim::log::{install_interrupt_flag, LogObserver, LoggerConfig, McapLogger};
+use poise::sim::log::{install_interrupt_flag, run_logger_config, LogObserver, McapLogger};
 use poise::sim::runner::AXIS_NAMES;
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
 
@@ -104,13 +104,7 @@ pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunC
 }
 
 pub fn parse_backend(name: &str) -> anyhow::Result<BackendKind> {
-    BackendKind::ALL
-        .into_iter()
-        .find(|b| b.label() == name)
-        .with_context(|| {
-            let known: Vec<_> = BackendKind::ALL.iter().map(|b| b.label()).collect();
-            format!("unknown backend `{name}` ({})", known.join(", "))
-        })
+    Ok(name.parse()?)
 }
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
@@ -120,11 +114,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let result = match &args.log {
         None => poise::sim::run(&scenario, &pushes, &config, &mut NoObserver, Some(&stop))?,
         Some(path) => {
-            let mut log_config = LoggerConfig::new(config.params.n);
-            log_config.axis_names = AXIS_NAMES[..scenario.axes.len()]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
+            let mut log_config = run_logger_config(config.params.n, scenario.axes.len());
             log_config.metadata = BTreeMap::from([
                 ("scenario".to_string(), scenario.name.clone()),
                 ("formulation".to_string(), config.scheme.label().to_string()),

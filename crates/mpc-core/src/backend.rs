@@ -133,6 +133,22 @@ impl BackendKind {
     }
 }
 
+/// A backend name that is none of [`BackendKind::label`]'s.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown backend `{0}` (riccati, clarabel-sparse, clarabel-condensed, dual-active-set)")]
+pub struct UnknownBackend(pub String);
+
+impl std::str::FromStr for BackendKind {
+    type Err = UnknownBackend;
+    /// The inverse of [`BackendKind::label`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        BackendKind::ALL
+            .into_iter()
+            .find(|b| b.label() == s)
+            .ok_or_else(|| UnknownBackend(s.to_string()))
+    }
+}
+
 /// Error building a backend.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BackendSetupError {

@@ -24,7 +24,7 @@ pub mod prediction;
 pub mod qp;
 
 pub use analysis::{analyze, study_cell, StudyCell, DEFAULT_HORIZONS, INV_EPS};
-pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo};
+pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo, UnknownBackend};
 pub use config::{Params, GRAVITY};
 pub use controller::{Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
 pub use discretize::LipmModel;

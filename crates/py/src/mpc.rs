@@ -13,14 +13,8 @@ use crate::convert;
 use crate::model::{params_or_default, FormulationArg, OutputArg, PyParams};
 
 pub(crate) fn backend_kind(name: &str) -> PyResult<core::BackendKind> {
-    core::BackendKind::ALL
-        .into_iter()
-        .find(|b| b.label() == name)
-        .ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "unknown backend `{name}` (riccati, clarabel-sparse, clarabel-condensed, dual-active-set)"
-            ))
-        })
+    name.parse()
+        .map_err(|e: core::UnknownBackend| PyValueError::new_err(e.to_string()))
 }
 
 fn constraint_set(name: &str, soft_weight: f64) -> PyResult<core::ConstraintSet> {

@@ -4,7 +4,7 @@
 use numpy::PyReadonlyArray1;
 use poise_mpc_core as core;
 use poise_sim::benchmark::{bench_disturbance as bench, BenchConfig};
-use poise_sim::log::{LogObserver, LoggerConfig, McapLogger};
+use poise_sim::log::{run_logger_config, LogObserver, McapLogger};
 use poise_sim::runner::{AxisTrace, AXIS_NAMES};
 use poise_sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -178,11 +178,7 @@ pub fn run<'py>(
             .detach(|| poise_sim::run(&scenario, &pushes, &config, &mut NoObserver, None))
             .map_err(value_error)?,
         Some(path) => {
-            let mut log_config = LoggerConfig::new(config.params.n);
-            log_config.axis_names = AXIS_NAMES[..scenario.axes.len()]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
+            let log_config = run_logger_config(config.params.n, scenario.axes.len());
             let logger = McapLogger::create(&path, log_config).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             let mut observer = LogObserver::new(logger);
             let result = py

@@ -46,7 +46,7 @@ mod schema;
 mod writer;
 
 pub use interrupt::install_interrupt_flag;
-pub use observer::{fill_sample, LogObserver};
+pub use observer::{fill_sample, run_logger_config, LogObserver};
 pub use reader::{read_log, ChannelData, Column, LogData};
 pub use sample::{AxisSample, LogSample, MAX_AXES};
 pub use schema::{Group, GROUPS};

@@ -2,7 +2,18 @@
 
 use crate::runner::{AxisTick, TickObserver};
 
-use super::{LogSample, LogSink};
+use super::{LogSample, LogSink, LoggerConfig};
+use crate::runner::AXIS_NAMES;
+
+/// The logger settings for a run with `axis_count` axes (named x, y) and horizon `n`.
+pub fn run_logger_config(n: usize, axis_count: usize) -> LoggerConfig {
+    let mut config = LoggerConfig::new(n);
+    config.axis_names = AXIS_NAMES[..axis_count.min(AXIS_NAMES.len())]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    config
+}
 
 /// Adapts a [`LogSink`] to the runner's [`TickObserver`]: each tick becomes one
 /// [`LogSample`], filled in place (no allocation, never blocks).
