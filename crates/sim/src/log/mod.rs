@@ -40,6 +40,7 @@
 
 mod interrupt;
 mod observer;
+mod pool;
 mod reader;
 mod sample;
 mod schema;

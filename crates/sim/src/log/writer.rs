@@ -1,16 +1,10 @@
 //! [`McapLogger`]: the real-time producer side and the writer thread behind it.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use rtrb::{Consumer, Producer, RingBuffer};
-
+use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WriteCount};
 use super::sample::{LogSample, MAX_AXES};
 use super::schema::{encode, time_ns, GROUPS};
 use super::{LogError, LogSink};
@@ -121,22 +115,16 @@ pub struct LogSummary {
 /// thread serialises, writes, and returns the sample. `finish` (or `Drop`) writes the
 /// summary and index and joins the thread.
 pub struct McapLogger {
-    free: Consumer<LogSample>,
-    filled: Producer<LogSample>,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<Result<WriterStats, LogError>>>,
-    path: PathBuf,
+    pool: RecordPool<LogSample>,
     axis_count: usize,
-    recorded: u64,
-    dropped: u64,
 }
 
 impl std::fmt::Debug for McapLogger {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("McapLogger")
-            .field("path", &self.path)
-            .field("recorded", &self.recorded)
-            .field("dropped", &self.dropped)
+            .field("path", &self.pool.path())
+            .field("recorded", &self.pool.recorded())
+            .field("dropped", &self.pool.dropped())
             .finish_non_exhaustive()
     }
 }
@@ -147,23 +135,9 @@ impl McapLogger {
     pub fn create(path: impl AsRef<Path>, config: LoggerConfig) -> Result<Self, LogError> {
         config.validate()?;
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path)?;
-        let options = mcap::WriteOptions::new()
-            .profile("")
-            .library(concat!("poise-sim ", env!("CARGO_PKG_VERSION")))
-            .compression(match config.compression {
-                LogCompression::None => None,
-                LogCompression::Zstd => Some(mcap::Compression::Zstd),
-            })
-            // We end chunks ourselves (size or time) and flush right after each.
-            .chunk_size(None)
-            // Buffered chunks: a chunk reaches the file whole, never half-written with
-            // placeholder lengths, which keeps a killed file readable.
-            .disable_seeking(true)
-            .compression_threads(0);
-        let mut writer = mcap::Writer::with_options(BufWriter::new(file), options)?;
-        let mut channels = [0u16; GROUPS.len()];
-        for (id, group) in channels.iter_mut().zip(GROUPS) {
+        let mut writer = open_writer(&path, config.compression)?;
+        let mut ids = [0u16; GROUPS.len()];
+        for (id, group) in ids.iter_mut().zip(GROUPS) {
             let schema = serde_json::to_vec(&group.schema(&config.axis_names))?;
             let schema_id = writer.add_schema(group.schema_name(), "jsonschema", &schema)?;
             let mut meta = BTreeMap::new();
@@ -177,197 +151,104 @@ impl McapLogger {
                 metadata: config.metadata.clone(),
             })?;
         }
-        // Header, schemas and channels reach the file now, before any message.
-        writer.flush()?;
-
         let axis_count = config.axis_names.len();
-        let (mut free_tx, free_rx) = RingBuffer::new(config.capacity);
-        let (filled_tx, filled_rx) = RingBuffer::new(config.capacity);
-        for _ in 0..config.capacity {
-            if free_tx.push(LogSample::new(config.horizon, axis_count)).is_err() {
-                return Err(LogError::Config("sample pool overflow".to_owned()));
-            }
-        }
-        let stop = Arc::new(AtomicBool::new(false));
-        let worker = Worker {
-            writer,
-            channels,
-            free: free_tx,
-            filled: filled_rx,
-            stop: Arc::clone(&stop),
-            buf: Vec::with_capacity(64 * 1024),
-            config,
-            stats: WriterStats::default(),
+        let samples = (0..config.capacity)
+            .map(|_| LogSample::new(config.horizon, axis_count))
+            .collect();
+        let policy = FlushPolicy {
+            chunk_size: config.chunk_size,
+            flush_interval: config.flush_interval,
         };
-        let thread = std::thread::Builder::new()
-            .name("poise-mcap".to_owned())
-            .spawn(move || worker.run())?;
-        Ok(Self {
-            free: free_rx,
-            filled: filled_tx,
-            stop,
-            thread: Some(thread),
-            path,
-            axis_count,
-            recorded: 0,
-            dropped: 0,
-        })
+        let channels = LipmChannels {
+            ids,
+            axis_names: config.axis_names,
+            horizon: config.horizon,
+            buf: Vec::with_capacity(64 * 1024),
+        };
+        let pool = RecordPool::start(path, writer, channels, samples, policy, "poise-mcap")?;
+        Ok(Self { pool, axis_count })
     }
 
     /// Samples dropped so far because the writer lagged by `capacity` ticks.
     pub fn dropped(&self) -> u64 {
-        self.dropped
+        self.pool.dropped()
     }
 
     /// Samples queued so far.
     pub fn recorded(&self) -> u64 {
-        self.recorded
+        self.pool.recorded()
     }
 
     /// The file being written.
     pub fn path(&self) -> &Path {
-        &self.path
+        self.pool.path()
     }
 
     /// Drains every queued sample, writes the summary section and footer, and joins the
     /// writer thread. Not for the control path: it waits for the writer.
     pub fn finish(mut self) -> Result<LogSummary, LogError> {
-        let stats = self.stop_and_join()?;
+        let stats = self.pool.stop_and_join()?;
+        let path = self.pool.path().to_path_buf();
         Ok(LogSummary {
-            bytes: std::fs::metadata(&self.path)?.len(),
-            path: self.path.clone(),
-            recorded: self.recorded,
-            dropped: self.dropped,
-            written: stats.samples,
+            bytes: std::fs::metadata(&path)?.len(),
+            path,
+            recorded: self.pool.recorded(),
+            dropped: self.pool.dropped(),
+            written: stats.records,
             messages: stats.messages,
         })
-    }
-
-    fn stop_and_join(&mut self) -> Result<WriterStats, LogError> {
-        self.stop.store(true, Ordering::Release);
-        match self.thread.take() {
-            Some(thread) => thread.join().map_err(|_| LogError::WriterPanicked)?,
-            None => Ok(WriterStats::default()),
-        }
     }
 }
 
 impl LogSink for McapLogger {
     fn record_with<F: FnOnce(&mut LogSample)>(&mut self, fill: F) -> bool {
-        let Ok(mut sample) = self.free.pop() else {
-            self.dropped += 1;
-            return false;
-        };
-        sample.axis_count = self.axis_count;
-        fill(&mut sample);
-        // Cannot fail: the pool holds `capacity` samples and this ring has that many
-        // slots. Should it, the sample is lost and counted, never waited for.
-        if self.filled.push(sample).is_err() {
-            self.dropped += 1;
-            return false;
-        }
-        self.recorded += 1;
-        true
+        let axis_count = self.axis_count;
+        self.pool.record_with(|sample| {
+            sample.axis_count = axis_count;
+            fill(sample);
+        })
     }
 }
 
-impl Drop for McapLogger {
-    /// Finalises the file (errors are lost; call `finish` to see them).
-    fn drop(&mut self) {
-        let _ = self.stop_and_join();
-    }
-}
-
-#[derive(Debug, Default, Clone, Copy)]
-struct WriterStats {
-    samples: u64,
-    messages: u64,
-}
-
-/// The writer thread's state. It may allocate and block freely.
-struct Worker {
-    writer: mcap::Writer<BufWriter<File>>,
-    channels: [u16; GROUPS.len()],
-    free: Producer<LogSample>,
-    filled: Consumer<LogSample>,
-    stop: Arc<AtomicBool>,
+/// The writer thread's view of a LIPM log: one channel per signal group.
+pub(crate) struct LipmChannels {
+    ids: [u16; GROUPS.len()],
+    axis_names: Vec<String>,
+    horizon: usize,
     buf: Vec<u8>,
-    config: LoggerConfig,
-    stats: WriterStats,
 }
 
-/// How long the writer sleeps when no sample is waiting. The producer never wakes it
-/// (that would be a syscall on the control path); at 100 Hz ticks this keeps the lag
-/// to a tick or two.
-const IDLE_SLEEP: Duration = Duration::from_millis(2);
+impl PooledRecord for LogSample {
+    type Channels = LipmChannels;
 
-impl Worker {
-    fn run(mut self) -> Result<WriterStats, LogError> {
-        let mut error = None;
-        let mut unflushed = 0u64;
-        let mut last_flush = Instant::now();
-        loop {
-            match self.filled.pop() {
-                Ok(mut sample) => {
-                    if error.is_none() {
-                        match self.write(&sample) {
-                            Ok(bytes) => unflushed += bytes,
-                            Err(err) => error = Some(err),
-                        }
-                    }
-                    // Undo any change of length by the producer (may allocate: we may).
-                    for axis in &mut sample.axes {
-                        axis.predicted_cop.resize(self.config.horizon, 0.0);
-                    }
-                    // Cannot fail: at most `capacity` samples exist.
-                    let _ = self.free.push(sample);
-                }
-                Err(_) if self.stop.load(Ordering::Acquire) => {
-                    // Everything pushed before the stop flag is visible now.
-                    if self.filled.is_empty() {
-                        break;
-                    }
-                    continue;
-                }
-                Err(_) => std::thread::sleep(IDLE_SLEEP),
-            }
-            let due = unflushed >= self.config.chunk_size
-                || (unflushed > 0 && last_flush.elapsed() >= self.config.flush_interval);
-            if due && error.is_none() {
-                // Ends the chunk and pushes it and its message indexes to the OS.
-                if let Err(err) = self.writer.flush() {
-                    error = Some(err.into());
-                }
-                unflushed = 0;
-                last_flush = Instant::now();
-            }
-        }
-        if let Some(err) = error {
-            return Err(err);
-        }
-        self.writer.finish()?;
-        self.writer.into_inner().flush()?;
-        Ok(self.stats)
-    }
-
-    /// Writes one sample's five messages; returns the JSON bytes written.
-    fn write(&mut self, sample: &LogSample) -> Result<u64, LogError> {
-        let time = time_ns(sample.t);
-        let sequence = self.stats.samples as u32;
-        let mut bytes = 0;
-        for (&channel_id, group) in self.channels.iter().zip(GROUPS) {
-            encode(&mut self.buf, group, sample, &self.config.axis_names)?;
+    /// One sample's five messages.
+    fn write(
+        &self,
+        writer: &mut McapWriter,
+        channels: &mut LipmChannels,
+        sequence: u32,
+    ) -> Result<WriteCount, LogError> {
+        let time = time_ns(self.t);
+        let mut count = WriteCount::default();
+        for (&channel_id, group) in channels.ids.iter().zip(GROUPS) {
+            encode(&mut channels.buf, group, self, &channels.axis_names)?;
             let header = mcap::records::MessageHeader {
                 channel_id,
                 sequence,
                 log_time: time,
                 publish_time: time,
             };
-            self.writer.write_to_known_channel(&header, &self.buf)?;
-            bytes += self.buf.len() as u64;
-            self.stats.messages += 1;
+            writer.write_to_known_channel(&header, &channels.buf)?;
+            count.bytes += channels.buf.len() as u64;
+            count.messages += 1;
         }
-        self.stats.samples += 1;
-        Ok(bytes)
+        Ok(count)
+    }
+
+    /// Undoes any change of length of the predicted COP by the producer.
+    fn restore(&mut self, channels: &LipmChannels) {
+        for axis in &mut self.axes {
+            axis.predicted_cop.resize(channels.horizon, 0.0);
+        }
     }
 }
