@@ -113,3 +113,41 @@ fn dropping_does_not_allocate() {
     logger.finish().unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn robot_record_does_not_allocate() {
+    use poise_sim::log::{ContactSample, RobotLogConfig, RobotLogger};
+    const G1: &str = include_str!("../../wbc/robots/g1_29dof_rev_1_0.urdf");
+    let dir = std::env::temp_dir().join(format!("poise-alloc-robot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = poise_wbc::Model::from_urdf_str(G1, poise_wbc::BaseKind::Floating).unwrap();
+    let mut data = poise_wbc::Data::new(&model);
+    let q = poise_wbc::neutral(&model);
+    poise_wbc::forward_kinematics(&model, &mut data, &q).unwrap();
+    poise_wbc::frame_placements(&model, &mut data);
+    let v = vec![0.1; model.nv];
+    let points: Vec<String> = (0..8).map(|i| format!("p{i}")).collect();
+    let config = RobotLogConfig {
+        capacity: 600,
+        ..RobotLogConfig::new(G1, points, vec!["left".into(), "right".into()])
+    };
+    let mut logger = RobotLogger::create(dir.join("robot.mcap"), &model, config).unwrap();
+    let layout = logger.layout().clone();
+    let n = allocations_in(|| {
+        for k in 0..500 {
+            logger.record_with(|s| {
+                s.t = k as f64 * 0.002;
+                s.set_kinematics(&layout, &data, q.as_slice(), Some(&v), Some(&v));
+                s.contacts.fill(ContactSample {
+                    position: [0.0; 3],
+                    force: [0.0, 0.0, 40.0],
+                });
+                s.com = [0.0, 0.0, 0.7];
+            });
+        }
+    });
+    assert_eq!(n, 0, "500 robot records allocated {n} times");
+    assert_eq!(logger.dropped(), 0);
+    assert_eq!(logger.finish().unwrap().written, 500);
+    std::fs::remove_dir_all(&dir).ok();
+}
