@@ -194,3 +194,27 @@ fn no_arguments_runs_the_main_job() {
     );
     assert_svg(&dir.join("poise-run").join("run.svg"));
 }
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(["analyze", "--horizons", "1.5,2.5,3.5,4.5,5.5"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    // Read one byte, then close the pipe while poise still has lines to print.
+    let mut stdout = child.stdout.take().unwrap();
+    let mut first = [0u8; 1];
+    stdout.read_exact(&mut first).unwrap();
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked"),
+        "poise panicked on a closed pipe: {stderr}"
+    );
+    assert_ne!(out.status.code(), Some(101), "exit code of a Rust panic");
+}
