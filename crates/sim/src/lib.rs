@@ -6,6 +6,7 @@
 
 pub mod benchmark;
 pub mod disturbance;
+pub mod humanoid;
 pub mod lipm_controller;
 pub mod lipm_plant;
 pub mod lipm_world;
