@@ -289,11 +289,10 @@ mod tests {
                 panic!("single support at {t}")
             };
             let foot = g.foot_target(stance, t);
-            for axis in 0..2 {
+            for (axis, (&c, &h)) in foot.iter().zip(&g.foot_half_size).enumerate() {
                 let sp = s.axes[axis].support_at(t);
-                let h = g.foot_half_size[axis];
-                assert!((sp.pmin - (foot[axis] - h)).abs() < 1e-12, "step {j} axis {axis}");
-                assert!((sp.pmax - (foot[axis] + h)).abs() < 1e-12, "step {j} axis {axis}");
+                assert!((sp.pmin - (c - h)).abs() < 1e-12, "step {j} axis {axis}");
+                assert!((sp.pmax - (c + h)).abs() < 1e-12, "step {j} axis {axis}");
             }
         }
     }
