@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 
 use rtrb::{Consumer, Producer, RingBuffer};
 
-use super::writer::LogCompression;
+use super::writer::{LogCompression, LogSummary};
 use super::LogError;
 
 /// The MCAP writer every logger writes through.
@@ -183,8 +183,21 @@ impl<R: PooledRecord> RecordPool<R> {
         &self.path
     }
 
+    /// Drains the queue, finalises the file, joins the writer thread and sums up.
+    pub fn finish(&mut self) -> Result<LogSummary, LogError> {
+        let stats = self.stop_and_join()?;
+        Ok(LogSummary {
+            bytes: std::fs::metadata(&self.path)?.len(),
+            path: self.path.clone(),
+            recorded: self.recorded,
+            dropped: self.dropped,
+            written: stats.records,
+            messages: stats.messages,
+        })
+    }
+
     /// Drains the queue, finalises the file and joins the writer thread.
-    pub fn stop_and_join(&mut self) -> Result<WriterStats, LogError> {
+    fn stop_and_join(&mut self) -> Result<WriterStats, LogError> {
         self.stop.store(true, Ordering::Release);
         match self.thread.take() {
             Some(thread) => thread.join().map_err(|_| LogError::WriterPanicked)?,

@@ -381,16 +381,7 @@ impl RobotLogger {
 
     /// Drains the queue, writes the summary and footer, and joins the writer thread.
     pub fn finish(mut self) -> Result<LogSummary, LogError> {
-        let stats = self.pool.stop_and_join()?;
-        let path = self.pool.path().to_path_buf();
-        Ok(LogSummary {
-            bytes: std::fs::metadata(&path)?.len(),
-            path,
-            recorded: self.pool.recorded(),
-            dropped: self.pool.dropped(),
-            written: stats.records,
-            messages: stats.messages,
-        })
+        self.pool.finish()
     }
 }
 

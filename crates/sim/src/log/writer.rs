@@ -187,16 +187,7 @@ impl McapLogger {
     /// Drains every queued sample, writes the summary section and footer, and joins the
     /// writer thread. Not for the control path: it waits for the writer.
     pub fn finish(mut self) -> Result<LogSummary, LogError> {
-        let stats = self.pool.stop_and_join()?;
-        let path = self.pool.path().to_path_buf();
-        Ok(LogSummary {
-            bytes: std::fs::metadata(&path)?.len(),
-            path,
-            recorded: self.pool.recorded(),
-            dropped: self.pool.dropped(),
-            written: stats.records,
-            messages: stats.messages,
-        })
+        self.pool.finish()
     }
 }
 
