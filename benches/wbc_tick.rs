@@ -1,14 +1,16 @@
 //! One whole-body QP tick on the Unitree G1 standing on both feet (issue 5 target:
-//! p99 ≤ 0.5 ms), split into its three stages so the report says what the time is
-//! made of: `prepare` (dynamics, Jacobians, filling the QP in place), Clarabel's
-//! `solve`, and `finish` (reading the solution, task errors).
+//! p99 ≤ 0.5 ms), for every backend (our dense IPM, Clarabel), split into its
+//! three stages so the report says what the time is made of: `prepare`
+//! (dynamics, Jacobians, the elimination of q̈, filling the QP in place), the
+//! backend's `solve`, and `finish` (reading the solution, task errors).
 //!
 //!   cargo bench --bench wbc_tick
+//!   cargo bench --bench wbc_tick -- --ticks 5000
 
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector3};
-use poise_wbc::{neutral, BaseKind, Data, Model, WbcConfig, WbcReference, WholeBodyController};
+use poise_wbc::{neutral, BaseKind, Data, Model, WbcConfig, WbcReference, WbcSolver, WholeBodyController};
 
 fn g1() -> Model {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/wbc/robots/g1_29dof_rev_1_0.urdf");
@@ -34,50 +36,63 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 fn main() {
+    // `cargo bench` passes `--bench`; only `--ticks N` is ours.
+    let args: Vec<String> = std::env::args().collect();
+    let ticks = args
+        .iter()
+        .position(|a| a == "--ticks")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2000usize);
     let model = g1();
-    let mut data = Data::new(&model);
     let (q, v) = state(&model);
-    let mut ctl = WholeBodyController::new(model, WbcConfig::default()).expect("G1 WBC");
-    let mut reference = WbcReference::hold(&ctl, &mut data, &q, &v).expect("reference");
-    let ticks = 2000;
-    let (mut total, mut prep, mut solve, mut fin, mut iters) = (vec![], vec![], vec![], vec![], vec![]);
-    for k in 0..ticks + 100 {
-        // A COM command that keeps changing, as the MPC's would.
-        let s = k as f64 * 0.01;
-        reference.com_acc = Vector3::new(0.3 * (2.0 * s).sin(), 0.2 * (1.3 * s).cos(), 0.0);
-        let t0 = Instant::now();
-        ctl.prepare(&mut data, &q, &v, &reference).expect("prepare");
-        let t1 = Instant::now();
-        ctl.solve_qp();
-        let t2 = Instant::now();
-        let out = ctl.finish(&mut data, &q, &v).expect("finish");
-        let t3 = Instant::now();
-        assert!(out.status.usable(), "tick {k}: {:?}", out.status);
-        if k >= 100 {
-            let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
-            total.push(us(t0, t3));
-            prep.push(us(t0, t1));
-            solve.push(us(t1, t2));
-            fin.push(us(t2, t3));
-            iters.push(out.iterations as f64);
+    for solver in WbcSolver::ALL {
+        let mut data = Data::new(&model);
+        let cfg = WbcConfig::default().solver(solver);
+        let mut ctl = WholeBodyController::new(model.clone(), cfg).expect("G1 WBC");
+        let mut reference = WbcReference::hold(&ctl, &mut data, &q, &v).expect("reference");
+        let (mut total, mut prep, mut solve, mut fin, mut iters) = (vec![], vec![], vec![], vec![], vec![]);
+        for k in 0..ticks + 100 {
+            // A COM command that keeps changing, as the MPC's would.
+            let s = k as f64 * 0.01;
+            reference.com_acc = Vector3::new(0.3 * (2.0 * s).sin(), 0.2 * (1.3 * s).cos(), 0.0);
+            let t0 = Instant::now();
+            ctl.prepare(&mut data, &q, &v, &reference).expect("prepare");
+            let t1 = Instant::now();
+            ctl.solve_qp();
+            let t2 = Instant::now();
+            let out = ctl.finish(&mut data, &q, &v).expect("finish");
+            let t3 = Instant::now();
+            assert!(out.status.usable(), "tick {k}: {:?}", out.status);
+            if k >= 100 {
+                let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
+                total.push(us(t0, t3));
+                prep.push(us(t0, t1));
+                solve.push(us(t1, t2));
+                fin.push(us(t2, t3));
+                iters.push(out.iterations as f64);
+            }
         }
-    }
-    println!("G1, both feet, {ticks} ticks after 100 warm-up, µs (iterations: count)");
-    println!("| stage | median | p99 | max |");
-    println!("|---|---|---|---|");
-    for (name, v) in [
-        ("whole tick", &mut total),
-        ("prepare (dynamics + fill)", &mut prep),
-        ("Clarabel solve", &mut solve),
-        ("finish", &mut fin),
-        ("iterations", &mut iters),
-    ] {
-        v.sort_by(f64::total_cmp);
         println!(
-            "| {name} | {:.1} | {:.1} | {:.1} |",
-            percentile(v, 0.5),
-            percentile(v, 0.99),
-            v[v.len() - 1]
+            "\nbackend {}: G1, both feet, {ticks} ticks after 100 warm-up, µs (iterations: count)",
+            solver.label()
         );
+        println!("| stage | median | p99 | max |");
+        println!("|---|---|---|---|");
+        for (name, v) in [
+            ("whole tick", &mut total),
+            ("prepare (dynamics, elimination, fill)", &mut prep),
+            ("solve", &mut solve),
+            ("finish", &mut fin),
+            ("iterations", &mut iters),
+        ] {
+            v.sort_by(f64::total_cmp);
+            println!(
+                "| {name} | {:.1} | {:.1} | {:.1} |",
+                percentile(v, 0.5),
+                percentile(v, 0.99),
+                v[v.len() - 1]
+            );
+        }
     }
 }

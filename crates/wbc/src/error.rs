@@ -94,12 +94,16 @@ pub enum WbcError {
     UnknownFrame(String),
     #[error("the whole-body QP needs a floating-base model")]
     NotFloating,
-    #[error("Clarabel setup failed: {0}")]
+    #[error("QP solver setup failed: {0}")]
     Solver(String),
-    #[error("Clarabel refused a data update (structure changed)")]
+    #[error("the QP solver refused a data update (structure changed)")]
     Update,
     #[error("the reference contains a non-finite value")]
     NonFiniteReference,
+    #[error("unknown whole-body QP solver `{0}` (ipm, clarabel)")]
+    UnknownSolver(String),
+    #[error("the mass matrix is not positive definite (pivot {0})")]
+    MassMatrix(usize),
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
 }

@@ -1,24 +1,34 @@
-//! The whole-body inverse-dynamics QP of DESIGN §7 (paper eqs 22–25), posed for
-//! Clarabel 0.11 and built once per robot and contact set.
+//! The whole-body inverse-dynamics QP of DESIGN §7 (paper eqs 22–25), built once
+//! per robot and contact set and solved as a small dense second-order cone
+//! program ([`crate::socp`]).
 //!
 //! # Decision variable
 //!
-//! X = [q̈ (nv), τ (the actuated dofs: nv − 6 for a floating base), f (3 per sole
-//! corner, 4 corners per stance foot, world axes)]. Each foot's contact wrench is
-//! parametrised by **four corner forces** at the corners of its sole rectangle
-//! ([`FootConfig::corners`]): then each friction cone is an exact Clarabel
-//! second-order cone per corner, ‖f_t‖ ≤ μ f_n, unilaterality is f_n ≥ f_min, and
-//! the centre of pressure stays inside the sole (a convex combination of the
-//! corners) without any further row — paper eq. 25's COP constraint holds by
-//! construction. The foot wrench at the sole frame origin is
+//! The QP is posed over X = [q̈ (nv), τ (the actuated dofs: nv − 6 for a floating
+//! base), f (3 per sole corner, 4 corners per stance foot, world axes)]. Each
+//! foot's contact wrench is parametrised by **four corner forces** at the corners
+//! of its sole rectangle ([`FootConfig::corners`]): then each friction cone is an
+//! exact second-order cone per corner, ‖f_t‖ ≤ μ f_n, unilaterality is
+//! f_n ≥ f_min, and the centre of pressure stays inside the sole (a convex
+//! combination of the corners) without any further row — paper eq. 25's COP
+//! constraint holds by construction. The foot wrench at the sole frame origin is
 //! `[Σ f_i; Σ r_i × f_i]` ([`WbcOutput::wrench`]).
 //!
-//! # Rows (Clarabel form A X + s = b, s ∈ K)
+//! # Elimination of q̈ (what the solver sees)
 //!
-//! * zero cone, eq. 23: `M q̈ − Sᵀ τ − Σ J_cᵀ f = −h` (nv rows; J_c the linear
-//!   LOCAL_WORLD_ALIGNED Jacobian of each corner);
-//! * zero cone, eq. 24: `J_foot q̈ = −J̇_foot v` (6 per stance foot, LWA);
-//! * nonnegative cone, eq. 25: `τ ≤ τ_max`, `−τ ≤ τ_max` (URDF effort limits ×
+//! The equations of motion (eq. 23), `M q̈ + h = Sᵀ τ + Σ J_cᵀ f_c` (J_c the linear
+//! LOCAL_WORLD_ALIGNED Jacobian of each corner), are all nv rows of equality with
+//! M positive definite, so q̈ is eliminated exactly: `q̈ = G_q x + g₀` with
+//! x = [τ, f], `G_q = M⁻¹ [Sᵀ, J_cᵀ]`, `g₀ = −M⁻¹ h` (one Cholesky of M per tick).
+//! Every constraint that is left acts on the raw variables — torque bounds on one
+//! τ each, the cones on one corner force each — which is the structure
+//! [`crate::socp::DenseIpm`] exploits; eliminating τ instead would turn the torque
+//! limits into dense rows. The solver's problem, x = [τ, f] (n = 29 + 24 on G1
+//! standing):
+//!
+//! * equalities, eq. 24: `J_foot G_q x = −J̇_foot v − J_foot g₀` (6 per stance
+//!   foot, LWA);
+//! * nonnegative rows, eq. 25: `τ ≤ τ_max`, `−τ ≤ τ_max` (URDF effort limits ×
 //!   [`WbcConfig::torque_limit_scale`]), `−n·f_i ≤ −f_min` per corner;
 //! * second-order cones, eq. 25: `(μ n·f_i, t₁·f_i, t₂·f_i) ∈ SOC(3)` per corner,
 //!   n, t₁, t₂ the sole frame's z, x, y axes.
@@ -29,42 +39,46 @@
 //! swing-foot acceleration (feet not in the contact set) `J_foot q̈ + J̇ v =` a PD
 //! on the placement ([`crate::tasks::placement_error`]); per-foot COP
 //! `Σ (n·f_i)(p_i − r*)_{xy} = 0` (normal-force weighted, optional); posture on the
-//! one-dof joints; and regularisation of q̈, τ and f.
+//! one-dof joints; and regularisation of q̈, τ and f. Each q̈ term becomes a term
+//! in x through `q̈ = G_q x + g₀`; the Hessian is dense in x.
 //!
-//! # Fixed structure, per-tick values
+//! # Backends
 //!
-//! One Clarabel solver per contact set ([`ContactSet::Both`], `Left`, `Right`) is
-//! set up in [`WholeBodyController::new`] with presolve and zero dropping off
-//! (chordal decomposition is not compiled in); the sparsity is structural (M: dofs on one branch; Jacobians:
-//! the foot's supporting dofs; P: the q̈ block and each foot's force block dense,
-//! τ diagonal), so a numerically zero entry stays in the pattern. Each tick fills
-//! dense buffers, gathers the structural entries and calls `update_P/q/A/b`.
-//! Switching the contact set selects another prebuilt solver.
+//! [`WbcSolver::Ipm`] (default): our dense interior-point method,
+//! allocation-free. [`WbcSolver::Clarabel`]: Clarabel 0.11 on the same problem,
+//! the reference the tests compare against. One backend per contact set
+//! ([`ContactSet::Both`], `Left`, `Right`) is built in [`WholeBodyController::new`];
+//! each tick fills the dense problem in place and calls its `update`; switching
+//! the contact set selects another prebuilt one.
 //!
 //! # Real time
 //!
-//! [`WholeBodyController::prepare`] (dynamics, task rows, matrix filling and the
-//! Clarabel `update_*` calls) and [`WholeBodyController::finish`] (extraction,
-//! fallback) do not allocate (tests/wbc_alloc.rs). Clarabel 0.11's `solve()`
-//! **does** allocate: its timers (`Timers` keeps a `HashMap` of named sections
-//! created on the first start of each) and the info/print paths; it is the only
-//! allocating call of a tick, isolated in [`WholeBodyController::solve_qp`].
+//! [`WholeBodyController::prepare`] (dynamics, elimination, task rows, the
+//! backend's `update`) and [`WholeBodyController::finish`] (extraction, fallback)
+//! do not allocate, and neither does [`WholeBodyController::solve_qp`] with the
+//! IPM backend (tests/wbc_alloc.rs). Clarabel 0.11's `solve()` **does** allocate:
+//! its timers (`Timers` keeps a `HashMap` of named sections created on the first
+//! start of each) and the info/print paths; with that backend it is the only
+//! allocating call of a tick.
 //!
 //! # Failure
 //!
-//! If Clarabel does not return `Solved`/`AlmostSolved`, or the solution is not
-//! finite, [`WholeBodyController::finish`] returns the **safe output**: q̈ = 0,
-//! the contact forces of the last feasible solve for the feet of the current set
+//! If the backend does not return `Solved`/`AlmostSolved` (our IPM has no
+//! infeasibility certificate: an infeasible QP ends in `MaxIterations` or
+//! `NumericalError`), or the solution is not finite,
+//! [`WholeBodyController::finish`] returns the **safe output**: q̈ = 0, the
+//! contact forces of the last feasible solve for the feet of the current set
 //! (zero for a foot that was not in contact then), and gravity-compensation
-//! torques `τ = clamp(S (g(q) − Σ J_cᵀ f_last), ±τ_max)`, with
-//! `fallback = true` and the solver status. Always finite and bounded.
+//! torques `τ = clamp(S (g(q) − Σ J_cᵀ f_last), ±τ_max)`, with `fallback = true`
+//! and the solver status. Always finite and bounded.
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector, Vector2, Vector3, Vector6};
 
+use crate::dense;
 use crate::error::WbcError;
 use crate::model::ReferenceFrame;
+pub use crate::socp::WbcStatus;
+use crate::socp::{ClarabelSocp, DenseIpm, SocpBackend, SocpDims, SocpProblem, SocpSettings};
 use crate::spatial::{Motion, Se3};
 use crate::tasks;
 use crate::{Data, Model};
@@ -175,10 +189,43 @@ pub struct WbcConfig {
     /// Posture PD gains (default 20, 2√20).
     pub posture_kp: f64,
     pub posture_kd: f64,
-    /// Clarabel iteration limit (default 100).
+    /// Interior-point iteration limit (default 100).
     pub max_iter: u32,
-    /// Clarabel gap and feasibility tolerances (default 1e-10).
+    /// Relative gap and feasibility tolerance of the solver (default 1e-10).
     pub tolerance: f64,
+    /// Which backend solves the QP (default [`WbcSolver::Ipm`]).
+    pub solver: WbcSolver,
+}
+
+/// The backend of the whole-body QP ([`crate::socp`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WbcSolver {
+    /// Our dense interior-point method: allocation-free, the fast one.
+    #[default]
+    Ipm,
+    /// Clarabel 0.11, the reference (its `solve()` allocates).
+    Clarabel,
+}
+
+impl WbcSolver {
+    pub const ALL: [WbcSolver; 2] = [WbcSolver::Ipm, WbcSolver::Clarabel];
+    pub fn label(self) -> &'static str {
+        match self {
+            WbcSolver::Ipm => "ipm",
+            WbcSolver::Clarabel => "clarabel",
+        }
+    }
+}
+
+impl std::str::FromStr for WbcSolver {
+    type Err = WbcError;
+    fn from_str(s: &str) -> Result<Self, WbcError> {
+        match s {
+            "ipm" => Ok(WbcSolver::Ipm),
+            "clarabel" => Ok(WbcSolver::Clarabel),
+            _ => Err(WbcError::UnknownSolver(s.to_string())),
+        }
+    }
 }
 
 impl Default for WbcConfig {
@@ -197,6 +244,7 @@ impl Default for WbcConfig {
             posture_kd: 2.0 * 20f64.sqrt(),
             max_iter: 100,
             tolerance: 1e-10,
+            solver: WbcSolver::Ipm,
         }
     }
 }
@@ -243,6 +291,10 @@ impl WbcConfig {
     }
     pub fn tolerance(mut self, t: f64) -> Self {
         self.tolerance = t;
+        self
+    }
+    pub fn solver(mut self, s: WbcSolver) -> Self {
+        self.solver = s;
         self
     }
 
@@ -367,39 +419,6 @@ impl WbcReference {
     }
 }
 
-/// Solver outcome.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WbcStatus {
-    Solved,
-    /// Clarabel's reduced tolerances; the solution is used.
-    AlmostSolved,
-    MaxIterations,
-    PrimalInfeasible,
-    DualInfeasible,
-    NumericalError,
-    NotSolved,
-}
-
-impl WbcStatus {
-    fn of(s: SolverStatus) -> WbcStatus {
-        match s {
-            SolverStatus::Solved => WbcStatus::Solved,
-            SolverStatus::AlmostSolved => WbcStatus::AlmostSolved,
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => WbcStatus::MaxIterations,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => WbcStatus::PrimalInfeasible,
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => WbcStatus::DualInfeasible,
-            SolverStatus::NumericalError | SolverStatus::InsufficientProgress | SolverStatus::CallbackTerminated => {
-                WbcStatus::NumericalError
-            }
-            SolverStatus::Unsolved => WbcStatus::NotSolved,
-        }
-    }
-    /// Whether the QP solution is used (`Solved` or `AlmostSolved`).
-    pub fn usable(self) -> bool {
-        matches!(self, WbcStatus::Solved | WbcStatus::AlmostSolved)
-    }
-}
-
 /// Per-task errors `A_t X − b_t` of the returned solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskErrors {
@@ -431,29 +450,36 @@ pub struct WbcOutput {
     /// True when the safe output replaced the QP solution.
     pub fallback: bool,
     pub iterations: u32,
-    /// Clarabel's solve time, s.
+    /// The backend's solve time, s.
     pub solve_time: f64,
 }
 
-/// One contact set's QP: Clarabel solver, dense fill buffers, structural entries.
+/// One contact set's QP: the backend, the dense problem it is filled from, and
+/// the elimination of q̈ (`q̈ = G_q x + g₀`).
 struct ContactQp {
     set: ContactSet,
     /// Stance feet (0 left, 1 right) in variable order.
     stance: Vec<usize>,
     n: usize,
-    solver: DefaultSolver<f64>,
-    p_dense: DMatrix<f64>,
-    a_dense: DMatrix<f64>,
-    q: Vec<f64>,
-    b: Vec<f64>,
-    p_nz: Vec<(usize, usize)>,
-    a_nz: Vec<(usize, usize)>,
-    p_val: Vec<f64>,
-    a_val: Vec<f64>,
-    /// First row of the torque, normal-force and SOC blocks.
-    row_tau: usize,
+    problem: SocpProblem,
+    backend: Box<dyn SocpBackend>,
+    /// Generalized force map `[Sᵀ, J_cᵀ]` (nv × n).
+    bmat: DMatrix<f64>,
+    /// `M⁻¹ bmat` (nv × n).
+    gq: DMatrix<f64>,
+    /// `D^{1/2} G_q` for the diagonal q̈ terms (nv × n).
+    dgq: DMatrix<f64>,
+    /// Task rows in x: COM (3 × n) and swing foot (6 × n).
+    com_rows: DMatrix<f64>,
+    swing_rows: DMatrix<f64>,
+    /// Whether G has the unilateral rows (only for a positive minimum normal
+    /// force: with f_min = 0 they are implied by the cones, and a redundant row at
+    /// the apex of a cone makes the duals non-unique and stalls the IPM).
+    unilateral: bool,
+    /// First row of the unilateral and SOC blocks in G.
     row_fn: usize,
     row_soc: usize,
+    last: crate::socp::SocpInfo,
 }
 
 /// The whole-body inverse-dynamics controller (DESIGN §7, paper eqs 22–25).
@@ -480,6 +506,10 @@ pub struct WholeBodyController {
     sole_axes: [[Vector3<f64>; 3]; 2],
     last_forces: [[Vector3<f64>; 4]; 2],
     tau_full: DVector<f64>,
+    /// Cholesky factor of M, `g₀ = −M⁻¹ h`, and nv scratch.
+    l_mass: DMatrix<f64>,
+    g0: DVector<f64>,
+    tmp_v: DVector<f64>,
     out: WbcOutput,
 }
 
@@ -487,7 +517,7 @@ const NC: usize = 4;
 
 impl WholeBodyController {
     /// Loads nothing: takes a floating-base `model`, resolves the foot frames, and
-    /// sets up one Clarabel QP per contact set (the only allocating call).
+    /// builds one QP backend per contact set (the only allocating call).
     pub fn new(model: Model, config: WbcConfig) -> Result<Self, WbcError> {
         config.validate()?;
         let floating = model
@@ -514,10 +544,9 @@ impl WholeBodyController {
                 1e4
             }
         });
-        let dof_joint = dof_joints(&model);
         let mut qps = Vec::with_capacity(3);
         for set in ContactSet::ALL {
-            qps.push(build_qp(&model, &config, set, &foot_frames, &dof_joint, &tau_max)?);
+            qps.push(build_qp(&model, &config, set, &actuated, &tau_max)?);
         }
         let na = actuated.len();
         let z3 = Vector3::zeros();
@@ -557,6 +586,9 @@ impl WholeBodyController {
             sole_axes: [[z3; 3]; 2],
             last_forces: [[z3; 4]; 2],
             tau_full: DVector::zeros(nv),
+            l_mass: DMatrix::zeros(nv, nv),
+            g0: DVector::zeros(nv),
+            tmp_v: DVector::zeros(nv),
             out,
             model,
             config,
@@ -585,10 +617,15 @@ impl WholeBodyController {
     pub fn output(&self) -> &WbcOutput {
         &self.out
     }
+    /// The reduced problem (x = [τ, f]) of the active contact set as last
+    /// prepared, for inspection and tests.
+    pub fn problem(&self) -> &SocpProblem {
+        &self.qps[self.active].problem
+    }
 
     /// One control tick: [`Self::prepare`], [`Self::solve_qp`], [`Self::finish`].
-    /// Returns the output held in the controller (no per-tick allocation besides
-    /// Clarabel's `solve`).
+    /// Returns the output held in the controller (no per-tick allocation with the
+    /// IPM backend).
     pub fn step(
         &mut self,
         data: &mut Data,
@@ -601,8 +638,9 @@ impl WholeBodyController {
         self.finish(data, q, v)
     }
 
-    /// Stage 1 (allocation-free): dynamics and kinematics at (q, v), task rows,
-    /// dense fill, gather and Clarabel `update_P/q/A/b` for `reference.contacts`.
+    /// Stage 1 (allocation-free): dynamics and kinematics at (q, v), the
+    /// elimination of q̈, task rows, and the backend's `update` for
+    /// `reference.contacts`.
     pub fn prepare(
         &mut self,
         data: &mut Data,
@@ -655,107 +693,118 @@ impl WholeBodyController {
         self.active = r.contacts.index();
         let qp = &mut self.qps[self.active];
         let na = self.actuated.len();
+        let n = qp.n;
         let w = &cfg.weights;
-        // A: EoM and contact rows.
-        let a = &mut qp.a_dense;
-        a.view_mut((0, 0), (nv, nv)).copy_from(&data.mass_matrix);
-        for (k, &d) in self.actuated.iter().enumerate() {
-            a[(d, nv + k)] = -1.0;
-        }
-        for i in 0..nv {
-            qp.b[i] = -data.nle[i];
-        }
-        let mut row = nv;
+        // Generalized force map: force columns J_cᵀ (the τ columns are constant).
         for (s, &foot) in qp.stance.iter().enumerate() {
             let o = data.o_m_f[self.foot_frames[foot]].translation;
             for c in 0..NC {
                 let rc = self.corner_world[foot][c] - o;
                 tasks::point_jacobian(&self.j_foot[foot], &rc, &mut self.j_point);
-                let col0 = nv + na + 3 * (NC * s + c);
+                let col0 = na + 3 * (NC * s + c);
                 for ax in 0..3 {
                     for i in 0..nv {
-                        a[(i, col0 + ax)] = -self.j_point[(ax, i)];
+                        qp.bmat[(i, col0 + ax)] = self.j_point[(ax, i)];
                     }
                 }
             }
-            a.view_mut((row, 0), (6, nv)).copy_from(&self.j_foot[foot]);
-            for i in 0..6 {
-                qp.b[row + i] = -self.drift_foot[foot][i];
-            }
-            row += 6;
         }
-        // Torque limits.
-        for k in 0..na {
-            a[(qp.row_tau + k, nv + k)] = 1.0;
-            qp.b[qp.row_tau + k] = self.tau_max[k];
-            a[(qp.row_tau + na + k, nv + k)] = -1.0;
-            qp.b[qp.row_tau + na + k] = self.tau_max[k];
-        }
-        // Unilateral and SOC rows.
+        // Elimination of q̈ (eq. 23): G_q = M⁻¹ B, g₀ = −M⁻¹ h.
+        self.l_mass.copy_from(&data.mass_matrix);
+        dense::cholesky_in_place(&mut self.l_mass).map_err(WbcError::MassMatrix)?;
+        qp.gq.copy_from(&qp.bmat);
+        dense::cholesky_solve_columns(&self.l_mass, &mut qp.gq);
+        self.g0.copy_from(&data.nle);
+        self.g0.neg_mut();
+        dense::cholesky_solve(&self.l_mass, self.g0.as_mut_slice());
+        let pr = &mut qp.problem;
+        // Stance equalities (eq. 24): J_foot G_q x = −J̇v − J_foot g₀.
         for (s, &foot) in qp.stance.iter().enumerate() {
-            let [n, t1, t2] = self.sole_axes[foot];
+            dense::mul_rows_into(&self.j_foot[foot], &qp.gq, &mut pr.e, 6 * s);
+            for i in 0..6 {
+                pr.e_rhs[6 * s + i] = -self.drift_foot[foot][i] - row_dot(&self.j_foot[foot], i, &self.g0);
+            }
+        }
+        // Unilateral and SOC rows (the torque rows are constant).
+        for (s, &foot) in qp.stance.iter().enumerate() {
+            let [nn, t1, t2] = self.sole_axes[foot];
             for c in 0..NC {
-                let col0 = nv + na + 3 * (NC * s + c);
+                let col0 = na + 3 * (NC * s + c);
                 let rn = qp.row_fn + NC * s + c;
                 let rs = qp.row_soc + 3 * (NC * s + c);
                 for ax in 0..3 {
-                    a[(rn, col0 + ax)] = -n[ax];
-                    a[(rs, col0 + ax)] = -cfg.friction * n[ax];
-                    a[(rs + 1, col0 + ax)] = -t1[ax];
-                    a[(rs + 2, col0 + ax)] = -t2[ax];
+                    pr.g[(rs, col0 + ax)] = -cfg.friction * nn[ax];
+                    pr.g[(rs + 1, col0 + ax)] = -t1[ax];
+                    pr.g[(rs + 2, col0 + ax)] = -t2[ax];
                 }
-                qp.b[rn] = -cfg.min_normal_force;
-                qp.b[rs] = 0.0;
-                qp.b[rs + 1] = 0.0;
-                qp.b[rs + 2] = 0.0;
+                if qp.unilateral {
+                    for ax in 0..3 {
+                        pr.g[(rn, col0 + ax)] = -nn[ax];
+                    }
+                    pr.h[rn] = -cfg.min_normal_force;
+                }
             }
         }
-        // Cost.
-        let p = &mut qp.p_dense;
-        p.fill(0.0);
-        qp.q.iter_mut().for_each(|x| *x = 0.0);
-        let mut qv = nalgebra::DVectorViewMut::from_slice(&mut qp.q, qp.n);
-        // COM: J_com qdd = com_des - drift.
+        // Cost. COM: ‖J_com q̈ − (com_des − drift)‖² = ‖(J_com G_q) x − b‖².
+        pr.p.fill(0.0);
+        pr.q.fill(0.0);
+        dense::mul_rows_into(&data.jacobian_com, &qp.gq, &mut qp.com_rows, 0);
         let bc = self.com_des - self.com_drift;
-        p.view_mut((0, 0), (nv, nv))
-            .gemm_tr(w.com, &data.jacobian_com, &data.jacobian_com, 1.0);
-        qv.rows_mut(0, nv).gemv_tr(-w.com, &data.jacobian_com, &bc, 1.0);
+        let mut b3 = bc;
+        for i in 0..3 {
+            b3[i] -= row_dot(&data.jacobian_com, i, &self.g0);
+        }
+        dense::add_gram(&qp.com_rows, w.com, &mut pr.p);
+        pr.q.gemv_tr(-w.com, &qp.com_rows, &b3, 1.0);
         for foot in 0..2 {
             if !r.contacts.has(foot) && w.swing > 0.0 {
-                let bs = self.swing_des[foot] - self.drift_foot[foot];
-                p.view_mut((0, 0), (nv, nv))
-                    .gemm_tr(w.swing, &self.j_foot[foot], &self.j_foot[foot], 1.0);
-                qv.rows_mut(0, nv).gemv_tr(-w.swing, &self.j_foot[foot], &bs, 1.0);
+                dense::mul_rows_into(&self.j_foot[foot], &qp.gq, &mut qp.swing_rows, 0);
+                let mut bs = self.swing_des[foot] - self.drift_foot[foot];
+                for i in 0..6 {
+                    bs[i] -= row_dot(&self.j_foot[foot], i, &self.g0);
+                }
+                dense::add_gram(&qp.swing_rows, w.swing, &mut pr.p);
+                pr.q.gemv_tr(-w.swing, &qp.swing_rows, &bs, 1.0);
             }
         }
-        for j in model.joints.iter().skip(1) {
-            if j.nq() == 1 && j.nv() == 1 {
-                p[(j.idx_v, j.idx_v)] += w.posture;
-                qv[j.idx_v] -= w.posture * self.posture_des[j.idx_v];
-            }
-        }
+        // Diagonal q̈ terms: ½ Σ d_i q̈_i² + l_i q̈_i, d = reg + posture, l = −posture q̈*.
+        self.tmp_v.fill(0.0);
         for i in 0..nv {
-            p[(i, i)] += w.qdd_reg;
+            let mut d = w.qdd_reg;
+            let mut l = 0.0;
+            let j = &model.joints[dof_joint(model, i)];
+            if i >= 6 && j.nq() == 1 && j.nv() == 1 {
+                d += w.posture;
+                l -= w.posture * self.posture_des[i];
+            }
+            let sd = d.sqrt();
+            for c in 0..n {
+                qp.dgq[(i, c)] = sd * qp.gq[(i, c)];
+            }
+            // Gradient in q̈ at g₀: D g₀ + l.
+            self.tmp_v[i] = d * self.g0[i] + l;
         }
+        dense::add_gram(&qp.dgq, 1.0, &mut pr.p);
+        pr.q.gemv_tr(1.0, &qp.gq, &self.tmp_v, 1.0);
         for k in 0..na {
-            p[(nv + k, nv + k)] += w.tau_reg;
+            pr.p[(k, k)] += w.tau_reg;
         }
-        for i in nv + na..qp.n {
-            p[(i, i)] += w.force_reg;
+        for i in na..n {
+            pr.p[(i, i)] += w.force_reg;
         }
         for (s, &foot) in qp.stance.iter().enumerate() {
             if let Some(cr) = self.cop_ref[foot] {
-                let n = self.sole_axes[foot][0];
+                let nn = self.sole_axes[foot][0];
                 for ax in 0..2 {
                     // Row: Σ_c (p_c − r)_ax nᵀ f_c.
                     for c1 in 0..NC {
                         let g1 = self.corner_world[foot][c1][ax] - cr[ax];
                         for c2 in 0..NC {
                             let g2 = self.corner_world[foot][c2][ax] - cr[ax];
-                            let (o1, o2) = (nv + na + 3 * (NC * s + c1), nv + na + 3 * (NC * s + c2));
+                            let (o1, o2) = (na + 3 * (NC * s + c1), na + 3 * (NC * s + c2));
                             for x1 in 0..3 {
                                 for x2 in 0..3 {
-                                    p[(o1 + x1, o2 + x2)] += w.cop * g1 * g2 * n[x1] * n[x2];
+                                    pr.p[(o1 + x1, o2 + x2)] += w.cop * g1 * g2 * nn[x1] * nn[x2];
                                 }
                             }
                         }
@@ -763,57 +812,50 @@ impl WholeBodyController {
                 }
             }
         }
-        for (k, &(i, j)) in qp.p_nz.iter().enumerate() {
-            qp.p_val[k] = qp.p_dense[(i, j)];
-        }
-        for (k, &(i, j)) in qp.a_nz.iter().enumerate() {
-            qp.a_val[k] = qp.a_dense[(i, j)];
-        }
-        let ok = qp.solver.update_P(&qp.p_val).is_ok()
-            && qp.solver.update_A(&qp.a_val).is_ok()
-            && qp.solver.update_q(&qp.q).is_ok()
-            && qp.solver.update_b(&qp.b).is_ok();
-        if ok {
-            Ok(())
-        } else {
-            Err(WbcError::Update)
-        }
+        qp.backend.update(&qp.problem)
     }
 
-    /// Stage 2: Clarabel's `solve()` on the active contact set. **Allocates**
-    /// (Clarabel 0.11's timers); the only allocating call of a tick.
+    /// Stage 2: the backend's solve on the active contact set. Allocation-free
+    /// with [`WbcSolver::Ipm`]; **allocates** with [`WbcSolver::Clarabel`]
+    /// (Clarabel 0.11's timers).
     pub fn solve_qp(&mut self) {
-        self.qps[self.active].solver.solve();
+        let qp = &mut self.qps[self.active];
+        qp.last = qp.backend.solve();
     }
 
-    /// Stage 3 (allocation-free): extract the solution, or the safe output.
+    /// Stage 3 (allocation-free): extract the solution (q̈ = G_q x + g₀), or the
+    /// safe output.
     pub fn finish(&mut self, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Result<&WbcOutput, WbcError> {
         let model = &self.model;
         let nv = model.nv;
         let na = self.actuated.len();
         let qp = &self.qps[self.active];
-        let sol = &qp.solver.solution;
-        let status = WbcStatus::of(sol.status);
-        let finite = sol.x.iter().all(|x| x.is_finite());
+        let x = qp.backend.solution();
+        let info = qp.last;
+        let status = info.status;
+        let finite = x.len() == qp.n && x.iter().all(|x| x.is_finite());
         let out = &mut self.out;
         out.status = status;
-        out.iterations = sol.iterations;
-        out.solve_time = sol.solve_time;
+        out.iterations = info.iterations;
+        out.solve_time = info.solve_time;
         out.contacts = qp.set;
         out.fallback = !(status.usable() && finite);
         let z3 = Vector3::zeros();
         out.forces = [[z3; 4]; 2];
         if !out.fallback {
-            for i in 0..nv {
-                out.qdd[i] = sol.x[i];
+            out.qdd.copy_from(&self.g0);
+            for (c, &xc) in x.iter().enumerate() {
+                if xc != 0.0 {
+                    for i in 0..nv {
+                        out.qdd[i] += qp.gq[(i, c)] * xc;
+                    }
+                }
             }
-            for k in 0..na {
-                out.tau[k] = sol.x[nv + k];
-            }
+            out.tau.as_mut_slice().copy_from_slice(&x[..na]);
             for (s, &foot) in qp.stance.iter().enumerate() {
                 for c in 0..NC {
-                    let o = nv + na + 3 * (NC * s + c);
-                    out.forces[foot][c] = Vector3::new(sol.x[o], sol.x[o + 1], sol.x[o + 2]);
+                    let o = na + 3 * (NC * s + c);
+                    out.forces[foot][c] = Vector3::new(x[o], x[o + 1], x[o + 2]);
                 }
             }
             self.last_forces = out.forces;
@@ -828,11 +870,11 @@ impl WholeBodyController {
                     let f = self.last_forces[foot][c];
                     let f = if f.iter().all(|x| x.is_finite()) { f } else { z3 };
                     out.forces[foot][c] = f;
-                    let o = nv + na + 3 * (NC * s + c);
+                    let o = na + 3 * (NC * s + c);
                     for ax in 0..3 {
                         for i in 0..nv {
-                            // A's force columns hold −J_cᵀ.
-                            self.tau_full[i] += qp.a_dense[(i, o + ax)] * f[ax];
+                            // B's force columns hold J_cᵀ.
+                            self.tau_full[i] -= qp.bmat[(i, o + ax)] * f[ax];
                         }
                     }
                 }
@@ -929,161 +971,110 @@ fn check_reference(model: &Model, r: &WbcReference) -> Result<(), WbcError> {
     }
 }
 
-/// Joint index of each velocity dof.
-fn dof_joints(model: &Model) -> Vec<usize> {
-    let mut out = vec![0; model.nv];
-    for (i, j) in model.joints.iter().enumerate().skip(1) {
-        for k in 0..j.nv() {
-            out[j.idx_v + k] = i;
-        }
-    }
-    out
-}
-
-fn supports(model: &Model, joint: usize) -> Vec<bool> {
-    let mut s = vec![false; model.njoints()];
-    for j in model.support(joint) {
-        s[j] = true;
-    }
-    s
+/// Joint of velocity dof `i`.
+fn dof_joint(model: &Model, i: usize) -> usize {
+    model
+        .joints
+        .iter()
+        .enumerate()
+        .skip(1)
+        .find(|(_, j)| i >= j.idx_v && i < j.idx_v + j.nv())
+        .map(|(k, _)| k)
+        .unwrap_or(0)
 }
 
 fn build_qp(
     model: &Model,
     cfg: &WbcConfig,
     set: ContactSet,
-    foot_frames: &[usize; 2],
-    dof_joint: &[usize],
+    actuated: &[usize],
     tau_max: &DVector<f64>,
 ) -> Result<ContactQp, WbcError> {
     let nv = model.nv;
-    let na = nv - 6;
+    let na = actuated.len();
     let stance: Vec<usize> = (0..2).filter(|&f| set.has(f)).collect();
     let ns = stance.len();
-    let n = nv + na + 3 * NC * ns;
-    let m_eq = nv + 6 * ns;
-    let row_tau = m_eq;
-    let row_fn = row_tau + 2 * na;
-    let row_soc = row_fn + NC * ns;
-    let m = row_soc + 3 * NC * ns;
-    let mut am = DMatrix::from_element(m, n, false);
-    // M: dofs on one branch.
-    let sup: Vec<Vec<bool>> = (0..model.njoints()).map(|j| supports(model, j)).collect();
-    for i in 0..nv {
-        for j in 0..nv {
-            let (ji, jj) = (dof_joint[i], dof_joint[j]);
-            am[(i, j)] = sup[ji][jj] || sup[jj][ji];
-        }
-    }
+    let n = na + 3 * NC * ns;
+    let unilateral = cfg.min_normal_force > 0.0;
+    let dims = SocpDims {
+        n,
+        p: 6 * ns,
+        nonneg: 2 * na + if unilateral { NC * ns } else { 0 },
+        soc: NC * ns,
+    };
+    let row_fn = 2 * na;
+    let row_soc = dims.nonneg;
+    let mut mask = DMatrix::from_element(dims.m(), n, false);
     for k in 0..na {
-        am[(6 + k, nv + k)] = true;
-        am[(row_tau + k, nv + k)] = true;
-        am[(row_tau + na + k, nv + k)] = true;
+        mask[(k, k)] = true;
+        mask[(na + k, k)] = true;
     }
-    for (s, &foot) in stance.iter().enumerate() {
-        let fj = model.frames[foot_frames[foot]].parent_joint;
-        for i in 0..nv {
-            if sup[fj][dof_joint[i]] {
-                for c in 0..3 * NC {
-                    am[(i, nv + na + 3 * NC * s + c)] = true;
-                }
-                for r in 0..6 {
-                    am[(nv + 6 * s + r, i)] = true;
-                }
-            }
-        }
+    for s in 0..ns {
         for c in 0..NC {
-            let col0 = nv + na + 3 * (NC * s + c);
+            let col0 = na + 3 * (NC * s + c);
             for ax in 0..3 {
-                am[(row_fn + NC * s + c, col0 + ax)] = true;
+                if unilateral {
+                    mask[(row_fn + NC * s + c, col0 + ax)] = true;
+                }
                 for r in 0..3 {
-                    am[(row_soc + 3 * (NC * s + c) + r, col0 + ax)] = true;
+                    mask[(row_soc + 3 * (NC * s + c) + r, col0 + ax)] = true;
                 }
             }
         }
     }
-    let mut pm = DMatrix::from_element(n, n, false);
-    for j in 0..nv {
-        for i in 0..=j {
-            pm[(i, j)] = true;
+    let mut problem = SocpProblem::new(dims, mask)?;
+    for k in 0..na {
+        problem.g[(k, k)] = 1.0;
+        problem.h[k] = tau_max[k];
+        problem.g[(na + k, k)] = -1.0;
+        problem.h[na + k] = tau_max[k];
+    }
+    // A valid placeholder for the setup (flat sole axes); overwritten every tick.
+    for s in 0..ns {
+        for c in 0..NC {
+            let col0 = na + 3 * (NC * s + c);
+            let rs = row_soc + 3 * (NC * s + c);
+            if unilateral {
+                problem.g[(row_fn + NC * s + c, col0 + 2)] = -1.0;
+            }
+            problem.g[(rs, col0 + 2)] = -cfg.friction;
+            problem.g[(rs + 1, col0)] = -1.0;
+            problem.g[(rs + 2, col0 + 1)] = -1.0;
         }
     }
     for i in 0..n {
-        pm[(i, i)] = true;
+        problem.p[(i, i)] = 1.0;
     }
-    for s in 0..ns {
-        let o = nv + na + 3 * NC * s;
-        for j in 0..3 * NC {
-            for i in 0..=j {
-                pm[(o + i, o + j)] = true;
-            }
-        }
+    let settings = SocpSettings {
+        max_iter: cfg.max_iter,
+        tolerance: cfg.tolerance,
+    };
+    let backend: Box<dyn SocpBackend> = match cfg.solver {
+        WbcSolver::Ipm => Box::new(DenseIpm::new(&problem, settings)?),
+        WbcSolver::Clarabel => Box::new(ClarabelSocp::new(&problem, settings)?),
+    };
+    let mut bmat = DMatrix::zeros(nv, n);
+    for (k, &d) in actuated.iter().enumerate() {
+        bmat[(d, k)] = 1.0;
     }
-    let (p_csc, p_nz) = pattern(&pm, |i, j| if i == j { 1.0 } else { 0.0 });
-    let (a_csc, a_nz) = pattern(&am, |_, _| 0.0);
-    let mut cones = vec![
-        SupportedConeT::ZeroConeT(m_eq),
-        SupportedConeT::NonnegativeConeT(2 * na + NC * ns),
-    ];
-    for _ in 0..NC * ns {
-        cones.push(SupportedConeT::SecondOrderConeT(3));
-    }
-    let mut b = vec![0.0; m];
-    for k in 0..na {
-        b[row_tau + k] = tau_max[k];
-        b[row_tau + na + k] = tau_max[k];
-    }
-    let q = vec![0.0; n];
-    let settings = DefaultSettingsBuilder::default()
-        .max_iter(cfg.max_iter)
-        .verbose(false)
-        .presolve_enable(false)
-        .input_sparse_dropzeros(false)
-        .tol_gap_abs(cfg.tolerance)
-        .tol_gap_rel(cfg.tolerance)
-        .tol_feas(cfg.tolerance)
-        .build()
-        .map_err(|e| WbcError::Solver(e.to_string()))?;
-    let solver =
-        DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, settings).map_err(|e| WbcError::Solver(e.to_string()))?;
-    let (np, na_nz) = (p_nz.len(), a_nz.len());
     Ok(ContactQp {
         set,
         stance,
         n,
-        solver,
-        p_dense: DMatrix::zeros(n, n),
-        a_dense: DMatrix::zeros(m, n),
-        q,
-        b,
-        p_nz,
-        a_nz,
-        p_val: vec![0.0; np],
-        a_val: vec![0.0; na_nz],
-        row_tau,
+        problem,
+        backend,
+        bmat,
+        gq: DMatrix::zeros(nv, n),
+        dgq: DMatrix::zeros(nv, n),
+        com_rows: DMatrix::zeros(3, n),
+        swing_rows: DMatrix::zeros(6, n),
+        unilateral,
         row_fn,
         row_soc,
+        last: crate::socp::SocpInfo {
+            status: WbcStatus::NotSolved,
+            iterations: 0,
+            solve_time: 0.0,
+        },
     })
-}
-
-/// CSC pattern of a boolean mask (column-major), initial values from `init`, and
-/// the (row, col) of every stored entry.
-fn pattern(mask: &DMatrix<bool>, init: impl Fn(usize, usize) -> f64) -> (CscMatrix<f64>, Vec<(usize, usize)>) {
-    let (m, n) = mask.shape();
-    let mut colptr = Vec::with_capacity(n + 1);
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    let mut nz = Vec::new();
-    colptr.push(0);
-    for j in 0..n {
-        for i in 0..m {
-            if mask[(i, j)] {
-                rowval.push(i);
-                nzval.push(init(i, j));
-                nz.push((i, j));
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    (CscMatrix::new(m, n, colptr, rowval, nzval), nz)
 }

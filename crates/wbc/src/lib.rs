@@ -16,12 +16,15 @@
 //!   [`centroidal_map`] (the centroidal momentum matrix).
 //!
 //! The whole-body inverse-dynamics QP (DESIGN §7, paper eqs 22–25) is
-//! [`WholeBodyController`] in [`id_qp`], its task kernels in [`tasks`].
+//! [`WholeBodyController`] in [`id_qp`], its task kernels in [`tasks`], the dense
+//! SOCP it reduces to and its backends (our interior-point method, Clarabel) in
+//! [`socp`], and the allocation-free dense Cholesky they share in [`dense`].
 
 pub mod aba;
 pub mod com;
 pub mod crba;
 pub mod data;
+pub mod dense;
 pub mod error;
 pub mod id_qp;
 pub mod jacobian;
@@ -29,6 +32,7 @@ pub mod joint;
 pub mod kinematics;
 pub mod model;
 pub mod rnea;
+pub mod socp;
 pub mod spatial;
 pub mod tasks;
 pub mod urdf;
@@ -39,8 +43,8 @@ pub use crba::crba;
 pub use data::Data;
 pub use error::{DynamicsError, UrdfError, WbcError};
 pub use id_qp::{
-    ContactSet, FootConfig, FootReference, TaskErrors, WbcConfig, WbcOutput, WbcReference, WbcStatus, WbcWeights,
-    WholeBodyController,
+    ContactSet, FootConfig, FootReference, TaskErrors, WbcConfig, WbcOutput, WbcReference, WbcSolver, WbcStatus,
+    WbcWeights, WholeBodyController,
 };
 pub use jacobian::{compute_joint_jacobians, frame_jacobian};
 pub use joint::{integrate, neutral, random_configuration, JointKind};
@@ -50,4 +54,5 @@ pub use kinematics::{
 };
 pub use model::{BaseKind, Frame, FrameKind, JointModel, Model, ReferenceFrame};
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
+pub use socp::{ClarabelSocp, DenseIpm, SocpBackend, SocpDims, SocpInfo, SocpProblem, SocpSettings};
 pub use spatial::{Force, Inertia, Motion, Se3};

@@ -1,9 +1,10 @@
-//! The whole-body QP tick is allocation-free outside Clarabel's `solve()` (DESIGN
-//! §9): a counting global allocator around `prepare` (dynamics, task rows, matrix
-//! fill, `update_P/q/A/b`) and `finish` (extraction, safe output). `solve_qp`
-//! (Clarabel 0.11's `solve`, which allocates in its timers) is measured and
-//! reported, not asserted. One test in this binary, so no other test thread
-//! allocates meanwhile.
+//! The whole-body QP tick is allocation-free (DESIGN §9): a counting global
+//! allocator around `prepare` (dynamics, elimination of q̈, task rows, the
+//! backend's `update`), `solve_qp` and `finish` (extraction, safe output), for
+//! every contact set, on the solved and on the safe-output path. With our IPM
+//! backend the whole tick allocates nothing; with Clarabel, `solve_qp` (Clarabel
+//! 0.11's `solve`, which allocates in its timers) is measured and reported, not
+//! asserted. One test in this binary, so no other test thread allocates meanwhile.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -38,7 +39,7 @@ fn count<R>(f: impl FnOnce() -> R) -> usize {
 }
 
 #[test]
-fn tick_is_allocation_free_outside_solve() {
+fn tick_is_allocation_free() {
     let before = ALLOCS.load(Ordering::SeqCst);
     drop(std::hint::black_box(vec![1u8; 64]));
     assert!(ALLOCS.load(Ordering::SeqCst) > before, "counter sees allocations");
@@ -48,9 +49,14 @@ fn tick_is_allocation_free_outside_solve() {
     q[2] = 0.75;
     let v = DVector::from_fn(model.nv, |i, _| 0.05 * (i as f64 * 0.7).sin());
     let mut data = Data::new(&model);
-    for max_iter in [100, 1] {
+    for (solver, max_iter) in [
+        (WbcSolver::Ipm, 100),
+        (WbcSolver::Ipm, 1),
+        (WbcSolver::Clarabel, 100),
+        (WbcSolver::Clarabel, 1),
+    ] {
         // max_iter = 1 drives `finish` through the safe-output path.
-        let cfg = WbcConfig::default().max_iter(max_iter);
+        let cfg = WbcConfig::default().max_iter(max_iter).solver(solver);
         let mut ctl = WholeBodyController::new(model.clone(), cfg).unwrap();
         let mut r = WbcReference::hold(&ctl, &mut data, &q, &v).unwrap();
         r.com_acc = Vector3::new(0.1, 0.05, 0.0);
@@ -61,8 +67,17 @@ fn tick_is_allocation_free_outside_solve() {
             assert_eq!(n, 0, "prepare allocated {n} times ({set:?})");
             let s = count(|| ctl.solve_qp());
             let n = count(|| ctl.finish(&mut data, &q, &v).unwrap().status);
-            assert_eq!(n, 0, "finish allocated {n} times ({set:?}, max_iter {max_iter})");
-            println!("{set:?} max_iter {max_iter}: Clarabel solve allocated {s} times");
+            assert_eq!(
+                n, 0,
+                "finish allocated {n} times ({set:?}, {solver:?}, max_iter {max_iter})"
+            );
+            assert_eq!(ctl.output().fallback, max_iter == 1, "{solver:?} {set:?}");
+            match solver {
+                WbcSolver::Ipm => assert_eq!(s, 0, "IPM solve allocated {s} times ({set:?}, max_iter {max_iter})"),
+                WbcSolver::Clarabel => {
+                    println!("{set:?} max_iter {max_iter}: Clarabel solve allocated {s} times")
+                }
+            }
         }
     }
 }

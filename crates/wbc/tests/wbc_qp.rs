@@ -2,10 +2,12 @@
 //! 22–25) on the Unitree G1: the returned (q̈, τ, f) satisfy the floating-base
 //! equations of motion (checked through ABA), the stance feet do not accelerate,
 //! cones and torque limits hold, the COM task is met, and failures are bounded.
+//! Every test runs for both backends (our dense IPM and Clarabel), and
+//! `backends_agree` compares their solutions with each other.
 
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Vector2, Vector3};
 use poise_wbc::*;
 
 fn g1() -> Model {
@@ -116,11 +118,15 @@ fn com_acc(model: &Model, q: &DVector<f64>, v: &DVector<f64>, qdd: &DVector<f64>
     Vector3::from_iterator((jc * qdd).iter().copied()) + drift
 }
 
-fn setup() -> (WholeBodyController, Data, DVector<f64>, DVector<f64>, WbcReference) {
+fn setup(solver: WbcSolver) -> (WholeBodyController, Data, DVector<f64>, DVector<f64>, WbcReference) {
+    setup_with(WbcConfig::default().solver(solver))
+}
+
+fn setup_with(cfg: WbcConfig) -> (WholeBodyController, Data, DVector<f64>, DVector<f64>, WbcReference) {
     let model = g1();
     let (q, v) = state(&model);
     let mut data = Data::new(&model);
-    let ctl = WholeBodyController::new(model, WbcConfig::default()).unwrap();
+    let ctl = WholeBodyController::new(model, cfg).unwrap();
     let r = WbcReference::hold(&ctl, &mut data, &q, &v).unwrap();
     (ctl, data, q, v, r)
 }
@@ -139,14 +145,25 @@ fn com_drift_matches_finite_difference() {
 
 #[test]
 fn standing_two_feet() {
-    let (mut ctl, mut data, q, v, mut r) = setup();
+    for solver in WbcSolver::ALL {
+        standing_two_feet_with(solver);
+    }
+}
+
+fn standing_two_feet_with(solver: WbcSolver) {
+    let (mut ctl, mut data, q, v, mut r) = setup(solver);
     r.com_acc = Vector3::new(0.1, 0.05, 0.0);
     let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
-    assert_eq!(out.status, WbcStatus::Solved);
+    // Clarabel reaches only its reduced tolerance on this problem (see
+    // `backends_agree`); our IPM reaches 1e-10.
+    match solver {
+        WbcSolver::Ipm => assert_eq!(out.status, WbcStatus::Solved),
+        WbcSolver::Clarabel => assert!(out.status.usable(), "{:?}", out.status),
+    }
     assert!(!out.fallback);
     let c = check(&ctl, &q, &v, &out);
     println!(
-        "two feet: eom {:.2e} aba {:.2e} contact {:.2e} cone {:.2e} torque {:.2e} com err {:.2e} iters {} time {:.2e}",
+        "{solver:?} two feet: eom {:.2e} aba {:.2e} contact {:.2e} cone {:.2e} torque {:.2e} com err {:.2e} iters {} time {:.2e}",
         c.eom,
         c.aba,
         c.contact,
@@ -176,17 +193,23 @@ fn standing_two_feet() {
 
 #[test]
 fn huge_com_command_is_bounded_and_reported() {
+    for solver in WbcSolver::ALL {
+        huge_com_command_with(solver);
+    }
+}
+
+fn huge_com_command_with(solver: WbcSolver) {
     // 100 m/s² sideways needs ~100 m/s² / 9.81 ≫ μ of tangential force: the cones
     // cap it. The COM task is a cost, so the QP stays feasible: status Solved, every
     // constraint holds, and the shortfall is reported in errors.com_acc.
-    let (mut ctl, mut data, q, v, mut r) = setup();
+    let (mut ctl, mut data, q, v, mut r) = setup(solver);
     r.com_acc = Vector3::new(0.0, 100.0, 0.0);
     let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
     assert!(out.status.usable(), "{:?}", out.status);
     assert!(out.qdd.iter().chain(out.tau.iter()).all(|x| x.is_finite()));
     let c = check(&ctl, &q, &v, &out);
     println!(
-        "huge: com err {:.3} eom {:.2e} cone {:.2e}",
+        "{solver:?} huge: com err {:.3} eom {:.2e} cone {:.2e}",
         out.errors.com_acc.norm(),
         c.eom,
         c.cone
@@ -200,10 +223,16 @@ fn huge_com_command_is_bounded_and_reported() {
 
 #[test]
 fn failed_solve_returns_the_safe_output() {
+    for solver in WbcSolver::ALL {
+        failed_solve_with(solver);
+    }
+}
+
+fn failed_solve_with(solver: WbcSolver) {
     let model = g1();
     let (q, v) = state(&model);
     let mut data = Data::new(&model);
-    let mut ctl = WholeBodyController::new(model, WbcConfig::default().max_iter(1)).unwrap();
+    let mut ctl = WholeBodyController::new(model, WbcConfig::default().max_iter(1).solver(solver)).unwrap();
     let r = WbcReference::hold(&ctl, &mut data, &q, &v).unwrap();
     let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
     assert_eq!(out.status, WbcStatus::MaxIterations);
@@ -220,7 +249,13 @@ fn failed_solve_returns_the_safe_output() {
 
 #[test]
 fn single_foot_contact() {
-    let (mut ctl, mut data, q, v, mut r) = setup();
+    for solver in WbcSolver::ALL {
+        single_foot_with(solver);
+    }
+}
+
+fn single_foot_with(solver: WbcSolver) {
+    let (mut ctl, mut data, q, v, mut r) = setup(solver);
     for (set, stance) in [(ContactSet::Left, 0), (ContactSet::Right, 1)] {
         r.contacts = set;
         r.com_acc = Vector3::zeros();
@@ -228,7 +263,7 @@ fn single_foot_contact() {
         assert!(out.status.usable(), "{:?}", out.status);
         let c = check(&ctl, &q, &v, &out);
         println!(
-            "{set:?}: eom {:.2e} aba {:.2e} contact {:.2e} swing err {:.2e}",
+            "{solver:?} {set:?}: eom {:.2e} aba {:.2e} contact {:.2e} swing err {:.2e}",
             c.eom,
             c.aba,
             c.contact,
@@ -249,7 +284,7 @@ fn single_foot_contact() {
 
 #[test]
 fn bad_reference_is_an_error_and_controller_stays_usable() {
-    let (mut ctl, mut data, q, v, mut r) = setup();
+    let (mut ctl, mut data, q, v, mut r) = setup(WbcSolver::Ipm);
     r.com_acc.x = f64::NAN;
     assert_eq!(
         ctl.step(&mut data, &q, &v, &r).unwrap_err(),
@@ -258,13 +293,148 @@ fn bad_reference_is_an_error_and_controller_stays_usable() {
     r.com_acc.x = 0.0;
     assert!(ctl.step(&mut data, &q, &v, &r).unwrap().status.usable());
     assert!(WholeBodyController::new(g1(), WbcConfig::default().friction(-1.0)).is_err());
+    assert!("qpoases".parse::<WbcSolver>().is_err());
+    assert_eq!("clarabel".parse::<WbcSolver>().unwrap(), WbcSolver::Clarabel);
+}
+
+/// Largest difference between two outputs relative to the size of the quantity:
+/// (q̈, τ, forces).
+fn difference(a: &WbcOutput, b: &WbcOutput) -> (f64, f64, f64) {
+    let rel = |x: f64, scale: f64| x / (1.0 + scale);
+    let qdd = rel((&a.qdd - &b.qdd).amax(), a.qdd.amax());
+    let tau = rel((&a.tau - &b.tau).amax(), a.tau.amax());
+    let mut f: f64 = 0.0;
+    let mut fs: f64 = 0.0;
+    for foot in 0..2 {
+        for c in 0..4 {
+            f = f.max((a.forces[foot][c] - b.forces[foot][c]).amax());
+            fs = fs.max(a.forces[foot][c].amax());
+        }
+    }
+    (qdd, tau, rel(f, fs))
+}
+
+/// The reduced problem's objective ½xᵀPx + qᵀx at an output's (τ, f).
+fn objective(ctl: &WholeBodyController, out: &WbcOutput) -> f64 {
+    let p = ctl.problem();
+    let na = out.tau.len();
+    let mut x = DVector::zeros(p.dims.n);
+    x.rows_mut(0, na).copy_from(&out.tau);
+    let mut o = na;
+    for foot in 0..2 {
+        if out.contacts.has(foot) {
+            for c in 0..4 {
+                for a in 0..3 {
+                    x[o] = out.forces[foot][c][a];
+                    o += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(o, p.dims.n);
+    0.5 * (x.transpose() * &p.p * &x)[0] + p.q.dot(&x)
+}
+
+type Case = (&'static str, WbcConfig, fn(&mut WbcReference));
+
+fn cases(base: WbcConfig) -> [Case; 6] {
+    [
+        ("stand", base.clone(), |r| r.com_acc = Vector3::new(0.1, 0.05, 0.0)),
+        ("push", base.clone(), |r| r.com_acc = Vector3::new(-2.0, 3.0, 1.0)),
+        ("huge", base.clone(), |r| r.com_acc = Vector3::new(0.0, 100.0, 0.0)),
+        ("left", base.clone(), |r| {
+            r.contacts = ContactSet::Left;
+            r.com_acc = Vector3::new(0.0, 0.2, 0.0);
+        }),
+        ("cop", base.clone(), |r| {
+            r.cop = [Some(Vector2::new(r.com_pos.x + 0.03, r.com_pos.y + 0.1)), None];
+        }),
+        ("fmin", base.min_normal_force(5.0), |r| {
+            r.com_acc = Vector3::new(0.5, 0.0, 0.0)
+        }),
+    ]
+}
+
+/// Runs both backends on a case; checks each output's physics; returns them.
+fn both(name: &str, cfg: &WbcConfig, edit: fn(&mut WbcReference)) -> Vec<(WbcOutput, f64)> {
+    let mut outs = vec![];
+    for solver in WbcSolver::ALL {
+        let (mut ctl, mut data, q, v, mut r) = setup_with(cfg.clone().solver(solver));
+        edit(&mut r);
+        let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+        assert!(out.status.usable(), "{name} {solver:?}: {:?}", out.status);
+        let c = check(&ctl, &q, &v, &out);
+        assert!(c.eom < 1e-8 && c.aba < 1e-8 && c.contact < 1e-8, "{name} {solver:?}");
+        assert!(c.cone < 1e-7 && c.torque < 1e-7, "{name} {solver:?}");
+        if cfg.min_normal_force > 0.0 {
+            for foot in 0..2 {
+                for f in &out.forces[foot] {
+                    assert!(f.z >= cfg.min_normal_force - 1e-7, "{name}: f_min {}", f.z);
+                }
+            }
+        }
+        let obj = objective(&ctl, &out);
+        outs.push((out, obj));
+    }
+    outs
+}
+
+/// Our IPM and Clarabel solve the same problem to the same optimum, on standing,
+/// lateral-push, infeasible-command, single-stance, COP-tracking and
+/// minimum-normal-force cases. With regularisation weights of 1e-3 the optimum
+/// is well determined and the solutions agree to 5e-5 relative (measured: ≤ 1.2e-6
+/// for q̈ and τ, 1.4e-5 for the corner forces of the infeasible command, whose
+/// objective is 1e6: both stop at a relative gap of 1e-10).
+#[test]
+fn backends_agree() {
+    let w = WbcWeights {
+        tau_reg: 1e-3,
+        force_reg: 1e-3,
+        ..Default::default()
+    };
+    for (name, cfg, edit) in cases(WbcConfig::default().weights(w)) {
+        let outs = both(name, &cfg, edit);
+        let (dq, dt, df) = difference(&outs[0].0, &outs[1].0);
+        println!(
+            "{name}: ipm {} it, clarabel {} it ({:?}); rel diff qdd {dq:.1e} tau {dt:.1e} f {df:.1e}",
+            outs[0].0.iterations, outs[1].0.iterations, outs[1].0.status
+        );
+        assert!(dq < 5e-5 && dt < 5e-5 && df < 5e-5, "{name}: {dq:e} {dt:e} {df:e}");
+    }
+}
+
+/// With the default weights (force regularisation 1e-7) the Hessian's condition
+/// number is ~1e13 and the internal force between the feet is nearly free: the two
+/// backends can differ along that flat direction (Clarabel stops at its reduced
+/// tolerance), so compare objectives: ours is never worse than Clarabel's by more
+/// than 1e-9 relative, and they agree to 1e-7.
+#[test]
+fn backends_reach_the_same_objective() {
+    for (name, cfg, edit) in cases(WbcConfig::default()) {
+        let outs = both(name, &cfg, edit);
+        let (ours, theirs) = (outs[0].1, outs[1].1);
+        let scale = 1.0 + theirs.abs();
+        println!(
+            "{name}: objective ipm {ours:.10e} clarabel {theirs:.10e} ({:?}), rel {:.1e}",
+            outs[1].0.status,
+            (ours - theirs) / scale
+        );
+        assert!(ours <= theirs + 1e-9 * scale, "{name}");
+        assert!((ours - theirs).abs() < 1e-7 * scale, "{name}");
+    }
 }
 
 /// Prints the mean tick time over 200 ticks (run with `--release --nocapture`);
 /// timing is reported, never asserted (DESIGN §9).
 #[test]
 fn timing_report() {
-    let (mut ctl, mut data, q, v, mut r) = setup();
+    for solver in WbcSolver::ALL {
+        timing_with(solver);
+    }
+}
+
+fn timing_with(solver: WbcSolver) {
+    let (mut ctl, mut data, q, v, mut r) = setup(solver);
     r.com_acc = Vector3::new(0.1, 0.05, 0.0);
     let n = 200;
     let t0 = std::time::Instant::now();
@@ -277,7 +447,7 @@ fn timing_report() {
     }
     let tick = t0.elapsed().as_secs_f64() / n as f64;
     println!(
-        "G1 two feet: tick {:.3} ms, Clarabel solve {:.3} ms, {:.1} iterations",
+        "{solver:?} G1 two feet: tick {:.3} ms, solve {:.3} ms, {:.1} iterations",
         tick * 1e3,
         solve / n as f64 * 1e3,
         iters as f64 / n as f64
