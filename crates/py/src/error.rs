@@ -5,8 +5,8 @@
 //! expect for bad arguments while `except poise.PoiseError` catches everything ours.
 
 use poise_mpc_core::{ConfigError, ModelError};
-use poise_wbc::{DynamicsError, UrdfError};
-use pyo3::exceptions::{PyException, PyValueError};
+use poise_wbc::{DynamicsError, UrdfError, WbcError};
+use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple, PyType};
@@ -88,6 +88,30 @@ impl IntoPyErr for DynamicsError {
     fn into_py_err(self) -> PyErr {
         Python::attach(|py| raise(py, &MODEL_ERROR, self.to_string()))
     }
+}
+
+/// Whole-body controller errors: bad settings or frames are a `ConfigError`, bad
+/// per-tick input (NaN, wrong size) a `ModelError`, solver setup or a mass matrix
+/// that is not positive definite a `RuntimeError`.
+impl IntoPyErr for WbcError {
+    fn into_py_err(self) -> PyErr {
+        match self {
+            WbcError::Dynamics(e) => e.into_py_err(),
+            e @ (WbcError::BadSetting { .. }
+            | WbcError::UnknownFrame(_)
+            | WbcError::NotFloating
+            | WbcError::UnknownSolver(_)) => Python::attach(|py| raise(py, &CONFIG_ERROR, e.to_string())),
+            e @ WbcError::NonFiniteReference => Python::attach(|py| raise(py, &MODEL_ERROR, e.to_string())),
+            e @ (WbcError::Solver(_) | WbcError::Update | WbcError::MassMatrix(_)) => {
+                PyRuntimeError::new_err(e.to_string())
+            }
+        }
+    }
+}
+
+/// A `ConfigError` with a message (for checks made in the binding itself).
+pub fn config_error(message: String) -> PyErr {
+    Python::attach(|py| raise(py, &CONFIG_ERROR, message))
 }
 
 /// A `ModelError` with a message (for checks made in the binding itself).

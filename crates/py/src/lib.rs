@@ -34,6 +34,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::bench_disturbance, m)?)?;
     mcap::register(m)?;
     m.add_class::<wbc::PyRobot>()?;
+    m.add_class::<wbc::PyWholeBodyController>()?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -171,7 +171,7 @@ pub struct SocpInfo {
 
 /// The whole-body QP's solver backend: built for one structure, then per tick
 /// `update` (copy values in place) and `solve`.
-pub trait SocpBackend: Send {
+pub trait SocpBackend: Send + Sync {
     /// Short name ("ipm", "clarabel").
     fn name(&self) -> &'static str;
     /// Takes the values of `problem` (same dims and G pattern as at construction).

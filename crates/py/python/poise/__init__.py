@@ -23,6 +23,8 @@ Example::
     q = robot.neutral()
     M = robot.mass_matrix(q)
     J = robot.frame_jacobian(q, "left_ankle_roll_link")
+    wbc = poise.WholeBodyController(robot)       # whole-body inverse-dynamics QP
+    out = wbc.solve(q_standing, v, com_acc=np.array([0.1, 0.0, 0.0]))  # tau, qdd, forces
 """
 
 from ._poise import (
@@ -36,6 +38,7 @@ from ._poise import (
     PoiseError,
     Robot,
     UrdfError,
+    WholeBodyController,
     __version__,
     analyze,
     bench_disturbance,
@@ -63,6 +66,7 @@ __all__ = [
     "PoiseError",
     "Robot",
     "UrdfError",
+    "WholeBodyController",
     "__version__",
     "analyze",
     "bench_disturbance",

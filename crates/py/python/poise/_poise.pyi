@@ -398,3 +398,101 @@ class Robot:
         """COM Jacobian (3 × nv)."""
     def centroidal_map(self, q: FloatArray) -> FloatArray:
         """Centroidal momentum matrix Ag (6 × nv)."""
+
+class WbcErrors(TypedDict):
+    com_acc: FloatArray
+    """Achieved minus desired COM acceleration (3; desired includes the PD term)."""
+    swing: FloatArray
+    """Swing-foot acceleration error norm per foot (2; 0 for a stance foot)."""
+    cop: FloatArray
+    """COP minus reference per foot (2 × 2; 0 without a reference or contact)."""
+    posture: float
+
+class WbcResult(TypedDict):
+    tau: FloatArray
+    """Actuated torques (na = nv - 6), in dof order."""
+    qdd: FloatArray
+    """Joint accelerations (nv); ``M qdd + h = [0; tau] + Σ J_footᵀ wrench``."""
+    forces: FloatArray
+    """Corner forces (2 feet × 4 corners × 3), world axes."""
+    wrench: FloatArray
+    """Per foot (2 × 6) at the sole frame origin, world axes, [force; torque]."""
+    cop: FloatArray
+    """Centre of pressure per foot (2 × 3), NaN without contact."""
+    contacts: Literal["both", "left", "right"]
+    status: Literal[
+        "solved", "almost_solved", "max_iterations", "primal_infeasible", "dual_infeasible", "numerical_error", "not_solved"
+    ]
+    fallback: bool
+    """True when the safe output (qdd = 0, gravity compensation) replaced a failed solve."""
+    iterations: int
+    solve_time: float
+    """The QP solver's time, s."""
+    errors: WbcErrors
+
+class WholeBodyController:
+    """The whole-body inverse-dynamics QP (DESIGN §7, paper eqs 22–25) on a robot.
+
+    Maps a COM acceleration command, with COM, swing-foot, COP and posture tasks,
+    to joint torques, accelerations and corner contact forces under the
+    floating-base equations of motion, rigid stance contacts, torque limits and
+    exact friction cones (one second-order cone per sole corner). ``feet`` defaults
+    to the G1 soles; otherwise ``[(left_frame, corners), (right_frame, corners)]``
+    with 4 × 3 corners in the frame. ``weights`` keys: com, swing, cop, posture,
+    qdd_reg, tau_reg, force_reg. ``solver``: "ipm" (ours, allocation-free, default)
+    or "clarabel" (the reference). Raises ``ConfigError`` (a ``ValueError``) for a
+    bad setting, an unknown frame or weight, or a fixed-base robot.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        feet: Sequence[tuple[str, Sequence[Sequence[float]]]] | None = None,
+        friction: float | None = None,
+        min_normal_force: float | None = None,
+        torque_limit_scale: float | None = None,
+        weights: dict[str, float] | None = None,
+        com_gains: tuple[float, float] | None = None,
+        swing_gains: tuple[float, float] | None = None,
+        posture_gains: tuple[float, float] | None = None,
+        max_iter: int | None = None,
+        tolerance: float | None = None,
+        solver: Literal["ipm", "clarabel"] = "ipm",
+    ) -> None: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def na(self) -> int:
+        """Actuated dofs (length of ``tau``), nv - 6."""
+    @property
+    def solver(self) -> Literal["ipm", "clarabel"]: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def torque_limits(self) -> FloatArray:
+        """Limits of the actuated dofs (URDF effort × torque_limit_scale)."""
+    @property
+    def foot_frames(self) -> tuple[str, str]: ...
+    def solve(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        com_acc: FloatArray | None = None,
+        *,
+        contacts: Literal["both", "left", "right"] = "both",
+        com_pos: FloatArray | None = None,
+        com_vel: FloatArray | None = None,
+        posture: FloatArray | None = None,
+        cop: tuple[Sequence[float] | None, Sequence[float] | None] | None = None,
+        left_foot: FloatArray | None = None,
+        right_foot: FloatArray | None = None,
+    ) -> WbcResult:
+        """One tick at (q, v). Defaults: zero COM acceleration, COM references at the
+        current COM position and velocity, posture q* = q, swing feet held at their
+        current placements (4 × 4 world targets otherwise). Raises ``ModelError`` (a
+        ``ValueError``) for a wrong length or a NaN, ``ValueError`` for an unknown
+        contact set, ``RuntimeError`` if the mass matrix is not positive definite.
+        The GIL is released during the tick."""
