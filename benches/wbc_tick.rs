@@ -5,7 +5,7 @@
 //! backend's `solve`, and `finish` (reading the solution, task errors).
 //!
 //!   cargo bench --bench wbc_tick
-//!   cargo bench --bench wbc_tick -- --ticks 5000
+//!   cargo bench --bench wbc_tick -- --ticks 5000 --solver ipm
 
 use std::time::Instant;
 
@@ -44,9 +44,14 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(2000usize);
+    let only: Option<WbcSolver> = args
+        .iter()
+        .position(|a| a == "--solver")
+        .and_then(|i| args.get(i + 1))
+        .map(|v| v.parse().expect("--solver ipm|clarabel"));
     let model = g1();
     let (q, v) = state(&model);
-    for solver in WbcSolver::ALL {
+    for solver in WbcSolver::ALL.into_iter().filter(|s| only.is_none_or(|o| o == *s)) {
         let mut data = Data::new(&model);
         let cfg = WbcConfig::default().solver(solver);
         let mut ctl = WholeBodyController::new(model.clone(), cfg).expect("G1 WBC");
