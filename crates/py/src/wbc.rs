@@ -468,7 +468,10 @@ fn vec3(what: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vector3<f64>> {
 fn placement(what: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Se3> {
     let m = a.as_array();
     if m.shape() != [4, 4] {
-        return Err(model_error(format!("{what} has shape {:?}, expected (4, 4)", m.shape())));
+        return Err(model_error(format!(
+            "{what} has shape {:?}, expected (4, 4)",
+            m.shape()
+        )));
     }
     if !m.iter().all(|x| x.is_finite()) {
         return Err(model_error(format!("{what} contains a non-finite value")));
@@ -706,7 +709,10 @@ impl PyWholeBodyController {
             fill("posture", &p, &mut r.posture)?;
         }
         if let Some((l, rr)) = cop {
-            r.cop = [l.map(|c| Vector2::new(c[0], c[1])), rr.map(|c| Vector2::new(c[0], c[1]))];
+            r.cop = [
+                l.map(|c| Vector2::new(c[0], c[1])),
+                rr.map(|c| Vector2::new(c[0], c[1])),
+            ];
         }
         if let Some(m) = left_foot {
             r.feet[0].placement = placement("left_foot", &m)?;
