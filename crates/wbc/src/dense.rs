@@ -15,17 +15,29 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
     debug_assert_eq!(n, a.ncols());
     let s = a.as_mut_slice();
     for j in 0..n {
-        // Column j below the diagonal: a[j.., j] -= Σ_{k<j} L[j, k] L[j.., k].
+        // Column j below the diagonal: a[j.., j] -= Σ_{k<j} L[j, k] L[j.., k], four
+        // columns k at a time (one pass over column j per four updates).
         let (left, right) = s.split_at_mut(j * n);
         let col_j = &mut right[j..n];
-        for k in 0..j {
+        let mut k = 0;
+        while k + 4 <= j {
+            let c0 = &left[k * n + j..k * n + n];
+            let c1 = &left[(k + 1) * n + j..(k + 1) * n + n];
+            let c2 = &left[(k + 2) * n + j..(k + 2) * n + n];
+            let c3 = &left[(k + 3) * n + j..(k + 3) * n + n];
+            let (l0, l1, l2, l3) = (c0[0], c1[0], c2[0], c3[0]);
+            for (i, x) in col_j.iter_mut().enumerate() {
+                *x -= l0 * c0[i] + l1 * c1[i] + l2 * c2[i] + l3 * c3[i];
+            }
+            k += 4;
+        }
+        while k < j {
             let col_k = &left[k * n + j..k * n + n];
             let ljk = col_k[0];
-            if ljk != 0.0 {
-                for (x, l) in col_j.iter_mut().zip(col_k) {
-                    *x -= ljk * l;
-                }
+            for (x, l) in col_j.iter_mut().zip(col_k) {
+                *x -= ljk * l;
             }
+            k += 1;
         }
         let d = col_j[0];
         if !(d > 0.0 && d.is_finite()) {
@@ -81,10 +93,34 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     }
 }
 
-/// Solves L Y = B in place, column by column.
+/// Solves L Y = B in place, four right-hand sides at a time (each column of L is
+/// read once per four).
 pub fn solve_lower_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = b.nrows();
-    for col in b.as_mut_slice().chunks_exact_mut(n) {
+    let ls = l.as_slice();
+    let mut cols = b.as_mut_slice().chunks_exact_mut(4 * n);
+    for block in &mut cols {
+        let (y0, rest) = block.split_at_mut(n);
+        let (y1, rest) = rest.split_at_mut(n);
+        let (y2, y3) = rest.split_at_mut(n);
+        for k in 0..n {
+            let col = &ls[k * n..k * n + n];
+            let inv = 1.0 / col[k];
+            let (a0, a1, a2, a3) = (y0[k] * inv, y1[k] * inv, y2[k] * inv, y3[k] * inv);
+            y0[k] = a0;
+            y1[k] = a1;
+            y2[k] = a2;
+            y3[k] = a3;
+            for i in k + 1..n {
+                let lik = col[i];
+                y0[i] -= lik * a0;
+                y1[i] -= lik * a1;
+                y2[i] -= lik * a2;
+                y3[i] -= lik * a3;
+            }
+        }
+    }
+    for col in cols.into_remainder().chunks_exact_mut(n) {
         solve_lower(l, col);
     }
 }
@@ -143,6 +179,91 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// No parent dof (a root of the kinematic tree).
+pub const NO_PARENT: usize = usize::MAX;
+
+/// The parent of every velocity dof (the previous dof of the same joint, else the
+/// last dof of the parent joint; [`NO_PARENT`] at the root), the tree that the
+/// mass matrix's sparsity follows: M[i, j] ≠ 0 only if one dof is an ancestor of
+/// the other. Pinocchio's `parents_fromRow`.
+pub fn dof_parents(model: &crate::Model) -> Vec<usize> {
+    let mut last_dof = vec![NO_PARENT; model.njoints()];
+    let mut parent = vec![NO_PARENT; model.nv];
+    for (j, joint) in model.joints.iter().enumerate().skip(1) {
+        let mut prev = last_dof[joint.parent];
+        for k in 0..joint.nv() {
+            parent[joint.idx_v + k] = prev;
+            prev = joint.idx_v + k;
+        }
+        last_dof[j] = prev;
+    }
+    parent
+}
+
+/// Featherstone's sparse `M = Lᵀ D L` factorisation of a mass matrix in place
+/// (RBDA §6.5; Pinocchio's `cholesky::decompose`): L unit lower triangular with
+/// the sparsity of M (no fill-in on a tree), stored below the diagonal, D on the
+/// diagonal. Cost Σ depth² instead of n³/6. `parent` from [`dof_parents`]; needs
+/// parent < child (depth-first dof order). Returns the first non-positive pivot.
+pub fn ltdl_in_place(m: &mut DMatrix<f64>, parent: &[usize]) -> Result<(), usize> {
+    let n = m.nrows();
+    for k in (0..n).rev() {
+        let d = m[(k, k)];
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(k);
+        }
+        let mut i = parent[k];
+        while i != NO_PARENT {
+            let a = m[(k, i)] / d;
+            let mut j = i;
+            while j != NO_PARENT {
+                m[(i, j)] -= a * m[(k, j)];
+                j = parent[j];
+            }
+            m[(k, i)] = a;
+            i = parent[i];
+        }
+    }
+    Ok(())
+}
+
+/// Solves `(Lᵀ D L) x = b` in place with the factor of [`ltdl_in_place`].
+pub fn ltdl_solve(f: &DMatrix<f64>, parent: &[usize], b: &mut [f64]) {
+    let n = f.nrows();
+    // Lᵀ z = b: leaves to root.
+    for k in (0..n).rev() {
+        let bk = b[k];
+        if bk != 0.0 {
+            let mut i = parent[k];
+            while i != NO_PARENT {
+                b[i] -= f[(k, i)] * bk;
+                i = parent[i];
+            }
+        }
+    }
+    for k in 0..n {
+        b[k] /= f[(k, k)];
+    }
+    // L x = w: root to leaves.
+    for k in 0..n {
+        let mut acc = b[k];
+        let mut i = parent[k];
+        while i != NO_PARENT {
+            acc -= f[(k, i)] * b[i];
+            i = parent[i];
+        }
+        b[k] = acc;
+    }
+}
+
+/// Solves `(Lᵀ D L) X = B` in place, column by column.
+pub fn ltdl_solve_columns(f: &DMatrix<f64>, parent: &[usize], b: &mut DMatrix<f64>) {
+    let n = b.nrows();
+    for col in b.as_mut_slice().chunks_exact_mut(n) {
+        ltdl_solve(f, parent, col);
+    }
+}
+
 /// `‖x‖∞` of a slice.
 pub fn amax(x: &[f64]) -> f64 {
     x.iter().fold(0.0, |m, v| m.max(v.abs()))
@@ -168,10 +289,32 @@ mod tests {
         let mut x = &a * &x0;
         cholesky_solve(&l, x.as_mut_slice());
         assert!((x - x0).amax() < 1e-12);
+        let mut y = DMatrix::from_fn(n, 6, |i, j| (i + 2 * j) as f64);
+        let y0 = y.clone();
+        solve_lower_columns(&l, &mut y);
+        let lower = l.lower_triangle();
+        assert!((lower * y - y0).amax() < 1e-10);
         let mut g = DMatrix::zeros(n, n);
         add_gram(&b, 2.0, &mut g);
         assert!((g - 2.0 * b.transpose() * &b).amax() < 1e-12);
         let mut bad = -a;
         assert_eq!(cholesky_in_place(&mut bad), Err(0));
+    }
+
+    #[test]
+    fn ltdl_solves_the_g1_mass_matrix() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
+        let model = crate::Model::from_urdf(path, crate::BaseKind::Floating).unwrap();
+        let mut data = crate::Data::new(&model);
+        let mut q = DVector::zeros(model.nq);
+        crate::random_configuration(&model, 3, &mut q).unwrap();
+        let m = crate::crba(&model, &mut data, &q).unwrap().clone();
+        let parent = dof_parents(&model);
+        let mut f = m.clone();
+        ltdl_in_place(&mut f, &parent).unwrap();
+        let x0 = DVector::from_fn(model.nv, |i, _| (i as f64 * 0.3).cos());
+        let mut x = &m * &x0;
+        ltdl_solve(&f, &parent, x.as_mut_slice());
+        assert!((x - x0).amax() < 1e-10);
     }
 }

@@ -506,8 +506,9 @@ pub struct WholeBodyController {
     sole_axes: [[Vector3<f64>; 3]; 2],
     last_forces: [[Vector3<f64>; 4]; 2],
     tau_full: DVector<f64>,
-    /// Cholesky factor of M, `g₀ = −M⁻¹ h`, and nv scratch.
+    /// Sparse LᵀDL factor of M on the dof tree, `g₀ = −M⁻¹ h`, and nv scratch.
     l_mass: DMatrix<f64>,
+    dof_parent: Vec<usize>,
     g0: DVector<f64>,
     tmp_v: DVector<f64>,
     out: WbcOutput,
@@ -587,6 +588,7 @@ impl WholeBodyController {
             last_forces: [[z3; 4]; 2],
             tau_full: DVector::zeros(nv),
             l_mass: DMatrix::zeros(nv, nv),
+            dof_parent: dense::dof_parents(&model),
             g0: DVector::zeros(nv),
             tmp_v: DVector::zeros(nv),
             out,
@@ -709,14 +711,17 @@ impl WholeBodyController {
                 }
             }
         }
-        // Elimination of q̈ (eq. 23): G_q = M⁻¹ B, g₀ = −M⁻¹ h.
+        // Elimination of q̈ (eq. 23): G_q = M⁻¹ B, g₀ = −M⁻¹ h, with M's sparse
+        // LᵀDL factorisation on the kinematic tree (no fill-in: dofs on different
+        // branches never couple, and a torque column of B touches only its
+        // ancestors on the way up).
         self.l_mass.copy_from(&data.mass_matrix);
-        dense::cholesky_in_place(&mut self.l_mass).map_err(WbcError::MassMatrix)?;
+        dense::ltdl_in_place(&mut self.l_mass, &self.dof_parent).map_err(WbcError::MassMatrix)?;
         qp.gq.copy_from(&qp.bmat);
-        dense::cholesky_solve_columns(&self.l_mass, &mut qp.gq);
+        dense::ltdl_solve_columns(&self.l_mass, &self.dof_parent, &mut qp.gq);
         self.g0.copy_from(&data.nle);
         self.g0.neg_mut();
-        dense::cholesky_solve(&self.l_mass, self.g0.as_mut_slice());
+        dense::ltdl_solve(&self.l_mass, &self.dof_parent, self.g0.as_mut_slice());
         let pr = &mut qp.problem;
         // Stance equalities (eq. 24): J_foot G_q x = −J̇v − J_foot g₀.
         for (s, &foot) in qp.stance.iter().enumerate() {
@@ -1048,6 +1053,7 @@ fn build_qp(
     let settings = SocpSettings {
         max_iter: cfg.max_iter,
         tolerance: cfg.tolerance,
+        ..SocpSettings::default()
     };
     let backend: Box<dyn SocpBackend> = match cfg.solver {
         WbcSolver::Ipm => Box::new(DenseIpm::new(&problem, settings)?),

@@ -149,6 +149,11 @@ pub struct SocpSettings {
     pub max_iter: u32,
     /// Relative primal/dual feasibility and gap tolerance (default 1e-10).
     pub tolerance: f64,
+    /// Iterative-refinement steps per reduced KKT solve of [`DenseIpm`] (default
+    /// 0: once ds comes from the primal linearisation no test case needed it, the
+    /// infeasible command included, and one step costs 12 % of the tick's
+    /// instructions). Clarabel ignores it.
+    pub refinement_steps: u32,
 }
 
 impl Default for SocpSettings {
@@ -156,6 +161,7 @@ impl Default for SocpSettings {
         SocpSettings {
             max_iter: 100,
             tolerance: 1e-10,
+            refinement_steps: 0,
         }
     }
 }
@@ -381,12 +387,14 @@ impl DenseIpm {
                 }
             }
         }
-        for j in 0..d.n {
-            for i in 0..j {
-                self.l[(i, j)] = self.l[(j, i)];
+        if self.settings.refinement_steps > 0 {
+            for j in 0..d.n {
+                for i in 0..j {
+                    self.l[(i, j)] = self.l[(j, i)];
+                }
             }
+            self.hmat.copy_from(&self.l);
         }
-        self.hmat.copy_from(&self.l);
         if dense::cholesky_in_place(&mut self.l).is_err() {
             return false;
         }
@@ -415,9 +423,8 @@ impl DenseIpm {
     }
 
     /// Solves H dx + Eᵀ dy = bx, E dx = by (right-hand side in `dx`, `dy`, solution
-    /// in place), with up to three steps of iterative refinement against the
-    /// explicit H: near the optimum W⁻² spans many orders of magnitude and the
-    /// Schur complement alone loses the equality rows.
+    /// in place), with `settings.refinement_steps` steps of iterative refinement against the
+    /// explicit H.
     fn solve_reduced(&mut self) {
         self.bx.copy_from(&self.dx);
         self.by.copy_from(&self.dy);
@@ -427,7 +434,7 @@ impl DenseIpm {
         self.dx.copy_from(&self.cx);
         self.dy.copy_from(&self.cy);
         let scale = 1.0 + dense::amax_vec(&self.bx).max(dense::amax_vec(&self.by));
-        for _ in 0..REFINE_STEPS {
+        for _ in 0..self.settings.refinement_steps {
             // Residual of the reduced system.
             self.cx.copy_from(&self.bx);
             self.cx.gemv(-1.0, &self.hmat, &self.dx, 1.0);
@@ -701,9 +708,8 @@ impl DenseIpm {
     }
 }
 
-/// Iterative-refinement steps per reduced solve, and the residual (relative to
-/// the right-hand side) below which they stop.
-const REFINE_STEPS: usize = 1;
+/// Residual (relative to the right-hand side) below which iterative refinement
+/// stops.
 const REFINE_TOL: f64 = 1e-13;
 /// Fraction of the step to the cone boundary taken each iteration.
 const STEP_FRACTION: f64 = 0.99;
@@ -950,6 +956,59 @@ fn pattern(mask: &DMatrix<bool>, init: impl Fn(usize, usize) -> f64) -> (CscMatr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A generic feasible SOCP (dense G, so every cone touches every column):
+    /// our IPM, with and without iterative refinement, against Clarabel.
+    #[test]
+    fn dense_ipm_matches_clarabel_on_a_generic_socp() {
+        let dims = SocpDims {
+            n: 6,
+            p: 2,
+            nonneg: 4,
+            soc: 2,
+        };
+        let f = |i: usize, j: usize, a: f64| ((i * 13 + j * 7) as f64 * a).sin();
+        let mut pr = SocpProblem::new(dims, DMatrix::from_element(dims.m(), dims.n, true)).unwrap();
+        let a = DMatrix::from_fn(6, 6, |i, j| f(i, j, 0.37));
+        pr.p = a.transpose() * &a + DMatrix::identity(6, 6) * 0.1;
+        pr.q = DVector::from_fn(6, |i, _| 3.0 * f(i, 1, 0.91));
+        pr.e = DMatrix::from_fn(2, 6, |i, j| f(i, j, 1.3));
+        pr.g = DMatrix::from_fn(dims.m(), 6, |i, j| f(i, j, 0.53));
+        // Feasible by construction: x0 with a slack inside K.
+        let x0 = DVector::from_fn(6, |i, _| 0.1 * i as f64);
+        pr.e_rhs = &pr.e * &x0;
+        let mut s0 = DVector::from_element(dims.m(), 0.5);
+        s0[4] = 2.0;
+        s0[7] = 2.0;
+        pr.h = &pr.g * &x0 + s0;
+        let mut sols = vec![];
+        for refinement_steps in [0, 2] {
+            let settings = SocpSettings {
+                refinement_steps,
+                ..SocpSettings::default()
+            };
+            let mut ipm = DenseIpm::new(&pr, settings).unwrap();
+            ipm.update(&pr).unwrap();
+            let info = ipm.solve();
+            assert_eq!(info.status, WbcStatus::Solved, "refinement {refinement_steps}");
+            sols.push(DVector::from_column_slice(ipm.solution()));
+        }
+        let mut cl = ClarabelSocp::new(&pr, SocpSettings::default()).unwrap();
+        cl.update(&pr).unwrap();
+        assert!(cl.solve().status.usable());
+        let xc = DVector::from_column_slice(cl.solution());
+        for x in &sols {
+            assert!((x - &xc).amax() < 1e-7, "{x} vs {xc}");
+        }
+        // Some cone is active, or the test would be an unconstrained QP.
+        let slack = &pr.h - &pr.g * &xc;
+        let active = (0..4).any(|r| slack[r] < 1e-6)
+            || (0..2).any(|k| {
+                let r = 4 + 3 * k;
+                slack[r] - (slack[r + 1].powi(2) + slack[r + 2].powi(2)).sqrt() < 1e-6
+            });
+        assert!(active, "no active constraint: {slack}");
+    }
 
     #[test]
     fn nt_scaling_maps_z_and_s_to_the_same_point() {
