@@ -26,8 +26,8 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
             let c2 = &left[(k + 2) * n + j..(k + 2) * n + n];
             let c3 = &left[(k + 3) * n + j..(k + 3) * n + n];
             let (l0, l1, l2, l3) = (c0[0], c1[0], c2[0], c3[0]);
-            for (i, x) in col_j.iter_mut().enumerate() {
-                *x -= l0 * c0[i] + l1 * c1[i] + l2 * c2[i] + l3 * c3[i];
+            for ((((x, a0), a1), a2), a3) in col_j.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+                *x -= l0 * a0 + l1 * a1 + l2 * a2 + l3 * a3;
             }
             k += 4;
         }
@@ -111,12 +111,13 @@ pub fn solve_lower_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
             y1[k] = a1;
             y2[k] = a2;
             y3[k] = a3;
-            for i in k + 1..n {
-                let lik = col[i];
-                y0[i] -= lik * a0;
-                y1[i] -= lik * a1;
-                y2[i] -= lik * a2;
-                y3[i] -= lik * a3;
+            let tail = &col[k + 1..];
+            let (t0, t1, t2, t3) = (&mut y0[k + 1..], &mut y1[k + 1..], &mut y2[k + 1..], &mut y3[k + 1..]);
+            for ((((lik, x0), x1), x2), x3) in tail.iter().zip(t0).zip(t1).zip(t2).zip(t3) {
+                *x0 -= lik * a0;
+                *x1 -= lik * a1;
+                *x2 -= lik * a2;
+                *x3 -= lik * a3;
             }
         }
     }
