@@ -57,6 +57,8 @@ fn main() {
         let mut ctl = WholeBodyController::new(model.clone(), cfg).expect("G1 WBC");
         let mut reference = WbcReference::hold(&ctl, &mut data, &q, &v).expect("reference");
         let (mut total, mut prep, mut solve, mut fin, mut iters) = (vec![], vec![], vec![], vec![], vec![]);
+        // Ticks whose QP failed (the safe output was used): reported, not hidden.
+        let mut failures = vec![];
         for k in 0..ticks + 100 {
             // A COM command that keeps changing, as the MPC's would.
             let s = k as f64 * 0.01;
@@ -68,7 +70,9 @@ fn main() {
             let t2 = Instant::now();
             let out = ctl.finish(&mut data, &q, &v).expect("finish");
             let t3 = Instant::now();
-            assert!(out.status.usable(), "tick {k}: {:?}", out.status);
+            if !out.status.usable() {
+                failures.push((k, out.status));
+            }
             if k >= 100 {
                 let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
                 total.push(us(t0, t3));
@@ -81,6 +85,16 @@ fn main() {
         println!(
             "\nbackend {}: G1, both feet, {ticks} ticks after 100 warm-up, µs (iterations: count)",
             solver.label()
+        );
+        println!(
+            "failed solves (safe output used): {} of {}{}",
+            failures.len(),
+            ticks + 100,
+            failures
+                .iter()
+                .take(3)
+                .map(|(k, s)| format!(", tick {k} {s:?}"))
+                .collect::<String>()
         );
         println!("| stage | median | p99 | max |");
         println!("|---|---|---|---|");

@@ -3,7 +3,10 @@
 //! consumes its matrix and gives nothing back on failure, so the whole-body QP
 //! (the mass matrix each tick) and the interior-point solver (its reduced KKT
 //! matrix each iteration) use these instead. Column-major loops: every inner loop
-//! runs down a contiguous column.
+//! runs down a contiguous column. The hot kernels are compiled twice, for the
+//! x86-64 baseline (SSE2, two doubles per instruction) and for AVX2 (four), and
+//! pick the AVX2 copy at run time when the CPU has it (`is_x86_feature_detected!`
+//! reads a cached flag; no allocation); same results up to rounding order.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -11,6 +14,22 @@ use nalgebra::{DMatrix, DVector};
 /// Cholesky factor L (a = L Lᵀ); the strict upper triangle is left untouched and
 /// never read. Returns the index of the first non-positive pivot on failure.
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { cholesky_in_place_avx2(a) };
+    }
+    cholesky_in_place_generic(a)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn cholesky_in_place_avx2(a: &mut DMatrix<f64>) -> Result<(), usize> {
+    cholesky_in_place_generic(a)
+}
+
+#[inline(always)]
+fn cholesky_in_place_generic(a: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = a.nrows();
     debug_assert_eq!(n, a.ncols());
     let s = a.as_mut_slice();
@@ -26,8 +45,11 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
             let c2 = &left[(k + 2) * n + j..(k + 2) * n + n];
             let c3 = &left[(k + 3) * n + j..(k + 3) * n + n];
             let (l0, l1, l2, l3) = (c0[0], c1[0], c2[0], c3[0]);
-            for ((((x, a0), a1), a2), a3) in col_j.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
-                *x -= l0 * a0 + l1 * a1 + l2 * a2 + l3 * a3;
+            // Equal lengths up front, so the loop has no bounds checks and vectorises.
+            let m = col_j.len();
+            let (c0, c1, c2, c3) = (&c0[..m], &c1[..m], &c2[..m], &c3[..m]);
+            for i in 0..m {
+                col_j[i] -= l0 * c0[i] + l1 * c1[i] + l2 * c2[i] + l3 * c3[i];
             }
             k += 4;
         }
@@ -55,6 +77,22 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), usize> {
 
 /// Solves L y = b in place (forward substitution) with L the lower triangle of `l`.
 pub fn solve_lower(l: &DMatrix<f64>, b: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { solve_lower_avx2(l, b) };
+    }
+    solve_lower_generic(l, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn solve_lower_avx2(l: &DMatrix<f64>, b: &mut [f64]) {
+    solve_lower_generic(l, b)
+}
+
+#[inline(always)]
+fn solve_lower_generic(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     let s = l.as_slice();
     for k in 0..n {
@@ -71,11 +109,27 @@ pub fn solve_lower(l: &DMatrix<f64>, b: &mut [f64]) {
 
 /// Solves Lᵀ y = b in place (backward substitution) with L the lower triangle of `l`.
 pub fn solve_lower_transpose(l: &DMatrix<f64>, b: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { solve_lower_transpose_avx2(l, b) };
+    }
+    solve_lower_transpose_generic(l, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn solve_lower_transpose_avx2(l: &DMatrix<f64>, b: &mut [f64]) {
+    solve_lower_transpose_generic(l, b)
+}
+
+#[inline(always)]
+fn solve_lower_transpose_generic(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     let s = l.as_slice();
     for k in (0..n).rev() {
         let col = &s[k * n..k * n + n];
-        b[k] = (b[k] - dot(&col[k + 1..], &b[k + 1..])) / col[k];
+        b[k] = (b[k] - dot_generic(&col[k + 1..], &b[k + 1..])) / col[k];
     }
 }
 
@@ -96,6 +150,22 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 /// Solves L Y = B in place, four right-hand sides at a time (each column of L is
 /// read once per four).
 pub fn solve_lower_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { solve_lower_columns_avx2(l, b) };
+    }
+    solve_lower_columns_generic(l, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn solve_lower_columns_avx2(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    solve_lower_columns_generic(l, b)
+}
+
+#[inline(always)]
+fn solve_lower_columns_generic(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = b.nrows();
     let ls = l.as_slice();
     let mut cols = b.as_mut_slice().chunks_exact_mut(4 * n);
@@ -112,17 +182,20 @@ pub fn solve_lower_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
             y2[k] = a2;
             y3[k] = a3;
             let tail = &col[k + 1..];
+            let m = tail.len();
             let (t0, t1, t2, t3) = (&mut y0[k + 1..], &mut y1[k + 1..], &mut y2[k + 1..], &mut y3[k + 1..]);
-            for ((((lik, x0), x1), x2), x3) in tail.iter().zip(t0).zip(t1).zip(t2).zip(t3) {
-                *x0 -= lik * a0;
-                *x1 -= lik * a1;
-                *x2 -= lik * a2;
-                *x3 -= lik * a3;
+            let (t0, t1, t2, t3) = (&mut t0[..m], &mut t1[..m], &mut t2[..m], &mut t3[..m]);
+            for i in 0..m {
+                let lik = tail[i];
+                t0[i] -= lik * a0;
+                t1[i] -= lik * a1;
+                t2[i] -= lik * a2;
+                t3[i] -= lik * a3;
             }
         }
     }
     for col in cols.into_remainder().chunks_exact_mut(n) {
-        solve_lower(l, col);
+        solve_lower_generic(l, col);
     }
 }
 
@@ -130,6 +203,22 @@ pub fn solve_lower_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 /// nalgebra's `gemm` hands such products to matrixmultiply, which allocates its
 /// packing buffers per call; this loop does not.
 pub fn mul_rows_into(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>, row0: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { mul_rows_into_avx2(a, b, out, row0) };
+    }
+    mul_rows_into_generic(a, b, out, row0)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn mul_rows_into_avx2(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>, row0: usize) {
+    mul_rows_into_generic(a, b, out, row0)
+}
+
+#[inline(always)]
+fn mul_rows_into_generic(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>, row0: usize) {
     let (k, m) = a.shape();
     debug_assert_eq!(m, b.nrows());
     for c in 0..b.ncols() {
@@ -147,13 +236,29 @@ pub fn mul_rows_into(a: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>,
 /// `out = Aᵀ A` for the lower triangle only, then mirrored (a symmetric rank-k
 /// update without the wasted upper half of a general product).
 pub fn add_gram(a: &DMatrix<f64>, scale: f64, out: &mut DMatrix<f64>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { add_gram_avx2(a, scale, out) };
+    }
+    add_gram_generic(a, scale, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn add_gram_avx2(a: &DMatrix<f64>, scale: f64, out: &mut DMatrix<f64>) {
+    add_gram_generic(a, scale, out)
+}
+
+#[inline(always)]
+fn add_gram_generic(a: &DMatrix<f64>, scale: f64, out: &mut DMatrix<f64>) {
     let (m, n) = a.shape();
     let s = a.as_slice();
     for j in 0..n {
         let cj = &s[j * m..j * m + m];
         for i in j..n {
             let ci = &s[i * m..i * m + m];
-            out[(i, j)] += scale * dot(ci, cj);
+            out[(i, j)] += scale * dot_generic(ci, cj);
         }
     }
     for j in 0..n {
@@ -166,6 +271,11 @@ pub fn add_gram(a: &DMatrix<f64>, scale: f64, out: &mut DMatrix<f64>) {
 /// Dot product with four independent accumulators, so that it vectorises (a
 /// plain `sum()` of products is a serial floating-point chain).
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    dot_generic(a, b)
+}
+
+#[inline(always)]
+fn dot_generic(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0; 4];
