@@ -424,6 +424,39 @@ fn backends_reach_the_same_objective() {
     }
 }
 
+/// Our IPM on a varied sequence: 300 ticks cycling through the contact sets, with
+/// COM commands up to 4 m/s², COP references, a swing target and velocities
+/// scaled up to 10× the standing ones. Every tick solves (no safe output) and
+/// every 25th is checked against the physics.
+#[test]
+fn ipm_solves_a_varied_sequence() {
+    let (mut ctl, mut data, q, v0, mut r) = setup(WbcSolver::Ipm);
+    let sets = [ContactSet::Both, ContactSet::Left, ContactSet::Both, ContactSet::Right];
+    let (mut max_it, mut total_it) = (0, 0);
+    for k in 0..300 {
+        let s = k as f64 * 0.05;
+        let v = &v0 * (1.0 + 9.0 * (0.5 + 0.5 * (0.3 * s).sin()));
+        r.contacts = sets[(k / 25) % 4];
+        r.com_acc = Vector3::new(4.0 * (1.1 * s).sin(), 3.0 * (0.7 * s).cos(), 2.0 * (1.7 * s).sin());
+        r.cop = if k % 3 == 0 {
+            [Some(Vector2::new(r.com_pos.x, r.com_pos.y + 0.1)), None]
+        } else {
+            [None, None]
+        };
+        r.feet[1].placement.translation.z += if k % 50 == 10 { 0.02 } else { 0.0 };
+        let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+        assert!(out.status.usable() && !out.fallback, "tick {k}: {:?}", out.status);
+        max_it = max_it.max(out.iterations);
+        total_it += out.iterations;
+        if k % 25 == 0 {
+            let c = check(&ctl, &q, &v, &out);
+            assert!(c.eom < 1e-8 && c.aba < 1e-8 && c.contact < 1e-8, "tick {k}");
+            assert!(c.cone < 1e-7 && c.torque < 1e-7, "tick {k}");
+        }
+    }
+    println!("varied: mean {:.1} iterations, max {max_it}", total_it as f64 / 300.0);
+}
+
 /// Prints the mean tick time over 200 ticks (run with `--release --nocapture`);
 /// timing is reported, never asserted (DESIGN §9).
 #[test]
