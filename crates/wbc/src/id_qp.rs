@@ -509,6 +509,9 @@ pub struct WholeBodyController {
     /// Sparse LᵀDL factor of M on the dof tree, `g₀ = −M⁻¹ h`, and nv scratch.
     l_mass: DMatrix<f64>,
     dof_parent: Vec<usize>,
+    /// Dofs of one-dof joints (the posture task's), and √d of the diagonal q̈ cost.
+    posture_dof: Vec<bool>,
+    sqrt_d: DVector<f64>,
     g0: DVector<f64>,
     tmp_v: DVector<f64>,
     out: WbcOutput,
@@ -589,6 +592,16 @@ impl WholeBodyController {
             tau_full: DVector::zeros(nv),
             l_mass: DMatrix::zeros(nv, nv),
             dof_parent: dense::dof_parents(&model),
+            posture_dof: (0..nv)
+                .map(|i| {
+                    model
+                        .joints
+                        .iter()
+                        .skip(1)
+                        .any(|j| j.nq() == 1 && j.nv() == 1 && j.idx_v == i)
+                })
+                .collect(),
+            sqrt_d: DVector::zeros(nv),
             g0: DVector::zeros(nv),
             tmp_v: DVector::zeros(nv),
             out,
@@ -773,21 +786,17 @@ impl WholeBodyController {
             }
         }
         // Diagonal q̈ terms: ½ Σ d_i q̈_i² + l_i q̈_i, d = reg + posture, l = −posture q̈*.
-        self.tmp_v.fill(0.0);
         for i in 0..nv {
-            let mut d = w.qdd_reg;
-            let mut l = 0.0;
-            let j = &model.joints[dof_joint(model, i)];
-            if i >= 6 && j.nq() == 1 && j.nv() == 1 {
-                d += w.posture;
-                l -= w.posture * self.posture_des[i];
-            }
-            let sd = d.sqrt();
-            for c in 0..n {
-                qp.dgq[(i, c)] = sd * qp.gq[(i, c)];
-            }
+            let posture = if self.posture_dof[i] { w.posture } else { 0.0 };
+            let d = w.qdd_reg + posture;
+            self.sqrt_d[i] = d.sqrt();
             // Gradient in q̈ at g₀: D g₀ + l.
-            self.tmp_v[i] = d * self.g0[i] + l;
+            self.tmp_v[i] = d * self.g0[i] - posture * self.posture_des[i];
+        }
+        for c in 0..n {
+            for i in 0..nv {
+                qp.dgq[(i, c)] = self.sqrt_d[i] * qp.gq[(i, c)];
+            }
         }
         dense::add_gram(&qp.dgq, 1.0, &mut pr.p);
         pr.q.gemv_tr(1.0, &qp.gq, &self.tmp_v, 1.0);
@@ -974,18 +983,6 @@ fn check_reference(model: &Model, r: &WbcReference) -> Result<(), WbcError> {
     } else {
         Err(WbcError::NonFiniteReference)
     }
-}
-
-/// Joint of velocity dof `i`.
-fn dof_joint(model: &Model, i: usize) -> usize {
-    model
-        .joints
-        .iter()
-        .enumerate()
-        .skip(1)
-        .find(|(_, j)| i >= j.idx_v && i < j.idx_v + j.nv())
-        .map(|(k, _)| k)
-        .unwrap_or(0)
 }
 
 fn build_qp(
