@@ -486,12 +486,13 @@ fn set_weight(w: &mut WbcWeights, key: &str, value: f64) -> PyResult<()> {
         "swing" => &mut w.swing,
         "cop" => &mut w.cop,
         "posture" => &mut w.posture,
+        "base_orientation" => &mut w.base_orientation,
         "qdd_reg" => &mut w.qdd_reg,
         "tau_reg" => &mut w.tau_reg,
         "force_reg" => &mut w.force_reg,
         _ => {
             return Err(config_error(format!(
-                "unknown weight `{key}` (com, swing, cop, posture, qdd_reg, tau_reg, force_reg)"
+                "unknown weight `{key}` (com, swing, cop, posture, base_orientation, qdd_reg, tau_reg, force_reg)"
             )))
         }
     };
@@ -508,8 +509,10 @@ fn set_weight(w: &mut WbcWeights, key: &str, value: f64) -> PyResult<()> {
 /// cones. ``feet`` defaults to the G1 soles; for another robot pass
 /// ``[(left_frame, left_corners), (right_frame, right_corners)]``, corners a
 /// 4 × 3 array in the frame. ``weights`` is a dict with any of ``com``, ``swing``,
-/// ``cop``, ``posture``, ``qdd_reg``, ``tau_reg``, ``force_reg``. ``solver`` is
-/// "ipm" (ours, default) or "clarabel" (the reference).
+/// ``cop``, ``posture``, ``base_orientation``, ``qdd_reg``, ``tau_reg``, ``force_reg``.
+/// ``contact_damping`` (1/s, default 20) makes the stance rows J q̈ + J̇v = −k J v
+/// (0: rigid contact). ``solver`` is "ipm" (ours, default) or "clarabel" (the
+/// reference).
 ///
 /// Raises:
 ///     ConfigError: a bad setting, an unknown frame or weight, a fixed-base robot.
@@ -527,8 +530,8 @@ impl PyWholeBodyController {
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (
         robot, *, feet = None, friction = None, min_normal_force = None, torque_limit_scale = None,
-        weights = None, com_gains = None, swing_gains = None, posture_gains = None, max_iter = None,
-        tolerance = None, solver = "ipm"
+        weights = None, com_gains = None, swing_gains = None, posture_gains = None,
+        contact_damping = None, max_iter = None, tolerance = None, solver = "ipm"
     ))]
     fn new(
         py: Python<'_>,
@@ -541,6 +544,7 @@ impl PyWholeBodyController {
         com_gains: Option<(f64, f64)>,
         swing_gains: Option<(f64, f64)>,
         posture_gains: Option<(f64, f64)>,
+        contact_damping: Option<f64>,
         max_iter: Option<u32>,
         tolerance: Option<f64>,
         solver: &str,
@@ -573,6 +577,9 @@ impl PyWholeBodyController {
         }
         if let Some(x) = friction {
             cfg = cfg.friction(x);
+        }
+        if let Some(x) = contact_damping {
+            cfg = cfg.contact_damping(x);
         }
         if let Some(x) = min_normal_force {
             cfg = cfg.min_normal_force(x);
@@ -637,6 +644,11 @@ impl PyWholeBodyController {
     #[getter]
     fn friction(&self) -> f64 {
         self.ctl.config().friction
+    }
+    /// Velocity damping k of the stance rows J q̈ + J̇v = −k J v, 1/s.
+    #[getter]
+    fn contact_damping(&self) -> f64 {
+        self.ctl.config().contact_damping
     }
     /// Torque limits of the actuated dofs (URDF effort × torque_limit_scale).
     #[getter]
@@ -742,6 +754,7 @@ impl PyWholeBodyController {
         let ce = Array2::from_shape_fn((2, 2), |(f, k)| out.errors.cop[f][k]);
         e.set_item("cop", ce.into_pyarray(py))?;
         e.set_item("posture", out.errors.posture)?;
+        e.set_item("base_orientation", out.errors.base_orientation)?;
         d.set_item("errors", e)?;
         Ok(d)
     }

@@ -61,7 +61,9 @@ def check_physics(robot, wbc, q, v, out, stance=FEET):
     assert np.abs(m @ out["qdd"] + h - gen).max() < 1e-8
     assert np.abs(robot.aba(q, v, gen) - out["qdd"]).max() < 1e-8
     for foot in stance:
-        acc = robot.frame_jacobian(q, foot) @ out["qdd"] + robot.frame_acceleration_drift(q, v, foot)
+        # The stance rows: J qdd + J̇v = −k J v (k = 0: rigid contact).
+        jac = robot.frame_jacobian(q, foot)
+        acc = jac @ out["qdd"] + robot.frame_acceleration_drift(q, v, foot) + wbc.contact_damping * (jac @ v)
         assert np.abs(acc).max() < 1e-8, foot
     mu = wbc.friction
     for k, foot in enumerate(FEET):
@@ -74,7 +76,10 @@ def check_physics(robot, wbc, q, v, out, stance=FEET):
 
 
 def test_standing_two_feet_checks_the_whole_chain(robot):
-    wbc = poise.WholeBodyController(robot)
+    # Rigid stance rows: the feet of `standing` move, and the default velocity damping
+    # would spend part of the COM command on their deceleration.
+    wbc = poise.WholeBodyController(robot, contact_damping=0.0)
+    assert wbc.contact_damping == 0.0 and poise.WholeBodyController(robot).contact_damping == 20.0
     assert (wbc.nq, wbc.nv, wbc.na, wbc.solver) == (36, 35, 29, "ipm")
     assert wbc.foot_frames == FEET
     q, v = standing(robot)

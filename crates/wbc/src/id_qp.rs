@@ -81,7 +81,7 @@ pub use crate::socp::WbcStatus;
 use crate::socp::{ClarabelSocp, DenseIpm, SocpBackend, SocpDims, SocpProblem, SocpSettings};
 use crate::spatial::{Motion, Se3};
 use crate::tasks;
-use crate::{Data, Model};
+use crate::{Data, JointKind, Model};
 
 /// Which feet are in rigid contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -148,6 +148,11 @@ pub struct WbcWeights {
     pub swing: f64,
     pub cop: f64,
     pub posture: f64,
+    /// Base (pelvis) orientation: the free-flyer's angular acceleration toward the
+    /// orientation of the posture reference q* (DESIGN §11). Without it the base is
+    /// free to rotate inside the COM task's null space, and a robot standing on
+    /// compliant ground tips over within a second.
+    pub base_orientation: f64,
     pub qdd_reg: f64,
     pub tau_reg: f64,
     pub force_reg: f64,
@@ -160,6 +165,7 @@ impl Default for WbcWeights {
             swing: 1e2,
             cop: 1e-3,
             posture: 1e-1,
+            base_orientation: 10.0,
             qdd_reg: 1e-6,
             tau_reg: 1e-6,
             force_reg: 1e-7,
@@ -186,9 +192,14 @@ pub struct WbcConfig {
     /// Swing-foot placement PD gains (default 400, 40).
     pub swing_kp: f64,
     pub swing_kd: f64,
-    /// Posture PD gains (default 20, 2√20).
+    /// Posture PD gains, also those of the base orientation (default 20, 2√20).
     pub posture_kp: f64,
     pub posture_kd: f64,
+    /// Velocity damping of the stance contacts, 1/s (default 20): the stance rows
+    /// ask J q̈ + J̇v = −k J v instead of 0. Rigid contact (eq. 24) is k = 0; on real
+    /// or compliant ground a stance foot moves a little and the undamped constraint
+    /// lets that velocity persist, so the feet drift until the robot falls.
+    pub contact_damping: f64,
     /// Interior-point iteration limit (default 100).
     pub max_iter: u32,
     /// Relative gap and feasibility tolerance of the solver (default 1e-10).
@@ -242,6 +253,7 @@ impl Default for WbcConfig {
             swing_kd: 40.0,
             posture_kp: 20.0,
             posture_kd: 2.0 * 20f64.sqrt(),
+            contact_damping: 20.0,
             max_iter: 100,
             tolerance: 1e-10,
             solver: WbcSolver::Ipm,
@@ -280,6 +292,10 @@ impl WbcConfig {
         self.swing_kd = kd;
         self
     }
+    pub fn contact_damping(mut self, k: f64) -> Self {
+        self.contact_damping = k;
+        self
+    }
     pub fn posture_gains(mut self, kp: f64, kd: f64) -> Self {
         self.posture_kp = kp;
         self.posture_kd = kd;
@@ -308,6 +324,7 @@ impl WbcConfig {
             ("weights.swing", w.swing),
             ("weights.cop", w.cop),
             ("weights.posture", w.posture),
+            ("weights.base_orientation", w.base_orientation),
             ("weights.qdd_reg", w.qdd_reg),
             ("weights.tau_reg", w.tau_reg),
             ("weights.force_reg", w.force_reg),
@@ -317,6 +334,7 @@ impl WbcConfig {
             ("swing_kd", self.swing_kd),
             ("posture_kp", self.posture_kp),
             ("posture_kd", self.posture_kd),
+            ("contact_damping", self.contact_damping),
         ];
         for (name, value) in nonneg {
             if !(value.is_finite() && value >= 0.0) {
@@ -430,6 +448,8 @@ pub struct TaskErrors {
     pub cop: [Vector2<f64>; 2],
     /// Norm of the joint acceleration minus the posture PD acceleration.
     pub posture: f64,
+    /// Norm of the base angular acceleration minus its orientation PD acceleration.
+    pub base_orientation: f64,
 }
 
 /// Output of one tick.
@@ -496,6 +516,8 @@ pub struct WholeBodyController {
     j_foot: [DMatrix<f64>; 2],
     j_point: DMatrix<f64>,
     drift_foot: [Motion; 2],
+    /// Spatial velocity J v of each foot (LOCAL_WORLD_ALIGNED).
+    vel_foot: [Motion; 2],
     com_des: Vector3<f64>,
     com_drift: Vector3<f64>,
     swing_des: [Motion; 2],
@@ -509,8 +531,10 @@ pub struct WholeBodyController {
     /// Sparse LᵀDL factor of M on the dof tree, `g₀ = −M⁻¹ h`, and nv scratch.
     l_mass: DMatrix<f64>,
     dof_parent: Vec<usize>,
-    /// Dofs of one-dof joints (the posture task's), and √d of the diagonal q̈ cost.
-    posture_dof: Vec<bool>,
+    /// Weight of each dof's PD target in the diagonal q̈ cost: `weights.posture` on
+    /// one-dof joints, `weights.base_orientation` on the free-flyer's angular dofs,
+    /// 0 elsewhere; and √d of that cost.
+    dof_weight: Vec<f64>,
     sqrt_d: DVector<f64>,
     g0: DVector<f64>,
     tmp_v: DVector<f64>,
@@ -566,6 +590,7 @@ impl WholeBodyController {
                 swing: [0.0; 2],
                 cop: [Vector2::zeros(); 2],
                 posture: 0.0,
+                base_orientation: 0.0,
             },
             status: WbcStatus::NotSolved,
             fallback: false,
@@ -581,6 +606,7 @@ impl WholeBodyController {
             j_foot: [DMatrix::zeros(6, nv), DMatrix::zeros(6, nv)],
             j_point: DMatrix::zeros(3, nv),
             drift_foot: [Motion::zeros(); 2],
+            vel_foot: [Motion::zeros(); 2],
             com_des: z3,
             com_drift: z3,
             swing_des: [Motion::zeros(); 2],
@@ -592,15 +618,7 @@ impl WholeBodyController {
             tau_full: DVector::zeros(nv),
             l_mass: DMatrix::zeros(nv, nv),
             dof_parent: dense::dof_parents(&model),
-            posture_dof: (0..nv)
-                .map(|i| {
-                    model
-                        .joints
-                        .iter()
-                        .skip(1)
-                        .any(|j| j.nq() == 1 && j.nv() == 1 && j.idx_v == i)
-                })
-                .collect(),
+            dof_weight: dof_weights(&model, &config.weights),
             sqrt_d: DVector::zeros(nv),
             g0: DVector::zeros(nv),
             tmp_v: DVector::zeros(nv),
@@ -690,6 +708,7 @@ impl WholeBodyController {
                 self.corner_world[k][c] = o_m_f.act_point(&cfg.feet[k].corners[c]);
             }
             let vel = crate::frame_velocity(model, data, f, ReferenceFrame::LocalWorldAligned)?;
+            self.vel_foot[k] = vel;
             let fr = &r.feet[k];
             let err = tasks::placement_error(&fr.placement, &o_m_f);
             self.swing_des[k] = tasks::pd(&fr.acceleration, &err, &(fr.velocity - vel), cfg.swing_kp, cfg.swing_kd);
@@ -740,7 +759,9 @@ impl WholeBodyController {
         for (s, &foot) in qp.stance.iter().enumerate() {
             dense::mul_rows_into(&self.j_foot[foot], &qp.gq, &mut pr.e, 6 * s);
             for i in 0..6 {
-                pr.e_rhs[6 * s + i] = -self.drift_foot[foot][i] - row_dot(&self.j_foot[foot], i, &self.g0);
+                pr.e_rhs[6 * s + i] = -self.drift_foot[foot][i]
+                    - cfg.contact_damping * self.vel_foot[foot][i]
+                    - row_dot(&self.j_foot[foot], i, &self.g0);
             }
         }
         // Unilateral and SOC rows (the torque rows are constant).
@@ -787,7 +808,7 @@ impl WholeBodyController {
         }
         // Diagonal q̈ terms: ½ Σ d_i q̈_i² + l_i q̈_i, d = reg + posture, l = −posture q̈*.
         for i in 0..nv {
-            let posture = if self.posture_dof[i] { w.posture } else { 0.0 };
+            let posture = self.dof_weight[i];
             let d = w.qdd_reg + posture;
             self.sqrt_d[i] = d.sqrt();
             // Gradient in q̈ at g₀: D g₀ + l.
@@ -942,16 +963,34 @@ impl WholeBodyController {
             com[r] += row_dot(&data.jacobian_com, r, &out.qdd);
         }
         out.errors.com_acc = com;
-        let mut pe = 0.0;
+        let (mut pe, mut oe) = (0.0, 0.0);
         for j in model.joints.iter().skip(1) {
             if j.nq() == 1 && j.nv() == 1 {
                 pe += (out.qdd[j.idx_v] - self.posture_des[j.idx_v]).powi(2);
+            } else if j.kind == JointKind::FreeFlyer {
+                for i in j.idx_v + 3..j.idx_v + 6 {
+                    oe += (out.qdd[i] - self.posture_des[i]).powi(2);
+                }
             }
         }
         out.errors.posture = pe.sqrt();
+        out.errors.base_orientation = oe.sqrt();
         let _ = v;
         Ok(&self.out)
     }
+}
+
+/// The PD-target weight of every dof (see `WholeBodyController::dof_weight`).
+fn dof_weights(model: &Model, w: &WbcWeights) -> Vec<f64> {
+    let mut weight = vec![0.0; model.nv];
+    for j in model.joints.iter().skip(1) {
+        if j.nq() == 1 && j.nv() == 1 {
+            weight[j.idx_v] = w.posture;
+        } else if j.kind == JointKind::FreeFlyer {
+            weight[j.idx_v + 3..j.idx_v + 6].fill(w.base_orientation);
+        }
+    }
+    weight
 }
 
 /// Row r of `m` times `x`, without a temporary (`row.dot(&x.transpose())`

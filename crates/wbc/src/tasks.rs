@@ -3,10 +3,10 @@
 //! swing foot, posture), corner Jacobians of a sole and the SO(3) logarithm. Each
 //! kernel writes into caller buffers and allocates nothing (DESIGN §9).
 
-use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
+use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
 use crate::spatial::{ang, join, lin, skew, Motion, Se3};
-use crate::{Data, Model};
+use crate::{Data, JointKind, Model};
 
 /// COM drift acceleration `J̇_com v` (world), after
 /// [`crate::compute_drift_kinematics`] (zero joint acceleration): the mass-weighted
@@ -69,8 +69,11 @@ pub fn point_jacobian(j_frame: &DMatrix<f64>, r: &Vector3<f64>, out: &mut DMatri
     }
 }
 
-/// Posture PD on the one-dof joints: `out[idx_v] = kp (q* − q) − kd v` for every
-/// joint with nq = nv = 1; other dofs (the free-flyer) are left untouched.
+/// Posture PD: `out[idx_v] = kp (q* − q) − kd v` for every joint with nq = nv = 1,
+/// and on a free-flyer's angular dofs the orientation PD `kp log(Rᵀ R*) − kd ω`
+/// (both in the base frame, where v keeps the base's angular velocity), R and R*
+/// from the quaternions of q and q*. Other dofs (the base's translation, continuous
+/// joints) are left untouched.
 pub fn posture_acceleration(
     model: &Model,
     q_ref: &DVector<f64>,
@@ -83,6 +86,16 @@ pub fn posture_acceleration(
     for j in model.joints.iter().skip(1) {
         if j.nq() == 1 && j.nv() == 1 {
             out[j.idx_v] = kp * (q_ref[j.idx_q] - q[j.idx_q]) - kd * v[j.idx_v];
+        } else if j.kind == JointKind::FreeFlyer {
+            let rotation = |x: &DVector<f64>| {
+                let i = j.idx_q + 3;
+                UnitQuaternion::from_quaternion(Quaternion::new(x[i + 3], x[i], x[i + 1], x[i + 2]))
+            };
+            let error = (rotation(q).inverse() * rotation(q_ref)).scaled_axis();
+            for a in 0..3 {
+                let i = j.idx_v + 3 + a;
+                out[i] = kp * error[a] - kd * v[i];
+            }
         }
     }
 }

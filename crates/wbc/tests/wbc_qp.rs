@@ -74,7 +74,9 @@ fn check(ctl: &WholeBodyController, q: &DVector<f64>, v: &DVector<f64>, out: &Wb
         if out.contacts.has(foot) {
             let drift =
                 frame_acceleration(model, &d, ctl.foot_frames()[foot], ReferenceFrame::LocalWorldAligned).unwrap();
-            contact = contact.max((&jf[foot] * &out.qdd + drift).amax());
+            // The stance rows ask J q̈ + J̇v = −k J v (k = 0: rigid contact, eq. 24).
+            let damping = ctl.config().contact_damping * (&jf[foot] * v);
+            contact = contact.max((&jf[foot] * &out.qdd + drift + damping).amax());
         }
     }
     // Cones in the sole frame (flat feet: world z within rounding; use the frame).
@@ -151,7 +153,9 @@ fn standing_two_feet() {
 }
 
 fn standing_two_feet_with(solver: WbcSolver) {
-    let (mut ctl, mut data, q, v, mut r) = setup(solver);
+    // Rigid stance rows (eq. 24): the feet of `state` move, and with the default
+    // velocity damping their deceleration would take part of the COM command.
+    let (mut ctl, mut data, q, v, mut r) = setup_with(WbcConfig::default().solver(solver).contact_damping(0.0));
     r.com_acc = Vector3::new(0.1, 0.05, 0.0);
     let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
     // Clarabel reaches only its reduced tolerance on this problem (see
@@ -189,6 +193,48 @@ fn standing_two_feet_with(solver: WbcSolver) {
     assert!((fz - mg).abs() < 0.05 * mg, "fz {fz} vs mg {mg}");
     // COPs inside the soles (by construction) and reported.
     assert!(out.cop[0].is_some() && out.cop[1].is_some());
+}
+
+#[test]
+fn rigid_contact_rows_without_damping() {
+    // contact_damping = 0 is the rigid constraint of eq. 24 exactly: J q̈ + J̇v = 0
+    // although the feet move (v ≠ 0 at the soles in `state`).
+    let (mut ctl, mut data, q, v, mut r) = setup_with(WbcConfig::default().contact_damping(0.0));
+    r.com_acc = Vector3::new(0.1, 0.05, 0.0);
+    let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    assert_eq!(out.status, WbcStatus::Solved);
+    let c = check(&ctl, &q, &v, &out);
+    assert!(c.contact < 1e-8, "contact acceleration {}", c.contact);
+    assert!(c.eom < 1e-8 && c.aba < 1e-8);
+}
+
+#[test]
+fn base_orientation_task_turns_the_pelvis_toward_the_reference() {
+    // The posture reference pitches the base by 0.05 rad: with the task the base's
+    // angular acceleration follows its PD (kp · 0.05 about y), without it the base
+    // is left to the other tasks.
+    let run = |weight: f64| {
+        let mut cfg = WbcConfig::default();
+        cfg.weights.base_orientation = weight;
+        let (mut ctl, mut data, q, v, mut r) = setup_with(cfg);
+        let rotation = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]));
+        let target = rotation * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.05);
+        let c = target.coords; // (x, y, z, w)
+        for (i, x) in [c.x, c.y, c.z, c.w].into_iter().enumerate() {
+            r.posture[3 + i] = x;
+        }
+        let out = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+        assert_eq!(out.status, WbcStatus::Solved);
+        (out.errors.base_orientation, out.qdd[4])
+    };
+    let (err_on, pitch_on) = run(10.0);
+    let (err_off, _) = run(0.0);
+    let kp = WbcConfig::default().posture_kp;
+    assert!(
+        err_on < 0.5 * err_off,
+        "orientation error {err_on} with the task, {err_off} without"
+    );
+    assert!(pitch_on > 0.5 * kp * 0.05, "pitch acceleration {pitch_on}");
 }
 
 #[test]

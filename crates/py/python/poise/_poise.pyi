@@ -439,7 +439,9 @@ class WholeBodyController:
     exact friction cones (one second-order cone per sole corner). ``feet`` defaults
     to the G1 soles; otherwise ``[(left_frame, corners), (right_frame, corners)]``
     with 4 × 3 corners in the frame. ``weights`` keys: com, swing, cop, posture,
-    qdd_reg, tau_reg, force_reg. ``solver``: "ipm" (ours, allocation-free, default)
+    base_orientation, qdd_reg, tau_reg, force_reg. ``contact_damping`` (1/s,
+    default 20) makes the stance rows J q̈ + J̇v = −k J v (0: rigid contact).
+    ``solver``: "ipm" (ours, allocation-free, default)
     or "clarabel" (the reference). Raises ``ConfigError`` (a ``ValueError``) for a
     bad setting, an unknown frame or weight, or a fixed-base robot.
     """
@@ -456,6 +458,7 @@ class WholeBodyController:
         com_gains: tuple[float, float] | None = None,
         swing_gains: tuple[float, float] | None = None,
         posture_gains: tuple[float, float] | None = None,
+        contact_damping: float | None = None,
         max_iter: int | None = None,
         tolerance: float | None = None,
         solver: Literal["ipm", "clarabel"] = "ipm",
@@ -471,6 +474,10 @@ class WholeBodyController:
     def solver(self) -> Literal["ipm", "clarabel"]: ...
     @property
     def friction(self) -> float: ...
+    @property
+    def contact_damping(self) -> float:
+        """Velocity damping k of the stance rows J q̈ + J̇v = −k J v, 1/s."""
+        ...
     @property
     def torque_limits(self) -> FloatArray:
         """Limits of the actuated dofs (URDF effort × torque_limit_scale)."""
