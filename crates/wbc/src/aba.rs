@@ -3,13 +3,14 @@
 //! forces; articulated inertias toward the root; accelerations from the root
 //! (gravity as the universe acceleration `-g`). The free-flyer root solves its
 //! 6×6 articulated inertia by a stack Cholesky. Allocation-free. This is the
-//! forward dynamics of the multibody plant (DESIGN §10).
+//! forward dynamics of the multibody plant (DESIGN §10), which passes the contact
+//! and push forces as external forces ([`aba_with_forces`]).
 
 use nalgebra::{DVector, Vector6};
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_len, check_vec, DynamicsError};
 use crate::joint::JointKind;
-use crate::spatial::{cross_force, cross_motion};
+use crate::spatial::{cross_force, cross_motion, Force};
 use crate::{Data, Model};
 
 /// Joint accelerations for (q, v, tau); writes and returns `data.ddq`.
@@ -23,6 +24,41 @@ pub fn aba<'d>(
     check_vec("q", model.nq, q)?;
     check_vec("v", model.nv, v)?;
     check_vec("tau", model.nv, tau)?;
+    run(model, data, q, v, tau, None)
+}
+
+/// Joint accelerations for (q, v, tau) under external forces (Pinocchio
+/// `aba(model, data, q, v, tau, fext)`): `fext[i]` acts on the body of joint i,
+/// expressed in that joint's LOCAL frame, `[force; torque about the joint origin]`,
+/// one per joint including the universe (`fext[0]` is ignored). Solves
+/// `M ddq + h = tau + Σ_i J_iᵀ fext_i` with `J_i` the LOCAL Jacobian of joint i.
+/// Writes and returns `data.ddq`.
+pub fn aba_with_forces<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    tau: &DVector<f64>,
+    fext: &[Force],
+) -> Result<&'d DVector<f64>, DynamicsError> {
+    check_vec("q", model.nq, q)?;
+    check_vec("v", model.nv, v)?;
+    check_vec("tau", model.nv, tau)?;
+    check_len("fext", model.njoints(), fext.len())?;
+    if !fext.iter().all(|f| f.iter().all(|x| x.is_finite())) {
+        return Err(DynamicsError::NonFinite("fext"));
+    }
+    run(model, data, q, v, tau, Some(fext))
+}
+
+fn run<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    tau: &DVector<f64>,
+    fext: Option<&[Force]>,
+) -> Result<&'d DVector<f64>, DynamicsError> {
     crate::kinematics::placements(model, data, q);
     let nj = model.njoints();
     for i in 1..nj {
@@ -34,6 +70,10 @@ pub fn aba<'d>(
         let inertia = &model.inertias[i];
         data.ycrb[i] = inertia.matrix();
         data.pa[i] = cross_force(&vi, &inertia.mul_motion(&vi));
+        if let Some(f) = fext {
+            // An applied force enters the bias force with the opposite sign.
+            data.pa[i] -= f[i];
+        }
     }
     for i in (1..nj).rev() {
         let j = &model.joints[i];

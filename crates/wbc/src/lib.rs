@@ -10,7 +10,7 @@
 //!   base angular] in the base frame, then joint rates; spatial vectors are
 //!   `[linear; angular]`; gravity (0, 0, -9.81).
 //! - [`rnea`], [`nonlinear_effects`], [`generalized_gravity`], [`crba`] (full
-//!   symmetric M), [`aba`], [`forward_kinematics`], [`frame_placements`],
+//!   symmetric M), [`aba`] and [`aba_with_forces`], [`forward_kinematics`], [`frame_placements`],
 //!   [`compute_joint_jacobians`] + [`frame_jacobian`], [`frame_acceleration`]
 //!   (the drift J̇v), [`center_of_mass`], [`jacobian_center_of_mass`],
 //!   [`centroidal_map`] (the centroidal momentum matrix).
@@ -33,7 +33,7 @@ pub mod spatial;
 pub mod tasks;
 pub mod urdf;
 
-pub use aba::aba;
+pub use aba::{aba, aba_with_forces};
 pub use com::{center_of_mass, centroidal_map, jacobian_center_of_mass};
 pub use crba::crba;
 pub use data::Data;

@@ -65,6 +65,10 @@ fn algorithms_do_not_allocate() {
         count("aba", || {
             std::hint::black_box(aba(&model, &mut data, &q, &v, &a).unwrap())
         });
+        let fext = vec![Force::new(1.0, 2.0, 3.0, 0.1, 0.2, 0.3); model.njoints()];
+        count("aba_with_forces", || {
+            std::hint::black_box(aba_with_forces(&model, &mut data, &q, &v, &a, &fext).unwrap())
+        });
         count("forward_kinematics", || {
             forward_kinematics(&model, &mut data, &q).unwrap()
         });
