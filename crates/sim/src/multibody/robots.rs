@@ -1,0 +1,171 @@
+//! The vendored robots (`crates/wbc/robots`) with their contact points and a
+//! standing PD posture, shared by the CLI (`poise sim`), the benchmark and the
+//! Python wheel so all three simulate the same thing.
+
+use nalgebra::DVector;
+use poise_wbc::{neutral, BaseKind, Data, JointKind, Model, UrdfError};
+
+use super::contact::ContactGeometry;
+
+const G1: &str = include_str!("../../../wbc/robots/g1_29dof_rev_1_0.urdf");
+const SOLO12: &str = include_str!("../../../wbc/robots/solo12.urdf");
+const SIMPLE_HUMANOID: &str = include_str!("../../../wbc/robots/simple_humanoid.urdf");
+
+/// A vendored robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Robot {
+    G1,
+    Solo12,
+    SimpleHumanoid,
+}
+
+impl std::str::FromStr for Robot {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Robot, String> {
+        match s {
+            "g1" => Ok(Robot::G1),
+            "solo12" => Ok(Robot::Solo12),
+            "simple_humanoid" => Ok(Robot::SimpleHumanoid),
+            other => Err(format!("unknown robot `{other}` (g1, solo12, simple_humanoid)")),
+        }
+    }
+}
+
+impl Robot {
+    /// The URDF text.
+    pub fn urdf(&self) -> &'static str {
+        match self {
+            Robot::G1 => G1,
+            Robot::Solo12 => SOLO12,
+            Robot::SimpleHumanoid => SIMPLE_HUMANOID,
+        }
+    }
+
+    /// The floating-base model.
+    pub fn model(&self) -> Result<Model, UrdfError> {
+        Model::from_urdf_str(self.urdf(), BaseKind::Floating)
+    }
+
+    /// Contact points (see [`ContactGeometry`]).
+    pub fn contacts(&self) -> ContactGeometry {
+        match self {
+            Robot::G1 => ContactGeometry::g1(),
+            Robot::Solo12 => ContactGeometry::solo12(),
+            Robot::SimpleHumanoid => ContactGeometry::simple_humanoid(),
+        }
+    }
+
+    /// The link carrying the IMU (G1's `imu_in_pelvis`; the base link otherwise).
+    pub fn imu_link(&self) -> &'static str {
+        match self {
+            Robot::G1 => "imu_in_pelvis",
+            Robot::Solo12 | Robot::SimpleHumanoid => "base_link",
+        }
+    }
+
+    /// A standing posture: G1 with slightly bent knees (hip −0.2, knee 0.4, ankle
+    /// −0.2 rad keep the soles level), Solo12 in its usual crouch (HFE ±0.8, KFE
+    /// ∓1.6), simple_humanoid at zero; every joint clamped into its limits. Base at
+    /// the origin, identity orientation (place it with
+    /// [`super::MultibodyPlant::reset_above_terrain`]).
+    pub fn standing(&self, model: &Model) -> DVector<f64> {
+        let mut q = neutral(model);
+        let set: &[(&str, f64)] = match self {
+            Robot::G1 => &[
+                ("left_hip_pitch_joint", -0.2),
+                ("right_hip_pitch_joint", -0.2),
+                ("left_knee_joint", 0.4),
+                ("right_knee_joint", 0.4),
+                ("left_ankle_pitch_joint", -0.2),
+                ("right_ankle_pitch_joint", -0.2),
+            ],
+            Robot::Solo12 => &[
+                ("FL_HFE", 0.8),
+                ("FR_HFE", 0.8),
+                ("HL_HFE", -0.8),
+                ("HR_HFE", -0.8),
+                ("FL_KFE", -1.6),
+                ("FR_KFE", -1.6),
+                ("HL_KFE", 1.6),
+                ("HR_KFE", 1.6),
+            ],
+            Robot::SimpleHumanoid => &[],
+        };
+        for (name, value) in set {
+            if let Some(j) = model.joint_id(name) {
+                q[model.joints[j].idx_q] = *value;
+            }
+        }
+        for j in &model.joints {
+            if let JointKind::Revolute { .. } | JointKind::Prismatic { .. } = j.kind {
+                let (lo, hi) = (model.lower_position_limit[j.idx_q], model.upper_position_limit[j.idx_q]);
+                q[j.idx_q] = q[j.idx_q].clamp(lo, hi);
+            }
+        }
+        q
+    }
+}
+
+/// Joint-space PD around a reference posture, `τ = Kp (q_ref − q) − Kd v` on the
+/// one-dof joints: the "PD posture" the plant is dropped with (DESIGN §10 tests,
+/// `poise sim`). Allocation-free [`PdPosture::torque`].
+#[derive(Debug, Clone)]
+pub struct PdPosture {
+    /// Reference configuration (nq).
+    pub q_ref: DVector<f64>,
+    /// Gains per actuated dof.
+    pub kp: DVector<f64>,
+    pub kd: DVector<f64>,
+    joints: Vec<(usize, usize)>,
+    v0: usize,
+}
+
+impl PdPosture {
+    /// Gains per joint: `Kp = min(10 τ_max, m_i ω²)` (full torque at 0.1 rad error;
+    /// the ankles then out-stiffen the m g h of the whole robot toppling over them) with ω = 400 rad/s and
+    /// and `Kd = 2 √(Kp m_i)`, critical on the joint's effective inertia m_i
+    /// ([`super::plant::effective_joint_inertia`] at `q_ref`, the smallest the joint
+    /// can see). The cap keeps the explicit PD stable at 0.5 ms on light links
+    /// (ω dt = 0.2, Kd dt / m_i ≤ 0.4) whatever the URDF's effort limits (Solo12's
+    /// say 1000 N m).
+    pub fn new(model: &Model, q_ref: DVector<f64>) -> PdPosture {
+        let mut data = Data::new(model);
+        let m = super::plant::effective_joint_inertia(model, &mut data, &q_ref)
+            .unwrap_or_else(|_| DVector::from_element(model.nv, 1.0));
+        let v0 = if model.joints.get(1).is_some_and(|j| j.kind == JointKind::FreeFlyer) {
+            6
+        } else {
+            0
+        };
+        let na = model.nv - v0;
+        let (mut kp, mut kd) = (DVector::zeros(na), DVector::zeros(na));
+        let mut joints = Vec::new();
+        for j in &model.joints {
+            if j.nq() == 1 && j.nv() == 1 {
+                let k = j.idx_v - v0;
+                let mii = m[j.idx_v].max(1e-9);
+                kp[k] = (10.0 * model.effort_limit[j.idx_v]).min(mii * 400.0 * 400.0);
+                kd[k] = 2.0 * (kp[k] * mii).sqrt();
+                joints.push((j.idx_q, j.idx_v));
+            }
+        }
+        PdPosture {
+            q_ref,
+            kp,
+            kd,
+            joints,
+            v0,
+        }
+    }
+
+    /// Torques for (q, v) into `tau` (one per actuated dof; other entries zeroed).
+    pub fn torque(&self, q: &DVector<f64>, v: &DVector<f64>, tau: &mut [f64]) {
+        tau.fill(0.0);
+        for &(iq, iv) in &self.joints {
+            let k = iv - self.v0;
+            if k < tau.len() && iq < q.len() && iv < v.len() {
+                tau[k] = self.kp[k] * (self.q_ref[iq] - q[iq]) - self.kd[k] * v[iv];
+            }
+        }
+    }
+}
