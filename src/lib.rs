@@ -10,5 +10,5 @@
 /// Models, discretisation, prediction matrices, QP assembly and the numerical study.
 pub use poise_mpc_core as mpc;
 
-/// Plants and closed-loop machinery (the exact LIPM plant so far).
+/// Plants and closed-loop machinery: the exact LIPM plant and the multibody plant.
 pub use poise_sim as sim;

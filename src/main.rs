@@ -9,6 +9,7 @@ mod bench_cmd;
 mod figures;
 mod plan_cmd;
 mod run_cmd;
+mod sim_cmd;
 mod svg_plot;
 
 use clap::{Parser, Subcommand};
@@ -36,6 +37,8 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Maximal rejectable push per formulation and objective (paper Table III, Figs 7-9).
     BenchDisturbance(bench_cmd::BenchArgs),
+    /// Drop a robot holding a PD posture onto a terrain with the multibody plant (DESIGN §10).
+    Sim(sim_cmd::SimArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -46,6 +49,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Plan(args)) => plan_cmd::run(&args),
         Some(Command::Run(args)) => run_cmd::run(&args),
         Some(Command::BenchDisturbance(args)) => bench_cmd::run(&args),
+        Some(Command::Sim(args)) => sim_cmd::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

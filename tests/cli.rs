@@ -194,3 +194,36 @@ fn no_arguments_runs_the_main_job() {
     );
     assert_svg(&dir.join("poise-run").join("run.svg"));
 }
+
+#[test]
+fn sim_drops_g1_and_solo12_onto_flat_ground_and_they_settle() {
+    let dir = temp_dir("sim");
+    for robot in ["g1", "solo12"] {
+        let out = poise(&[
+            "sim",
+            "--robot",
+            robot,
+            "--duration",
+            "2",
+            "--plot",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(out.contains("no non-foot contact"), "{robot} fell:\n{out}");
+        // "contact force 100.0% of weight": the settled feet carry the weight.
+        let pct: f64 = out
+            .split("contact force ")
+            .nth(1)
+            .and_then(|s| s.split('%').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no contact force line:\n{out}"));
+        assert!((pct - 100.0).abs() < 2.0, "{robot}: contact force {pct}% of weight");
+        assert!(out.contains("real-time factor"), "{out}");
+        assert_svg(&dir.join("sim.svg"));
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(["sim", "--robot", "atlas"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown robot"));
+}
