@@ -5,6 +5,7 @@
 //! expect for bad arguments while `except poise.PoiseError` catches everything ours.
 
 use poise_mpc_core::{ConfigError, ModelError};
+use poise_sim::multibody::PlantError;
 use poise_wbc::{DynamicsError, UrdfError};
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
@@ -91,6 +92,24 @@ impl IntoPyErr for DynamicsError {
 }
 
 /// A `ModelError` with a message (for checks made in the binding itself).
+/// Plant errors: bad settings are `ConfigError`, bad step input `ModelError` (both
+/// `ValueError`s); the plant stays usable after either.
+impl IntoPyErr for PlantError {
+    fn into_py_err(self) -> PyErr {
+        let cell = match self {
+            PlantError::BadSetting { .. }
+            | PlantError::BadPlane(_)
+            | PlantError::ZeroNormal
+            | PlantError::EmptyTerrain
+            | PlantError::UnknownLink(_)
+            | PlantError::TooManyPushes(_)
+            | PlantError::BadTimeStep(_) => &CONFIG_ERROR,
+            _ => &MODEL_ERROR,
+        };
+        Python::attach(|py| raise(py, cell, self.to_string()))
+    }
+}
+
 pub fn model_error(message: String) -> PyErr {
     Python::attach(|py| raise(py, &MODEL_ERROR, message))
 }

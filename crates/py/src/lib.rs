@@ -10,6 +10,7 @@ mod error;
 mod mcap;
 mod model;
 mod mpc;
+mod plant;
 mod sim;
 mod wbc;
 
@@ -34,6 +35,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::bench_disturbance, m)?)?;
     mcap::register(m)?;
     m.add_class::<wbc::PyRobot>()?;
+    m.add_class::<plant::PyMultibodyPlant>()?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -23,6 +23,10 @@ Example::
     q = robot.neutral()
     M = robot.mass_matrix(q)
     J = robot.frame_jacobian(q, "left_ankle_roll_link")
+
+    plant = poise.MultibodyPlant("g1", terrain="flat")  # the multibody plant, dropped from 2 cm
+    plant.step_posture(2000)                       # 1 s holding the PD standing posture
+    forces = plant.contacts()["force"]             # per sole corner, world frame
 """
 
 from ._poise import (
@@ -31,6 +35,7 @@ from ._poise import (
     Formulation,
     ModelError,
     Mpc,
+    MultibodyPlant,
     Output,
     Params,
     PoiseError,
@@ -58,6 +63,7 @@ __all__ = [
     "Formulation",
     "ModelError",
     "Mpc",
+    "MultibodyPlant",
     "Output",
     "Params",
     "PoiseError",

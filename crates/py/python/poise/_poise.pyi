@@ -398,3 +398,64 @@ class Robot:
         """COM Jacobian (3 × nv)."""
     def centroidal_map(self, q: FloatArray) -> FloatArray:
         """Centroidal momentum matrix Ag (6 × nv)."""
+
+
+class MultibodyPlant:
+    """The multibody plant (DESIGN §10): a vendored robot on compliant, sticking
+    contact over a terrain of planes, stepped by semi-implicit Euler (0.5 ms).
+
+    It starts in the robot's standing posture with its lowest contact point ``drop``
+    m above the terrain. ``terrain`` is a preset (``"flat"``, ``"pitch5"``: 5° ramp
+    rising along +x, ``"roll10"``: 10° side slope) or planes ``(height, pitch, roll,
+    origin_x, origin_y)``; the surface is their upper envelope. ``mu`` replaces the
+    default friction coefficient 0.8. Bad settings raise ``ConfigError``; a NaN or
+    wrong-length torque raises ``ModelError`` and leaves the plant unchanged.
+    """
+
+    def __init__(
+        self,
+        robot: Literal["g1", "solo12", "simple_humanoid"],
+        terrain: Literal["flat", "pitch5", "roll10"] | list[tuple[float, float, float, float, float]] = "flat",
+        dt: float = 5e-4,
+        mu: float | None = None,
+        drop: float = 0.02,
+    ) -> None: ...
+    def step(self, tau: npt.NDArray[np.float64]) -> None:
+        """One step with one torque per actuated joint (``nu``), saturated at the URDF limits."""
+    def step_posture(self, n: int = 1) -> None:
+        """``n`` steps holding the robot's standing posture with its joint PD."""
+    def posture_torque(self) -> npt.NDArray[np.float64]:
+        """The PD posture torques for the current state."""
+    def reset(self, q: npt.NDArray[np.float64], v: npt.NDArray[np.float64] | None = None) -> None:
+        """Restart at (q, v) at t = 0 (Pinocchio layout, base quaternion xyzw)."""
+    def add_push(
+        self,
+        link: str,
+        force: tuple[float, float, float],
+        torque: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        start: float = 0.0,
+        duration: float = 0.1,
+    ) -> None:
+        """A force and torque (world) on a link's origin over [start, start + duration)."""
+    def state(self) -> dict[str, Any]:
+        """``t``, ``q``, ``v``, ``com``, ``com_velocity``, ``com_acceleration``, ``cop``
+        (or None), ``foot_cops`` (None for an unloaded foot), ``non_foot_contact``."""
+    def contacts(self) -> dict[str, Any]:
+        """Per contact point: ``position``, ``force`` (n × 3, world), ``normal_force``,
+        ``depth``, ``in_contact``, ``sliding``, ``foot`` (-1: not a foot)."""
+    @property
+    def robot(self) -> str: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def nu(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def mass(self) -> float: ...
+    @property
+    def contact_params(self) -> dict[str, float]: ...

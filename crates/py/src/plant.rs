@@ -1,0 +1,268 @@
+//! `poise.MultibodyPlant`: the multibody plant of `poise-sim` (DESIGN §10) with
+//! numpy in and out. The plant owns every buffer; `step` copies the torques into a
+//! preallocated vector and runs the allocation-free step, so it keeps the GIL (a
+//! step takes microseconds). `state()` and `contacts()` allocate their numpy
+//! results.
+
+use nalgebra::{DVector, Vector2, Vector3};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use poise_sim::multibody::{MultibodyPlant, PdPosture, Plane, PlantConfig, Robot, Terrain};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::error::{model_error, ResultExt};
+
+/// A terrain argument: a preset name or a list of planes
+/// `(height, pitch, roll, origin_x, origin_y)` (m, rad).
+#[derive(FromPyObject)]
+pub enum TerrainArg {
+    Preset(String),
+    Planes(Vec<(f64, f64, f64, f64, f64)>),
+}
+
+fn terrain(arg: TerrainArg) -> PyResult<Terrain> {
+    match arg {
+        TerrainArg::Preset(name) => Terrain::preset(&name)
+            .ok_or_else(|| PyValueError::new_err(format!("unknown terrain `{name}` (flat, pitch5, roll10)"))),
+        TerrainArg::Planes(planes) => {
+            let planes = planes
+                .into_iter()
+                .map(|(h, p, r, x, y)| Plane::new(h, p, r, Vector2::new(x, y)))
+                .collect::<Result<Vec<_>, _>>()
+                .py()?;
+            Terrain::new(planes).py()
+        }
+    }
+}
+
+fn copy_in(what: &str, a: &PyReadonlyArray1<'_, f64>, out: &mut DVector<f64>) -> PyResult<()> {
+    let view = a.as_array();
+    if view.len() != out.len() {
+        return Err(model_error(format!(
+            "{what} has length {}, expected {}",
+            view.len(),
+            out.len()
+        )));
+    }
+    for (o, x) in out.iter_mut().zip(view.iter()) {
+        *o = *x;
+    }
+    Ok(())
+}
+
+fn vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v.as_slice())
+}
+
+/// The multibody plant (DESIGN §10): a vendored robot on compliant, sticking
+/// contact over a terrain of planes, stepped by semi-implicit Euler.
+///
+/// ``MultibodyPlant("g1" | "solo12" | "simple_humanoid", terrain="flat" | "pitch5" |
+/// "roll10" | [(height, pitch, roll, ox, oy), ...], dt=5e-4, mu=None)``. It starts
+/// standing in the robot's posture, dropped from ``drop`` m (2 cm). ``step(tau)``
+/// takes one torque per actuated joint (``nu`` of them, saturated at the URDF
+/// limits); NaN or a wrong length raises ``ModelError`` and changes nothing.
+/// q and v follow Pinocchio's conventions (base quaternion xyzw, base velocity in
+/// the base frame).
+#[pyclass(name = "MultibodyPlant", module = "poise", unsendable)]
+pub struct PyMultibodyPlant {
+    plant: MultibodyPlant,
+    pd: PdPosture,
+    tau: DVector<f64>,
+    q: DVector<f64>,
+    v: DVector<f64>,
+    robot: String,
+}
+
+#[pymethods]
+impl PyMultibodyPlant {
+    #[new]
+    #[pyo3(signature = (robot, terrain = TerrainArg::Preset("flat".into()), dt = 5e-4, mu = None, drop = 0.02))]
+    fn new(robot: &str, terrain: TerrainArg, dt: f64, mu: Option<f64>, drop: f64) -> PyResult<Self> {
+        let which: Robot = robot.parse().map_err(PyValueError::new_err)?;
+        let terrain = self::terrain(terrain)?;
+        let model = which.model().py()?;
+        let q = which.standing(&model);
+        let pd = PdPosture::new(&model, q.clone());
+        let config = PlantConfig {
+            dt,
+            imu_link: Some(which.imu_link().to_string()),
+            ..PlantConfig::default()
+        };
+        let mut plant = MultibodyPlant::new(model, &which.contacts(), terrain.clone(), &config).py()?;
+        if let Some(mu) = mu {
+            // The derived law with another friction coefficient.
+            let mut p = *plant.contact_params();
+            p.mu = mu;
+            let config = PlantConfig {
+                contact: Some(p),
+                ..config
+            };
+            plant = MultibodyPlant::new(plant.model().clone(), &which.contacts(), terrain, &config).py()?;
+        }
+        plant.reset_above_terrain(&q, drop).py()?;
+        let (nu, nq, nv) = (plant.actuated(), plant.model().nq, plant.model().nv);
+        Ok(PyMultibodyPlant {
+            plant,
+            pd,
+            tau: DVector::zeros(nu),
+            q: DVector::zeros(nq),
+            v: DVector::zeros(nv),
+            robot: robot.to_string(),
+        })
+    }
+
+    /// One step with joint torques ``tau`` (length ``nu``).
+    fn step(&mut self, tau: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        copy_in("tau", &tau, &mut self.tau)?;
+        self.plant.step(self.tau.as_slice()).py()
+    }
+
+    /// ``n`` steps holding the robot's standing posture with its PD (the drop test).
+    #[pyo3(signature = (n = 1))]
+    fn step_posture(&mut self, n: usize) -> PyResult<()> {
+        for _ in 0..n {
+            self.pd.torque(self.plant.q(), self.plant.v(), self.tau.as_mut_slice());
+            self.plant.step(self.tau.as_slice()).py()?;
+        }
+        Ok(())
+    }
+
+    /// The PD posture torques for the current state (length ``nu``).
+    fn posture_torque<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.pd.torque(self.plant.q(), self.plant.v(), self.tau.as_mut_slice());
+        PyArray1::from_slice(py, self.tau.as_slice())
+    }
+
+    /// Restart at (q, v) (v defaults to zero), t = 0.
+    #[pyo3(signature = (q, v = None))]
+    fn reset(&mut self, q: PyReadonlyArray1<'_, f64>, v: Option<PyReadonlyArray1<'_, f64>>) -> PyResult<()> {
+        copy_in("q", &q, &mut self.q)?;
+        match v {
+            Some(v) => copy_in("v", &v, &mut self.v)?,
+            None => self.v.fill(0.0),
+        }
+        self.plant.reset(&self.q, &self.v).py()
+    }
+
+    /// Schedule a force (N, world) and torque (N m, world) on a link's origin over
+    /// ``[start, start + duration)`` s.
+    #[pyo3(signature = (link, force, torque = (0.0, 0.0, 0.0), start = 0.0, duration = 0.1))]
+    fn add_push(
+        &mut self,
+        link: &str,
+        force: (f64, f64, f64),
+        torque: (f64, f64, f64),
+        start: f64,
+        duration: f64,
+    ) -> PyResult<()> {
+        self.plant
+            .add_push(
+                link,
+                Vector3::new(force.0, force.1, force.2),
+                Vector3::new(torque.0, torque.1, torque.2),
+                start,
+                duration,
+            )
+            .py()
+    }
+
+    /// The state: ``t``, ``q``, ``v``, ``com``, ``com_velocity``, ``com_acceleration``,
+    /// ``cop`` (overall, or None), ``foot_cops`` (one per foot, None when unloaded),
+    /// ``non_foot_contact``.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.plant;
+        let d = PyDict::new(py);
+        d.set_item("t", p.time())?;
+        d.set_item("q", PyArray1::from_slice(py, p.q().as_slice()))?;
+        d.set_item("v", PyArray1::from_slice(py, p.v().as_slice()))?;
+        d.set_item("com", vec3(py, &p.com()))?;
+        d.set_item("com_velocity", vec3(py, &p.com_velocity()))?;
+        d.set_item("com_acceleration", vec3(py, &p.com_acceleration()))?;
+        d.set_item("cop", p.cop().map(|c| vec3(py, &c)))?;
+        let cops: Vec<_> = p.foot_cops().iter().map(|c| c.map(|c| vec3(py, &c))).collect();
+        d.set_item("foot_cops", cops)?;
+        d.set_item("non_foot_contact", p.non_foot_contact())?;
+        Ok(d)
+    }
+
+    /// Per contact point (feet first): ``position``, ``force`` (n × 3, world),
+    /// ``normal_force``, ``depth`` (n), ``in_contact``, ``sliding`` (bool n), ``foot``
+    /// (foot index, -1 for a non-foot point).
+    fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.plant.contacts();
+        let n = c.len();
+        let rows = |f: &dyn Fn(usize) -> Vector3<f64>| Array2::from_shape_fn((n, 3), |(i, j)| f(i)[j]);
+        let d = PyDict::new(py);
+        d.set_item("position", rows(&|i| c[i].position).into_pyarray(py))?;
+        d.set_item("force", rows(&|i| c[i].force).into_pyarray(py))?;
+        d.set_item(
+            "normal_force",
+            c.iter().map(|c| c.normal_force).collect::<Vec<_>>().into_pyarray(py),
+        )?;
+        d.set_item("depth", c.iter().map(|c| c.depth).collect::<Vec<_>>().into_pyarray(py))?;
+        d.set_item("in_contact", c.iter().map(|c| c.in_contact).collect::<Vec<_>>())?;
+        d.set_item("sliding", c.iter().map(|c| c.sliding).collect::<Vec<_>>())?;
+        d.set_item(
+            "foot",
+            c.iter().map(|c| c.foot.map_or(-1, |f| f as i64)).collect::<Vec<_>>(),
+        )?;
+        Ok(d)
+    }
+
+    #[getter]
+    fn robot(&self) -> &str {
+        &self.robot
+    }
+    #[getter]
+    fn nq(&self) -> usize {
+        self.plant.model().nq
+    }
+    #[getter]
+    fn nv(&self) -> usize {
+        self.plant.model().nv
+    }
+    /// Number of actuated joints (the length of ``step``'s torque vector).
+    #[getter]
+    fn nu(&self) -> usize {
+        self.plant.actuated()
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.plant.dt()
+    }
+    #[getter]
+    fn time(&self) -> f64 {
+        self.plant.time()
+    }
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.plant.mass()
+    }
+    /// The contact law: stiffness, damping, tangential_stiffness, tangential_damping, mu.
+    #[getter]
+    fn contact_params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = self.plant.contact_params();
+        let d = PyDict::new(py);
+        d.set_item("stiffness", p.stiffness)?;
+        d.set_item("damping", p.damping)?;
+        d.set_item("tangential_stiffness", p.tangential_stiffness)?;
+        d.set_item("tangential_damping", p.tangential_damping)?;
+        d.set_item("mu", p.mu)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MultibodyPlant({:?}, nq={}, nv={}, nu={}, dt={}, t={:.4})",
+            self.robot,
+            self.plant.model().nq,
+            self.plant.model().nv,
+            self.plant.actuated(),
+            self.plant.dt(),
+            self.plant.time()
+        )
+    }
+}

@@ -1,0 +1,81 @@
+"""poise.MultibodyPlant: the multibody plant of poise-sim through the wheel (issue 7).
+
+Closed forms and invariants: the settled feet carry the weight, each foot's COP is
+the normal-force-weighted mean of its points, a push in flight changes the momentum
+by its impulse (against an unpushed twin, as gravity acts on both), bad input
+raises and leaves the plant unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import poise
+
+G = 9.81
+
+
+@pytest.mark.parametrize("robot", ["g1", "solo12"])
+def test_dropped_robot_settles_on_its_feet(robot):
+    plant = poise.MultibodyPlant(robot)
+    plant.step_posture(4000)  # 2 s
+    c = plant.contacts()
+    s = plant.state()
+    assert not s["non_foot_contact"]
+    assert abs(c["normal_force"].sum() - plant.mass * G) < 0.02 * plant.mass * G
+    assert c["force"].shape == (len(c["depth"]), 3)
+    assert np.all(np.array(c["foot"]) >= 0)
+    # Each loaded foot's COP is the normal-force-weighted mean of its points.
+    for f, cop in enumerate(s["foot_cops"]):
+        idx = np.array(c["foot"]) == f
+        w = c["normal_force"][idx]
+        expected = (c["position"][idx] * w[:, None]).sum(axis=0) / w.sum()
+        assert np.allclose(cop, expected, atol=1e-12)
+    assert s["t"] == pytest.approx(2.0)
+
+
+def test_bad_torques_raise_and_change_nothing():
+    plant = poise.MultibodyPlant("g1")
+    twin = poise.MultibodyPlant("g1")
+    tau = plant.posture_torque()
+    bad = tau.copy()
+    bad[4] = np.nan
+    with pytest.raises(poise.ModelError):
+        plant.step(bad)
+    with pytest.raises(ValueError):
+        plant.step(tau[:-1])
+    plant.step(tau)
+    twin.step(tau)
+    assert np.array_equal(plant.state()["q"], twin.state()["q"])
+    with pytest.raises(poise.ConfigError):
+        plant.add_push("no_such_link", (1.0, 0.0, 0.0))
+    with pytest.raises(poise.ConfigError):
+        poise.MultibodyPlant("g1", dt=0.0)
+    with pytest.raises(ValueError):
+        poise.MultibodyPlant("atlas")
+
+
+def test_push_changes_the_momentum_by_its_impulse():
+    # Same drop, one plant pushed horizontally on the pelvis during 20 ms while
+    # both are still in the air (0 to 20 ms: the 2 cm fall takes 64 ms).
+    a, b = poise.MultibodyPlant("g1"), poise.MultibodyPlant("g1")
+    f = 50.0
+    b.add_push("pelvis", (f, 0.0, 0.0), start=0.00025, duration=0.02)
+    a.step_posture(100)
+    b.step_posture(100)
+    assert np.all(~np.array(a.contacts()["in_contact"]))
+    dp = (b.state()["com_velocity"] - a.state()["com_velocity"]) * a.mass
+    assert dp[0] == pytest.approx(f * 0.02, rel=1e-3)
+    assert abs(dp[1]) < 1e-6 and abs(dp[2]) < 1e-6
+
+
+def test_terrain_planes_and_presets():
+    slope = poise.MultibodyPlant("solo12", terrain=[(0.0, 0.0, 0.0, 0.0, 0.0), (0.05, 0.0, 0.0, 5.0, 0.0)])
+    assert slope.nu == 12 and slope.nq == 19
+    for name in ["flat", "pitch5", "roll10"]:
+        p = poise.MultibodyPlant("solo12", terrain=name)
+        p.step_posture(10)
+        assert p.time == pytest.approx(10 * p.dt)
+    with pytest.raises(ValueError):
+        poise.MultibodyPlant("g1", terrain="moon")
