@@ -196,19 +196,21 @@ fn no_arguments_runs_the_main_job() {
 }
 
 #[test]
-fn sim_drops_g1_and_solo12_onto_flat_ground_and_they_settle() {
+fn sim_drops_g1_and_solo12_and_they_settle_on_every_terrain() {
     let dir = temp_dir("sim");
-    for robot in ["g1", "solo12"] {
+    for (robot, terrain) in [("g1", "flat"), ("solo12", "flat"), ("g1", "pitch5"), ("g1", "roll10")] {
         let out = poise(&[
             "sim",
             "--robot",
             robot,
+            "--terrain",
+            terrain,
             "--duration",
             "2",
             "--plot",
             dir.to_str().unwrap(),
         ]);
-        assert!(out.contains("no non-foot contact"), "{robot} fell:\n{out}");
+        assert!(out.contains("no non-foot contact"), "{robot} fell on {terrain}:\n{out}");
         // "contact force 100.0% of weight": the settled feet carry the weight.
         let pct: f64 = out
             .split("contact force ")
@@ -216,7 +218,10 @@ fn sim_drops_g1_and_solo12_onto_flat_ground_and_they_settle() {
             .and_then(|s| s.split('%').next())
             .and_then(|s| s.parse().ok())
             .unwrap_or_else(|| panic!("no contact force line:\n{out}"));
-        assert!((pct - 100.0).abs() < 2.0, "{robot}: contact force {pct}% of weight");
+        assert!(
+            (pct - 100.0).abs() < 2.0,
+            "{robot} {terrain}: contact force {pct}% of weight"
+        );
         assert!(out.contains("real-time factor"), "{out}");
         assert_svg(&dir.join("sim.svg"));
     }

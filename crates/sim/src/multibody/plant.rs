@@ -38,7 +38,13 @@ pub struct PlantConfig {
     /// Time step (s); 0.5 ms.
     pub dt: f64,
     /// Contact law; `None` derives it from the robot's mass
-    /// ([`ContactParams::for_mass`], 1 mm static sinkage over the foot points).
+    /// ([`ContactParams::for_mass`], 1 mm static sinkage over the foot points) and
+    /// caps both dampers at `0.5 / (dt λ_max)`, λ_max the largest eigenvalue of the
+    /// contact points' inverse inertia `J M⁻¹ Jᵀ` at the neutral posture, so the
+    /// explicit damper stays stable on the lightest contact mode. For G1 that mode is
+    /// a foot rocking on its corners (λ_max ≈ 21 /kg, about 50 g): c = 47.5 N s/m
+    /// instead of the near-critical 826, so a landing bounces before it settles. A
+    /// given `ContactParams` is used as it is.
     pub contact: Option<ContactParams>,
     /// Static sinkage used when `contact` is `None` (m); 1 mm.
     pub sinkage: f64,
@@ -369,7 +375,9 @@ impl MultibodyPlant {
         self.reset(&q, &v)
     }
 
-    /// Change the time step (checked; the plant keeps its old one on error).
+    /// Change the time step (checked; the plant keeps its old one on error). The
+    /// derived damping cap (see [`PlantConfig::contact`]) keeps its construction-dt
+    /// value, so a longer step may need a new plant.
     pub fn set_dt(&mut self, dt: f64) -> Result<(), PlantError> {
         check_dt(dt)?;
         self.dt = dt;
