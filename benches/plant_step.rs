@@ -49,6 +49,22 @@ fn bench_plant(c: &mut Criterion) {
             plant.step(black_box(&tau)).expect("valid step");
         })
     });
+    // Its largest part: the forward dynamics with the contact forces, alone.
+    let model = plant.model().clone();
+    let mut data = poise_wbc::Data::new(&model);
+    let tau_full = nalgebra::DVector::from_fn(model.nv, |i, _| if i < 6 { 0.0 } else { tau[i - 6] });
+    let mut fext = vec![poise_wbc::Force::zeros(); model.njoints()];
+    for c in plant.contacts() {
+        // Any representative per-joint forces: the foot joints carry the contacts.
+        fext[model.njoints() - 1] += poise_wbc::spatial::join(&c.force, &nalgebra::Vector3::zeros());
+    }
+    let (q, v) = (plant.q().clone(), plant.v().clone());
+    group.bench_function("aba_with_forces", |b| {
+        b.iter(|| {
+            poise_wbc::aba_with_forces(&model, &mut data, black_box(&q), black_box(&v), &tau_full, &fext)
+                .expect("valid");
+        })
+    });
     group.finish();
 
     // Per-step distribution on a fresh standing robot.

@@ -344,8 +344,10 @@ impl MultibodyPlant {
         self.anchors.fill(None);
         self.ddq.fill(0.0);
         self.com_acc = Vector3::zeros();
-        self.imu_specific_force = -self.model.gravity;
-        self.evaluate(true)
+        self.evaluate(true)?;
+        // Until the first step: the reading of the IMU at rest, −g in its frame.
+        self.imu_specific_force = self.data.o_m_f[self.imu.0].rotation.transpose() * -self.model.gravity;
+        Ok(())
     }
 
     /// Restart at rest at `q` with the base shifted vertically so the lowest contact
