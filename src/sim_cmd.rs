@@ -234,6 +234,17 @@ fn print_summary(args: &SimArgs, plant: &MultibodyPlant, r: &SimResult) {
         1e3 * mean(&r.penetration),
         1e3 * r.penetration.iter().fold(0.0f64, |a, &b| a.max(b))
     );
+    // Settling time: from then on the feet carry the weight within ±5 %.
+    let settled = r
+        .load
+        .iter()
+        .rposition(|l| (l - 1.0).abs() > 0.05)
+        .map_or(0.0, |k| r.t[k]);
+    if settled < plant.time() {
+        println!("contact force within ±5 % of weight from t = {settled:.3} s on");
+    } else {
+        println!("contact force not within ±5 % of weight at the end");
+    }
     println!(
         "slip: largest foot travel since touch-down {:.2} mm; friction limit hit in {} point-steps",
         1e3 * r.slip.last().copied().unwrap_or(0.0),
