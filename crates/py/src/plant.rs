@@ -1,8 +1,8 @@
 //! `poise.MultibodyPlant`: the multibody plant of `poise-sim` (DESIGN §10) with
 //! numpy in and out. The plant owns every buffer; `step` copies the torques into a
 //! preallocated vector and runs the allocation-free step, so it keeps the GIL (a
-//! step takes microseconds). `state()` and `contacts()` allocate their numpy
-//! results.
+//! step takes microseconds); `step_posture(n)` releases it for its n steps.
+//! `state()` and `contacts()` allocate their numpy results.
 
 use nalgebra::{DVector, Vector2, Vector3};
 use numpy::ndarray::Array2;
@@ -66,7 +66,7 @@ fn vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
 /// limits); NaN or a wrong length raises ``ModelError`` and changes nothing.
 /// q and v follow Pinocchio's conventions (base quaternion xyzw, base velocity in
 /// the base frame).
-#[pyclass(name = "MultibodyPlant", module = "poise", unsendable)]
+#[pyclass(name = "MultibodyPlant", module = "poise")]
 pub struct PyMultibodyPlant {
     plant: MultibodyPlant,
     pd: PdPosture,
@@ -120,14 +120,19 @@ impl PyMultibodyPlant {
         self.plant.step(self.tau.as_slice()).py()
     }
 
-    /// ``n`` steps holding the robot's standing posture with its PD (the drop test).
+    /// ``n`` steps holding the robot's standing posture with its PD (the drop test),
+    /// with the GIL released.
     #[pyo3(signature = (n = 1))]
-    fn step_posture(&mut self, n: usize) -> PyResult<()> {
-        for _ in 0..n {
-            self.pd.torque(self.plant.q(), self.plant.v(), self.tau.as_mut_slice());
-            self.plant.step(self.tau.as_slice()).py()?;
-        }
-        Ok(())
+    fn step_posture(&mut self, py: Python<'_>, n: usize) -> PyResult<()> {
+        let (plant, pd, tau) = (&mut self.plant, &self.pd, &mut self.tau);
+        py.detach(|| {
+            for _ in 0..n {
+                pd.torque(plant.q(), plant.v(), tau.as_mut_slice());
+                plant.step(tau.as_slice())?;
+            }
+            Ok::<(), poise_sim::multibody::PlantError>(())
+        })
+        .py()
     }
 
     /// The PD posture torques for the current state (length ``nu``).
