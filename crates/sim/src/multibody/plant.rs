@@ -10,7 +10,9 @@
 //!    dynamics implementation;
 //! 4. `v⁺ = v + dt q̈`, `q⁺ = q ⊕ dt v⁺` ([`poise_wbc::integrate`]: the base rotates by
 //!    the exponential map; its quaternion is renormalised so it stays unit);
-//! 5. kinematics of the new state, its contact forces, COM, COPs and flags.
+//! 5. floating base: the base velocity corrected by the rigid twist that makes the
+//!    spatial momentum equal its balance `h + dt W_ext` ([`PlantConfig::conserve_momentum`]);
+//! 6. kinematics of the new state, its contact forces, COM, COPs and flags.
 //!
 //! So after `step`, [`MultibodyPlant::q`], [`MultibodyPlant::data`] (joint and frame
 //! placements, joint velocities), [`MultibodyPlant::contacts`] and the COM/COP
