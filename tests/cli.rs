@@ -218,3 +218,41 @@ fn a_closed_pipe_ends_the_output_quietly() {
     );
     assert_ne!(out.status.code(), Some(101), "exit code of a Rust panic");
 }
+
+#[test]
+fn sim_drops_g1_and_solo12_and_they_settle_on_every_terrain() {
+    let dir = temp_dir("sim");
+    for (robot, terrain) in [("g1", "flat"), ("solo12", "flat"), ("g1", "pitch5"), ("g1", "roll10")] {
+        let out = poise(&[
+            "sim",
+            "--robot",
+            robot,
+            "--terrain",
+            terrain,
+            "--duration",
+            "2",
+            "--plot",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(out.contains("no non-foot contact"), "{robot} fell on {terrain}:\n{out}");
+        // "contact force 100.0% of weight": the settled feet carry the weight.
+        let pct: f64 = out
+            .split("contact force ")
+            .nth(1)
+            .and_then(|s| s.split('%').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no contact force line:\n{out}"));
+        assert!(
+            (pct - 100.0).abs() < 2.0,
+            "{robot} {terrain}: contact force {pct}% of weight"
+        );
+        assert!(out.contains("real-time factor"), "{out}");
+        assert_svg(&dir.join("sim.svg"));
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(["sim", "--robot", "atlas"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown robot"));
+}

@@ -10,6 +10,7 @@ mod error;
 mod mcap;
 mod model;
 mod mpc;
+mod plant;
 mod sim;
 mod wbc;
 
@@ -35,6 +36,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mcap::register(m)?;
     m.add_class::<wbc::PyRobot>()?;
     m.add_class::<wbc::PyWholeBodyController>()?;
+    m.add_class::<plant::PyMultibodyPlant>()?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -25,6 +25,10 @@ Example::
     J = robot.frame_jacobian(q, "left_ankle_roll_link")
     wbc = poise.WholeBodyController(robot)       # whole-body inverse-dynamics QP
     out = wbc.solve(q_standing, v, com_acc=np.array([0.1, 0.0, 0.0]))  # tau, qdd, forces
+
+    plant = poise.MultibodyPlant("g1", terrain="flat")  # the multibody plant, dropped from 2 cm
+    plant.step_posture(2000)                       # 1 s holding the PD standing posture
+    forces = plant.contacts()["force"]             # per sole corner, world frame
 """
 
 from ._poise import (
@@ -33,6 +37,7 @@ from ._poise import (
     Formulation,
     ModelError,
     Mpc,
+    MultibodyPlant,
     Output,
     Params,
     PoiseError,
@@ -61,6 +66,7 @@ __all__ = [
     "Formulation",
     "ModelError",
     "Mpc",
+    "MultibodyPlant",
     "Output",
     "Params",
     "PoiseError",
