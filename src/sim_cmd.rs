@@ -11,6 +11,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::Args;
 use nalgebra::DVector;
+use poise::sim::log::{RobotLayout, RobotLogger};
 use poise::sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 
 use crate::svg_plot::{Figure, HLine, Panel, Series};
@@ -35,6 +36,14 @@ pub struct SimArgs {
     /// Write SVG figures into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
+    /// Write an MCAP log for Foxglove's 3D panel: the robot (URDF on
+    /// /robot_description), its link transforms (/tf), joint states and contact
+    /// forces (see README, "Viewing a multibody run in Foxglove").
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// Log every N-th plant step (10: 200 Hz at the default 0.5 ms).
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    pub log_every: usize,
 }
 
 /// What one drop produced, per step and in summary.
@@ -190,8 +199,54 @@ fn level_feet_across(plant: &mut MultibodyPlant, q: &mut DVector<f64>, roll: f64
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
-    let (plant, r) = simulate(args, |_| {})?;
+    let robot: Robot = args.robot.parse().map_err(anyhow::Error::msg)?;
+    if args.log_every == 0 {
+        anyhow::bail!("--log-every must be at least 1");
+    }
+    // The logger needs the plant's Model: it is created at the first step.
+    let mut log: Option<(RobotLogger, RobotLayout)> = None;
+    let mut log_error = None;
+    let mut step = 0usize;
+    let records = (args.duration / args.dt / args.log_every as f64).ceil() as usize + 1;
+    let (plant, r) = simulate(args, |plant| {
+        let Some(path) = &args.log else { return };
+        if log.is_none() && log_error.is_none() {
+            let mut config = plant.log_config(robot.urdf());
+            // Offline: room for every record, so the writer never drops one.
+            config.capacity = records.clamp(16, 20_000);
+            config.metadata.insert("command".into(), "poise sim".into());
+            config.metadata.insert("robot".into(), args.robot.clone());
+            config.metadata.insert("terrain".into(), args.terrain.clone());
+            match RobotLogger::create(path, plant.model(), config) {
+                Ok(logger) => {
+                    let layout = logger.layout().clone();
+                    log = Some((logger, layout));
+                }
+                Err(err) => log_error = Some(err),
+            }
+        }
+        if let Some((logger, layout)) = &mut log {
+            if step % args.log_every == 0 {
+                logger.record_with(|s| plant.fill_log_sample(layout, s));
+            }
+        }
+        step += 1;
+    })?;
+    if let Some(err) = log_error {
+        return Err(anyhow::Error::new(err).context("cannot write the MCAP log"));
+    }
     print_summary(args, &plant, &r);
+    if let Some((logger, _)) = log {
+        let summary = logger.finish().context("cannot finish the MCAP log")?;
+        println!(
+            "wrote {} ({} records at {:.0} Hz, {} dropped, {:.1} MB): open it in Foxglove, 3D panel",
+            summary.path.display(),
+            summary.written,
+            1.0 / (args.dt * args.log_every as f64),
+            summary.dropped,
+            summary.bytes as f64 / 1e6
+        );
+    }
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("sim.svg");

@@ -256,3 +256,30 @@ fn sim_drops_g1_and_solo12_and_they_settle_on_every_terrain() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown robot"));
 }
+
+#[test]
+fn sim_log_holds_the_robot_for_foxglove() {
+    let dir = temp_dir("sim-log");
+    let path = dir.join("g1.mcap");
+    let out = poise(&[
+        "sim",
+        "--duration",
+        "0.2",
+        "--log",
+        path.to_str().unwrap(),
+        "--log-every",
+        "20",
+    ]);
+    assert!(out.contains("0 dropped"), "{out}");
+    let bytes = std::fs::read(&path).unwrap();
+    let mut counts = std::collections::BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        *counts.entry(message.channel.topic.clone()).or_insert(0) += 1;
+    }
+    // 400 steps of 0.5 ms, every 20th logged.
+    assert_eq!(counts.get("/robot_description"), Some(&1));
+    for topic in ["/tf", "/joint_states", "/contacts", "/contact_forces"] {
+        assert_eq!(counts.get(topic), Some(&20), "{topic}: {counts:?}");
+    }
+}

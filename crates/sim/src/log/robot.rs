@@ -174,6 +174,14 @@ impl RobotLayout {
         &self.tree
     }
 
+    /// Writes each logged joint's effort as `effort(idx_v)` (its dof's generalised
+    /// force), into `out` in `/joint_states` order. Allocation-free.
+    pub fn fill_efforts(&self, out: &mut [f64], effort: impl Fn(usize) -> f64) {
+        for (slot, joint) in out.iter_mut().zip(&self.joints) {
+            *slot = effort(joint.idx_v);
+        }
+    }
+
     /// Names of the logged (moving) joints, in `/joint_states` order.
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
         self.joints.iter().map(|j| j.name.as_str())

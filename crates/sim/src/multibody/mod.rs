@@ -12,6 +12,7 @@
 
 pub mod contact;
 pub mod error;
+mod logging;
 pub mod plant;
 pub mod robots;
 pub mod sensors;
