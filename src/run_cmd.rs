@@ -13,23 +13,33 @@ use poise::sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunCo
 
 use crate::figures;
 
+/// What the robot is asked to do and what pushes it: shared by `poise run`,
+/// `poise plant` and `poise controller` (the controller needs the references).
 #[derive(Args, Debug, Clone)]
-pub struct RunArgs {
+pub struct ScenarioArgs {
     /// Scenario: walk-10s (sagittal) or walk-10s-2d (with lateral sway).
     #[arg(long, default_value = "walk-10s")]
     pub scenario: String,
-    /// Controller: C, D, D', E or Eclip (E with clipping instead of ZMP constraints).
-    #[arg(long, default_value = "D")]
-    pub formulation: String,
-    /// Tracked output: cop or cp.
-    #[arg(long, default_value = "cop")]
-    pub objective: String,
     /// Push along x: none, const:A, const:A:START:END, imp:START:DURATION:A (m/s², s).
     #[arg(long, default_value = "imp:2.4:0.05:0.5")]
     pub push: String,
     /// Push along y (2-D scenarios).
     #[arg(long, default_value = "none")]
     pub push_y: String,
+    /// Override the scenario's duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+/// How the MPC is posed: shared by `poise run` and `poise controller`.
+#[derive(Args, Debug, Clone)]
+pub struct ControllerArgs {
+    /// Controller: C, D, D', E or Eclip (E with clipping instead of ZMP constraints).
+    #[arg(long, default_value = "D")]
+    pub formulation: String,
+    /// Tracked output: cop or cp.
+    #[arg(long, default_value = "cop")]
+    pub objective: String,
     /// ZMP constraints: hard (the paper's protocol) or soft (exact L1 slack).
     #[arg(long, default_value = "hard")]
     pub constraints: String,
@@ -39,9 +49,37 @@ pub struct RunArgs {
     /// Backend instead of the QP form's default: riccati, clarabel-sparse, clarabel-condensed.
     #[arg(long)]
     pub backend: Option<String>,
-    /// Override the scenario's duration, s.
-    #[arg(long)]
-    pub duration: Option<f64>,
+}
+
+impl Default for ScenarioArgs {
+    fn default() -> Self {
+        Self {
+            scenario: "walk-10s".into(),
+            push: "imp:2.4:0.05:0.5".into(),
+            push_y: "none".into(),
+            duration: None,
+        }
+    }
+}
+
+impl Default for ControllerArgs {
+    fn default() -> Self {
+        Self {
+            formulation: "D".into(),
+            objective: "cop".into(),
+            constraints: "hard".into(),
+            qp: "sparse".into(),
+            backend: None,
+        }
+    }
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
     /// Log every tick to this MCAP file (Foxglove-ready JSON channels).
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
@@ -57,15 +95,8 @@ impl RunArgs {
     /// The README's main job: walk-10s, D tracking the COP, a 0.5 m/s² impulse at 2.4 s.
     pub fn main_job() -> Self {
         Self {
-            scenario: "walk-10s".into(),
-            formulation: "D".into(),
-            objective: "cop".into(),
-            push: "imp:2.4:0.05:0.5".into(),
-            push_y: "none".into(),
-            constraints: "hard".into(),
-            qp: "sparse".into(),
-            backend: None,
-            duration: None,
+            scenario: ScenarioArgs::default(),
+            controller: ControllerArgs::default(),
             log: Some(PathBuf::from("poise-run.mcap")),
             json: None,
             plot: Some(PathBuf::from("poise-run")),
@@ -73,12 +104,23 @@ impl RunArgs {
     }
 }
 
-/// Parses the flags into a scenario, pushes and run config.
-pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunConfig)> {
+/// Parses the scenario flags into a scenario and one push per axis.
+pub fn setup_scenario(args: &ScenarioArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>)> {
     let mut scenario = Scenario::by_name(&args.scenario)?;
     if let Some(d) = args.duration {
         scenario.duration = d;
     }
+    let mut pushes = vec![args.push.parse::<Disturbance>().context("--push")?];
+    if scenario.axes.len() > 1 {
+        pushes.push(args.push_y.parse::<Disturbance>().context("--push-y")?);
+    } else if args.push_y != "none" {
+        anyhow::bail!("--push-y needs a 2-D scenario (walk-10s-2d)");
+    }
+    Ok((scenario, pushes))
+}
+
+/// Parses the controller flags into a run config (DESIGN §5 defaults otherwise).
+pub fn setup_config(args: &ControllerArgs) -> anyhow::Result<RunConfig> {
     let scheme: Scheme = args.formulation.parse()?;
     let objective: Output = args.objective.parse()?;
     let constraints: ConstraintMode = args.constraints.parse().map_err(anyhow::Error::msg)?;
@@ -87,20 +129,19 @@ pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunC
         None => qp.backend(),
         Some(name) => parse_backend(name)?,
     };
-    let mut pushes = vec![args.push.parse::<Disturbance>().context("--push")?];
-    if scenario.axes.len() > 1 {
-        pushes.push(args.push_y.parse::<Disturbance>().context("--push-y")?);
-    } else if args.push_y != "none" {
-        anyhow::bail!("--push-y needs a 2-D scenario (walk-10s-2d)");
-    }
-    let config = RunConfig {
+    Ok(RunConfig {
         scheme,
         objective,
         constraints,
         backend,
         ..RunConfig::default()
-    };
-    Ok((scenario, pushes, config))
+    })
+}
+
+/// Parses the flags into a scenario, pushes and run config.
+pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunConfig)> {
+    let (scenario, pushes) = setup_scenario(&args.scenario)?;
+    Ok((scenario, pushes, setup_config(&args.controller)?))
 }
 
 pub fn parse_backend(name: &str) -> anyhow::Result<BackendKind> {

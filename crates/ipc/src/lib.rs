@@ -1,6 +1,29 @@
-//! # poise-ipc (placeholder)
+//! # poise-ipc
 //!
-//! Will hold the fixed-size `#[repr(C)]` state and command messages and the
-//! iceoryx2 services between a plant process and a controller process (DESIGN §8).
-//! Nothing is implemented yet; the crate exists so the workspace layout of
-//! DESIGN §1 is fixed.
+//! The plant and the controller as separate processes over iceoryx2 shared
+//! memory (DESIGN §8): fixed-size `#[repr(C)]` messages ([`messages`], layout in
+//! `crates/ipc/LAYOUT.md`), services under a namespace ([`service`]), the two
+//! endpoints ([`plant`], [`controller`]) and the watchdog ([`watchdog`]:
+//! sequence numbers, rejection counts, peer liveness, waiting without spinning).
+//!
+//! The lockstep protocol: the plant publishes state k (seq s) and notifies; the
+//! controller answers with a command carrying the same run id and seq; the plant
+//! accepts only that answer. Anything malformed is rejected, counted and never
+//! acted on (§9).
+
+pub mod controller;
+pub mod error;
+pub mod messages;
+pub mod plant;
+pub mod service;
+pub mod watchdog;
+
+pub use controller::{ControllerEndpoint, Incoming};
+pub use error::IpcError;
+pub use messages::*;
+pub use plant::{Answer, PlantEndpoint};
+pub use service::{list_services, Namespace, DEFAULT_NAMESPACE};
+pub use watchdog::{monotonic_ns, Peer, Rejections, SeqGuard};
+
+/// How often an endpoint publishes a heartbeat while it waits.
+pub const HEARTBEAT_PERIOD: std::time::Duration = std::time::Duration::from_millis(5);

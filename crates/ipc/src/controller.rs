@@ -1,0 +1,180 @@
+//! The controller's end: wait for a state, answer it through the command
+//! blackboard, judge the plant's liveness (DESIGN §8).
+//!
+//! The tick path ([`ControllerEndpoint::wait_state`] with a state pending,
+//! [`ControllerEndpoint::answer`]) allocates nothing (§9, `tests/alloc.rs`):
+//! receiving a sample and updating a blackboard entry do not allocate in
+//! iceoryx2 0.10, publishing a sample would.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::writer::{EntryHandleMut, Writer};
+use iceoryx2::prelude::*;
+
+use crate::error::IpcError;
+use crate::messages::{ControllerCommand, Heartbeat, PlantState, ROLE_CONTROLLER};
+use crate::service::{open_services, Ipc, Namespace, Services, COMMAND_KEY};
+use crate::watchdog::{monotonic_ns, peer_state, wait_for, Peer, Rejections, SeqGuard};
+use crate::HEARTBEAT_PERIOD;
+
+/// The controller's ports on the services of one namespace.
+pub struct ControllerEndpoint {
+    services: Services,
+    state: Subscriber<Ipc, PlantState, ()>,
+    state_ready: Listener<Ipc>,
+    command_ready: Notifier<Ipc>,
+    _command_writer: Writer<Ipc, u64>,
+    command: EntryHandleMut<Ipc, u64, ControllerCommand>,
+    heartbeat: Publisher<Ipc, Heartbeat, ()>,
+    beats: u64,
+    last_beat_ns: u64,
+    guard: SeqGuard,
+    /// States rejected so far, by reason.
+    pub rejections: Rejections,
+}
+
+/// What [`ControllerEndpoint::wait_state`] ended with.
+// Boxing the large variant would allocate per tick (DESIGN §9); it is moved, not copied around.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Incoming {
+    /// The newest valid state; older pending ones were skipped.
+    State(PlantState),
+    /// Nothing new before the timeout.
+    Quiet,
+}
+
+impl ControllerEndpoint {
+    /// Opens or creates the services of `ns` and the controller's ports. A dead
+    /// controller's writer still registered with the command blackboard is
+    /// removed by the node's dead-node cleanup; until then creating the writer is
+    /// retried up to `timeout`.
+    pub fn open(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        let services = open_services(ns, "controller", timeout)?;
+        let state = services.state_subscriber()?;
+        let state_ready = services.listener(&services.state_ready, "state_ready")?;
+        let command_ready = services.notifier(&services.command_ready, "command_ready")?;
+        let deadline = Instant::now() + timeout;
+        let writer = loop {
+            match services.command.writer_builder().create() {
+                Ok(w) => break w,
+                Err(e) if Instant::now() >= deadline => return Err(IpcError::setup("command writer", e)),
+                Err(_) => {
+                    services.node.try_cleanup_dead_nodes();
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+            }
+        };
+        let command = writer
+            .entry::<ControllerCommand>(&COMMAND_KEY)
+            .map_err(|e| IpcError::setup("command entry", e))?;
+        let heartbeat = services.common_ports()?.heartbeat;
+        Ok(Self {
+            services,
+            state,
+            state_ready,
+            command_ready,
+            _command_writer: writer,
+            command,
+            heartbeat,
+            beats: 0,
+            last_beat_ns: 0,
+            guard: SeqGuard::default(),
+            rejections: Rejections::default(),
+        })
+    }
+
+    pub fn services(&self) -> &Services {
+        &self.services
+    }
+
+    /// Dead nodes cleaned when this endpoint's node was created.
+    pub fn cleaned_nodes(&self) -> usize {
+        self.services.cleaned_nodes
+    }
+
+    /// Takes every pending state and keeps the newest valid one; malformed or
+    /// not-newer states are rejected and counted.
+    pub fn poll_state(&mut self) -> Result<Option<PlantState>, IpcError> {
+        let mut newest = None;
+        while let Some(sample) = self
+            .state
+            .receive()
+            .map_err(|e| IpcError::transfer("receive state", e))?
+        {
+            let s = *sample;
+            let judged = s.validate().and_then(|()| self.guard.accept(s.run_id, s.seq));
+            match judged {
+                Ok(()) => newest = Some(s),
+                Err(why) => self.rejections.count(&why),
+            }
+        }
+        Ok(newest)
+    }
+
+    /// Waits up to `timeout` for a new state (blocking on the plant's event, no
+    /// spinning), sending heartbeats meanwhile.
+    pub fn wait_state(&mut self, timeout: Duration) -> Result<Incoming, IpcError> {
+        let start = Instant::now();
+        loop {
+            if let Some(s) = self.poll_state()? {
+                return Ok(Incoming::State(s));
+            }
+            let waited = start.elapsed();
+            if waited >= timeout {
+                return Ok(Incoming::Quiet);
+            }
+            self.beat_if_due()?;
+            wait_for(&self.state_ready, (timeout - waited).min(HEARTBEAT_PERIOD))?;
+        }
+    }
+
+    /// Writes the answer to the blackboard and wakes the plant. Allocation-free.
+    pub fn answer(&mut self, command: &ControllerCommand) -> Result<(), IpcError> {
+        self.command.update_with_copy(*command);
+        self.command_ready
+            .notify()
+            .map_err(|e| IpcError::transfer("notify command", e))?;
+        Ok(())
+    }
+
+    /// Whether a plant is publishing and alive.
+    pub fn plant(&self) -> Peer {
+        let mut ids = Vec::with_capacity(2);
+        self.services.state.dynamic_config().list_publishers(|p| {
+            ids.push(p.node_id);
+            CallbackProgression::Continue
+        });
+        peer_state(&self.services.node, &ids)
+    }
+
+    /// Removes the resources of dead nodes (a killed plant's publisher).
+    pub fn cleanup_dead(&self) -> usize {
+        self.services.node.try_cleanup_dead_nodes().cleanups as usize
+    }
+
+    /// Publishes a heartbeat when the last is older than [`HEARTBEAT_PERIOD`].
+    /// Publishing allocates, so this runs in the waits, not in the tick.
+    pub fn beat_if_due(&mut self) -> Result<(), IpcError> {
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_beat_ns) < HEARTBEAT_PERIOD.as_nanos() as u64 {
+            return Ok(());
+        }
+        self.last_beat_ns = now;
+        self.beats += 1;
+        self.heartbeat
+            .send_copy(Heartbeat {
+                role: ROLE_CONTROLLER,
+                pid: std::process::id(),
+                counter: self.beats,
+                monotonic_ns: now,
+                last_seq: self.guard.last().1,
+            })
+            .map_err(|e| IpcError::transfer("heartbeat", e))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,247 @@
+//! The plant's end: publish the state, read the command that answers it, judge
+//! the controller's liveness (DESIGN §8).
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::reader::{BlackboardValue, EntryHandle, Reader};
+use iceoryx2::port::update_connections::UpdateConnections as _;
+use iceoryx2::prelude::*;
+
+use crate::error::IpcError;
+use crate::messages::{ControllerCommand, Heartbeat, PlantState, ROLE_PLANT};
+use crate::service::{open_services, Ipc, Namespace, Services, COMMAND_KEY};
+use crate::watchdog::{monotonic_ns, peer_state, wait_for, Peer, Rejections};
+use crate::HEARTBEAT_PERIOD;
+
+/// The plant's ports on the services of one namespace.
+pub struct PlantEndpoint {
+    services: Services,
+    state: Publisher<Ipc, PlantState, ()>,
+    state_ready: Notifier<Ipc>,
+    command_ready: Listener<Ipc>,
+    _command_reader: Reader<Ipc, u64>,
+    command: EntryHandle<Ipc, u64, ControllerCommand>,
+    last_command: Option<BlackboardValue<ControllerCommand>>,
+    heartbeat: Publisher<Ipc, Heartbeat, ()>,
+    beats: u64,
+    last_beat_ns: u64,
+    run_id: u64,
+    seq: u64,
+    /// Commands rejected so far, by reason.
+    pub rejections: Rejections,
+}
+
+/// What [`PlantEndpoint::wait_command`] ended with.
+// Boxing the large variant would allocate per tick (DESIGN §9); it is moved, not copied around.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Answer {
+    /// The command answering the state, validated.
+    Command(ControllerCommand),
+    /// No answer in time, and the controller is alive (or cannot be judged).
+    Late,
+    /// The controller's node is dead, or no controller is connected.
+    Lost(Peer),
+}
+
+impl PlantEndpoint {
+    /// Opens or creates the services of `ns` (waiting up to `timeout` for
+    /// transient races) and the plant's ports. A new run id is drawn from the
+    /// clock and the pid, so that a controller tells a restarted plant's run from
+    /// the previous one.
+    pub fn open(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        let services = open_services(ns, "plant", timeout)?;
+        let state = services.state_publisher()?;
+        let state_ready = services.notifier(&services.state_ready, "state_ready")?;
+        let command_ready = services.listener(&services.command_ready, "command_ready")?;
+        let reader = services
+            .command
+            .reader_builder()
+            .create()
+            .map_err(|e| IpcError::setup("command reader", e))?;
+        let command = reader
+            .entry::<ControllerCommand>(&COMMAND_KEY)
+            .map_err(|e| IpcError::setup("command entry", e))?;
+        let heartbeat = services.common_ports()?.heartbeat;
+        let run_id = (monotonic_ns() << 16) ^ u64::from(std::process::id());
+        Ok(Self {
+            services,
+            state,
+            state_ready,
+            command_ready,
+            _command_reader: reader,
+            command,
+            last_command: None,
+            heartbeat,
+            beats: 0,
+            last_beat_ns: 0,
+            run_id,
+            seq: 0,
+            rejections: Rejections::default(),
+        })
+    }
+
+    pub fn run_id(&self) -> u64 {
+        self.run_id
+    }
+
+    /// The seq of the last published state.
+    pub fn seq(&self) -> u64 {
+        self.seq
+    }
+
+    /// Dead nodes cleaned when this endpoint's node was created.
+    pub fn cleaned_nodes(&self) -> usize {
+        self.services.cleaned_nodes
+    }
+
+    pub fn services(&self) -> &Services {
+        &self.services
+    }
+
+    /// Stamps `state` with the run id, the next seq and the send time, publishes
+    /// it and wakes the controller. Returns the seq.
+    pub fn publish(&mut self, state: &mut PlantState) -> Result<u64, IpcError> {
+        self.seq += 1;
+        state.run_id = self.run_id;
+        state.seq = self.seq;
+        state.sent_ns = monotonic_ns();
+        self.state
+            .send_copy(*state)
+            .map_err(|e| IpcError::transfer("publish state", e))?;
+        self.state_ready
+            .notify()
+            .map_err(|e| IpcError::transfer("notify state", e))?;
+        Ok(self.seq)
+    }
+
+    /// The command answering `seq`, if one newer than the last read was written.
+    /// A new write that is malformed, of another run, or answers an older or
+    /// unknown seq is rejected and counted (never returned).
+    pub fn poll_command(&mut self, seq: u64, axis_count: u32) -> Option<ControllerCommand> {
+        if let Some(last) = &self.last_command {
+            if self.command.is_up_to_date(last) {
+                return None;
+            }
+        }
+        let value = self.command.get();
+        let cmd = *value;
+        let previous = self.last_command.replace(value).map(|v| *v);
+        if previous.is_some_and(|p| p.run_id == cmd.run_id && p.seq == cmd.seq && cmd.seq != seq) {
+            // The same answer seen again (the generation counter may over-report).
+            return None;
+        }
+        if cmd.run_id == 0 && cmd.seq == 0 {
+            return None; // the blackboard's initial value
+        }
+        let judged = if cmd.run_id != self.run_id || cmd.seq != seq {
+            Err(crate::Invalid::StaleSequence {
+                got: cmd.seq,
+                last: seq,
+            })
+        } else {
+            cmd.validate(axis_count)
+        };
+        match judged {
+            Ok(()) => Some(cmd),
+            Err(why) => {
+                self.rejections.count(&why);
+                None
+            }
+        }
+    }
+
+    /// Waits up to `timeout` for the answer to `seq`. From `liveness_after` of
+    /// silence on, checks every `check_every` whether the controller still lives,
+    /// and returns [`Answer::Lost`] as soon as it does not. Sends heartbeats while
+    /// it waits.
+    pub fn wait_command(
+        &mut self,
+        seq: u64,
+        axis_count: u32,
+        timeout: Duration,
+        liveness_after: Duration,
+        check_every: Duration,
+    ) -> Result<Answer, IpcError> {
+        let start = Instant::now();
+        let mut next_check = liveness_after;
+        loop {
+            if let Some(cmd) = self.poll_command(seq, axis_count) {
+                return Ok(Answer::Command(cmd));
+            }
+            let waited = start.elapsed();
+            if waited >= next_check {
+                match self.controller() {
+                    Peer::Alive => next_check = waited + check_every,
+                    lost => {
+                        // The answer may have landed just before the peer died.
+                        if let Some(cmd) = self.poll_command(seq, axis_count) {
+                            return Ok(Answer::Command(cmd));
+                        }
+                        return Ok(Answer::Lost(lost));
+                    }
+                }
+            }
+            if waited >= timeout {
+                return Ok(Answer::Late);
+            }
+            self.beat_if_due()?;
+            let slice = (timeout - waited)
+                .min(next_check.saturating_sub(waited))
+                .min(HEARTBEAT_PERIOD);
+            wait_for(&self.command_ready, slice.max(Duration::from_micros(100)))?;
+        }
+    }
+
+    /// Whether a controller is connected and alive (by its node's monitoring token).
+    pub fn controller(&self) -> Peer {
+        let mut ids = [None; 4];
+        let mut n = 0;
+        self.services.command.dynamic_config().list_writers(|w| {
+            if n < ids.len() {
+                ids[n] = Some(w.node_id);
+                n += 1;
+            }
+            CallbackProgression::Continue
+        });
+        let ids: Vec<_> = ids.iter().flatten().copied().collect();
+        peer_state(&self.services.node, &ids)
+    }
+
+    /// Removes the resources of dead nodes (a killed controller's writer), so a
+    /// restarted controller can connect. Returns how many nodes were cleaned.
+    pub fn cleanup_dead(&self) -> usize {
+        self.services.node.try_cleanup_dead_nodes().cleanups as usize
+    }
+
+    /// Publishes a heartbeat when the last is older than [`HEARTBEAT_PERIOD`].
+    pub fn beat_if_due(&mut self) -> Result<(), IpcError> {
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_beat_ns) < HEARTBEAT_PERIOD.as_nanos() as u64 {
+            return Ok(());
+        }
+        self.last_beat_ns = now;
+        self.beats += 1;
+        self.heartbeat
+            .send_copy(Heartbeat {
+                role: ROLE_PLANT,
+                pid: std::process::id(),
+                counter: self.beats,
+                monotonic_ns: now,
+                last_seq: self.seq,
+            })
+            .map_err(|e| IpcError::transfer("heartbeat", e))?;
+        Ok(())
+    }
+
+    /// Delivers history to subscribers that connected since the last send (a
+    /// controller started after the plant).
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        self.state
+            .update_connections()
+            .map_err(|e| IpcError::transfer("state connections", e))
+    }
+}

@@ -1,0 +1,92 @@
+//! The message layouts documented in LAYOUT.md, field by field: a reader in
+//! another language relies on these numbers, so any change must fail here first.
+
+use std::mem::{align_of, offset_of, size_of};
+
+use poise_ipc::*;
+
+#[test]
+fn plant_state_layout() {
+    assert_eq!(size_of::<AxisState>(), 32);
+    assert_eq!(
+        [
+            offset_of!(AxisState, x),
+            offset_of!(AxisState, xd),
+            offset_of!(AxisState, xdd),
+            offset_of!(AxisState, p)
+        ],
+        [0, 8, 16, 24]
+    );
+    let offsets = [
+        offset_of!(PlantState, run_id),
+        offset_of!(PlantState, seq),
+        offset_of!(PlantState, tick),
+        offset_of!(PlantState, t),
+        offset_of!(PlantState, sent_ns),
+        offset_of!(PlantState, flags),
+        offset_of!(PlantState, axis_count),
+        offset_of!(PlantState, axes),
+        offset_of!(PlantState, nq),
+        offset_of!(PlantState, nv),
+        offset_of!(PlantState, q),
+        offset_of!(PlantState, v),
+    ];
+    assert_eq!(offsets, [0, 8, 16, 24, 32, 40, 44, 48, 112, 116, 120, 632]);
+    assert_eq!(size_of::<PlantState>(), 1144);
+    assert_eq!(align_of::<PlantState>(), 8);
+}
+
+#[test]
+fn controller_command_layout() {
+    let axis = [
+        offset_of!(AxisCommand, cop_rate),
+        offset_of!(AxisCommand, u0),
+        offset_of!(AxisCommand, next_cop),
+        offset_of!(AxisCommand, solve_time_us),
+        offset_of!(AxisCommand, qp_status),
+        offset_of!(AxisCommand, source),
+        offset_of!(AxisCommand, iterations),
+        offset_of!(AxisCommand, _pad),
+    ];
+    assert_eq!(axis, [0, 8, 16, 24, 32, 36, 40, 44]);
+    assert_eq!(size_of::<AxisCommand>(), 48);
+    let offsets = [
+        offset_of!(ControllerCommand, run_id),
+        offset_of!(ControllerCommand, seq),
+        offset_of!(ControllerCommand, tick),
+        offset_of!(ControllerCommand, compute_ns),
+        offset_of!(ControllerCommand, status),
+        offset_of!(ControllerCommand, axis_count),
+        offset_of!(ControllerCommand, axes),
+        offset_of!(ControllerCommand, tau_count),
+        offset_of!(ControllerCommand, _pad),
+        offset_of!(ControllerCommand, tau),
+    ];
+    assert_eq!(offsets, [0, 8, 16, 24, 32, 36, 40, 136, 140, 144]);
+    assert_eq!(size_of::<ControllerCommand>(), 656);
+    assert_eq!(align_of::<ControllerCommand>(), 8);
+}
+
+#[test]
+fn heartbeat_layout() {
+    let offsets = [
+        offset_of!(Heartbeat, role),
+        offset_of!(Heartbeat, pid),
+        offset_of!(Heartbeat, counter),
+        offset_of!(Heartbeat, monotonic_ns),
+        offset_of!(Heartbeat, last_seq),
+    ];
+    assert_eq!(offsets, [0, 4, 8, 16, 24]);
+    assert_eq!(size_of::<Heartbeat>(), 32);
+}
+
+#[test]
+fn type_names_are_stable() {
+    use iceoryx2::prelude::ZeroCopySend;
+    // SAFETY: type_name only returns the derive's string.
+    unsafe {
+        assert_eq!(PlantState::type_name(), "poise::PlantState");
+        assert_eq!(ControllerCommand::type_name(), "poise::ControllerCommand");
+        assert_eq!(Heartbeat::type_name(), "poise::Heartbeat");
+    }
+}
