@@ -12,3 +12,6 @@ pub use poise_mpc_core as mpc;
 
 /// Plants and closed-loop machinery (the exact LIPM plant so far).
 pub use poise_sim as sim;
+
+/// Plant and controller processes over iceoryx2 shared memory (DESIGN §8).
+pub use poise_ipc as ipc;

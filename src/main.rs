@@ -6,8 +6,10 @@
 
 mod analyze_cmd;
 mod bench_cmd;
+mod controller_cmd;
 mod figures;
 mod plan_cmd;
+mod plant_cmd;
 mod run_cmd;
 mod svg_plot;
 
@@ -36,6 +38,10 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Maximal rejectable push per formulation and objective (paper Table III, Figs 7-9).
     BenchDisturbance(bench_cmd::BenchArgs),
+    /// The LIPM plant as its own process, served by `poise controller` over shared memory (DESIGN §8).
+    Plant(plant_cmd::PlantArgs),
+    /// The MPC as its own process, answering `poise plant` over shared memory (DESIGN §8).
+    Controller(controller_cmd::ControllerCmdArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -46,6 +52,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Plan(args)) => plan_cmd::run(&args),
         Some(Command::Run(args)) => run_cmd::run(&args),
         Some(Command::BenchDisturbance(args)) => bench_cmd::run(&args),
+        Some(Command::Plant(args)) => plant_cmd::run(&args),
+        Some(Command::Controller(args)) => controller_cmd::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

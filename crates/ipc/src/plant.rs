@@ -189,11 +189,19 @@ impl PlantEndpoint {
                 return Ok(Answer::Late);
             }
             self.beat_if_due()?;
+            // A controller that subscribed after the publish gets the state from
+            // the history only once the publisher updates its connections.
+            self.update_connections()?;
             let slice = (timeout - waited)
                 .min(next_check.saturating_sub(waited))
                 .min(HEARTBEAT_PERIOD);
             wait_for(&self.command_ready, slice.max(Duration::from_micros(100)))?;
         }
+    }
+
+    /// Blocks until the controller signals a command or `timeout` passes.
+    pub fn wait_event(&self, timeout: Duration) -> Result<bool, IpcError> {
+        wait_for(&self.command_ready, timeout)
     }
 
     /// Whether a controller is connected and alive (by its node's monitoring token).

@@ -113,6 +113,8 @@ fn service_name(ns: &Namespace, leaf: &str) -> Result<ServiceName, IpcError> {
 /// opens or creates every service of `ns`, retrying transient races (another
 /// process creating the same service) until `timeout`.
 pub fn open_services(ns: &Namespace, role: &str, timeout: Duration) -> Result<Services, IpcError> {
+    // iceoryx2 warns on stderr that no config file was found; defaults are what we want.
+    set_log_level(LogLevel::Error);
     let node_name = ns.node_name(role);
     let node = NodeBuilder::new()
         .name(&NodeName::new(&node_name).map_err(|e| IpcError::setup(format!("node name {node_name}"), e))?)

@@ -1,0 +1,205 @@
+//! `poise controller`: the MPC of DESIGN §5 as its own process, answering a
+//! `poise plant` over iceoryx2 (DESIGN §8, crates/ipc).
+//!
+//! It serves states as they come, in either plant mode: each valid state is
+//! measured into the scenario's `LipmController` (the same code as the
+//! in-process runner) and answered through the command blackboard. The tick —
+//! receive, step, answer — allocates nothing (§9; `tests/ipc_alloc.rs`). When the
+//! plant goes quiet for `--plant-check-ms` the controller judges the plant's node:
+//! dead or gone, it says so once, removes the stale resources and idles in
+//! blocking waits (no spinning) until a plant comes back or `--max-idle` passes.
+//! A state flagged as the end of the run ends the process (unless `--serve`).
+
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use clap::Args;
+use poise::ipc::{
+    qp_status_code, source_code, AxisCommand, ControllerCommand, ControllerEndpoint, Incoming, Namespace, Peer,
+    PlantState, COMMAND_FAILED, COMMAND_OK, DEFAULT_NAMESPACE, STATE_END,
+};
+use poise::mpc::Measurement;
+use poise::sim::runner::Percentiles;
+use poise::sim::{LipmController, RunConfig, Scenario};
+
+use crate::run_cmd::{setup_config, setup_scenario, ControllerArgs, ScenarioArgs};
+
+#[derive(Args, Debug, Clone)]
+pub struct ControllerCmdArgs {
+    /// Experiment namespace: services are poise/NAME/...
+    #[arg(long, default_value = DEFAULT_NAMESPACE)]
+    pub namespace: String,
+    /// The scenario whose references are tracked (the push flags are the plant's and are ignored here).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
+    /// Silence after which the plant's liveness is checked, ms.
+    #[arg(long, default_value_t = 50.0)]
+    pub plant_check_ms: f64,
+    /// Exit after this long without a plant, s (0: never).
+    #[arg(long, default_value_t = 0.0)]
+    pub max_idle: f64,
+    /// Keep serving after a run ends (default: exit with the plant's last state).
+    #[arg(long)]
+    pub serve: bool,
+}
+
+/// Counts and timings over the controller's life.
+struct Stats {
+    ticks: usize,
+    failed: usize,
+    compute_us: Vec<f64>,
+    plant_losses: usize,
+}
+
+pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
+    let (scenario, _) = setup_scenario(&args.scenario)?;
+    let config = setup_config(&args.controller)?;
+    let ns = Namespace::new(&args.namespace)?;
+    let stop = poise::sim::log::install_interrupt_flag()?;
+    let mut ep = ControllerEndpoint::open(&ns, Duration::from_secs(5))
+        .with_context(|| format!("cannot open the services of namespace `{}`", ns.as_str()))?;
+    if ep.cleaned_nodes() > 0 {
+        eprintln!(
+            "controller: removed the stale resources of {} dead node(s)",
+            ep.cleaned_nodes()
+        );
+    }
+    eprintln!(
+        "controller: namespace `{}`, {} tracking the {}, waiting for a plant",
+        ns.as_str(),
+        config.scheme,
+        config.objective.label().to_uppercase()
+    );
+    let mut controller = LipmController::new(&scenario, &config)?;
+    let mut stats = Stats {
+        ticks: 0,
+        failed: 0,
+        compute_us: Vec::with_capacity(controller.ticks() + 16),
+        plant_losses: 0,
+    };
+    let mut run_id = 0;
+    let check_after = Duration::from_secs_f64(args.plant_check_ms / 1e3);
+    let mut quiet_since = Instant::now();
+    let mut idle = false;
+    let mut seen_plant = false;
+    let mut ended = false;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        match ep.wait_state(check_after)? {
+            Incoming::State(state) => {
+                let received = Instant::now();
+                quiet_since = received;
+                seen_plant = true;
+                if idle && stats.plant_losses > 0 {
+                    eprintln!("controller: a plant is back");
+                }
+                idle = false;
+                if state.flags & STATE_END != 0 {
+                    ended = true;
+                    if args.serve {
+                        eprintln!("controller: run over, serving the next");
+                        continue;
+                    }
+                    break;
+                }
+                if state.run_id != run_id {
+                    if run_id != 0 {
+                        // A new plant run: start from fresh MPCs (allocates; once per run).
+                        controller = LipmController::new(&scenario, &config)?;
+                    }
+                    run_id = state.run_id;
+                }
+                let cmd = tick(&mut controller, &state, received);
+                ep.answer(&cmd)?;
+                stats.ticks += 1;
+                stats.failed += usize::from(cmd.status == COMMAND_FAILED);
+                if stats.compute_us.len() < stats.compute_us.capacity() {
+                    stats.compute_us.push(cmd.compute_ns as f64 / 1e3);
+                }
+            }
+            Incoming::Quiet => match ep.plant() {
+                Peer::Alive => quiet_since = Instant::now(),
+                lost => {
+                    if !idle && seen_plant {
+                        let what = if lost == Peer::Dead { "dead" } else { "gone" };
+                        eprintln!("controller: plant {what}; idling until one comes back");
+                        let cleaned = ep.cleanup_dead();
+                        if cleaned > 0 {
+                            eprintln!("controller: removed the stale resources of {cleaned} dead node(s)");
+                        }
+                        stats.plant_losses += 1;
+                    }
+                    idle = true;
+                    if args.max_idle > 0.0 && quiet_since.elapsed().as_secs_f64() >= args.max_idle {
+                        eprintln!("controller: no plant for {:.1} s, exiting", args.max_idle);
+                        break;
+                    }
+                }
+            },
+        }
+    }
+    print_summary(&scenario, &config, &stats, &ep, ended);
+    Ok(())
+}
+
+/// One control tick: every axis's MPC on the state's measurement, answered with
+/// the state's run id and seq. Allocation-free.
+pub fn tick(controller: &mut LipmController, state: &PlantState, received: Instant) -> ControllerCommand {
+    let mut cmd = ControllerCommand {
+        run_id: state.run_id,
+        seq: state.seq,
+        tick: state.tick,
+        status: COMMAND_OK,
+        axis_count: state.axis_count,
+        ..ControllerCommand::default()
+    };
+    if state.axis_count as usize != controller.axis_count() {
+        cmd.status = COMMAND_FAILED;
+        return cmd;
+    }
+    let k = state.tick as usize;
+    for (i, (a, out)) in state.axes().iter().zip(cmd.axes.iter_mut()).enumerate() {
+        let m = Measurement {
+            x: a.x,
+            xd: a.xd,
+            xdd: a.xdd,
+            p: a.p,
+        };
+        match controller.step(i, k, &m) {
+            Ok(c) => {
+                *out = AxisCommand {
+                    cop_rate: c.cop_rate_cmd,
+                    u0: c.u0,
+                    next_cop: c.next_cop,
+                    solve_time_us: c.solve_time_us,
+                    qp_status: qp_status_code(c.status),
+                    source: source_code(c.source),
+                    iterations: c.iterations,
+                    _pad: 0,
+                }
+            }
+            Err(_) => cmd.status = COMMAND_FAILED,
+        }
+    }
+    cmd.compute_ns = received.elapsed().as_nanos() as u64;
+    cmd
+}
+
+fn print_summary(scenario: &Scenario, config: &RunConfig, s: &Stats, ep: &ControllerEndpoint, ended: bool) {
+    let c = Percentiles::of(&s.compute_us);
+    let r = ep.rejections;
+    println!(
+        "controller: {} | {} tracking the {} | {} ticks answered, {} failed, run {}",
+        scenario.name,
+        config.scheme,
+        config.objective.label().to_uppercase(),
+        s.ticks,
+        s.failed,
+        if ended { "ended" } else { "not ended" }
+    );
+    println!(
+        "controller: compute median {:.1} µs, p99 {:.1} µs, max {:.1} µs | rejected states {} (non-finite {}, counts {}, stale seq {}) | plant losses {}",
+        c.median, c.p99, c.max, r.total(), r.non_finite, r.bad_count, r.stale_sequence, s.plant_losses
+    );
+}
