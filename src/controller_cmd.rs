@@ -14,11 +14,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::ipc::{
-    qp_status_code, source_code, AxisCommand, ControllerCommand, ControllerEndpoint, Incoming, Namespace, Peer,
-    PlantState, COMMAND_FAILED, COMMAND_OK, DEFAULT_NAMESPACE, STATE_END,
-};
-use poise::mpc::Measurement;
+use poise::ipc::{ControllerEndpoint, Incoming, Namespace, Peer, COMMAND_FAILED, DEFAULT_NAMESPACE, STATE_END};
 use poise::sim::runner::Percentiles;
 use poise::sim::{LipmController, RunConfig, Scenario};
 
@@ -110,7 +106,7 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
                     }
                     run_id = state.run_id;
                 }
-                let cmd = tick(&mut controller, &state, received);
+                let cmd = poise::ipc_tick::tick(&mut controller, &state, received);
                 ep.answer(&cmd)?;
                 stats.ticks += 1;
                 stats.failed += usize::from(cmd.status == COMMAND_FAILED);
@@ -141,49 +137,6 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
     }
     print_summary(&scenario, &config, &stats, &ep, ended);
     Ok(())
-}
-
-/// One control tick: every axis's MPC on the state's measurement, answered with
-/// the state's run id and seq. Allocation-free.
-pub fn tick(controller: &mut LipmController, state: &PlantState, received: Instant) -> ControllerCommand {
-    let mut cmd = ControllerCommand {
-        run_id: state.run_id,
-        seq: state.seq,
-        tick: state.tick,
-        status: COMMAND_OK,
-        axis_count: state.axis_count,
-        ..ControllerCommand::default()
-    };
-    if state.axis_count as usize != controller.axis_count() {
-        cmd.status = COMMAND_FAILED;
-        return cmd;
-    }
-    let k = state.tick as usize;
-    for (i, (a, out)) in state.axes().iter().zip(cmd.axes.iter_mut()).enumerate() {
-        let m = Measurement {
-            x: a.x,
-            xd: a.xd,
-            xdd: a.xdd,
-            p: a.p,
-        };
-        match controller.step(i, k, &m) {
-            Ok(c) => {
-                *out = AxisCommand {
-                    cop_rate: c.cop_rate_cmd,
-                    u0: c.u0,
-                    next_cop: c.next_cop,
-                    solve_time_us: c.solve_time_us,
-                    qp_status: qp_status_code(c.status),
-                    source: source_code(c.source),
-                    iterations: c.iterations,
-                    _pad: 0,
-                }
-            }
-            Err(_) => cmd.status = COMMAND_FAILED,
-        }
-    }
-    cmd.compute_ns = received.elapsed().as_nanos() as u64;
-    cmd
 }
 
 fn print_summary(scenario: &Scenario, config: &RunConfig, s: &Stats, ep: &ControllerEndpoint, ended: bool) {

@@ -15,3 +15,5 @@ pub use poise_sim as sim;
 
 /// Plant and controller processes over iceoryx2 shared memory (DESIGN §8).
 pub use poise_ipc as ipc;
+
+pub mod ipc_tick;

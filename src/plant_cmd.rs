@@ -305,6 +305,19 @@ impl Plant<'_> {
     }
 
     fn record_answer(&mut self, sent: Instant, cmd: &ControllerCommand) {
+        if !self.connected {
+            // The first answer after (re)connecting includes the wait for the
+            // controller: not a round trip.
+            if let (Some(at), Some(f)) = (self.lost_at.take(), self.faults.last_mut()) {
+                f.reconnected_after_ms = Some(at.elapsed().as_secs_f64() * 1e3);
+                eprintln!(
+                    "plant: controller reconnected after {:.1} ms",
+                    at.elapsed().as_secs_f64() * 1e3
+                );
+            }
+            self.connected = true;
+            return;
+        }
         let rtt = sent.elapsed().as_secs_f64() * 1e6;
         let compute = cmd.compute_ns as f64 / 1e3;
         self.rtt_us.push(rtt);

@@ -14,10 +14,11 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::writer::{EntryHandleMut, Writer};
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
 use crate::messages::{ControllerCommand, Heartbeat, PlantState, ROLE_CONTROLLER};
-use crate::service::{open_services, Ipc, Namespace, Services, COMMAND_KEY};
+use crate::service::{open_command, open_services, Ipc, Namespace, Services, COMMAND_KEY};
 use crate::watchdog::{monotonic_ns, peer_state, wait_for, Peer, Rejections, SeqGuard};
 use crate::HEARTBEAT_PERIOD;
 
@@ -27,8 +28,9 @@ pub struct ControllerEndpoint {
     state: Subscriber<Ipc, PlantState, ()>,
     state_ready: Listener<Ipc>,
     command_ready: Notifier<Ipc>,
-    _command_writer: Writer<Ipc, u64>,
     command: EntryHandleMut<Ipc, u64, ControllerCommand>,
+    _command_writer: Writer<Ipc, u64>,
+    _command_service: blackboard::PortFactory<Ipc, u64>,
     heartbeat: Publisher<Ipc, Heartbeat, ()>,
     beats: u64,
     last_beat_ns: u64,
@@ -59,27 +61,39 @@ impl ControllerEndpoint {
         let state_ready = services.listener(&services.state_ready, "state_ready")?;
         let command_ready = services.notifier(&services.command_ready, "command_ready")?;
         let deadline = Instant::now() + timeout;
-        let writer = loop {
-            match services.command.writer_builder().create() {
-                Ok(w) => break w,
-                Err(e) if Instant::now() >= deadline => return Err(IpcError::setup("command writer", e)),
+        // A blackboard still held by a plant that has not yet noticed the death of
+        // the previous controller keeps that controller's claim on the entry: let
+        // go and retry until the plant has let go too (see `crate::plant`).
+        let (service, writer, command) = loop {
+            let attempt = || -> Result<_, IpcError> {
+                let service = open_command(&services.node, &services.namespace, true)?;
+                let writer = service
+                    .writer_builder()
+                    .create()
+                    .map_err(|e| IpcError::setup("command writer", e))?;
+                let entry = writer
+                    .entry::<ControllerCommand>(&COMMAND_KEY)
+                    .map_err(|e| IpcError::setup("command entry", e))?;
+                Ok((service, writer, entry))
+            };
+            match attempt() {
+                Ok(ports) => break ports,
+                Err(e) if Instant::now() >= deadline => return Err(e),
                 Err(_) => {
                     services.node.try_cleanup_dead_nodes();
                     std::thread::sleep(Duration::from_millis(5));
                 }
             }
         };
-        let command = writer
-            .entry::<ControllerCommand>(&COMMAND_KEY)
-            .map_err(|e| IpcError::setup("command entry", e))?;
         let heartbeat = services.common_ports()?.heartbeat;
         Ok(Self {
             services,
             state,
             state_ready,
             command_ready,
-            _command_writer: writer,
             command,
+            _command_writer: writer,
+            _command_service: service,
             heartbeat,
             beats: 0,
             last_beat_ns: 0,

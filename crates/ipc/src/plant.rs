@@ -1,5 +1,12 @@
 //! The plant's end: publish the state, read the command that answers it, judge
 //! the controller's liveness (DESIGN §8).
+//!
+//! The plant opens the command blackboard only once a controller has created it,
+//! and lets go of it when the controller is lost ([`PlantEndpoint::cleanup_dead`]).
+//! iceoryx2 0.10's dead-node cleanup removes a killed writer's port but not its
+//! claim on the entry (a flag in the shared memory), so a restarted controller
+//! could never write to the old blackboard; once the plant has let go, the old
+//! service is destroyed and the new controller creates a fresh one.
 
 use std::time::{Duration, Instant};
 
@@ -9,10 +16,11 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::reader::{BlackboardValue, EntryHandle, Reader};
 use iceoryx2::port::update_connections::UpdateConnections as _;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
 use crate::messages::{ControllerCommand, Heartbeat, PlantState, ROLE_PLANT};
-use crate::service::{open_services, Ipc, Namespace, Services, COMMAND_KEY};
+use crate::service::{open_command, open_services, Ipc, Namespace, Services, COMMAND_KEY};
 use crate::watchdog::{monotonic_ns, peer_state, wait_for, Peer, Rejections};
 use crate::HEARTBEAT_PERIOD;
 
@@ -22,9 +30,7 @@ pub struct PlantEndpoint {
     state: Publisher<Ipc, PlantState, ()>,
     state_ready: Notifier<Ipc>,
     command_ready: Listener<Ipc>,
-    _command_reader: Reader<Ipc, u64>,
-    command: EntryHandle<Ipc, u64, ControllerCommand>,
-    last_command: Option<BlackboardValue<ControllerCommand>>,
+    command: Option<CommandReader>,
     heartbeat: Publisher<Ipc, Heartbeat, ()>,
     beats: u64,
     last_beat_ns: u64,
@@ -32,6 +38,15 @@ pub struct PlantEndpoint {
     seq: u64,
     /// Commands rejected so far, by reason.
     pub rejections: Rejections,
+}
+
+/// The plant's hold on the command blackboard. Fields drop in this order, the
+/// service last.
+struct CommandReader {
+    entry: EntryHandle<Ipc, u64, ControllerCommand>,
+    _reader: Reader<Ipc, u64>,
+    factory: blackboard::PortFactory<Ipc, u64>,
+    last: Option<BlackboardValue<ControllerCommand>>,
 }
 
 /// What [`PlantEndpoint::wait_command`] ended with.
@@ -57,14 +72,6 @@ impl PlantEndpoint {
         let state = services.state_publisher()?;
         let state_ready = services.notifier(&services.state_ready, "state_ready")?;
         let command_ready = services.listener(&services.command_ready, "command_ready")?;
-        let reader = services
-            .command
-            .reader_builder()
-            .create()
-            .map_err(|e| IpcError::setup("command reader", e))?;
-        let command = reader
-            .entry::<ControllerCommand>(&COMMAND_KEY)
-            .map_err(|e| IpcError::setup("command entry", e))?;
         let heartbeat = services.common_ports()?.heartbeat;
         let run_id = (monotonic_ns() << 16) ^ u64::from(std::process::id());
         Ok(Self {
@@ -72,9 +79,7 @@ impl PlantEndpoint {
             state,
             state_ready,
             command_ready,
-            _command_reader: reader,
-            command,
-            last_command: None,
+            command: None,
             heartbeat,
             beats: 0,
             last_beat_ns: 0,
@@ -118,18 +123,45 @@ impl PlantEndpoint {
         Ok(self.seq)
     }
 
+    /// Opens the command blackboard when a controller has created it and holds
+    /// a writer on it; lets go of it otherwise. Returns whether it is held.
+    fn connect_command(&mut self) -> bool {
+        if self.command.is_none() {
+            let Ok(factory) = open_command(&self.services.node, &self.services.namespace, false) else {
+                return false;
+            };
+            let Ok(reader) = factory.reader_builder().create() else {
+                return false;
+            };
+            let Ok(entry) = reader.entry::<ControllerCommand>(&COMMAND_KEY) else {
+                return false;
+            };
+            self.command = Some(CommandReader {
+                entry,
+                _reader: reader,
+                factory,
+                last: None,
+            });
+        }
+        true
+    }
+
     /// The command answering `seq`, if one newer than the last read was written.
     /// A new write that is malformed, of another run, or answers an older or
     /// unknown seq is rejected and counted (never returned).
     pub fn poll_command(&mut self, seq: u64, axis_count: u32) -> Option<ControllerCommand> {
-        if let Some(last) = &self.last_command {
-            if self.command.is_up_to_date(last) {
+        if !self.connect_command() {
+            return None;
+        }
+        let c = self.command.as_mut()?;
+        if let Some(last) = &c.last {
+            if c.entry.is_up_to_date(last) {
                 return None;
             }
         }
-        let value = self.command.get();
+        let value = c.entry.get();
         let cmd = *value;
-        let previous = self.last_command.replace(value).map(|v| *v);
+        let previous = c.last.replace(value).map(|v| *v);
         if previous.is_some_and(|p| p.run_id == cmd.run_id && p.seq == cmd.seq && cmd.seq != seq) {
             // The same answer seen again (the generation counter may over-report).
             return None;
@@ -205,24 +237,31 @@ impl PlantEndpoint {
     }
 
     /// Whether a controller is connected and alive (by its node's monitoring token).
-    pub fn controller(&self) -> Peer {
-        let mut ids = [None; 4];
-        let mut n = 0;
-        self.services.command.dynamic_config().list_writers(|w| {
-            if n < ids.len() {
-                ids[n] = Some(w.node_id);
-                n += 1;
-            }
+    pub fn controller(&mut self) -> Peer {
+        if !self.connect_command() {
+            return Peer::Absent;
+        }
+        let Some(c) = &self.command else {
+            return Peer::Absent;
+        };
+        let mut ids = Vec::with_capacity(2);
+        c.factory.dynamic_config().list_writers(|w| {
+            ids.push(w.node_id);
             CallbackProgression::Continue
         });
-        let ids: Vec<_> = ids.iter().flatten().copied().collect();
         peer_state(&self.services.node, &ids)
     }
 
-    /// Removes the resources of dead nodes (a killed controller's writer), so a
-    /// restarted controller can connect. Returns how many nodes were cleaned.
-    pub fn cleanup_dead(&self) -> usize {
-        self.services.node.try_cleanup_dead_nodes().cleanups as usize
+    /// Removes the resources of dead nodes (a killed controller's writer) and,
+    /// with no live controller left, lets go of the command blackboard so that
+    /// it is destroyed and a restarted controller creates a fresh one. Returns
+    /// how many dead nodes were cleaned.
+    pub fn cleanup_dead(&mut self) -> usize {
+        let cleaned = self.services.node.try_cleanup_dead_nodes().cleanups as usize;
+        if self.controller() != Peer::Alive {
+            self.command = None;
+        }
+        cleaned
     }
 
     /// Publishes a heartbeat when the last is older than [`HEARTBEAT_PERIOD`].

@@ -12,8 +12,12 @@
 //! | `poise/<ns>/command_ready`  | event          | —                        | controller |
 //! | `poise/<ns>/heartbeat`      | publish-subscribe | [`Heartbeat`]         | both |
 //!
-//! Either process may start first: every service is opened if it exists and
-//! created otherwise, with identical settings on both sides. The command is a
+//! Either process may start first: every service but the command is opened if
+//! it exists and created otherwise, with identical settings on both sides. The
+//! command blackboard is created by the controller and only opened by the plant,
+//! and the plant lets go of it when its controller is lost: iceoryx2 0.10 leaves
+//! a killed writer's claim on a blackboard entry in shared memory, so a restarted
+//! controller can only write to a fresh blackboard (see [`crate::plant`]). The command is a
 //! blackboard, not a publisher, because iceoryx2 0.10 allocates on the heap for
 //! every published sample (an `Arc` per loaned chunk, measured in
 //! `tests/alloc.rs`) while a blackboard update does not: the controller's tick
@@ -96,7 +100,6 @@ pub struct Services {
     pub node: Node<Ipc>,
     pub namespace: Namespace,
     pub state: publish_subscribe::PortFactory<Ipc, PlantState, ()>,
-    pub command: blackboard::PortFactory<Ipc, u64>,
     pub state_ready: event::PortFactory<Ipc>,
     pub command_ready: event::PortFactory<Ipc>,
     pub heartbeat: publish_subscribe::PortFactory<Ipc, Heartbeat, ()>,
@@ -116,7 +119,11 @@ pub fn open_services(ns: &Namespace, role: &str, timeout: Duration) -> Result<Se
     // iceoryx2 warns on stderr that no config file was found; defaults are what we want.
     set_log_level(LogLevel::Error);
     let node_name = ns.node_name(role);
+    // Dead nodes are cleaned below rather than by the builder, to report how many.
+    let mut config = Config::global_config().clone();
+    config.global.node.cleanup_dead_nodes_on_creation = false;
     let node = NodeBuilder::new()
+        .config(&config)
         .name(&NodeName::new(&node_name).map_err(|e| IpcError::setup(format!("node name {node_name}"), e))?)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
@@ -179,37 +186,43 @@ pub fn open_services(ns: &Namespace, role: &str, timeout: Duration) -> Result<Se
     let state_ready = event("state_ready")?;
     let command_ready = event("command_ready")?;
 
-    // A blackboard has no open_or_create: try to create, open when it exists.
-    let command_name = service_name(ns, "command")?;
-    let command = loop {
-        let created = node
-            .service_builder(&command_name)
-            .blackboard_creator::<u64>()
-            .max_readers(8)
-            .add::<ControllerCommand>(COMMAND_KEY, ControllerCommand::default())
-            .create();
-        match created {
-            Ok(s) => break s,
-            Err(BlackboardCreateError::AlreadyExists) => {
-                match node.service_builder(&command_name).blackboard_opener::<u64>().open() {
-                    Ok(s) => break s,
-                    Err(e) => retry(&ns.service("command"), &e)?,
-                }
-            }
-            Err(e) => retry(&ns.service("command"), &e)?,
-        }
-    };
-
     Ok(Services {
         node,
         namespace: ns.clone(),
         state,
-        command,
         state_ready,
         command_ready,
         heartbeat,
         cleaned_nodes: cleaned.cleanups as usize,
     })
+}
+
+/// Opens the command blackboard, or with `create` creates it when it does not
+/// exist (only the controller creates it, see [`crate::plant`]).
+pub fn open_command(
+    node: &Node<Ipc>,
+    ns: &Namespace,
+    create: bool,
+) -> Result<blackboard::PortFactory<Ipc, u64>, IpcError> {
+    let name = service_name(ns, "command")?;
+    if create {
+        let created = node
+            .service_builder(&name)
+            .blackboard_creator::<u64>()
+            .max_readers(8)
+            .add::<ControllerCommand>(COMMAND_KEY, ControllerCommand::default())
+            .create();
+        match created {
+            Ok(s) => return Ok(s),
+            Err(BlackboardCreateError::AlreadyExists) => {}
+            Err(e) => return Err(IpcError::setup(ns.service("command"), e)),
+        }
+    }
+    node.service_builder(&name)
+        .blackboard_opener::<u64>()
+        .max_readers(8)
+        .open()
+        .map_err(|e| IpcError::setup(ns.service("command"), e))
 }
 
 /// The ports both endpoints make the same way.

@@ -179,14 +179,19 @@ fn a_dropped_controller_reads_as_absent_and_a_new_one_connects() {
 fn services_are_named_under_the_namespace_and_removed_after_use() {
     let ns = ns("names");
     {
-        let _plant = PlantEndpoint::open(&ns, T).unwrap();
-        let names = list_services(&ns).unwrap();
         let p = ns.prefix();
-        let expected: Vec<String> = ["command", "command_ready", "heartbeat", "state", "state_ready"]
-            .iter()
-            .map(|l| format!("{p}{l}"))
-            .collect();
-        assert_eq!(names, expected);
+        let names = |leaves: &[&str]| -> Vec<String> { leaves.iter().map(|l| format!("{p}{l}")).collect() };
+        let _plant = PlantEndpoint::open(&ns, T).unwrap();
+        assert_eq!(
+            list_services(&ns).unwrap(),
+            names(&["command_ready", "heartbeat", "state", "state_ready"])
+        );
+        // The command blackboard is the controller's to create.
+        let _ctrl = ControllerEndpoint::open(&ns, T).unwrap();
+        assert_eq!(
+            list_services(&ns).unwrap(),
+            names(&["command", "command_ready", "heartbeat", "state", "state_ready"])
+        );
     }
     assert_eq!(list_services(&ns).unwrap(), Vec::<String>::new());
     assert!(Namespace::new("bad/name").is_err());

@@ -1,0 +1,51 @@
+//! The controller process's tick (DESIGN §8-9), here so that the counting-allocator
+//! test (`tests/ipc_alloc.rs`) runs exactly the code `poise controller` runs.
+
+use std::time::Instant;
+
+use poise_ipc::{qp_status_code, source_code, AxisCommand, ControllerCommand, PlantState, COMMAND_FAILED, COMMAND_OK};
+use poise_mpc_core::Measurement;
+use poise_sim::LipmController;
+
+/// One control tick: every axis's MPC on the state's measurement, answered with
+/// the state's run id and seq. Allocation-free.
+pub fn tick(controller: &mut LipmController, state: &PlantState, received: Instant) -> ControllerCommand {
+    let mut cmd = ControllerCommand {
+        run_id: state.run_id,
+        seq: state.seq,
+        tick: state.tick,
+        status: COMMAND_OK,
+        axis_count: state.axis_count,
+        ..ControllerCommand::default()
+    };
+    if state.axis_count as usize != controller.axis_count() {
+        cmd.status = COMMAND_FAILED;
+        return cmd;
+    }
+    let k = state.tick as usize;
+    for (i, (a, out)) in state.axes().iter().zip(cmd.axes.iter_mut()).enumerate() {
+        let m = Measurement {
+            x: a.x,
+            xd: a.xd,
+            xdd: a.xdd,
+            p: a.p,
+        };
+        match controller.step(i, k, &m) {
+            Ok(c) => {
+                *out = AxisCommand {
+                    cop_rate: c.cop_rate_cmd,
+                    u0: c.u0,
+                    next_cop: c.next_cop,
+                    solve_time_us: c.solve_time_us,
+                    qp_status: qp_status_code(c.status),
+                    source: source_code(c.source),
+                    iterations: c.iterations,
+                    _pad: 0,
+                }
+            }
+            Err(_) => cmd.status = COMMAND_FAILED,
+        }
+    }
+    cmd.compute_ns = received.elapsed().as_nanos() as u64;
+    cmd
+}

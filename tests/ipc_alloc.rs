@@ -1,0 +1,89 @@
+//! The controller process's tick is allocation-free (DESIGN §9, issue 6): take
+//! the pending state from the subscriber, step every axis's MPC, write the answer
+//! to the command blackboard and notify. A counting global allocator around the
+//! tick; the plant's publish (which allocates in iceoryx2 0.10: an Arc per
+//! sample) happens outside the counted region, as it does in another process.
+//! One test in this binary, so no other test thread allocates meanwhile.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use poise::ipc::{ControllerEndpoint, Incoming, Namespace, PlantEndpoint, PlantState, COMMAND_OK, STATE_RUNNING};
+use poise::sim::{LipmController, LipmWorld, RunConfig, Scenario};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn controller_tick_does_not_allocate_but_a_published_sample_does() {
+    let ns = Namespace::new(&format!("alloc-{}", std::process::id())).unwrap();
+    let mut plant = PlantEndpoint::open(&ns, Duration::from_secs(5)).unwrap();
+    let mut ctrl = ControllerEndpoint::open(&ns, Duration::from_secs(5)).unwrap();
+    let scenario = Scenario::walk_10s();
+    let config = RunConfig::default();
+    let mut controller = LipmController::new(&scenario, &config).unwrap();
+    let world = LipmWorld::new(&scenario, &[], &config).unwrap();
+
+    let mut counted = 0;
+    let mut publish_allocs = 0;
+    for k in 0..50 {
+        let m = world.measure(0, k as f64 * config.params.dt);
+        let mut s = PlantState {
+            tick: k,
+            t: k as f64 * config.params.dt,
+            flags: STATE_RUNNING,
+            axis_count: 1,
+            ..PlantState::default()
+        };
+        s.axes[0] = poise::ipc::AxisState {
+            x: m.x,
+            xd: m.xd,
+            xdd: m.xdd,
+            p: m.p,
+        };
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let seq = plant.publish(&mut s).unwrap();
+        publish_allocs += ALLOCS.load(Ordering::SeqCst) - before;
+
+        // The controller's tick, as `poise controller` runs it.
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let state = match ctrl.wait_state(Duration::from_secs(5)).unwrap() {
+            Incoming::State(s) => s,
+            Incoming::Quiet => panic!("no state"),
+        };
+        let cmd = poise::ipc_tick::tick(&mut controller, &state, Instant::now());
+        ctrl.answer(&cmd).unwrap();
+        let n = ALLOCS.load(Ordering::SeqCst) - before;
+        // The first ticks may warm up lazily built solver state.
+        if k >= 2 {
+            counted += n;
+        }
+        assert_eq!(cmd.status, COMMAND_OK);
+        assert_eq!(plant.poll_command(seq, 1).map(|c| c.seq), Some(seq));
+    }
+    assert_eq!(counted, 0, "the controller tick allocated {counted} times in 48 ticks");
+    // The counter sees allocations (the test can fail), and this is why the
+    // command goes through a blackboard: publishing a sample allocates.
+    assert!(
+        publish_allocs >= 50,
+        "publishing 50 samples allocated only {publish_allocs} times"
+    );
+}

@@ -1,0 +1,339 @@
+//! Plant and controller as separate processes (issue 6 acceptance): lockstep
+//! traces equal the in-process runner's bit for bit; a controller killed with
+//! SIGKILL mid-run is detected within 2 control periods, the fallback applied,
+//! a restarted controller resumes; a killed plant leaves the controller idling;
+//! stale resources are gone after the next run.
+//!
+//! Every test has its own namespace (parallel tests never cross), every child is
+//! killed by a guard if the test fails, and every wait has a deadline.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant, SystemTime};
+
+use poise::ipc::{list_services, Namespace};
+use poise::sim::{Disturbance, NoObserver, RunConfig, Scenario};
+use serde_json::Value;
+
+const DEADLINE: Duration = Duration::from_secs(240);
+
+/// Kills every child still running when dropped (a failed assertion included).
+struct Children(Vec<Child>);
+
+impl Children {
+    fn spawn(&mut self, args: &[&str], out: &std::path::Path) -> usize {
+        let log = std::fs::File::create(out).unwrap();
+        let child = Command::new(env!("CARGO_BIN_EXE_poise"))
+            .args(args)
+            .stdout(log.try_clone().unwrap())
+            .stderr(log)
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap();
+        self.0.push(child);
+        self.0.len() - 1
+    }
+
+    /// Waits for child `i` to exit, or fails the test at the deadline.
+    fn wait(&mut self, i: usize, what: &str) -> std::process::ExitStatus {
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.0[i].try_wait().unwrap() {
+                return status;
+            }
+            assert!(start.elapsed() < DEADLINE, "{what} did not exit within {DEADLINE:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn namespace(name: &str) -> String {
+    format!("it-{}-{name}", std::process::id())
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poise-ipc-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn read_json(path: &std::path::Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn floats(v: &Value) -> Vec<u64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap().to_bits())
+        .collect()
+}
+
+fn log_of(path: &std::path::Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_default()
+}
+
+const PUSH: &str = "imp:2.4:0.05:0.8";
+
+#[test]
+fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
+    let ns = namespace("lockstep");
+    let d = dir("lockstep");
+    let json = d.join("plant.json");
+    let mut kids = Children(Vec::new());
+    // The controller first: either may start first.
+    let c = kids.spawn(
+        &["controller", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    let p = kids.spawn(
+        &[
+            "plant",
+            "--namespace",
+            &ns,
+            "--push",
+            PUSH,
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &d.join("plant.log"),
+    );
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    assert!(
+        kids.wait(c, "controller").success(),
+        "{}",
+        log_of(&d.join("controller.log"))
+    );
+
+    let push: Disturbance = PUSH.parse().unwrap();
+    let reference = poise::sim::run(
+        &Scenario::walk_10s(),
+        &[push],
+        &RunConfig::default(),
+        &mut NoObserver,
+        None,
+    )
+    .unwrap();
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived");
+    assert!(reference.survived());
+    assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
+    let t: Vec<u64> = reference.t.iter().map(|x| x.to_bits()).collect();
+    assert_eq!(floats(&plant["t"]), t);
+    let (ours, theirs) = (&plant["axes"][0], &reference.axes[0]);
+    for (name, want) in [
+        ("x", &theirs.x),
+        ("xd", &theirs.xd),
+        ("xdd", &theirs.xdd),
+        ("p", &theirs.p),
+        ("cop_rate_cmd", &theirs.cop_rate_cmd),
+        ("cop_rate_applied", &theirs.cop_rate_applied),
+        ("next_cop", &theirs.next_cop),
+    ] {
+        let want: Vec<u64> = want.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(
+            floats(&ours[name]),
+            want,
+            "trace `{name}` differs from the in-process runner"
+        );
+    }
+    // The push is in the plant's trace: the measured acceleration jumps by 0.8 m/s² at 2.4 s.
+    let xdd = |k: usize| ours["xdd"][k].as_f64().unwrap();
+    assert!(xdd(240) - xdd(239) > 0.5, "no push seen at t = 2.4 s");
+    assert!(list_services(&Namespace::new(&ns).unwrap()).unwrap().is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Blocks until the plant has published a state of tick `k` or later.
+fn wait_for_tick(ns: &str, k: u64) {
+    let services =
+        poise::ipc::service::open_services(&Namespace::new(ns).unwrap(), "watcher", Duration::from_secs(5)).unwrap();
+    let sub = services.state.subscriber_builder().create().unwrap();
+    let start = Instant::now();
+    loop {
+        while let Some(s) = sub.receive().unwrap() {
+            if s.tick >= k {
+                return;
+            }
+        }
+        assert!(start.elapsed() < DEADLINE, "the plant never reached tick {k}");
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+fn unix_ns() -> u128 {
+    SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos()
+}
+
+#[test]
+fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() {
+    let ns = namespace("fault");
+    let d = dir("fault");
+    let json = d.join("plant.json");
+    let mut kids = Children(Vec::new());
+    let p = kids.spawn(
+        &[
+            "plant",
+            "--namespace",
+            &ns,
+            "--push",
+            PUSH,
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &d.join("plant.log"),
+    );
+    let c1 = kids.spawn(
+        &["controller", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller1.log"),
+    );
+    wait_for_tick(&ns, 300);
+    let killed_at = unix_ns();
+    kids.0[c1].kill().unwrap(); // SIGKILL
+    kids.0[c1].wait().unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let c2 = kids.spawn(
+        &["controller", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller2.log"),
+    );
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    assert!(
+        kids.wait(c2, "controller").success(),
+        "{}",
+        log_of(&d.join("controller2.log"))
+    );
+
+    let plant = read_json(&json);
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    let f = &faults[0];
+    assert_eq!(f["kind"], "controller_dead");
+    assert_eq!(f["fallback"], "cop_rate_zero");
+    let tick = f["tick"].as_u64().unwrap() as usize;
+    assert!((300..400).contains(&tick), "fault at tick {tick}");
+    // Detected within 2 control periods of the kill.
+    let detected = f["detected_unix_ns"].as_u64().unwrap() as u128;
+    let latency_ms = (detected.saturating_sub(killed_at)) as f64 / 1e6;
+    eprintln!("controller loss detected {latency_ms:.2} ms after the SIGKILL");
+    assert!(
+        detected >= killed_at && latency_ms <= 20.0,
+        "detected {latency_ms:.1} ms after the kill"
+    );
+    // The fallback: zero COP rate applied at the fault tick, shown as a hold.
+    let axis = &plant["axes"][0];
+    assert_eq!(axis["cop_rate_applied"][tick].as_f64(), Some(0.0));
+    assert_eq!(axis["source"][tick], "hold");
+    // The restarted controller resumed: it answered, and the run went to the end.
+    assert!(f["reconnected_after_ms"].as_f64().unwrap() >= 250.0);
+    assert_eq!(plant["t"].as_array().unwrap().len(), 1000);
+    assert_eq!(plant["outcome"], "survived");
+    assert_ne!(axis["source"][tick + 1], "hold");
+    assert!(log_of(&d.join("controller2.log")).contains("ticks answered"));
+
+    // A further start runs cleanly and leaves nothing behind.
+    let json2 = d.join("plant2.json");
+    let p = kids.spawn(
+        &[
+            "plant",
+            "--namespace",
+            &ns,
+            "--duration",
+            "1",
+            "--json",
+            json2.to_str().unwrap(),
+        ],
+        &d.join("plant2.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--namespace", &ns, "--duration", "1", "--max-idle", "60"],
+        &d.join("controller3.log"),
+    );
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant2.log")));
+    assert!(kids.wait(c, "controller").success());
+    assert_eq!(read_json(&json2)["summary"]["faults"].as_array().unwrap().len(), 0);
+    assert_eq!(
+        list_services(&Namespace::new(&ns).unwrap()).unwrap(),
+        Vec::<String>::new()
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_next_start() {
+    let ns = namespace("plantkill");
+    let d = dir("plantkill");
+    let mut kids = Children(Vec::new());
+    let c = kids.spawn(
+        &[
+            "controller",
+            "--namespace",
+            &ns,
+            "--plant-check-ms",
+            "20",
+            "--max-idle",
+            "60",
+        ],
+        &d.join("controller.log"),
+    );
+    let p = kids.spawn(&["plant", "--namespace", &ns], &d.join("plant.log"));
+    wait_for_tick(&ns, 100);
+    kids.0[p].kill().unwrap();
+    kids.0[p].wait().unwrap();
+    // The controller notices and idles (blocking waits: it uses little CPU).
+    let start = Instant::now();
+    while !log_of(&d.join("controller.log")).contains("plant dead") {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "{}",
+            log_of(&d.join("controller.log"))
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let cpu = |pid: u32| -> u64 {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+        let fields: Vec<&str> = stat.rsplit(')').next().unwrap().split_whitespace().collect();
+        fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap()
+    };
+    let pid = kids.0[c].id();
+    let before = cpu(pid);
+    std::thread::sleep(Duration::from_secs(1));
+    let ticks = cpu(pid) - before; // clock ticks (1/100 s) of CPU in 1 s
+    assert!(ticks <= 20, "the idle controller used {ticks}% of a core");
+    kids.0[c].kill().unwrap();
+    kids.0[c].wait().unwrap();
+    // Both killed: their services are stale now.
+    let ns_ = Namespace::new(&ns).unwrap();
+    assert!(!list_services(&ns_).unwrap().is_empty());
+
+    // The next start removes the stale resources, runs, and leaves nothing.
+    let p = kids.spawn(
+        &["plant", "--namespace", &ns, "--duration", "0.5"],
+        &d.join("plant2.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller2.log"),
+    );
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant2.log")));
+    assert!(
+        kids.wait(c, "controller").success(),
+        "{}",
+        log_of(&d.join("controller2.log"))
+    );
+    let logs = log_of(&d.join("plant2.log")) + &log_of(&d.join("controller2.log"));
+    assert!(logs.contains("removed the stale resources"), "{logs}");
+    assert_eq!(list_services(&ns_).unwrap(), Vec::<String>::new());
+    let _ = std::fs::remove_dir_all(&d);
+}
