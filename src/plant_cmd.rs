@@ -56,6 +56,11 @@ pub struct PlantArgs {
     /// Lockstep: an answer later than this from a live controller gets the fallback, ms.
     #[arg(long, default_value_t = 1000.0)]
     pub answer_timeout_ms: f64,
+    /// Lockstep: publish tick k no earlier than k T PACE of wall time after the
+    /// start (1: as slow as real time, to watch it; 0: as fast as the controller).
+    /// Pacing changes no result.
+    #[arg(long, default_value_t = 0.0)]
+    pub pace: f64,
     /// Log every tick to this MCAP file (the run logger's channels).
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
@@ -214,6 +219,7 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
         end_on_loss,
         connect_timeout: Duration::from_secs_f64(args.connect_timeout),
         answer_timeout: Duration::from_secs_f64(args.answer_timeout_ms / 1e3),
+        pace: args.pace.max(0.0),
         stop: &stop,
     };
     let run = |plant: &mut Plant, observer: &mut dyn TickObserver| match mode {
@@ -255,6 +261,7 @@ struct LoopOptions<'a> {
     end_on_loss: bool,
     connect_timeout: Duration,
     answer_timeout: Duration,
+    pace: f64,
     stop: &'a std::sync::atomic::AtomicBool,
 }
 
@@ -469,10 +476,15 @@ impl Plant<'_> {
     fn lockstep(&mut self, opts: &LoopOptions, observer: &mut dyn TickObserver) -> anyhow::Result<Ending> {
         let dt = self.config.params.dt;
         let n = self.axis_count();
+        let start = Instant::now();
         for k in 0..opts.ticks {
             let t = k as f64 * dt;
             if opts.stop.load(Ordering::Relaxed) {
                 return Ok(Ending::Interrupted { time: t });
+            }
+            if opts.pace > 0.0 {
+                let due = start + Duration::from_secs_f64(t * opts.pace);
+                std::thread::sleep(due.saturating_duration_since(Instant::now()));
             }
             let (mut state, m) = state_of(&self.world, k, t, STATE_RUNNING, !self.faults.is_empty());
             let seq = self.ep.publish(&mut state)?;

@@ -153,7 +153,8 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// Blocks until the plant has published a state of tick `k` or later.
+/// Blocks until the plant has published a state of tick `k` or later (the plant
+/// must be paced, or the run may be over before the watcher subscribes).
 fn wait_for_tick(ns: &str, k: u64) {
     let services =
         poise::ipc::service::open_services(&Namespace::new(ns).unwrap(), "watcher", Duration::from_secs(5)).unwrap();
@@ -183,6 +184,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
     let d = dir("fault");
     let json = d.join("plant.json");
     let mut kids = Children(Vec::new());
+    // Paced at half real time, so that the watcher sees tick 300 go by.
     let p = kids.spawn(
         &[
             "plant",
@@ -190,6 +192,8 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
             &ns,
             "--push",
             PUSH,
+            "--pace",
+            "0.5",
             "--json",
             json.to_str().unwrap(),
         ],
@@ -287,7 +291,7 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
         ],
         &d.join("controller.log"),
     );
-    let p = kids.spawn(&["plant", "--namespace", &ns], &d.join("plant.log"));
+    let p = kids.spawn(&["plant", "--namespace", &ns, "--pace", "0.5"], &d.join("plant.log"));
     wait_for_tick(&ns, 100);
     kids.0[p].kill().unwrap();
     kids.0[p].wait().unwrap();
@@ -332,8 +336,8 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
         "{}",
         log_of(&d.join("controller2.log"))
     );
-    let logs = log_of(&d.join("plant2.log")) + &log_of(&d.join("controller2.log"));
-    assert!(logs.contains("removed the stale resources"), "{logs}");
+    // Which process removed the stale resources is not asserted: any iceoryx2
+    // node that starts on the machine (another test's, too) cleans every dead node.
     assert_eq!(list_services(&ns_).unwrap(), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
