@@ -197,3 +197,49 @@ fn services_are_named_under_the_namespace_and_removed_after_use() {
     assert!(Namespace::new("bad/name").is_err());
     assert!(Namespace::new("").is_err());
 }
+
+/// LAYOUT.md "Permissions": every segment and file iceoryx2 creates for our
+/// services is readable and writable by its owner only, except the one global
+/// 16-byte id counter (`*.global_mgmt`) that iceoryx2 shares between users.
+#[test]
+fn shared_memory_is_for_the_owner_only() {
+    use std::os::unix::fs::MetadataExt;
+    let ns = ns("perm");
+    let _plant = PlantEndpoint::open(&ns, T).unwrap();
+    let _ctrl = ControllerEndpoint::open(&ns, T).unwrap();
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let mut checked = 0;
+    let mut check_dir = |dir: &std::path::Path, recurse: bool| {
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            let Ok(entries) = std::fs::read_dir(&d) else { continue };
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                let Ok(meta) = e.metadata() else { continue }; // removed meanwhile
+                if meta.is_dir() {
+                    if recurse {
+                        stack.push(e.path());
+                    }
+                    continue;
+                }
+                if !name.starts_with("iox2_") || name.ends_with(".global_mgmt") || meta.uid() != uid {
+                    continue;
+                }
+                assert_eq!(
+                    meta.mode() & 0o077,
+                    0,
+                    "{} has mode {:o}",
+                    e.path().display(),
+                    meta.mode() & 0o777
+                );
+                checked += 1;
+            }
+        }
+    };
+    check_dir(std::path::Path::new("/dev/shm"), false);
+    // iceoryx2 0.10's default root (config `global.root-path`), whatever TMPDIR says.
+    check_dir(std::path::Path::new("/tmp/iceoryx2"), true);
+    // State, heartbeat, blackboard, events and node files: many more than ten.
+    assert!(checked >= 10, "only {checked} iceoryx2 files found");
+}
