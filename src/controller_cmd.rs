@@ -45,7 +45,12 @@ pub struct ControllerCmdArgs {
 struct Stats {
     ticks: usize,
     failed: usize,
+    /// Receive to answer, µs.
     compute_us: Vec<f64>,
+    /// Publication to answer (the state's age plus the compute time), µs.
+    response_us: Vec<f64>,
+    /// Ticks answered later than T after the state's publication.
+    deadline_misses: usize,
     plant_losses: usize,
 }
 
@@ -73,6 +78,8 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
         ticks: 0,
         failed: 0,
         compute_us: Vec::with_capacity(controller.ticks() + 16),
+        response_us: Vec::with_capacity(controller.ticks() + 16),
+        deadline_misses: 0,
         plant_losses: 0,
     };
     let mut run_id = 0;
@@ -110,8 +117,11 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
                 ep.answer(&cmd)?;
                 stats.ticks += 1;
                 stats.failed += usize::from(cmd.status == COMMAND_FAILED);
+                let response_us = poise::ipc::monotonic_ns().saturating_sub(state.sent_ns) as f64 / 1e3;
+                stats.deadline_misses += usize::from(response_us > config.params.dt * 1e6);
                 if stats.compute_us.len() < stats.compute_us.capacity() {
                     stats.compute_us.push(cmd.compute_ns as f64 / 1e3);
+                    stats.response_us.push(response_us);
                 }
             }
             Incoming::Quiet => match ep.plant() {
@@ -141,6 +151,7 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
 
 fn print_summary(scenario: &Scenario, config: &RunConfig, s: &Stats, ep: &ControllerEndpoint, ended: bool) {
     let c = Percentiles::of(&s.compute_us);
+    let resp = Percentiles::of(&s.response_us);
     let r = ep.rejections;
     println!(
         "controller: {} | {} tracking the {} | {} ticks answered, {} failed, run {}",
@@ -152,7 +163,11 @@ fn print_summary(scenario: &Scenario, config: &RunConfig, s: &Stats, ep: &Contro
         if ended { "ended" } else { "not ended" }
     );
     println!(
-        "controller: compute median {:.1} µs, p99 {:.1} µs, max {:.1} µs | rejected states {} (non-finite {}, counts {}, stale seq {}) | plant losses {}",
+        "controller: state published to answer written median {:.1} µs, p99 {:.1} µs, max {:.1} µs | {} deadline misses (> T)",
+        resp.median, resp.p99, resp.max, s.deadline_misses
+    );
+    println!(
+        "controller: compute median {:.1} µs, p99 {:.1} µs, max {:.1} µs | faults: rejected states {} (non-finite {}, counts {}, stale seq {}), plant losses {}",
         c.median, c.p99, c.max, r.total(), r.non_finite, r.bad_count, r.stale_sequence, s.plant_losses
     );
 }

@@ -121,6 +121,8 @@ struct Summary {
     deadline_misses: usize,
     fallback_ticks: usize,
     rejected_commands: u64,
+    /// Real time: well-formed answers that came after the next state (not applied).
+    late_answers: u64,
     cleaned_nodes_at_start: usize,
     faults: Vec<Fault>,
 }
@@ -626,6 +628,11 @@ impl Plant<'_> {
             }
             self.ep.beat_if_due()?;
         }
+        if let Some((_, pk, pt, _, pm)) = pending {
+            // The last state went unanswered before the run's end.
+            self.deadline_misses += 1;
+            self.observe(observer, pk, pt, &pm, current.as_ref(), &applied);
+        }
         Ok(Ending::Survived)
     }
 
@@ -651,6 +658,7 @@ impl Plant<'_> {
             deadline_misses: self.deadline_misses,
             fallback_ticks: self.fallback_ticks,
             rejected_commands: self.ep.rejections.total(),
+            late_answers: self.ep.late_answers,
             cleaned_nodes_at_start: cleaned,
             faults: self.faults.clone(),
         };
@@ -662,9 +670,10 @@ impl Plant<'_> {
         }
         let p = |x: &Percentiles| format!("median {:.1} µs, p99 {:.1} µs, max {:.1} µs", x.median, x.p99, x.max);
         println!(
-            "plant: {} ticks ({mode}), {} deadline misses, {} fallback ticks, {} rejected commands, {} faults",
+            "plant: {} ticks ({mode}), {} deadline misses, {} late answers, {} fallback ticks, {} rejected commands, {} faults",
             summary.ticks,
             summary.deadline_misses,
+            summary.late_answers,
             summary.fallback_ticks,
             summary.rejected_commands,
             summary.faults.len()

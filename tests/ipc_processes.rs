@@ -341,3 +341,45 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
     assert_eq!(list_services(&ns_).unwrap(), Vec::<String>::new());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn realtime_mode_steps_on_the_wall_clock() {
+    let ns = namespace("realtime");
+    let d = dir("realtime");
+    let json = d.join("plant.json");
+    let mut kids = Children(Vec::new());
+    let p = kids.spawn(
+        &[
+            "plant",
+            "--namespace",
+            &ns,
+            "--mode",
+            "realtime",
+            "--duration",
+            "1",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &d.join("plant.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    let start = Instant::now();
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    let wall = start.elapsed();
+    assert!(
+        kids.wait(c, "controller").success(),
+        "{}",
+        log_of(&d.join("controller.log"))
+    );
+    // 1 s of simulated time takes at least 1 s of wall time (1000 slots of 1 ms).
+    assert!(wall >= Duration::from_millis(1000), "1 s of real time took {wall:?}");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived", "{}", log_of(&d.join("plant.log")));
+    assert_eq!(plant["t"].as_array().unwrap().len(), 100);
+    assert_eq!(plant["summary"]["mode"], "realtime");
+    assert!(plant["summary"]["round_trip_us"]["median"].as_f64().unwrap() > 0.0);
+    let _ = std::fs::remove_dir_all(&d);
+}

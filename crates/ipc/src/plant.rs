@@ -38,6 +38,10 @@ pub struct PlantEndpoint {
     seq: u64,
     /// Commands rejected so far, by reason.
     pub rejections: Rejections,
+    /// Well-formed answers to an older state that arrived after a newer state was
+    /// published (real-time mode): not acted on, not malformed.
+    pub late_answers: u64,
+    last_accepted: u64,
 }
 
 /// The plant's hold on the command blackboard. Fields drop in this order, the
@@ -86,6 +90,8 @@ impl PlantEndpoint {
             run_id,
             seq: 0,
             rejections: Rejections::default(),
+            late_answers: 0,
+            last_accepted: 0,
         })
     }
 
@@ -169,16 +175,25 @@ impl PlantEndpoint {
         if cmd.run_id == 0 && cmd.seq == 0 {
             return None; // the blackboard's initial value
         }
-        let judged = if cmd.run_id != self.run_id || cmd.seq != seq {
+        let judged = if cmd.run_id != self.run_id || cmd.seq <= self.last_accepted || cmd.seq > seq {
+            // Another run, a seq that went backwards, or an answer to a state never sent.
             Err(crate::Invalid::StaleSequence {
                 got: cmd.seq,
-                last: seq,
+                last: self.last_accepted,
             })
         } else {
             cmd.validate(axis_count)
         };
         match judged {
-            Ok(()) => Some(cmd),
+            Ok(()) if cmd.seq < seq => {
+                self.last_accepted = cmd.seq;
+                self.late_answers += 1;
+                None
+            }
+            Ok(()) => {
+                self.last_accepted = cmd.seq;
+                Some(cmd)
+            }
             Err(why) => {
                 self.rejections.count(&why);
                 None
