@@ -89,6 +89,7 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
     let ns = namespace("lockstep");
     let d = dir("lockstep");
     let json = d.join("plant.json");
+    let mcap = d.join("plant.mcap");
     let mut kids = Children(Vec::new());
     // The controller first: either may start first.
     let c = kids.spawn(
@@ -102,6 +103,8 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
             &ns,
             "--push",
             PUSH,
+            "--log",
+            mcap.to_str().unwrap(),
             "--json",
             json.to_str().unwrap(),
         ],
@@ -146,6 +149,9 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
             "trace `{name}` differs from the in-process runner"
         );
     }
+    // The plant's MCAP log has every tick, through the run logger's channels.
+    let log = poise::sim::log::read_log(&mcap).unwrap();
+    assert_eq!(log.channel("/state").map(|c| c.rows), Some(1000));
     // The push is in the plant's trace: the measured acceleration jumps by 0.8 m/s² at 2.4 s.
     let xdd = |k: usize| ours["xdd"][k].as_f64().unwrap();
     assert!(xdd(240) - xdd(239) > 0.5, "no push seen at t = 2.4 s");
