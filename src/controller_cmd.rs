@@ -83,6 +83,7 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
         plant_losses: 0,
     };
     let mut run_id = 0;
+    let mut first_of_run = true;
     let check_after = Duration::from_secs_f64(args.plant_check_ms / 1e3);
     let mut quiet_since = Instant::now();
     let mut idle = false;
@@ -112,14 +113,17 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
                         controller = LipmController::new(&scenario, &config)?;
                     }
                     run_id = state.run_id;
+                    first_of_run = true;
                 }
                 let cmd = poise::ipc_tick::tick(&mut controller, &state, received);
                 ep.answer(&cmd)?;
                 stats.ticks += 1;
                 stats.failed += usize::from(cmd.status == COMMAND_FAILED);
                 let response_us = poise::ipc::monotonic_ns().saturating_sub(state.sent_ns) as f64 / 1e3;
-                stats.deadline_misses += usize::from(response_us > config.params.dt * 1e6);
-                if stats.compute_us.len() < stats.compute_us.capacity() {
+                // The first state of a run may have waited for this controller to start.
+                let first = std::mem::replace(&mut first_of_run, false);
+                stats.deadline_misses += usize::from(!first && response_us > config.params.dt * 1e6);
+                if !first && stats.compute_us.len() < stats.compute_us.capacity() {
                     stats.compute_us.push(cmd.compute_ns as f64 / 1e3);
                     stats.response_us.push(response_us);
                 }
