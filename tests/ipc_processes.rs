@@ -389,3 +389,42 @@ fn realtime_mode_steps_on_the_wall_clock() {
     assert!(plant["summary"]["round_trip_us"]["median"].as_f64().unwrap() > 0.0);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn on_controller_loss_end_ends_the_run_cleanly() {
+    let ns = namespace("end");
+    let d = dir("end");
+    let json = d.join("plant.json");
+    let mut kids = Children(Vec::new());
+    let p = kids.spawn(
+        &[
+            "plant",
+            "--namespace",
+            &ns,
+            "--pace",
+            "0.5",
+            "--on-controller-loss",
+            "end",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &d.join("plant.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    wait_for_tick(&ns, 50);
+    kids.0[c].kill().unwrap();
+    kids.0[c].wait().unwrap();
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "controller_lost");
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1);
+    let tick = faults[0]["tick"].as_u64().unwrap() as usize;
+    // The fallback tick is the last of the trace.
+    assert_eq!(plant["t"].as_array().unwrap().len(), tick + 1);
+    assert_eq!(plant["axes"][0]["source"][tick], "hold");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -152,6 +152,28 @@ fn lockstep_round_trip_and_rejections() {
     assert_eq!(ctrl.poll_state().unwrap(), Some(s));
 }
 
+/// Real time: an answer to state s that arrives after state s + 1 was published
+/// is late, not malformed: counted apart and not acted on.
+#[test]
+fn a_late_answer_is_counted_apart_from_rejections() {
+    let ns = ns("late");
+    let mut plant = PlantEndpoint::open(&ns, T).unwrap();
+    let mut ctrl = ControllerEndpoint::open(&ns, T).unwrap();
+    let mut s1 = state(1);
+    plant.publish(&mut s1).unwrap();
+    let mut s2 = state(1);
+    let seq2 = plant.publish(&mut s2).unwrap();
+    ctrl.answer(&answer_to(&s1)).unwrap();
+    assert_eq!(plant.poll_command(seq2, 1), None);
+    assert_eq!((plant.late_answers, plant.rejections.total()), (1, 0));
+    ctrl.answer(&answer_to(&s2)).unwrap();
+    assert_eq!(plant.poll_command(seq2, 1), Some(answer_to(&s2)));
+    // Answering s1 again now goes backwards: malformed.
+    ctrl.answer(&answer_to(&s1)).unwrap();
+    assert_eq!(plant.poll_command(seq2, 1), None);
+    assert_eq!(plant.rejections.stale_sequence, 1);
+}
+
 #[test]
 fn a_dropped_controller_reads_as_absent_and_a_new_one_connects() {
     let ns = ns("reconnect");
