@@ -458,7 +458,8 @@ impl Plant<'_> {
                     }
                     self.ep.cleanup_dead();
                     self.ep.update_connections()?;
-                    std::thread::sleep(Duration::from_millis(1));
+                    // No controller: look again in 10 ms (opening and cleaning cost file I/O).
+                    std::thread::sleep(Duration::from_millis(10));
                 }
                 _ => return Ok((answer, sent)),
             }
