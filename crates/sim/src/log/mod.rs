@@ -40,7 +40,10 @@
 
 mod interrupt;
 mod observer;
+mod pool;
 mod reader;
+mod robot;
+mod robot_display;
 mod sample;
 mod schema;
 mod writer;
@@ -48,6 +51,8 @@ mod writer;
 pub use interrupt::install_interrupt_flag;
 pub use observer::{fill_sample, run_logger_config, LogObserver};
 pub use reader::{read_log, ChannelData, Column, LogData};
+pub use robot::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotLogger, RobotSample};
+pub use robot_display::{display_urdf, LinkEdge, LinkTree};
 pub use sample::{AxisSample, LogSample, MAX_AXES};
 pub use schema::{Group, GROUPS};
 pub use writer::{LogCompression, LogSummary, LoggerConfig, McapLogger};
