@@ -122,6 +122,9 @@ struct Summary {
     overhead_us: Percentiles,
     /// Lockstep: answers slower than T; real time: answers missing at the next tick.
     deadline_misses: usize,
+    /// Real time: 1 ms plant steps that started more than a slot late (the plant
+    /// itself stalled, then caught up on the wall clock).
+    late_slots: usize,
     fallback_ticks: usize,
     rejected_commands: u64,
     /// Real time: well-formed answers that came after the next state (not applied).
@@ -162,6 +165,7 @@ struct Plant<'a> {
     compute_us: Vec<f64>,
     overhead_us: Vec<f64>,
     deadline_misses: usize,
+    late_slots: usize,
     fallback_ticks: usize,
     faults: Vec<Fault>,
     /// A controller has answered since the start or the last loss.
@@ -214,6 +218,7 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
         compute_us: Vec::with_capacity(ticks),
         overhead_us: Vec::with_capacity(ticks),
         deadline_misses: 0,
+        late_slots: 0,
         fallback_ticks: 0,
         faults: Vec::new(),
         connected: false,
@@ -486,6 +491,7 @@ impl Plant<'_> {
             controller_compute_us: Percentiles::of(&self.compute_us),
             overhead_us: Percentiles::of(&self.overhead_us),
             deadline_misses: self.deadline_misses,
+            late_slots: self.late_slots,
             fallback_ticks: self.fallback_ticks,
             rejected_commands: self.ep.rejections.total(),
             late_answers: self.ep.late_answers,
@@ -508,6 +514,13 @@ impl Plant<'_> {
             summary.rejected_commands,
             summary.faults.len()
         );
+        if summary.mode == "realtime" {
+            println!(
+                "plant: {} of {} plant steps started a slot late",
+                summary.late_slots,
+                summary.ticks * self.config.substeps
+            );
+        }
         println!("plant: round trip {}", p(&summary.round_trip_us));
         println!("plant: controller compute {}", p(&summary.controller_compute_us));
         println!("plant: IPC overhead {}", p(&summary.overhead_us));

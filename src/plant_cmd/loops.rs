@@ -137,6 +137,10 @@ impl Plant<'_> {
             }
             // The slot's idle time waits for the answer, woken by its event.
             let slot_end = start + slot * (step as u32 + 1);
+            if Instant::now() > slot_end {
+                // This step starts a whole slot late: the plant itself was stalled.
+                self.late_slots += 1;
+            }
             loop {
                 if let Some((seq, pk, pt, sent, pm)) = pending {
                     if let Some(cmd) = self.ep.poll_command(seq, n as u32) {
