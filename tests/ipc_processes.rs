@@ -428,3 +428,90 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
     assert_eq!(plant["axes"][0]["source"][tick], "hold");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A controller that also writes malformed commands (non-finite, a seq that goes
+/// backwards, the wrong axis count) before some of its good answers: a real
+/// `poise plant` rejects and counts them and never acts on them, so its traces
+/// still equal the in-process runner's bit for bit.
+#[test]
+fn malformed_commands_are_rejected_counted_and_never_acted_on() {
+    use poise::ipc::{ControllerEndpoint, Incoming, STATE_END};
+    let ns = namespace("malformed");
+    let d = dir("malformed");
+    let json = d.join("plant.json");
+    let mut kids = Children(Vec::new());
+    let p = kids.spawn(
+        &[
+            "plant",
+            "--namespace",
+            &ns,
+            "--duration",
+            "3",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+        &d.join("plant.log"),
+    );
+    let mut ep = ControllerEndpoint::open(&Namespace::new(&ns).unwrap(), Duration::from_secs(10)).unwrap();
+    let mut scenario = Scenario::walk_10s();
+    scenario.duration = 3.0;
+    let config = RunConfig::default();
+    let mut controller = poise::sim::LipmController::new(&scenario, &config).unwrap();
+    let mut sent_bad = 0;
+    let start = Instant::now();
+    loop {
+        assert!(start.elapsed() < DEADLINE, "the plant never ended");
+        let state = match ep.wait_state(Duration::from_millis(100)).unwrap() {
+            Incoming::State(s) => s,
+            Incoming::Quiet => continue,
+        };
+        if state.flags & STATE_END != 0 {
+            break;
+        }
+        let good = poise::ipc_tick::tick(&mut controller, &state, Instant::now());
+        if state.tick % 50 == 7 {
+            let mut nan = good;
+            nan.axes[0].cop_rate = f64::NAN;
+            let mut backwards = good;
+            backwards.seq -= 1;
+            let mut counts = good;
+            counts.axis_count = 2;
+            for bad in [nan, backwards, counts] {
+                ep.answer(&bad).unwrap();
+                sent_bad += 1;
+                // Give the plant time to read this one before it is overwritten.
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        ep.answer(&good).unwrap();
+    }
+    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    let plant = read_json(&json);
+    let rejected = plant["summary"]["rejected_commands"].as_u64().unwrap();
+    assert_eq!(sent_bad, 18);
+    assert!(
+        rejected >= 1 && rejected <= sent_bad,
+        "{rejected} of {sent_bad} malformed commands rejected"
+    );
+    eprintln!("{rejected} of {sent_bad} malformed commands seen and rejected");
+    let push: Disturbance = "imp:2.4:0.05:0.5".parse().unwrap();
+    let reference = poise::sim::run(&scenario, &[push], &config, &mut NoObserver, None).unwrap();
+    for name in ["x", "xd", "p", "cop_rate_applied"] {
+        let want: Vec<u64> = match name {
+            "x" => &reference.axes[0].x,
+            "xd" => &reference.axes[0].xd,
+            "p" => &reference.axes[0].p,
+            _ => &reference.axes[0].cop_rate_applied,
+        }
+        .iter()
+        .map(|x| x.to_bits())
+        .collect();
+        assert_eq!(
+            floats(&plant["axes"][0][name]),
+            want,
+            "a malformed command changed `{name}`"
+        );
+    }
+    drop(ep);
+    let _ = std::fs::remove_dir_all(&d);
+}
