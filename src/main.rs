@@ -6,8 +6,10 @@
 
 mod analyze_cmd;
 mod bench_cmd;
+mod controller_cmd;
 mod figures;
 mod plan_cmd;
+mod plant_cmd;
 mod run_cmd;
 mod sim_cmd;
 mod svg_plot;
@@ -39,6 +41,10 @@ enum Command {
     BenchDisturbance(bench_cmd::BenchArgs),
     /// Drop a robot holding a PD posture onto a terrain with the multibody plant (DESIGN §10).
     Sim(sim_cmd::SimArgs),
+    /// The LIPM plant as its own process, served by `poise controller` over shared memory (DESIGN §8).
+    Plant(plant_cmd::PlantArgs),
+    /// The MPC as its own process, answering `poise plant` over shared memory (DESIGN §8).
+    Controller(controller_cmd::ControllerCmdArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,6 +57,8 @@ fn main() -> std::process::ExitCode {
         Some(Command::Run(args)) => run_cmd::run(&args),
         Some(Command::BenchDisturbance(args)) => bench_cmd::run(&args),
         Some(Command::Sim(args)) => sim_cmd::run(&args),
+        Some(Command::Plant(args)) => plant_cmd::run(&args),
+        Some(Command::Controller(args)) => controller_cmd::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
