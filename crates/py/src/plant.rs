@@ -4,11 +4,14 @@
 //! step takes microseconds); `step_posture(n)` releases it for its n steps.
 //! `state()` and `contacts()` allocate their numpy results.
 
+use std::sync::Mutex;
+
 use nalgebra::{DVector, Vector2, Vector3};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use poise_sim::log::{RobotLayout, RobotLogger};
 use poise_sim::multibody::{MultibodyPlant, PdPosture, Plane, PlantConfig, Robot, Terrain};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -74,6 +77,30 @@ pub struct PyMultibodyPlant {
     q: DVector<f64>,
     v: DVector<f64>,
     robot: String,
+    which: Robot,
+    /// The Foxglove robot log, when `start_log` opened one. In a mutex only because a
+    /// pyclass must be `Sync` and the logger's rings are `Send` only: it is never
+    /// contended (the GIL or `&mut self` already serialise every access).
+    log: Mutex<Option<PlantLog>>,
+}
+
+/// A running robot log: the logger, its layout, and the decimation.
+struct PlantLog {
+    logger: RobotLogger,
+    layout: RobotLayout,
+    every: usize,
+    steps: usize,
+}
+
+impl PlantLog {
+    /// Records the plant's current instant every `every` steps (never blocks).
+    fn after_step(&mut self, plant: &MultibodyPlant) {
+        if self.steps % self.every == 0 {
+            let layout = &self.layout;
+            self.logger.record_with(|s| plant.fill_log_sample(layout, s));
+        }
+        self.steps += 1;
+    }
 }
 
 #[pymethods]
@@ -111,28 +138,88 @@ impl PyMultibodyPlant {
             q: DVector::zeros(nq),
             v: DVector::zeros(nv),
             robot: robot.to_string(),
+            which,
+            log: Mutex::new(None),
         })
     }
 
     /// One step with joint torques ``tau`` (length ``nu``).
     fn step(&mut self, tau: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
         copy_in("tau", &tau, &mut self.tau)?;
-        self.plant.step(self.tau.as_slice()).py()
+        self.plant.step(self.tau.as_slice()).py()?;
+        if let Some(log) = self.log.get_mut().unwrap_or_else(|e| e.into_inner()) {
+            log.after_step(&self.plant);
+        }
+        Ok(())
     }
 
     /// ``n`` steps holding the robot's standing posture with its PD (the drop test),
     /// with the GIL released.
     #[pyo3(signature = (n = 1))]
     fn step_posture(&mut self, py: Python<'_>, n: usize) -> PyResult<()> {
+        let log = self.log.get_mut().unwrap_or_else(|e| e.into_inner());
         let (plant, pd, tau) = (&mut self.plant, &self.pd, &mut self.tau);
         py.detach(|| {
             for _ in 0..n {
                 pd.torque(plant.q(), plant.v(), tau.as_mut_slice());
                 plant.step(tau.as_slice())?;
+                if let Some(log) = log.as_mut() {
+                    log.after_step(plant);
+                }
             }
             Ok::<(), poise_sim::multibody::PlantError>(())
         })
         .py()
+    }
+
+    /// Starts the Foxglove robot log (the MCAP writer of ``poise sim --log``): from the
+    /// next step on, every ``every``-th step is recorded (robot description, link
+    /// transforms, joint states, contact arrows and forces). ``capacity`` records are
+    /// preallocated; recording never blocks, and drops (counted) when the writer lags.
+    /// A log already open is finished first.
+    #[pyo3(signature = (path, every = 10, capacity = 4096))]
+    fn start_log(&mut self, path: std::path::PathBuf, every: usize, capacity: usize) -> PyResult<()> {
+        if every == 0 || capacity == 0 {
+            return Err(PyValueError::new_err("every and capacity must be at least 1"));
+        }
+        let slot = self.log.get_mut().unwrap_or_else(|e| e.into_inner());
+        if let Some(old) = slot.take() {
+            old.logger
+                .finish()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        }
+        let mut config = self.plant.log_config(self.which.urdf());
+        config.capacity = capacity;
+        config.metadata.insert("robot".into(), self.robot.clone());
+        let logger = RobotLogger::create(&path, self.plant.model(), config)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let layout = logger.layout().clone();
+        *slot = Some(PlantLog {
+            logger,
+            layout,
+            every,
+            steps: 0,
+        });
+        Ok(())
+    }
+
+    /// Finishes the log (summary, index) and returns ``{"path", "records",
+    /// "dropped", "messages", "bytes"}``; None when no log is open.
+    fn stop_log<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(log) = self.log.get_mut().unwrap_or_else(|e| e.into_inner()).take() else {
+            return Ok(None);
+        };
+        let summary = log
+            .logger
+            .finish()
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let d = PyDict::new(py);
+        d.set_item("path", summary.path.to_string_lossy().to_string())?;
+        d.set_item("records", summary.written)?;
+        d.set_item("dropped", summary.dropped)?;
+        d.set_item("messages", summary.messages)?;
+        d.set_item("bytes", summary.bytes)?;
+        Ok(Some(d))
     }
 
     /// The PD posture torques for the current state (length ``nu``).

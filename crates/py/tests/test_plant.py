@@ -8,6 +8,8 @@ raises and leaves the plant unchanged.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,34 @@ def test_terrain_planes_and_presets():
         assert p.time == pytest.approx(10 * p.dt)
     with pytest.raises(ValueError):
         poise.MultibodyPlant("g1", terrain="moon")
+
+
+def test_the_robot_log_is_what_foxglove_reads(tmp_path):
+    from mcap.reader import make_reader
+
+    plant = poise.MultibodyPlant("g1")
+    path = tmp_path / "g1.mcap"
+    assert plant.stop_log() is None
+    plant.start_log(path, every=10)
+    plant.step_posture(200)
+    plant.step(plant.posture_torque())
+    summary = plant.stop_log()
+    assert summary["records"] == 21 and summary["dropped"] == 0
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        counts = {}
+        description = None
+        for schema, channel, message in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == "/robot_description":
+                description = json.loads(message.data)["data"]
+    assert counts == {
+        "/robot_description": 1,
+        "/tf": 21,
+        "/joint_states": 21,
+        "/contacts": 21,
+        "/contact_forces": 21,
+    }
+    assert description.startswith("<") and "g1" in description and "package://" not in description
+    with pytest.raises(ValueError):
+        plant.start_log(path, every=0)

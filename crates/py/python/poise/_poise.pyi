@@ -548,6 +548,13 @@ class MultibodyPlant:
     def contacts(self) -> dict[str, Any]:
         """Per contact point: ``position``, ``force`` (n × 3, world), ``normal_force``,
         ``depth``, ``in_contact``, ``sliding``, ``foot`` (-1: not a foot)."""
+    def start_log(self, path: str | os.PathLike[str], every: int = 10, capacity: int = 4096) -> None:
+        """Start the Foxglove robot log (the MCAP writer of ``poise sim --log``): every
+        ``every``-th following step is recorded; recording never blocks (drops are
+        counted). An open log is finished first."""
+    def stop_log(self) -> dict[str, Any] | None:
+        """Finish the log: ``{"path", "records", "dropped", "messages", "bytes"}``, or
+        None when no log is open."""
     @property
     def robot(self) -> str: ...
     @property
