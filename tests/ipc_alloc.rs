@@ -3,34 +3,15 @@
 //! to the command blackboard and notify. A counting global allocator around the
 //! tick; the plant's publish (which allocates in iceoryx2 0.10: an Arc per
 //! sample) happens outside the counted region, as it does in another process.
-//! One test in this binary, so no other test thread allocates meanwhile.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use poise::ipc::{ControllerEndpoint, Incoming, Namespace, PlantEndpoint, PlantState, COMMAND_OK, STATE_RUNNING};
 use poise::sim::{LipmController, LipmWorld, RunConfig, Scenario};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_in;
 
 #[test]
 fn controller_tick_does_not_allocate_but_a_published_sample_does() {
@@ -59,19 +40,19 @@ fn controller_tick_does_not_allocate_but_a_published_sample_does() {
             xdd: m.xdd,
             p: m.p,
         };
-        let before = ALLOCS.load(Ordering::SeqCst);
-        let seq = plant.publish(&mut s).unwrap();
-        publish_allocs += ALLOCS.load(Ordering::SeqCst) - before;
+        let (seq, n) = allocations_in(|| plant.publish(&mut s).unwrap());
+        publish_allocs += n;
 
         // The controller's tick, as `poise controller` runs it.
-        let before = ALLOCS.load(Ordering::SeqCst);
-        let state = match ctrl.wait_state(Duration::from_secs(5)).unwrap() {
-            Incoming::State(s) => s,
-            Incoming::Quiet => panic!("no state"),
-        };
-        let cmd = poise::ipc_tick::tick(&mut controller, &state, Instant::now());
-        ctrl.answer(&cmd).unwrap();
-        let n = ALLOCS.load(Ordering::SeqCst) - before;
+        let (cmd, n) = allocations_in(|| {
+            let state = match ctrl.wait_state(Duration::from_secs(5)).unwrap() {
+                Incoming::State(s) => s,
+                Incoming::Quiet => panic!("no state"),
+            };
+            let cmd = poise::ipc_tick::tick(&mut controller, &state, Instant::now());
+            ctrl.answer(&cmd).unwrap();
+            cmd
+        });
         // The first ticks may warm up lazily built solver state.
         if k >= 2 {
             counted += n;

@@ -5,48 +5,12 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use common::{preview_at, walk_timeline, Plant};
 use poise_mpc_core::{BackendKind, CommandSource, ConstraintSet, Measurement, Mpc, MpcConfig, Output, Params, Preview};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the thread that switched counting on counts, so the test harness's own
-    // threads (e.g. its "running for over 60 seconds" notice) do not disturb it.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::{allocations_in, assert_the_counter_counts};
 
 fn closed_loop_allocations(config: MpcConfig, ticks: usize) -> (usize, [usize; 5]) {
     let params = config.params;
@@ -62,51 +26,51 @@ fn closed_loop_allocations(config: MpcConfig, ticks: usize) -> (usize, [usize; 5
         ..Measurement::default()
     };
     let mut sources = [0usize; 5];
-    ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.with(|c| c.set(true));
-    for k in 0..ticks {
-        let push = match k {
-            // Impulses of 2 m/s² for 50 ms: ZMP and rate constraints activate.
-            240..=244 | 260..=264 | 280..=284 => 2.0,
-            500..=600 => 0.3, // constant push
-            _ => 0.0,
-        };
-        let m = plant.measure(push);
-        // Input errors are rejected without allocating.
-        if k % 97 == 0 {
-            let _ = mpc.step(&bad, &preview_at(&tl, Output::Cop, k, n));
-            let short = Preview {
-                reference: &tl.pref[..n - 1],
-                ..preview_at(&tl, Output::Cop, k, n)
+    let ((), allocations) = allocations_in(|| {
+        for k in 0..ticks {
+            let push = match k {
+                // Impulses of 2 m/s² for 50 ms: ZMP and rate constraints activate.
+                240..=244 | 260..=264 | 280..=284 => 2.0,
+                500..=600 => 0.3, // constant push
+                _ => 0.0,
             };
-            let _ = mpc.step(&m, &short);
-        }
-        let preview = if k % 50 == 25 {
-            // The SP jumps 0.4 m away: the hard QP is infeasible at this tick.
-            Preview {
-                pmin: &shifted_min[k + 1..k + 1 + n],
-                pmax: &shifted_max[k + 1..k + 1 + n],
-                ..preview_at(&tl, Output::Cop, k, n)
+            let m = plant.measure(push);
+            // Input errors are rejected without allocating.
+            if k % 97 == 0 {
+                let _ = mpc.step(&bad, &preview_at(&tl, Output::Cop, k, n));
+                let short = Preview {
+                    reference: &tl.pref[..n - 1],
+                    ..preview_at(&tl, Output::Cop, k, n)
+                };
+                let _ = mpc.step(&m, &short);
             }
-        } else {
-            preview_at(&tl, Output::Cop, k, n)
-        };
-        let cmd = mpc.step(&m, &preview).unwrap();
-        sources[match cmd.source {
-            CommandSource::FastPath => 0,
-            CommandSource::Solver => 1,
-            CommandSource::SoftFallback => 2,
-            CommandSource::ShiftedPlan => 3,
-            CommandSource::Hold => 4,
-        }] += 1;
-        plant.step(cmd.cop_rate.clamp(-2.0, 2.0), push, params.dt);
-    }
-    COUNTING.with(|c| c.set(false));
-    (ALLOCATIONS.load(Ordering::SeqCst), sources)
+            let preview = if k % 50 == 25 {
+                // The SP jumps 0.4 m away: the hard QP is infeasible at this tick.
+                Preview {
+                    pmin: &shifted_min[k + 1..k + 1 + n],
+                    pmax: &shifted_max[k + 1..k + 1 + n],
+                    ..preview_at(&tl, Output::Cop, k, n)
+                }
+            } else {
+                preview_at(&tl, Output::Cop, k, n)
+            };
+            let cmd = mpc.step(&m, &preview).unwrap();
+            sources[match cmd.source {
+                CommandSource::FastPath => 0,
+                CommandSource::Solver => 1,
+                CommandSource::SoftFallback => 2,
+                CommandSource::ShiftedPlan => 3,
+                CommandSource::Hold => 4,
+            }] += 1;
+            plant.step(cmd.cop_rate.clamp(-2.0, 2.0), push, params.dt);
+        }
+    });
+    (allocations, sources)
 }
 
 #[test]
 fn the_tick_never_allocates() {
+    assert_the_counter_counts();
     for config in [
         MpcConfig::default(),
         MpcConfig::default().constraints(ConstraintSet::soft()),

@@ -3,63 +3,19 @@
 //! warm starts, infeasible (found early or by the certificate), bad input, bounds
 //! switching between finite and infinite, compile-time and run-time kernel sizes.
 //!
-//! A global allocator is per binary, so this test has a file of its own. The counter only
-//! counts on the thread that switched it on, so the test harness's own threads do not
+//! The counting allocator (`tests/support/counting_allocator.rs`) only counts on the
+//! thread that runs the measured closure, so the test harness's own threads do not
 //! disturb it.
 
 mod ocp_support;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use ocp_support::*;
 use poise_mpc_core::ocp::{IpmSettings, OcpQp, RiccatiIpm};
 use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by `f` on this thread.
-fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    ALLOCATIONS.store(0, Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    let r = f();
-    COUNTING.with(|c| c.set(false));
-    (r, ALLOCATIONS.load(Ordering::Relaxed))
-}
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_in as count;
 
 #[test]
 fn riccati_solve_never_allocates() {

@@ -1,38 +1,16 @@
 //! The multibody plant's step, its error paths and the sensor read allocate nothing
 //! after construction (DESIGN §9, §10): a counting global allocator around them.
-//! One test in this binary, so no other test thread allocates meanwhile.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::Vector3;
 use poise_sim::multibody::*;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::{allocations_in, assert_the_counter_counts};
 
 #[test]
 fn plant_step_and_sensors_do_not_allocate() {
-    let before = ALLOCS.load(Ordering::SeqCst);
-    drop(std::hint::black_box(vec![1u8; 64]));
-    assert!(ALLOCS.load(Ordering::SeqCst) > before, "the counter sees allocations");
+    assert_the_counter_counts();
 
     let model = Robot::G1.model().unwrap();
     let q = Robot::G1.standing(&model);
@@ -56,24 +34,24 @@ fn plant_step_and_sensors_do_not_allocate() {
     let mut bad = tau.clone();
     bad[0] = f64::NAN;
 
-    let start = ALLOCS.load(Ordering::SeqCst);
     let mut loaded = 0;
-    for _ in 0..200 {
-        pd.torque(plant.q(), plant.v(), &mut tau);
-        plant.step(&tau).unwrap();
-        std::hint::black_box(sensors.read(&plant));
-        std::hint::black_box((
-            plant.cop(),
-            plant.foot_cops(),
-            plant.com_acceleration(),
-            plant.non_foot_contact(),
-        ));
-        loaded += plant.contacts().iter().filter(|c| c.in_contact).count();
-        assert!(plant.step(&bad).is_err());
-        assert!(plant.step(&tau[1..]).is_err());
-        assert!(plant.set_dt(0.0).is_err());
-    }
-    let n = ALLOCS.load(Ordering::SeqCst) - start;
+    let ((), n) = allocations_in(|| {
+        for _ in 0..200 {
+            pd.torque(plant.q(), plant.v(), &mut tau);
+            plant.step(&tau).unwrap();
+            std::hint::black_box(sensors.read(&plant));
+            std::hint::black_box((
+                plant.cop(),
+                plant.foot_cops(),
+                plant.com_acceleration(),
+                plant.non_foot_contact(),
+            ));
+            loaded += plant.contacts().iter().filter(|c| c.in_contact).count();
+            assert!(plant.step(&bad).is_err());
+            assert!(plant.step(&tau[1..]).is_err());
+            assert!(plant.set_dt(0.0).is_err());
+        }
+    });
     assert_eq!(n, 0, "200 steps allocated {n} times");
     assert!(loaded > 0, "the feet touched down during the counted steps");
 }

@@ -1,46 +1,22 @@
 //! Every algorithm is allocation-free after `Data::new` (DESIGN §9): a counting
-//! global allocator around each call. One test in this binary, so no other test
-//! thread allocates meanwhile.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! global allocator around each call.
 
 use nalgebra::{DMatrix, DVector};
 use poise_wbc::*;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::{allocations_in, assert_the_counter_counts};
 
 fn count<R>(name: &str, f: impl FnOnce() -> R) {
-    let before = ALLOCS.load(Ordering::SeqCst);
-    std::hint::black_box(f());
-    let n = ALLOCS.load(Ordering::SeqCst) - before;
+    let (_, n) = allocations_in(|| std::hint::black_box(f()));
     assert_eq!(n, 0, "{name} allocated {n} times");
 }
 
 #[test]
 fn algorithms_do_not_allocate() {
     // The counter sees allocations (so the test can fail).
-    let before = ALLOCS.load(Ordering::SeqCst);
-    drop(std::hint::black_box(vec![1u8; 64]));
-    assert!(ALLOCS.load(Ordering::SeqCst) > before);
+    assert_the_counter_counts();
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
     for base in [BaseKind::Floating, BaseKind::Fixed] {
         let model = Model::from_urdf(&path, base).unwrap();

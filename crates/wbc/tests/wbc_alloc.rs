@@ -4,45 +4,22 @@
 //! every contact set, on the solved and on the safe-output path. With our IPM
 //! backend the whole tick allocates nothing; with Clarabel, `solve_qp` (Clarabel
 //! 0.11's `solve`, which allocates in its timers) is measured and reported, not
-//! asserted. One test in this binary, so no other test thread allocates meanwhile.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! asserted.
 
 use nalgebra::{DVector, Vector3};
 use poise_wbc::*;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../../../tests/support/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::{allocations_in, assert_the_counter_counts};
 
 fn count<R>(f: impl FnOnce() -> R) -> usize {
-    let before = ALLOCS.load(Ordering::SeqCst);
-    std::hint::black_box(f());
-    ALLOCS.load(Ordering::SeqCst) - before
+    allocations_in(|| std::hint::black_box(f())).1
 }
 
 #[test]
 fn tick_is_allocation_free() {
-    let before = ALLOCS.load(Ordering::SeqCst);
-    drop(std::hint::black_box(vec![1u8; 64]));
-    assert!(ALLOCS.load(Ordering::SeqCst) > before, "counter sees allocations");
+    assert_the_counter_counts();
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
     let model = Model::from_urdf(path, BaseKind::Floating).unwrap();
     let mut q = neutral(&model);
