@@ -385,6 +385,12 @@ impl Mpc {
         &self.cop
     }
 
+    /// The COM position predicted at t_{k+1..k+N} by the last tick (see
+    /// [`Mpc::predicted_cop`]).
+    pub fn predicted_com(&self) -> &[f64] {
+        &self.com
+    }
+
     /// Forgets the previous plan (the shifted-plan fallback then holds).
     pub fn reset(&mut self) {
         self.have_plan = false;

@@ -84,6 +84,11 @@ impl LipmController {
         self.axes[axis].mpc.predicted_cop()
     }
 
+    /// The COM position predicted by `axis`'s last tick over the horizon.
+    pub fn predicted_com(&self, axis: usize) -> &[f64] {
+        self.axes[axis].mpc.predicted_com()
+    }
+
     /// One tick k of `axis` from its measurement.
     pub fn step(&mut self, axis: usize, k: usize, m: &Measurement) -> Result<AxisCommand, StepError> {
         let (n, dt, clip, objective) = (self.n, self.dt, self.scheme.clips(), self.objective);

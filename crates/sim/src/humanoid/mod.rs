@@ -3,7 +3,9 @@
 //! the swing-foot trajectories.
 
 pub mod gait;
+pub mod stack;
 pub mod swing;
 
 pub use gait::{GaitError, GaitPlan, Phase, Side};
+pub use stack::{HumanoidStack, RobotState, StackConfig, StackError};
 pub use swing::{SwingSample, SwingTrajectory};
