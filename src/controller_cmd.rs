@@ -7,7 +7,7 @@
 //! receive, step, answer — allocates nothing (§9; `tests/ipc_alloc.rs`). When the
 //! plant goes quiet for `--plant-check-ms` the controller judges the plant's node:
 //! dead or gone, it says so once, removes the stale resources and idles in
-//! blocking waits (no spinning) until a plant comes back or `--max-idle` passes.
+//! blocking waits (after at most `DEFAULT_SPIN` of polling) until a plant comes back or `--max-idle` passes.
 //! A state flagged as the end of the run ends the process (unless `--serve`).
 
 use std::time::{Duration, Instant};

@@ -35,6 +35,10 @@ pub struct ControllerEndpoint {
     beats: u64,
     last_beat_ns: u64,
     guard: SeqGuard,
+    /// How long a wait polls before it blocks (default [`DEFAULT_SPIN`]): a blocked
+    /// process is woken by the kernel in tens of µs (more on a loaded machine), a
+    /// polling one sees the peer's write at once. Zero never polls.
+    spin: Duration,
     /// States rejected so far, by reason.
     pub rejections: Rejections,
 }
@@ -98,8 +102,14 @@ impl ControllerEndpoint {
             beats: 0,
             last_beat_ns: 0,
             guard: SeqGuard::default(),
+            spin: crate::DEFAULT_SPIN,
             rejections: Rejections::default(),
         })
+    }
+
+    /// Sets how long [`Self::wait_state`] polls before it blocks.
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
     }
 
     pub fn services(&self) -> &Services {
@@ -130,10 +140,18 @@ impl ControllerEndpoint {
         Ok(newest)
     }
 
-    /// Waits up to `timeout` for a new state (blocking on the plant's event, no
-    /// spinning), sending heartbeats meanwhile.
+    /// Waits up to `timeout` for a new state: polls for at most the spin time, then
+    /// blocks on the plant's event (so an idle controller does not spin a core),
+    /// sending heartbeats meanwhile. Allocation-free.
     pub fn wait_state(&mut self, timeout: Duration) -> Result<Incoming, IpcError> {
         let start = Instant::now();
+        let spin = self.spin.min(timeout);
+        while start.elapsed() < spin {
+            if let Some(s) = self.poll_state()? {
+                return Ok(Incoming::State(s));
+            }
+            std::hint::spin_loop();
+        }
         loop {
             if let Some(s) = self.poll_state()? {
                 return Ok(Incoming::State(s));

@@ -4,7 +4,7 @@
 //! memory (DESIGN §8): fixed-size `#[repr(C)]` messages ([`messages`], layout in
 //! `crates/ipc/LAYOUT.md`), services under a namespace ([`service`]), the two
 //! endpoints ([`plant`], [`controller`]) and the watchdog ([`watchdog`]:
-//! sequence numbers, rejection counts, peer liveness, waiting without spinning).
+//! sequence numbers, rejection counts, peer liveness, waiting that polls at most `DEFAULT_SPIN` and then blocks).
 //!
 //! The lockstep protocol: the plant publishes state k (seq s) and notifies; the
 //! controller answers with a command carrying the same run id and seq; the plant
@@ -24,6 +24,12 @@ pub use messages::*;
 pub use plant::{Answer, PlantEndpoint};
 pub use service::{list_services, Namespace, DEFAULT_NAMESPACE};
 pub use watchdog::{monotonic_ns, Peer, Rejections, SeqGuard};
+
+/// How long a wait for the peer polls before it blocks, by default: about the
+/// controller's compute time on one MPC tick, so that in lockstep an answer usually
+/// lands while the plant still polls. A wait longer than this blocks, so an idle
+/// process does not spin a core (measured in `tests/ipc_processes.rs`).
+pub const DEFAULT_SPIN: std::time::Duration = std::time::Duration::from_micros(300);
 
 /// How often an endpoint publishes a heartbeat while it waits.
 pub const HEARTBEAT_PERIOD: std::time::Duration = std::time::Duration::from_millis(5);

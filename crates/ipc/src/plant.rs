@@ -42,6 +42,10 @@ pub struct PlantEndpoint {
     /// published (real-time mode): not acted on, not malformed.
     pub late_answers: u64,
     last_accepted: u64,
+    /// How long a wait polls before it blocks (default [`DEFAULT_SPIN`]): a blocked
+    /// process is woken by the kernel in tens of µs (more on a loaded machine), a
+    /// polling one sees the peer's write at once. Zero never polls.
+    spin: Duration,
 }
 
 /// The plant's hold on the command blackboard. Fields drop in this order, the
@@ -92,7 +96,13 @@ impl PlantEndpoint {
             rejections: Rejections::default(),
             late_answers: 0,
             last_accepted: 0,
+            spin: crate::DEFAULT_SPIN,
         })
+    }
+
+    /// Sets how long [`Self::wait_command`] polls before it blocks.
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
     }
 
     pub fn run_id(&self) -> u64 {
@@ -215,6 +225,13 @@ impl PlantEndpoint {
     ) -> Result<Answer, IpcError> {
         let start = Instant::now();
         let mut next_check = liveness_after;
+        let spin = self.spin.min(timeout).min(liveness_after);
+        while start.elapsed() < spin {
+            if let Some(cmd) = self.poll_command(seq, axis_count) {
+                return Ok(Answer::Command(cmd));
+            }
+            std::hint::spin_loop();
+        }
         loop {
             if let Some(cmd) = self.poll_command(seq, axis_count) {
                 return Ok(Answer::Command(cmd));
