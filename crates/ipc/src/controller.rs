@@ -10,16 +10,15 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::writer::{EntryHandleMut, Writer};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
-use crate::messages::{ControllerCommand, Heartbeat, PlantState, ROLE_CONTROLLER};
+use crate::messages::{ControllerCommand, PlantState, ROLE_CONTROLLER};
 use crate::service::{open_command, open_services, Ipc, Namespace, Services, COMMAND_KEY};
-use crate::watchdog::{monotonic_ns, peer_state, wait_for, Peer, Rejections, SeqGuard};
+use crate::watchdog::{peer_state, wait_for, Heartbeater, Peer, Rejections, SeqGuard};
 use crate::HEARTBEAT_PERIOD;
 
 /// The controller's ports on the services of one namespace.
@@ -31,9 +30,7 @@ pub struct ControllerEndpoint {
     command: EntryHandleMut<Ipc, u64, ControllerCommand>,
     _command_writer: Writer<Ipc, u64>,
     _command_service: blackboard::PortFactory<Ipc, u64>,
-    heartbeat: Publisher<Ipc, Heartbeat, ()>,
-    beats: u64,
-    last_beat_ns: u64,
+    heartbeat: Heartbeater,
     guard: SeqGuard,
     /// How long a wait polls before it blocks (default [`DEFAULT_SPIN`]): a blocked
     /// process is woken by the kernel in tens of µs (more on a loaded machine), a
@@ -98,9 +95,7 @@ impl ControllerEndpoint {
             command,
             _command_writer: writer,
             _command_service: service,
-            heartbeat,
-            beats: 0,
-            last_beat_ns: 0,
+            heartbeat: Heartbeater::new(heartbeat, ROLE_CONTROLLER),
             guard: SeqGuard::default(),
             spin: crate::DEFAULT_SPIN,
             rejections: Rejections::default(),
@@ -192,21 +187,6 @@ impl ControllerEndpoint {
     /// Publishes a heartbeat when the last is older than [`HEARTBEAT_PERIOD`].
     /// Publishing allocates, so this runs in the waits, not in the tick.
     pub fn beat_if_due(&mut self) -> Result<(), IpcError> {
-        let now = monotonic_ns();
-        if now.saturating_sub(self.last_beat_ns) < HEARTBEAT_PERIOD.as_nanos() as u64 {
-            return Ok(());
-        }
-        self.last_beat_ns = now;
-        self.beats += 1;
-        self.heartbeat
-            .send_copy(Heartbeat {
-                role: ROLE_CONTROLLER,
-                pid: std::process::id(),
-                counter: self.beats,
-                monotonic_ns: now,
-                last_seq: self.guard.last().1,
-            })
-            .map_err(|e| IpcError::transfer("heartbeat", e))?;
-        Ok(())
+        self.heartbeat.beat_if_due(self.guard.last().1)
     }
 }

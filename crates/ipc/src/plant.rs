@@ -19,9 +19,9 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
-use crate::messages::{ControllerCommand, Heartbeat, PlantState, ROLE_PLANT};
+use crate::messages::{ControllerCommand, PlantState, ROLE_PLANT};
 use crate::service::{open_command, open_services, Ipc, Namespace, Services, COMMAND_KEY};
-use crate::watchdog::{monotonic_ns, peer_state, wait_for, Peer, Rejections};
+use crate::watchdog::{monotonic_ns, peer_state, wait_for, Heartbeater, Peer, Rejections};
 use crate::HEARTBEAT_PERIOD;
 
 /// The plant's ports on the services of one namespace.
@@ -31,9 +31,7 @@ pub struct PlantEndpoint {
     state_ready: Notifier<Ipc>,
     command_ready: Listener<Ipc>,
     command: Option<CommandReader>,
-    heartbeat: Publisher<Ipc, Heartbeat, ()>,
-    beats: u64,
-    last_beat_ns: u64,
+    heartbeat: Heartbeater,
     run_id: u64,
     seq: u64,
     /// Commands rejected so far, by reason.
@@ -88,9 +86,7 @@ impl PlantEndpoint {
             state_ready,
             command_ready,
             command: None,
-            heartbeat,
-            beats: 0,
-            last_beat_ns: 0,
+            heartbeat: Heartbeater::new(heartbeat, ROLE_PLANT),
             run_id,
             seq: 0,
             rejections: Rejections::default(),
@@ -298,22 +294,7 @@ impl PlantEndpoint {
 
     /// Publishes a heartbeat when the last is older than [`HEARTBEAT_PERIOD`].
     pub fn beat_if_due(&mut self) -> Result<(), IpcError> {
-        let now = monotonic_ns();
-        if now.saturating_sub(self.last_beat_ns) < HEARTBEAT_PERIOD.as_nanos() as u64 {
-            return Ok(());
-        }
-        self.last_beat_ns = now;
-        self.beats += 1;
-        self.heartbeat
-            .send_copy(Heartbeat {
-                role: ROLE_PLANT,
-                pid: std::process::id(),
-                counter: self.beats,
-                monotonic_ns: now,
-                last_seq: self.seq,
-            })
-            .map_err(|e| IpcError::transfer("heartbeat", e))?;
-        Ok(())
+        self.heartbeat.beat_if_due(self.seq)
     }
 
     /// Delivers history to subscribers that connected since the last send (a

@@ -11,11 +11,54 @@ use std::time::Duration;
 
 use iceoryx2::node::NodeState;
 use iceoryx2::port::listener::Listener;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 
 use crate::error::IpcError;
-use crate::messages::Invalid;
+use crate::messages::{Heartbeat, Invalid};
 use crate::service::Ipc;
+use crate::HEARTBEAT_PERIOD;
+
+/// One endpoint's heartbeat: its publisher, its role and how many it sent.
+pub(crate) struct Heartbeater {
+    publisher: Publisher<Ipc, Heartbeat, ()>,
+    role: u32,
+    beats: u64,
+    last_ns: u64,
+}
+
+impl Heartbeater {
+    pub(crate) fn new(publisher: Publisher<Ipc, Heartbeat, ()>, role: u32) -> Self {
+        Self {
+            publisher,
+            role,
+            beats: 0,
+            last_ns: 0,
+        }
+    }
+
+    /// Publishes a heartbeat carrying `last_seq` when the last is older than
+    /// [`HEARTBEAT_PERIOD`]. Publishing allocates, so endpoints call this in their
+    /// waits, never in the tick.
+    pub(crate) fn beat_if_due(&mut self, last_seq: u64) -> Result<(), IpcError> {
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_ns) < HEARTBEAT_PERIOD.as_nanos() as u64 {
+            return Ok(());
+        }
+        self.last_ns = now;
+        self.beats += 1;
+        self.publisher
+            .send_copy(Heartbeat {
+                role: self.role,
+                pid: std::process::id(),
+                counter: self.beats,
+                monotonic_ns: now,
+                last_seq,
+            })
+            .map_err(|e| IpcError::transfer("heartbeat", e))?;
+        Ok(())
+    }
+}
 
 /// CLOCK_MONOTONIC in ns: the same clock in every process of the machine, so
 /// that latencies can be measured across processes (and from Python's

@@ -432,17 +432,15 @@ impl PooledRecord for RobotSample {
     }
 
     fn restore(&mut self, ch: &RobotChannels) {
-        let fresh = RobotSample::new(&ch.layout);
-        self.link_poses.resize(fresh.link_poses.len(), Se3::identity());
-        for (mine, n) in [
-            (&mut self.joint_position, fresh.joint_position.len()),
-            (&mut self.joint_velocity, fresh.joint_velocity.len()),
-            (&mut self.joint_effort, fresh.joint_effort.len()),
-        ] {
-            mine.resize(n, 0.0);
-        }
-        self.contacts.resize(fresh.contacts.len(), ContactSample::default());
-        self.feet.resize(fresh.feet.len(), FootSample::default());
+        let layout = &ch.layout;
+        let joints = layout.joints.len();
+        self.link_poses.resize(layout.tree.links.len(), Se3::identity());
+        self.joint_position.resize(joints, 0.0);
+        self.joint_velocity.resize(joints, 0.0);
+        self.joint_effort.resize(joints, 0.0);
+        self.contacts
+            .resize(layout.contact_names.len(), ContactSample::default());
+        self.feet.resize(layout.foot_names.len(), FootSample::default());
     }
 }
 
