@@ -10,7 +10,6 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Args;
-use nalgebra::DVector;
 use poise::sim::log::{RobotLayout, RobotLogger};
 use poise::sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 
@@ -78,32 +77,13 @@ pub fn simulate(
         anyhow::bail!("--duration must be positive");
     }
     let model = robot.model()?;
-    let mut q = robot.standing(&model);
-    // Soles parallel to the slope: the ankles take the terrain's pitch and roll
-    // (G1; the others keep their posture).
-    let (pitch, roll) = match args.terrain.as_str() {
-        "pitch5" => (5f64.to_radians(), 0.0),
-        "roll10" => (0.0, 10f64.to_radians()),
-        _ => (0.0, 0.0),
-    };
-    if robot == Robot::G1 {
-        for side in ["left", "right"] {
-            for (joint, angle) in [("ankle_pitch", -pitch), ("ankle_roll", roll)] {
-                if let Some(j) = model.joint_id(&format!("{side}_{joint}_joint")) {
-                    q[model.joints[j].idx_q] += angle;
-                }
-            }
-        }
-    }
     let config = PlantConfig {
         dt: args.dt,
         imu_link: Some(robot.imu_link().to_string()),
         ..PlantConfig::default()
     };
     let mut plant = MultibodyPlant::new(model, &robot.contacts(), terrain, &config)?;
-    if robot == Robot::G1 && roll != 0.0 {
-        level_feet_across(&mut plant, &mut q, roll)?;
-    }
+    let q = robot.standing_on(&mut plant)?;
     let pd = PdPosture::new(plant.model(), q.clone());
     plant.reset_above_terrain(&q, args.drop)?;
     let steps = (args.duration / args.dt).round() as usize;
@@ -159,43 +139,6 @@ pub fn simulate(
     }
     r.wall_s = start.elapsed().as_secs_f64();
     Ok((plant, r))
-}
-
-/// On a side slope rising along +y by `roll`, bend G1's uphill (left) leg so its
-/// sole sits higher by the feet's lateral distance times tan(roll): the knee bends
-/// by k and hip and ankle pitch by −k/2 each, keeping the sole's pitch; k by
-/// bisection on the plant's own kinematics.
-fn level_feet_across(plant: &mut MultibodyPlant, q: &mut DVector<f64>, roll: f64) -> anyhow::Result<()> {
-    let model = plant.model().clone();
-    let id = |n: &str| model.joint_id(n).map(|j| model.joints[j].idx_q).context(n.to_string());
-    let (hip, knee, ankle) = (
-        id("left_hip_pitch_joint")?,
-        id("left_knee_joint")?,
-        id("left_ankle_pitch_joint")?,
-    );
-    let (lf, rf) = (plant.feet()[0].frame, plant.feet()[1].frame);
-    let base = q.clone();
-    let zero = DVector::zeros(model.nv);
-    let mut rise = |k: f64, q: &mut DVector<f64>| -> anyhow::Result<f64> {
-        q.copy_from(&base);
-        q[knee] += k;
-        q[hip] -= k / 2.0;
-        q[ankle] -= k / 2.0;
-        plant.reset(q, &zero)?;
-        let (l, r) = (plant.data().o_m_f[lf].translation, plant.data().o_m_f[rf].translation);
-        Ok(l.z - r.z - (l.y - r.y) * roll.tan())
-    };
-    let (mut lo, mut hi) = (0.0, 1.5);
-    for _ in 0..40 {
-        let mid = 0.5 * (lo + hi);
-        if rise(mid, q)? < 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    rise(0.5 * (lo + hi), q)?;
-    Ok(())
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {

@@ -30,6 +30,12 @@ pub struct FootstepPlan {
     /// foot at c_0 (both feet side by side along this axis, as in walk-10s).
     #[serde(default)]
     pub initial_stance: Option<Stance>,
+    /// With an `initial_stance`: over the last `initial_shift` seconds of the initial
+    /// double support the reference ramps from that stance's `pref` to c_0 (the
+    /// weight shift onto the first stance foot), the SP staying the initial one.
+    /// 0 keeps the reference on the stance until the first single support.
+    #[serde(default)]
+    pub initial_shift: f64,
     /// COP reference and SP once the walk ends; `None` stands on c_M. When set, the
     /// last double support ramps the reference to this stance's `pref`.
     #[serde(default)]
@@ -68,6 +74,7 @@ impl FootstepPlan {
             double_support: 0.2,
             foot_half_length: 0.12,
             initial_stance: None,
+            initial_shift: 0.0,
             final_stance: None,
         }
     }
@@ -95,11 +102,13 @@ impl FootstepPlan {
                 return Err(ConfigError::NotPositive { name, value });
             }
         }
-        if !(self.initial_double_support.is_finite() && self.initial_double_support >= 0.0) {
-            return Err(ConfigError::Negative {
-                name: "initial_double_support",
-                value: self.initial_double_support,
-            });
+        for (name, value) in [
+            ("initial_double_support", self.initial_double_support),
+            ("initial_shift", self.initial_shift),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ConfigError::Negative { name, value });
+            }
         }
         if self.positions.is_empty() || self.positions.iter().any(|p| !p.is_finite()) {
             return Err(ConfigError::NotPositive {
@@ -141,7 +150,18 @@ impl FootstepPlan {
             pmax: s.pmax,
         };
         if t < self.initial_double_support {
-            return self.initial_stance.map_or_else(|| around(c[0]), stance);
+            let Some(s) = self.initial_stance else {
+                return around(c[0]);
+            };
+            let shift_start = self.initial_double_support - self.initial_shift;
+            if self.initial_shift > 0.0 && t > shift_start {
+                let f = ((t - shift_start) / self.initial_shift).min(1.0);
+                return Support {
+                    pref: s.pref + f * (c[0] - s.pref),
+                    ..stance(s)
+                };
+            }
+            return stance(s);
         }
         let cycle = self.single_support + self.double_support;
         let since = t - self.initial_double_support;

@@ -487,12 +487,13 @@ fn set_weight(w: &mut WbcWeights, key: &str, value: f64) -> PyResult<()> {
         "cop" => &mut w.cop,
         "posture" => &mut w.posture,
         "base_orientation" => &mut w.base_orientation,
+        "angular_momentum" => &mut w.angular_momentum,
         "qdd_reg" => &mut w.qdd_reg,
         "tau_reg" => &mut w.tau_reg,
         "force_reg" => &mut w.force_reg,
         _ => {
             return Err(config_error(format!(
-                "unknown weight `{key}` (com, swing, cop, posture, base_orientation, qdd_reg, tau_reg, force_reg)"
+                "unknown weight `{key}` (com, swing, cop, posture, base_orientation, angular_momentum, qdd_reg, tau_reg, force_reg)"
             )))
         }
     };

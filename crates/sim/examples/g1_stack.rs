@@ -7,20 +7,19 @@
 use nalgebra::Vector3;
 use poise_sim::humanoid::{GaitPlan, HumanoidStack, RobotState, StackConfig};
 use poise_sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
-use poise_sim::{RunConfig, StepTiming};
-use poise_wbc::WbcConfig;
+use poise_sim::StepTiming;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
     let impulse: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0.0);
     let model = Robot::G1.model().unwrap();
-    let q0 = Robot::G1.standing(&model);
     let config = PlantConfig {
         imu_link: Some(Robot::G1.imu_link().into()),
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model.clone(), &Robot::G1.contacts(), Terrain::flat(), &config).unwrap();
+    let mut plant = MultibodyPlant::new(model.clone(), &Robot::G1.contacts(), Terrain::preset(&std::env::var("TERRAIN").unwrap_or("flat".into())).unwrap(), &config).unwrap();
+    let q0 = Robot::G1.standing_on(&mut plant).unwrap();
     plant.reset_above_terrain(&q0, 0.002).unwrap();
     let pd = PdPosture::new(&model, q0.clone());
     let mut tau = vec![0.0; plant.actuated()];
@@ -46,23 +45,16 @@ fn main() {
         .collect();
     let width = feet[0].y - feet[1].y;
     let x0 = 0.5 * (feet[0].x + feet[1].x);
-    let mut gait = GaitPlan::straight(steps, 0.2, width, StepTiming::default(), [0.085, 0.025]);
+    let timing = StepTiming {
+        weight_shift: 0.4,
+        ..StepTiming::default()
+    };
+    let mut gait = GaitPlan::straight(steps, 0.2, width, timing, [0.085, 0.025]);
     for p in gait.initial.iter_mut().chain(gait.steps.iter_mut()) {
         p[0] += x0;
     }
     let duration = gait.end_of_walk() + 4.0;
-    let stack_config = StackConfig {
-        mpc: {
-            let mut c = RunConfig::default();
-            c.params.r = std::env::var("R").ok().and_then(|s| s.parse().ok()).unwrap_or(1e-6);
-            c
-        },
-        wbc: WbcConfig::default(),
-        gait: gait.clone(),
-        duration,
-        swing_apex: 0.05,
-        wbc_dt: 1e-3,
-    };
+    let stack_config = StackConfig::new(gait.clone(), duration);
     let mut stack = HumanoidStack::new(model.clone(), &plant.q().clone(), stack_config).unwrap();
     println!("zc {:.3} width {width:.3}", stack.com_height());
     let t_start = plant.time();
@@ -78,6 +70,7 @@ fn main() {
             .unwrap();
     }
     let z0 = plant.com().z;
+    let debug = std::env::var("DEBUG").is_ok();
     let mut times = Vec::new();
     let steps_total = ((duration - 0.5) / plant.dt()) as usize;
     for k in 0..steps_total {
@@ -91,6 +84,7 @@ fn main() {
                 com_velocity: plant.com_velocity(),
                 com_acceleration: plant.com_acceleration(),
                 cop: plant.cop(),
+                foot_force: [plant.foot_load(0), plant.foot_load(1)],
             };
             let t0 = std::time::Instant::now();
             match stack.step(&s) {
@@ -103,6 +97,56 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e6);
         }
         plant.step(&tau).unwrap();
+        if debug && k % 20 == 0 {
+            let c = plant.cop().map(|c| [c.x, c.y]).unwrap_or([f64::NAN; 2]);
+            let p = stack.cop_command();
+            let (x, v, a) = (plant.com(), plant.com_velocity(), plant.com_acceleration());
+            let ff: Vec<[f64; 6]> = plant
+                .feet()
+                .iter()
+                .map(|f| {
+                    let m = &plant.data().o_m_f[f.frame];
+                    let r = nalgebra::Rotation3::from_matrix_unchecked(m.rotation).euler_angles();
+                    [m.translation.x, m.translation.y, m.translation.z, r.0, r.1, r.2].map(|v| (v * 1000.0).round() / 1000.0)[..6]
+                        .try_into()
+                        .unwrap()
+                })
+                .collect();
+            let eul = {
+                let q = plant.q();
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5])).euler_angles()
+            };
+            let cs: Vec<String> = plant
+                .contacts()
+                .iter()
+                .filter(|c| c.foot.is_some())
+                .map(|c| format!("{:.0}/{:.0}{}", c.normal_force, c.force.xy().norm(), if c.sliding { "S" } else { "" }))
+                .collect();
+            let w = stack.wbc().output();
+            let wf: Vec<String> = w.forces.iter().flatten().map(|f| format!("{:.0}/{:.0}", f.z, f.xy().norm())).collect();
+            println!(
+                "C {:.3} plant {:?} wbcL {:?} wbc tz {:+.1} {:+.1} am_err {:+.1?}",
+                plant.time() - t_start,
+                cs,
+                wf,
+                w.wrench[0][5],
+                w.wrench[1][5],
+                w.errors.angular_momentum_rate.as_slice()
+            );
+            let m = stack.mpc_commands();
+            let d = stack.disturbance();
+            println!(
+                "M {:.3} x: rate {:+.3} next {:+.4} {:?} {:?} d {:+.2} | y: rate {:+.3} next {:+.4} {:?} {:?} d {:+.2}",
+                plant.time() - t_start,
+                m[0].cop_rate_cmd, m[0].next_cop, m[0].status, m[0].source, d[0],
+                m[1].cop_rate_cmd, m[1].next_cop, m[1].status, m[1].source, d[1]
+            );
+            println!("F {:.3} L {:?} R {:?} base rpy {:+.3} {:+.3} {:+.3}", plant.time() - t_start, ff[0], ff[1], eul.0, eul.1, eul.2);
+            println!(
+                "D {:.3} y {:+.4} yd {:+.3} ydd {:+.2} copy {:+.4} pcy {:+.4} | x {:+.4} xd {:+.3} copx {:+.4} pcx {:+.4}",
+                plant.time() - t_start, x.y, v.y, a.y, c[1], p[1], x.x, v.x, c[0], p[0]
+            );
+        }
         if k % 1000 == 0 {
             println!(
                 "t {:.2} com {:.3?} cop {:.3?} status {:?}",

@@ -14,15 +14,22 @@ pub struct StepTiming {
     pub initial_double_support: f64,
     pub single_support: f64,
     pub double_support: f64,
+    /// The last part of the initial double support in which the COP reference ramps
+    /// onto the first stance foot, s (0: it jumps there when the first single support
+    /// begins, as in walk-10s). A robot whose feet are far apart next to its COP-rate
+    /// limit needs the ramp: G1's COP must cross 9 cm into a 5 cm wide sole.
+    #[serde(default)]
+    pub weight_shift: f64,
 }
 
 impl Default for StepTiming {
-    /// walk-10s: 1 s, then 0.6 s single and 0.2 s double support per step.
+    /// walk-10s: 1 s, then 0.6 s single and 0.2 s double support per step, no ramp.
     fn default() -> Self {
         Self {
             initial_double_support: 1.0,
             single_support: 0.6,
             double_support: 0.2,
+            weight_shift: 0.0,
         }
     }
 }
@@ -133,6 +140,7 @@ impl Scenario {
                     double_support: timing.double_support,
                     foot_half_length: foot_half_size[axis],
                     initial_stance: Some(hull(initial_feet[0], initial_feet[1], axis)),
+                    initial_shift: timing.weight_shift,
                     final_stance: Some(hull(last, closed, axis)),
                 };
                 plan.validate().map(|_| plan)

@@ -7,7 +7,7 @@
 use nalgebra::Vector3;
 use poise_sim::humanoid::{GaitPlan, HumanoidStack, RobotState, StackConfig};
 use poise_sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
-use poise_sim::{RunConfig, StepTiming};
+use poise_sim::StepTiming;
 use poise_wbc::{WbcConfig, WbcStatus};
 
 #[test]
@@ -38,14 +38,7 @@ fn g1_stands_under_the_mpc_and_the_whole_body_controller() {
     let (left, right) = (centre(0), centre(1));
     let mut gait = GaitPlan::straight(0, 0.2, left.y - right.y, StepTiming::default(), [0.085, 0.025]);
     gait.initial = [[left.x, left.y], [right.x, right.y]];
-    let stack_config = StackConfig {
-        mpc: RunConfig::default(),
-        wbc,
-        gait,
-        duration: 5.0,
-        swing_apex: 0.05,
-        wbc_dt: 1e-3,
-    };
+    let stack_config = StackConfig::new(gait, 5.0);
     let mut stack = HumanoidStack::new(model, &plant.q().clone(), stack_config).unwrap();
     let t0 = plant.time();
     let target = 0.5 * (left + right);
@@ -61,6 +54,7 @@ fn g1_stands_under_the_mpc_and_the_whole_body_controller() {
                 com_velocity: plant.com_velocity(),
                 com_acceleration: plant.com_acceleration(),
                 cop: plant.cop(),
+                foot_force: [plant.foot_load(0), plant.foot_load(1)],
             };
             tau.copy_from_slice(stack.step(&state).unwrap().as_slice());
             solved += usize::from(stack.wbc().output().status == WbcStatus::Solved);

@@ -115,3 +115,26 @@ pub fn centroidal_map<'d>(
     }
     Ok(&data.centroidal_map)
 }
+
+/// Centroidal angular momentum: the angular momentum of every body about the whole
+/// robot's COM, world axes, from the body velocities `data.v` and placements of a
+/// preceding [`crate::compute_drift_kinematics`] (or any pass that fills them) and
+/// `data.com`. Per body: `R (I_c ω) + m (c_i − c) × (R (v + ω × l))`, with `l` the
+/// body's COM lever. The bottom rows of [`centroidal_map`] times v, without building
+/// the map (the WBC's angular-momentum task needs only this vector per tick).
+pub fn centroidal_angular_momentum(model: &Model, data: &Data) -> Vector3<f64> {
+    let c = data.com;
+    let mut k = Vector3::zeros();
+    for i in 1..model.njoints() {
+        let b = &model.inertias[i];
+        if b.mass == 0.0 && b.inertia == nalgebra::Matrix3::zeros() {
+            continue;
+        }
+        let (v, w) = (lin(&data.v[i]), ang(&data.v[i]));
+        let rotation = data.o_m_i[i].rotation;
+        let velocity = rotation * (v + w.cross(&b.lever));
+        let ci = data.o_m_i[i].act_point(&b.lever);
+        k += rotation * (b.inertia * w) + (ci - c).cross(&velocity) * b.mass;
+    }
+    k
+}

@@ -79,7 +79,7 @@ use crate::error::WbcError;
 use crate::model::ReferenceFrame;
 pub use crate::socp::WbcStatus;
 use crate::socp::{ClarabelSocp, DenseIpm, SocpBackend, SocpDims, SocpProblem, SocpSettings};
-use crate::spatial::{Motion, Se3};
+use crate::spatial::{skew, Motion, Se3};
 use crate::tasks;
 use crate::{Data, JointKind, Model};
 
@@ -153,6 +153,13 @@ pub struct WbcWeights {
     /// free to rotate inside the COM task's null space, and a robot standing on
     /// compliant ground tips over within a second.
     pub base_orientation: f64,
+    /// Centroidal angular momentum: the contact forces' moment about the COM,
+    /// Σ (p_c − c) × f_c = k̇, toward k̇* = −K k (K = `angular_momentum_damping`).
+    /// With the COM task fixing Σ f, this fixes the overall COP at the cart-table
+    /// point c − (zc/g) c̈ the MPC planned with; without it the WBC is free to
+    /// realise the COM acceleration by spinning the upper body (hip strategy),
+    /// and the COP drifts away from the MPC's.
+    pub angular_momentum: f64,
     pub qdd_reg: f64,
     pub tau_reg: f64,
     pub force_reg: f64,
@@ -166,6 +173,7 @@ impl Default for WbcWeights {
             cop: 1e-3,
             posture: 1e-1,
             base_orientation: 10.0,
+            angular_momentum: 0.0,
             qdd_reg: 1e-6,
             tau_reg: 1e-6,
             force_reg: 1e-7,
@@ -200,6 +208,8 @@ pub struct WbcConfig {
     /// or compliant ground a stance foot moves a little and the undamped constraint
     /// lets that velocity persist, so the feet drift until the robot falls.
     pub contact_damping: f64,
+    /// Damping K of the centroidal angular momentum task, 1/s (default 10).
+    pub angular_momentum_damping: f64,
     /// Interior-point iteration limit (default 100).
     pub max_iter: u32,
     /// Relative gap and feasibility tolerance of the solver (default 1e-10).
@@ -254,6 +264,7 @@ impl Default for WbcConfig {
             posture_kp: 20.0,
             posture_kd: 2.0 * 20f64.sqrt(),
             contact_damping: 20.0,
+            angular_momentum_damping: 10.0,
             max_iter: 100,
             tolerance: 1e-10,
             solver: WbcSolver::Ipm,
@@ -296,6 +307,10 @@ impl WbcConfig {
         self.contact_damping = k;
         self
     }
+    pub fn angular_momentum_damping(mut self, k: f64) -> Self {
+        self.angular_momentum_damping = k;
+        self
+    }
     pub fn posture_gains(mut self, kp: f64, kd: f64) -> Self {
         self.posture_kp = kp;
         self.posture_kd = kd;
@@ -325,6 +340,7 @@ impl WbcConfig {
             ("weights.cop", w.cop),
             ("weights.posture", w.posture),
             ("weights.base_orientation", w.base_orientation),
+            ("weights.angular_momentum", w.angular_momentum),
             ("weights.qdd_reg", w.qdd_reg),
             ("weights.tau_reg", w.tau_reg),
             ("weights.force_reg", w.force_reg),
@@ -335,6 +351,7 @@ impl WbcConfig {
             ("posture_kp", self.posture_kp),
             ("posture_kd", self.posture_kd),
             ("contact_damping", self.contact_damping),
+            ("angular_momentum_damping", self.angular_momentum_damping),
         ];
         for (name, value) in nonneg {
             if !(value.is_finite() && value >= 0.0) {
@@ -450,6 +467,8 @@ pub struct TaskErrors {
     pub posture: f64,
     /// Norm of the base angular acceleration minus its orientation PD acceleration.
     pub base_orientation: f64,
+    /// Achieved minus desired rate of the centroidal angular momentum, N·m.
+    pub angular_momentum_rate: Vector3<f64>,
 }
 
 /// Output of one tick.
@@ -520,6 +539,8 @@ pub struct WholeBodyController {
     vel_foot: [Motion; 2],
     com_des: Vector3<f64>,
     com_drift: Vector3<f64>,
+    /// Desired centroidal angular momentum rate −K k, world.
+    kdot_des: Vector3<f64>,
     swing_des: [Motion; 2],
     posture_des: DVector<f64>,
     cop_ref: [Option<Vector2<f64>>; 2],
@@ -591,6 +612,7 @@ impl WholeBodyController {
                 cop: [Vector2::zeros(); 2],
                 posture: 0.0,
                 base_orientation: 0.0,
+                angular_momentum_rate: z3,
             },
             status: WbcStatus::NotSolved,
             fallback: false,
@@ -609,6 +631,7 @@ impl WholeBodyController {
             vel_foot: [Motion::zeros(); 2],
             com_des: z3,
             com_drift: z3,
+            kdot_des: z3,
             swing_des: [Motion::zeros(); 2],
             posture_des: DVector::zeros(nv),
             cop_ref: [None, None],
@@ -693,6 +716,7 @@ impl WholeBodyController {
         let com_vel = Vector3::new(row_dot(jc, 0, v), row_dot(jc, 1, v), row_dot(jc, 2, v));
         let cfg = &self.config;
         self.com_des = r.com_acc + (r.com_pos - data.com) * cfg.com_kp + (r.com_vel - com_vel) * cfg.com_kd;
+        self.kdot_des = -crate::centroidal_angular_momentum(model, data) * cfg.angular_momentum_damping;
         for k in 0..2 {
             let f = self.foot_frames[k];
             crate::frame_jacobian(model, data, f, ReferenceFrame::LocalWorldAligned, &mut self.j_foot[k])?;
@@ -847,6 +871,33 @@ impl WholeBodyController {
                 }
             }
         }
+        if w.angular_momentum > 0.0 {
+            // ½ w ‖Σ_c [p_c − c]× f_c − k̇*‖²: 3 rows in the force columns only.
+            let com = data.com;
+            let arm = |s: usize, c: usize| skew(&(self.corner_world[qp.stance[s]][c] - com));
+            let ns = qp.stance.len();
+            for s1 in 0..ns {
+                for c1 in 0..NC {
+                    let a1 = arm(s1, c1);
+                    let o1 = na + 3 * (NC * s1 + c1);
+                    let g = a1.transpose() * self.kdot_des;
+                    for x in 0..3 {
+                        pr.q[o1 + x] -= w.angular_momentum * g[x];
+                    }
+                    for s2 in 0..ns {
+                        for c2 in 0..NC {
+                            let block = a1.transpose() * arm(s2, c2) * w.angular_momentum;
+                            let o2 = na + 3 * (NC * s2 + c2);
+                            for x1 in 0..3 {
+                                for x2 in 0..3 {
+                                    pr.p[(o1 + x1, o2 + x2)] += block[(x1, x2)];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
         qp.backend.update(&qp.problem)
     }
 
@@ -963,6 +1014,13 @@ impl WholeBodyController {
             com[r] += row_dot(&data.jacobian_com, r, &out.qdd);
         }
         out.errors.com_acc = com;
+        let mut moment = z3;
+        for foot in 0..2 {
+            for c in 0..NC {
+                moment += (self.corner_world[foot][c] - data.com).cross(&out.forces[foot][c]);
+            }
+        }
+        out.errors.angular_momentum_rate = moment - self.kdot_des;
         let (mut pe, mut oe) = (0.0, 0.0);
         for j in model.joints.iter().skip(1) {
             if j.nq() == 1 && j.nv() == 1 {

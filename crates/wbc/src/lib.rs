@@ -38,7 +38,7 @@ pub mod tasks;
 pub mod urdf;
 
 pub use aba::{aba, aba_with_forces};
-pub use com::{center_of_mass, centroidal_map, jacobian_center_of_mass};
+pub use com::{center_of_mass, centroidal_angular_momentum, centroidal_map, jacobian_center_of_mass};
 pub use crba::crba;
 pub use data::Data;
 pub use error::{DynamicsError, UrdfError, WbcError};

@@ -74,7 +74,7 @@ pub struct GaitPlan {
 pub enum GaitError {
     #[error("non-finite foot position in the gait plan")]
     NonFinite,
-    #[error("step timing and foot size must be finite and > 0 (initial double support >= 0)")]
+    #[error("step timing and foot size must be finite and > 0 (initial double support >= weight shift >= 0)")]
     BadTiming,
 }
 
@@ -117,7 +117,9 @@ impl GaitPlan {
             self.foot_half_size[0],
             self.foot_half_size[1],
         ];
-        let initial_ok = t.initial_double_support.is_finite() && t.initial_double_support >= 0.0;
+        let initial_ok = t.initial_double_support.is_finite()
+            && t.initial_double_support >= 0.0
+            && (0.0..=t.initial_double_support).contains(&t.weight_shift);
         if !(initial_ok && positive.iter().all(|x| x.is_finite() && *x > 0.0)) {
             return Err(GaitError::BadTiming);
         }
@@ -215,6 +217,7 @@ impl GaitPlan {
                 t0,
                 duration: t1 - t0,
                 apex,
+                hold: 0.2,
             },
         ))
     }

@@ -7,5 +7,5 @@ pub mod stack;
 pub mod swing;
 
 pub use gait::{GaitError, GaitPlan, Phase, Side};
-pub use stack::{HumanoidStack, RobotState, StackConfig, StackError};
+pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};
 pub use swing::{SwingSample, SwingTrajectory};

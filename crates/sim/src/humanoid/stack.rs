@@ -1,32 +1,57 @@
 //! The humanoid controller stack of DESIGN §11: gait plan → per-axis MPC (100 Hz)
 //! → whole-body QP (1 kHz) → joint torques. It sees the robot as a real controller
-//! would (joint state, COM estimate, measured COP) and never the terrain: it assumes
-//! flat ground at the stance feet's height.
+//! would (joint state, COM estimate and acceleration, measured COP, foot loads) and
+//! never the terrain: it assumes flat ground at the stance feet's height.
 //!
-//! Per WBC tick (`step`):
+//! Per WBC tick ([`HumanoidStack::step`]):
 //! - every `mpc_every`-th tick, each axis's MPC gets DESIGN §11's measurement: COM
-//!   position and velocity, the measured COM acceleration as ẍ (so a push shows up in
-//!   it) and the measured overall COP as p; its command is a COP rate over the next
-//!   period, and its COM prediction over the horizon;
-//! - between MPC ticks the commanded COP ramps at that rate, and the WBC's COM
-//!   acceleration reference is the LIPM's ω² (x − p_cmd) for it (the cart-table
-//!   relation the MPC planned with), with the MPC's predicted COM as the WBC's COM
-//!   feedback reference; the vertical axis holds the standing height;
-//! - the contact set and the swing feet come from the gait schedule.
+//!   position and velocity, ẍ = ω²(x − p) + d with d the unexplained COM
+//!   acceleration a − ω²(x − p_measured) (a push shows up in it), low-pass filtered;
+//!   its command is a COP rate over the next period;
+//! - between MPC ticks the commanded COP p_cmd ramps at that rate; the WBC's COM
+//!   acceleration reference is the cart-table ω²(x − p_cmd), with the MPC's
+//!   predicted COM as the COM feedback reference, and each stance foot gets its
+//!   share of p_cmd as a COP reference; the WBC's angular-momentum task ties the
+//!   COP it produces to p_cmd;
+//! - the contact set follows the gait schedule, corrected by the measured foot
+//!   loads: a swing foot that meets the ground in the second half of its swing
+//!   becomes a stance foot at once (early touch-down, e.g. uphill), and a foot that
+//!   has not met it at the planned touch-down keeps descending until it does (late).
+//!
+//! **Which p the MPC is given** ([`CopState`]). DESIGN §11 says the measured COP.
+//! On G1 that loop is unstable: the measured COP lags the commanded one by a few
+//! WBC ticks, so every change of p_cmd reaches the MPC's next tick as a COP that has
+//! not moved yet, plus a COM acceleration that already has; the MPC answers with
+//! the rate limit in the other direction, and the lateral COP bangs between the
+//! sole's edges every ~40 ms until a foot rolls. The default therefore gives the MPC
+//! the COP it commanded as p, and uses the measured COP only where it belongs, in
+//! the unexplained acceleration d. [`CopState::Measured`] keeps DESIGN's literal rule.
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DVector, Matrix3, Vector2, Vector3};
 use poise_mpc_core::Measurement;
 use poise_wbc::spatial::join;
 use poise_wbc::{ContactSet, Data, FootReference, Model, Se3, WbcConfig, WbcError, WbcReference, WholeBodyController};
 
-use super::gait::{GaitPlan, Side};
-use crate::lipm_controller::LipmController;
+use super::gait::{GaitPlan, Phase, Side};
+use crate::lipm_controller::{AxisCommand, LipmController};
 use crate::runner::{RunConfig, RunError};
+
+/// The COP the MPC's state p is set to at each tick (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CopState {
+    /// The COP the stack commanded (p_cmd at the tick); the measured COP enters
+    /// through the unexplained acceleration. The default.
+    #[default]
+    Commanded,
+    /// The measured overall COP (DESIGN §11's literal rule).
+    Measured,
+}
 
 /// Settings of a [`HumanoidStack`].
 #[derive(Debug, Clone)]
 pub struct StackConfig {
-    /// The MPC: scheme, objective, T, N, Q, R, pd_max (zc is set from the robot).
+    /// The MPC: scheme, objective, T, N, Q, R, pd_max, constraints (zc is set from
+    /// the robot).
     pub mpc: RunConfig,
     pub wbc: WbcConfig,
     pub gait: GaitPlan,
@@ -36,6 +61,44 @@ pub struct StackConfig {
     pub swing_apex: f64,
     /// WBC period, s (the MPC runs every T / wbc_dt WBC ticks).
     pub wbc_dt: f64,
+    /// Time constant of the low-pass filter on the unexplained COM acceleration d,
+    /// s. Formulation D keeps the d it is given for its whole horizon, so the raw
+    /// value, which holds the swing leg's and the contacts' transients as well as
+    /// pushes, would turn a 1 ms spike into a 2.5 s push. 0 passes the raw value.
+    pub disturbance_filter: f64,
+    pub cop_state: CopState,
+    /// Normal load above which a foot counts as on the ground, N.
+    pub touchdown_force: f64,
+    /// Descent speed of a foot that has not met the ground at its planned
+    /// touch-down, m/s.
+    pub descent_speed: f64,
+}
+
+impl StackConfig {
+    /// The defaults for a gait: D tracking the COP under soft ZMP constraints (a
+    /// robot must act on every tick, and an infeasible hard QP leaves it without a
+    /// command), the G1 WBC with its angular-momentum task on (weight 10), 5 cm
+    /// swing apex, WBC at 1 kHz, a 0.1 s filter on d, 30 N touch-down load, and a
+    /// 0.25 m/s late-landing descent.
+    pub fn new(gait: GaitPlan, duration: f64) -> Self {
+        let mut wbc = WbcConfig::default();
+        wbc.weights.angular_momentum = 10.0;
+        Self {
+            mpc: RunConfig {
+                constraints: crate::ConstraintMode::Soft,
+                ..RunConfig::default()
+            },
+            wbc,
+            gait,
+            duration,
+            swing_apex: 0.05,
+            wbc_dt: 1e-3,
+            disturbance_filter: 0.1,
+            cop_state: CopState::Commanded,
+            touchdown_force: 30.0,
+            descent_speed: 0.25,
+        }
+    }
 }
 
 /// Why the stack cannot be built or stepped.
@@ -45,10 +108,14 @@ pub enum StackError {
     Wbc(#[from] WbcError),
     #[error(transparent)]
     Run(#[from] RunError),
+    #[error(transparent)]
+    Gait(#[from] super::gait::GaitError),
     #[error("MPC step: {0}")]
     Mpc(#[from] poise_mpc_core::StepError),
     #[error("the MPC period must be a whole number of WBC periods (T = {t}, wbc_dt = {wbc_dt})")]
     Periods { t: f64, wbc_dt: f64 },
+    #[error("bad stack setting `{name}` = {value} (must be finite and >= 0)")]
+    BadSetting { name: &'static str, value: f64 },
 }
 
 /// What the stack reads from the robot at one WBC tick.
@@ -62,9 +129,23 @@ pub struct RobotState<'a> {
     pub com_acceleration: Vector3<f64>,
     /// Measured overall COP (None with no foot on the ground).
     pub cop: Option<Vector3<f64>>,
+    /// Measured normal load of each foot (left, right), N.
+    pub foot_force: [f64; 2],
 }
 
-/// The controller stack; built once, stepped without allocation (bar the WBC backend).
+/// Where a foot is in the stack's contact logic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FootState {
+    /// On the ground, carrying the robot.
+    Stance,
+    /// Swinging in step `step`, from `liftoff` (the sole centre where it left).
+    Swing { step: usize, liftoff: Vector3<f64> },
+    /// Past its planned touch-down without ground: descending from `from` at `t0`.
+    Descending { from: Vector3<f64>, t0: f64 },
+}
+
+/// The controller stack; built once, stepped without allocation (with the WBC's
+/// IPM backend).
 pub struct HumanoidStack {
     wbc: WholeBodyController,
     data: Data,
@@ -77,38 +158,58 @@ pub struct HumanoidStack {
     /// gait plans sole centres, the WBC tracks foot frames.
     sole_center: [Vector3<f64>; 2],
     swing_apex: f64,
+    touchdown_force: f64,
+    descent_speed: f64,
+    cop_state: CopState,
     mpc_dt: f64,
     mpc_every: usize,
     tick: usize,
-    /// Per axis: the COP at the last MPC tick, the commanded rate, the COM there and
-    /// the predicted COM one period later.
+    /// Per axis at the last MPC tick: the commanded COP there, its rate, the COM
+    /// there and the predicted COM one period later.
     cop_at_tick: [f64; 2],
     cop_rate: [f64; 2],
     com_at_tick: [f64; 2],
     com_next: [f64; 2],
     t_tick: f64,
     pd_max: f64,
+    /// The COP commanded at the last tick, per axis.
+    cop_cmd: [f64; 2],
+    /// Filtered unexplained COM acceleration d per axis, m/s², and the filter's gain
+    /// per WBC tick.
+    disturbance: [f64; 2],
+    filter_gain: f64,
+    commands: [AxisCommand; 2],
+    feet: [FootState; 2],
+    /// Per foot, the step whose swing ended early (0: none yet).
+    landed_early: [usize; 2],
 }
 
 impl HumanoidStack {
-    /// Builds the WBC for `model`, the MPC of the gait's walk (zc = the standing COM
-    /// height above the soles at `q_standing`).
+    /// Builds the WBC for `model` and the MPC of the gait's walk (zc = the standing
+    /// COM height above the soles at `q_standing`, which is also the posture
+    /// reference).
     pub fn new(model: Model, q_standing: &DVector<f64>, mut config: StackConfig) -> Result<Self, StackError> {
+        for (name, value) in [
+            ("swing_apex", config.swing_apex),
+            ("disturbance_filter", config.disturbance_filter),
+            ("touchdown_force", config.touchdown_force),
+            ("descent_speed", config.descent_speed),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(StackError::BadSetting { name, value });
+            }
+        }
+        config.gait.validate()?;
         let mut data = Data::new(&model);
         poise_wbc::forward_kinematics(&model, &mut data, q_standing).map_err(WbcError::from)?;
         poise_wbc::frame_placements(&model, &mut data);
         let com = *poise_wbc::center_of_mass(&model, &mut data, q_standing).map_err(WbcError::from)?;
         let wbc = WholeBodyController::new(model.clone(), config.wbc.clone())?;
         let frames = wbc.foot_frames();
-        let mut sole_center = [Vector3::zeros(); 2];
-        let mut sole_z = 0.0;
-        for k in 0..2 {
-            let corners = &config.wbc.feet[k].corners;
-            let mut c = corners.iter().sum::<Vector3<f64>>() / corners.len() as f64;
-            c.z = corners.iter().map(|c| c.z).fold(f64::INFINITY, f64::min);
-            sole_center[k] = c;
-            sole_z += 0.5 * data.o_m_f[frames[k]].act_point(&c).z;
-        }
+        let sole_center = sole_centers(&config.wbc);
+        let sole_z = (0..2)
+            .map(|k| 0.5 * data.o_m_f[frames[k]].act_point(&sole_center[k]).z)
+            .sum::<f64>();
         let com_height = com.z - sole_z;
         config.mpc.params.zc = com_height;
         let scenario = config
@@ -135,6 +236,9 @@ impl HumanoidStack {
             com_height,
             sole_center,
             swing_apex: config.swing_apex,
+            touchdown_force: config.touchdown_force,
+            descent_speed: config.descent_speed,
+            cop_state: config.cop_state,
             mpc_dt: t,
             mpc_every: ratio.round() as usize,
             gait: config.gait,
@@ -146,6 +250,12 @@ impl HumanoidStack {
             com_next: [0.0; 2],
             t_tick: 0.0,
             pd_max: config.mpc.pd_max,
+            cop_cmd: [0.0; 2],
+            disturbance: [0.0; 2],
+            filter_gain: config.wbc_dt / (config.disturbance_filter + config.wbc_dt),
+            commands: [AxisCommand::default(); 2],
+            feet: [FootState::Stance; 2],
+            landed_early: [0; 2],
         })
     }
 
@@ -159,6 +269,43 @@ impl HumanoidStack {
         self.sole_center
     }
 
+    /// The gait the stack walks.
+    pub fn gait(&self) -> &GaitPlan {
+        &self.gait
+    }
+
+    /// The COP commanded at the last tick, per axis (world x, y), m.
+    pub fn cop_command(&self) -> [f64; 2] {
+        self.cop_cmd
+    }
+
+    /// Each axis's last MPC answer (x, y).
+    pub fn mpc_commands(&self) -> &[AxisCommand; 2] {
+        &self.commands
+    }
+
+    /// The filtered unexplained COM acceleration d, per axis, m/s².
+    pub fn disturbance(&self) -> [f64; 2] {
+        self.disturbance
+    }
+
+    /// The feet the WBC treated as on the ground at the last tick.
+    pub fn contacts(&self) -> ContactSet {
+        self.reference.contacts
+    }
+
+    /// The MPC's support polygon and COP reference at MPC tick `k`, per axis
+    /// (`[pmin, pmax, pref]`).
+    pub fn support_at(&self, k: usize) -> [[f64; 3]; 2] {
+        let mut out = [[0.0; 3]; 2];
+        for (axis, o) in out.iter_mut().enumerate() {
+            let tl = self.mpc.timeline(axis);
+            let i = k.min(tl.len().saturating_sub(1));
+            *o = [tl.pmin[i], tl.pmax[i], tl.pref[i]];
+        }
+        out
+    }
+
     /// The WBC (its last output, configuration, model).
     pub fn wbc(&self) -> &WholeBodyController {
         &self.wbc
@@ -166,18 +313,31 @@ impl HumanoidStack {
 
     /// One WBC tick: returns the actuated joint torques.
     pub fn step(&mut self, s: &RobotState<'_>) -> Result<&DVector<f64>, StackError> {
-        let cop = s.cop.unwrap_or(s.com);
+        let measured = s.cop.unwrap_or(s.com);
+        // Before the first MPC tick there is no command yet: start from the measurement.
+        if self.tick == 0 {
+            self.cop_cmd = [measured.x, measured.y];
+        }
+        let p_state = match self.cop_state {
+            CopState::Commanded => self.cop_cmd,
+            CopState::Measured => [measured.x, measured.y],
+        };
+        for axis in 0..2 {
+            let unexplained = s.com_acceleration[axis] - self.omega2 * (s.com[axis] - measured[axis]);
+            self.disturbance[axis] += self.filter_gain * (unexplained - self.disturbance[axis]);
+        }
         if self.tick % self.mpc_every == 0 {
             let k = self.tick / self.mpc_every;
             for axis in 0..2 {
                 let m = Measurement {
                     x: s.com[axis],
                     xd: s.com_velocity[axis],
-                    xdd: s.com_acceleration[axis],
-                    p: cop[axis],
+                    xdd: self.omega2 * (s.com[axis] - p_state[axis]) + self.disturbance[axis],
+                    p: p_state[axis],
                 };
                 let cmd = self.mpc.step(axis, k, &m)?;
-                self.cop_at_tick[axis] = cop[axis];
+                self.commands[axis] = cmd;
+                self.cop_at_tick[axis] = p_state[axis];
                 self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
                 self.com_at_tick[axis] = s.com[axis];
                 self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(s.com[axis]);
@@ -187,38 +347,135 @@ impl HumanoidStack {
         self.tick += 1;
         let tau = ((s.t - self.t_tick) / self.mpc_dt).clamp(0.0, 1.0);
         let ground = self.stance_height();
-        let r = &mut self.reference;
         for axis in 0..2 {
             let p_cmd = self.cop_at_tick[axis] + self.cop_rate[axis] * (s.t - self.t_tick);
+            self.cop_cmd[axis] = p_cmd;
+            let r = &mut self.reference;
+            // The cart-table acceleration of p_cmd: what the contact forces must
+            // produce (a push adds its own, which the WBC must not copy).
             r.com_acc[axis] = self.omega2 * (s.com[axis] - p_cmd);
             let (x0, x1) = (self.com_at_tick[axis], self.com_next[axis]);
             r.com_pos[axis] = x0 + (x1 - x0) * tau;
             r.com_vel[axis] = (x1 - x0) / self.mpc_dt;
         }
+        let r = &mut self.reference;
         r.com_acc.z = 0.0;
         r.com_vel.z = 0.0;
         r.com_pos.z = self.com_height + ground;
-        let contacts = self.gait.contacts_at(s.t);
-        r.contacts = match contacts {
-            [true, true] => ContactSet::Both,
-            [true, false] => ContactSet::Left,
-            [false, true] => ContactSet::Right,
-            // Never planned; hold both.
-            [false, false] => ContactSet::Both,
-        };
-        if let Some((side, swing)) = self.gait.swing_at(s.t, ground, self.swing_apex) {
-            let sample = swing.sample(s.t);
-            let k = side.index();
-            // Flat, level feet (blind): the frame sits at the sole centre minus its offset.
-            let position = sample.position - self.sole_center[k];
-            r.feet[k] = FootReference {
-                placement: Se3::new(nalgebra::Matrix3::identity(), position),
-                velocity: join(&sample.velocity, &Vector3::zeros()),
-                acceleration: join(&sample.acceleration, &Vector3::zeros()),
-            };
-        }
+        self.update_feet(s, ground);
+        self.share_cop();
         let out = self.wbc.step(&mut self.data, s.q, s.v, &self.reference)?;
         Ok(&out.tau)
+    }
+
+    /// The contact logic of the module docs, and the swing references.
+    fn update_feet(&mut self, s: &RobotState<'_>, ground: f64) {
+        let phase = self.gait.phase_at(s.t);
+        let frames = self.wbc.foot_frames();
+        for side in Side::BOTH {
+            let k = side.index();
+            let loaded = s.foot_force[k] > self.touchdown_force;
+            let sole = self.data.o_m_f[frames[k]].act_point(&self.sole_center[k]);
+            let swinging = match phase {
+                Phase::Single { stance, step, .. } if stance != side => Some(step),
+                _ => None,
+            };
+            self.feet[k] = match swinging {
+                // Touched down early in this step: stance until the step ends.
+                Some(step) if self.landed_early[k] == step => FootState::Stance,
+                Some(step) => match self.feet[k] {
+                    FootState::Swing { step: current, liftoff } if current == step => {
+                        let late_half = self
+                            .gait
+                            .swing_at(s.t, ground, self.swing_apex)
+                            .is_some_and(|(_, w)| s.t >= w.t0 + 0.5 * w.duration);
+                        if late_half && loaded {
+                            self.landed_early[k] = step;
+                            FootState::Stance
+                        } else {
+                            FootState::Swing { step, liftoff }
+                        }
+                    }
+                    // A new swing begins where the foot is.
+                    _ => FootState::Swing { step, liftoff: sole },
+                },
+                None => match self.feet[k] {
+                    FootState::Stance => FootState::Stance,
+                    FootState::Swing { .. } | FootState::Descending { .. } if loaded => FootState::Stance,
+                    // Planned touch-down without ground: descend from the swing's end.
+                    FootState::Swing { .. } => FootState::Descending {
+                        from: self.reference.feet[k].placement.translation + self.sole_center[k],
+                        t0: s.t,
+                    },
+                    state @ FootState::Descending { .. } => state,
+                },
+            };
+            if let Some(target) = self.foot_reference(side, s.t, ground) {
+                self.reference.feet[k] = target;
+            }
+        }
+        self.reference.contacts = match (self.feet[0] == FootState::Stance, self.feet[1] == FootState::Stance) {
+            (true, true) => ContactSet::Both,
+            (true, false) => ContactSet::Left,
+            (false, true) => ContactSet::Right,
+            // Both feet in the air is never planned; hold both.
+            (false, false) => ContactSet::Both,
+        };
+    }
+
+    /// The swing or descent reference of a foot that is not in stance (level, blind).
+    fn foot_reference(&self, side: Side, t: f64, ground: f64) -> Option<FootReference> {
+        let k = side.index();
+        let (position, velocity, acceleration) = match self.feet[k] {
+            FootState::Stance => return None,
+            FootState::Swing { liftoff, .. } => {
+                let (_, mut swing) = self.gait.swing_at(t, ground, self.swing_apex)?;
+                swing.liftoff = liftoff;
+                let w = swing.sample(t);
+                (w.position, w.velocity, w.acceleration)
+            }
+            FootState::Descending { from, t0 } => {
+                let v = Vector3::new(0.0, 0.0, -self.descent_speed);
+                (from + v * (t - t0), v, Vector3::zeros())
+            }
+        };
+        Some(FootReference {
+            placement: Se3::new(Matrix3::identity(), position - self.sole_center[k]),
+            velocity: join(&velocity, &Vector3::zeros()),
+            acceleration: join(&acceleration, &Vector3::zeros()),
+        })
+    }
+
+    /// DESIGN §11's "each stance foot's COP at the MPC's COP share": p_cmd is split
+    /// along the segment between the stance soles' centres (the load share s the
+    /// COM and angular-momentum tasks will realise), and the rest of p_cmd, off that
+    /// segment, goes to both feet; each foot's reference is clamped to its sole.
+    fn share_cop(&mut self) {
+        let corners = self.wbc.corners_world();
+        let frames = self.wbc.foot_frames();
+        let p = Vector2::new(self.cop_cmd[0], self.cop_cmd[1]);
+        let center = |k: usize| self.data.o_m_f[frames[k]].act_point(&self.sole_center[k]).xy();
+        let clamp_to_sole = |k: usize, r: Vector2<f64>| {
+            let (mut lo, mut hi) = (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY));
+            for c in &corners[k] {
+                lo = lo.inf(&c.xy());
+                hi = hi.sup(&c.xy());
+            }
+            r.sup(&lo).inf(&hi)
+        };
+        let contacts = self.reference.contacts;
+        let (cl, cr) = (center(0), center(1));
+        self.reference.cop = match (contacts.has(0), contacts.has(1)) {
+            (true, true) => {
+                let d = cl - cr;
+                let share = ((p - cr).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+                let off = p - (cr + d * share);
+                [Some(clamp_to_sole(0, cl + off)), Some(clamp_to_sole(1, cr + off))]
+            }
+            (true, false) => [Some(clamp_to_sole(0, p)), None],
+            (false, true) => [None, Some(clamp_to_sole(1, p))],
+            (false, false) => [None, None],
+        };
     }
 
     /// The blind controller's ground: the height of the stance soles now.
@@ -228,7 +485,7 @@ impl HumanoidStack {
         let mut count = 0.0;
         for side in Side::BOTH {
             let k = side.index();
-            if self.reference.contacts.has(k) {
+            if self.feet[k] == FootState::Stance {
                 sum += self.data.o_m_f[frames[k]].act_point(&self.sole_center[k]).z;
                 count += 1.0;
             }
@@ -239,4 +496,14 @@ impl HumanoidStack {
             0.0
         }
     }
+}
+
+/// Each sole's centre in its foot frame: the mean of its corners, at the corners'
+/// lowest height.
+pub fn sole_centers(wbc: &WbcConfig) -> [Vector3<f64>; 2] {
+    wbc.feet.clone().map(|f| {
+        let mut c = f.corners.iter().sum::<Vector3<f64>>() / f.corners.len() as f64;
+        c.z = f.corners.iter().map(|c| c.z).fold(f64::INFINITY, f64::min);
+        c
+    })
 }

@@ -1,13 +1,18 @@
 //! Swing-foot trajectories (DESIGN §11): smooth, with a configurable apex height,
 //! landing at the planned time and place.
 //!
-//! The horizontal path is a straight line from lift-off to touch-down timed by the
-//! quintic s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, whose velocity and acceleration vanish at both
-//! ends, so the foot leaves and meets the ground with zero velocity and acceleration
-//! (the WBC's swing task then needs no impulsive acceleration at a contact switch).
-//! The height adds `apex` · 64 s³(1 − s)³ to the straight line between the two
-//! heights: a bell that peaks at exactly `apex` mid-swing and whose first two
-//! derivatives in s vanish at the ends too.
+//! With τ the swing's phase in [0, 1] and q(u) = 10u³ − 15u⁴ + 6u⁵ (velocity and
+//! acceleration vanish at both ends):
+//! - the foot rises and falls on the bell `apex` · 64 τ³(1 − τ)³ over the line
+//!   between the two heights, timed by q(τ); it peaks at exactly `apex` at τ = ½;
+//! - it moves horizontally, on a straight line, only in the middle of the swing: by
+//!   q(σ) with σ = (τ − h)/(1 − 2h) for the `hold` fraction h at each end.
+//!
+//! So the foot leaves and meets the ground vertically, at rest and with zero
+//! acceleration (C², so the WBC's swing task needs no impulsive acceleration at a
+//! contact switch). Timing the lift by q and the horizontal motion from τ = 0
+//! instead drags the sole along the ground for the first quarter of the swing, as
+//! the bell rises like τ⁹ there.
 
 use nalgebra::Vector3;
 
@@ -28,6 +33,17 @@ pub struct SwingTrajectory {
     pub duration: f64,
     /// Height of the bell above the straight line between the two heights, m.
     pub apex: f64,
+    /// Fraction of the swing at each end with no horizontal motion, in [0, ½).
+    pub hold: f64,
+}
+
+/// q(u) = 10u³ − 15u⁴ + 6u⁵ and its first two derivatives.
+fn quintic(u: f64) -> (f64, f64, f64) {
+    (
+        u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
+        30.0 * u * u * (1.0 - u) * (1.0 - u),
+        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+    )
 }
 
 impl SwingTrajectory {
@@ -36,22 +52,22 @@ impl SwingTrajectory {
     pub fn sample(&self, t: f64) -> SwingSample {
         let d = self.duration.max(f64::MIN_POSITIVE);
         let tau = ((t - self.t0) / d).clamp(0.0, 1.0);
-        let moving = (0.0..1.0).contains(&tau) && tau > 0.0;
-        // s(τ) and its τ-derivatives.
-        let (s, ds, dds) = (
-            tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau),
-            30.0 * tau * tau * (1.0 - tau) * (1.0 - tau),
-            60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau),
-        );
-        // b(s) = 64 s³ (1 − s)³ and its s-derivatives.
+        let moving = tau > 0.0 && tau < 1.0;
+        let hold = self.hold.clamp(0.0, 0.49);
+        let stretch = 1.0 / (1.0 - 2.0 * hold);
+        let sigma = ((tau - hold) * stretch).clamp(0.0, 1.0);
+        let (h, dh, ddh) = quintic(sigma);
+        let (h, dh, ddh) = (h, dh * stretch, ddh * stretch * stretch);
+        let (l, dl, ddl) = quintic(tau);
+        // b(τ) = 64 τ³ (1 − τ)³ and its derivatives.
         let (b, db, ddb) = (
-            64.0 * s.powi(3) * (1.0 - s).powi(3),
-            192.0 * s * s * (1.0 - s) * (1.0 - s) * (1.0 - 2.0 * s),
-            384.0 * s * (1.0 - s) * (1.0 - 5.0 * s + 5.0 * s * s),
+            64.0 * tau.powi(3) * (1.0 - tau).powi(3),
+            192.0 * tau * tau * (1.0 - tau) * (1.0 - tau) * (1.0 - 2.0 * tau),
+            384.0 * tau * (1.0 - tau) * (1.0 - 5.0 * tau + 5.0 * tau * tau),
         );
         let delta = self.touchdown - self.liftoff;
-        let mut position = self.liftoff + delta * s;
-        position.z += self.apex * b;
+        let along = |x: f64, z: f64, bell: f64| Vector3::new(delta.x * x, delta.y * x, delta.z * z + self.apex * bell);
+        let position = self.liftoff + along(h, l, b);
         if !moving {
             let zero = Vector3::zeros();
             return SwingSample {
@@ -60,16 +76,11 @@ impl SwingTrajectory {
                 acceleration: zero,
             };
         }
-        // Chain rule: d/dt = (1/d) d/dτ, and for b(s(τ)): b' s', b'' s'² + b' s''.
-        let (sd, sdd) = (ds / d, dds / (d * d));
-        let mut velocity = delta * sd;
-        velocity.z += self.apex * db * sd;
-        let mut acceleration = delta * sdd;
-        acceleration.z += self.apex * (ddb * sd * sd + db * sdd);
+        // d/dt = (1/d) d/dτ.
         SwingSample {
             position,
-            velocity,
-            acceleration,
+            velocity: along(dh, dl, db) / d,
+            acceleration: along(ddh, ddl, ddb) / (d * d),
         }
     }
 }
@@ -85,6 +96,7 @@ mod tests {
             t0: 1.0,
             duration: 0.6,
             apex: 0.05,
+            hold: 0.2,
         }
     }
 
@@ -101,6 +113,23 @@ mod tests {
         // Just inside the interval the velocity and acceleration are still ~0 (C²).
         let near = w.sample(1.0 + 1e-6);
         assert!(near.velocity.norm() < 1e-9 && near.acceleration.norm() < 1e-3);
+    }
+
+    #[test]
+    fn the_foot_moves_horizontally_only_once_it_is_off_the_ground() {
+        let w = swing();
+        for k in 0..=120 {
+            let t = 1.0 + 0.005 * k as f64;
+            let p = w.sample(t).position;
+            let tau = (t - 1.0) / 0.6;
+            if !(0.2..=0.8).contains(&tau) {
+                let end = if tau < 0.5 { w.liftoff } else { w.touchdown };
+                assert!((p.xy() - end.xy()).norm() < 1e-12, "moved horizontally at τ = {tau}");
+            } else {
+                let line = w.liftoff.z + (w.touchdown.z - w.liftoff.z) * quintic(tau).0;
+                assert!(p.z - line > 0.25 * w.apex, "τ = {tau}: {} above the line", p.z - line);
+            }
+        }
     }
 
     #[test]

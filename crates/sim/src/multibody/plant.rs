@@ -735,6 +735,15 @@ impl MultibodyPlant {
     pub fn foot_cops(&self) -> &[Option<Vector3<f64>>] {
         &self.foot_cop
     }
+    /// The normal load foot `foot` carries (sum over its points; 0 for an unknown
+    /// foot), N: what a foot force sensor reads.
+    pub fn foot_load(&self, foot: usize) -> f64 {
+        self.contacts
+            .iter()
+            .filter(|c| c.foot == Some(foot))
+            .map(|c| c.normal_force)
+            .sum()
+    }
     /// The overall centre of pressure over all feet.
     pub fn cop(&self) -> Option<Vector3<f64>> {
         self.cop
