@@ -27,7 +27,7 @@
 //! the COP it commanded as p, and uses the measured COP only where it belongs, in
 //! the unexplained acceleration d. [`CopState::Measured`] keeps DESIGN's literal rule.
 
-use nalgebra::{DVector, Matrix3, Vector2, Vector3};
+use nalgebra::{DVector, Vector2, Vector3};
 use poise_mpc_core::Measurement;
 use poise_wbc::spatial::join;
 use poise_wbc::{ContactSet, Data, FootReference, Model, Se3, WbcConfig, WbcError, WbcReference, WholeBodyController};
@@ -403,10 +403,13 @@ impl HumanoidStack {
                     FootState::Stance => FootState::Stance,
                     FootState::Swing { .. } | FootState::Descending { .. } if loaded => FootState::Stance,
                     // Planned touch-down without ground: descend from the swing's end.
-                    FootState::Swing { .. } => FootState::Descending {
-                        from: self.reference.feet[k].placement.translation + self.sole_center[k],
-                        t0: s.t,
-                    },
+                    FootState::Swing { .. } => {
+                        let last = &self.reference.feet[k].placement;
+                        FootState::Descending {
+                            from: last.act_point(&self.sole_center[k]),
+                            t0: s.t,
+                        }
+                    }
                     state @ FootState::Descending { .. } => state,
                 },
             };
@@ -423,14 +426,31 @@ impl HumanoidStack {
         };
     }
 
-    /// The swing or descent reference of a foot that is not in stance (level, blind).
+    /// The swing or descent reference of a foot that is not in stance. Blind: the
+    /// ground is taken to be the plane of the other (stance) sole, so the foot
+    /// lands parallel to that sole at that plane's height under its planned
+    /// place. On flat ground that is level ground at the stance height; on a
+    /// uniform slope it is the slope, which a level foot would meet on its edge.
     fn foot_reference(&self, side: Side, t: f64, ground: f64) -> Option<FootReference> {
         let k = side.index();
+        let frames = self.wbc.foot_frames();
+        let other = side.other().index();
+        let stance = &self.data.o_m_f[frames[other]];
+        let stance_sole = stance.act_point(&self.sole_center[other]);
+        let normal = stance.rotation.column(2).into_owned();
+        let plane_height = |x: f64, y: f64| {
+            if normal.z > 0.5 {
+                stance_sole.z - (normal.x * (x - stance_sole.x) + normal.y * (y - stance_sole.y)) / normal.z
+            } else {
+                ground
+            }
+        };
         let (position, velocity, acceleration) = match self.feet[k] {
             FootState::Stance => return None,
             FootState::Swing { liftoff, .. } => {
                 let (_, mut swing) = self.gait.swing_at(t, ground, self.swing_apex)?;
                 swing.liftoff = liftoff;
+                swing.touchdown.z = plane_height(swing.touchdown.x, swing.touchdown.y);
                 let w = swing.sample(t);
                 (w.position, w.velocity, w.acceleration)
             }
@@ -439,8 +459,10 @@ impl HumanoidStack {
                 (from + v * (t - t0), v, Vector3::zeros())
             }
         };
+        // The sole centre sits at `sole_center` in the foot frame.
+        let rotation = stance.rotation;
         Some(FootReference {
-            placement: Se3::new(Matrix3::identity(), position - self.sole_center[k]),
+            placement: Se3::new(rotation, position - rotation * self.sole_center[k]),
             velocity: join(&velocity, &Vector3::zeros()),
             acceleration: join(&acceleration, &Vector3::zeros()),
         })
