@@ -13,6 +13,7 @@ mod plant_cmd;
 mod run_cmd;
 mod sim_cmd;
 mod svg_plot;
+mod walk_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -41,6 +42,8 @@ enum Command {
     BenchDisturbance(bench_cmd::BenchArgs),
     /// Drop a robot holding a PD posture onto a terrain with the multibody plant (DESIGN §10).
     Sim(sim_cmd::SimArgs),
+    /// G1 balancing and walking on the multibody plant under MPC + WBC (DESIGN §11).
+    Walk(walk_cmd::WalkArgs),
     /// The LIPM plant as its own process, served by `poise controller` over shared memory (DESIGN §8).
     Plant(plant_cmd::PlantArgs),
     /// The MPC as its own process, answering `poise plant` over shared memory (DESIGN §8).
@@ -57,6 +60,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::Run(args)) => run_cmd::run(&args),
         Some(Command::BenchDisturbance(args)) => bench_cmd::run(&args),
         Some(Command::Sim(args)) => sim_cmd::run(&args),
+        Some(Command::Walk(args)) => walk_cmd::run(&args),
         Some(Command::Plant(args)) => plant_cmd::run(&args),
         Some(Command::Controller(args)) => controller_cmd::run(&args),
     };

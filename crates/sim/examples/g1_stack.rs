@@ -18,7 +18,13 @@ fn main() {
         imu_link: Some(Robot::G1.imu_link().into()),
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model.clone(), &Robot::G1.contacts(), Terrain::preset(&std::env::var("TERRAIN").unwrap_or("flat".into())).unwrap(), &config).unwrap();
+    let mut plant = MultibodyPlant::new(
+        model.clone(),
+        &Robot::G1.contacts(),
+        Terrain::preset(&std::env::var("TERRAIN").unwrap_or("flat".into())).unwrap(),
+        &config,
+    )
+    .unwrap();
     let q0 = Robot::G1.standing_on(&mut plant).unwrap();
     plant.reset_above_terrain(&q0, 0.002).unwrap();
     let pd = PdPosture::new(&model, q0.clone());
@@ -107,23 +113,37 @@ fn main() {
                 .map(|f| {
                     let m = &plant.data().o_m_f[f.frame];
                     let r = nalgebra::Rotation3::from_matrix_unchecked(m.rotation).euler_angles();
-                    [m.translation.x, m.translation.y, m.translation.z, r.0, r.1, r.2].map(|v| (v * 1000.0).round() / 1000.0)[..6]
+                    [m.translation.x, m.translation.y, m.translation.z, r.0, r.1, r.2]
+                        .map(|v| (v * 1000.0).round() / 1000.0)[..6]
                         .try_into()
                         .unwrap()
                 })
                 .collect();
             let eul = {
                 let q = plant.q();
-                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5])).euler_angles()
+                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]))
+                    .euler_angles()
             };
             let cs: Vec<String> = plant
                 .contacts()
                 .iter()
                 .filter(|c| c.foot.is_some())
-                .map(|c| format!("{:.0}/{:.0}{}", c.normal_force, c.force.xy().norm(), if c.sliding { "S" } else { "" }))
+                .map(|c| {
+                    format!(
+                        "{:.0}/{:.0}{}",
+                        c.normal_force,
+                        c.force.xy().norm(),
+                        if c.sliding { "S" } else { "" }
+                    )
+                })
                 .collect();
             let w = stack.wbc().output();
-            let wf: Vec<String> = w.forces.iter().flatten().map(|f| format!("{:.0}/{:.0}", f.z, f.xy().norm())).collect();
+            let wf: Vec<String> = w
+                .forces
+                .iter()
+                .flatten()
+                .map(|f| format!("{:.0}/{:.0}", f.z, f.xy().norm()))
+                .collect();
             println!(
                 "C {:.3} plant {:?} wbcL {:?} wbc tz {:+.1} {:+.1} am_err {:+.1?}",
                 plant.time() - t_start,
@@ -138,10 +158,26 @@ fn main() {
             println!(
                 "M {:.3} x: rate {:+.3} next {:+.4} {:?} {:?} d {:+.2} | y: rate {:+.3} next {:+.4} {:?} {:?} d {:+.2}",
                 plant.time() - t_start,
-                m[0].cop_rate_cmd, m[0].next_cop, m[0].status, m[0].source, d[0],
-                m[1].cop_rate_cmd, m[1].next_cop, m[1].status, m[1].source, d[1]
+                m[0].cop_rate_cmd,
+                m[0].next_cop,
+                m[0].status,
+                m[0].source,
+                d[0],
+                m[1].cop_rate_cmd,
+                m[1].next_cop,
+                m[1].status,
+                m[1].source,
+                d[1]
             );
-            println!("F {:.3} L {:?} R {:?} base rpy {:+.3} {:+.3} {:+.3}", plant.time() - t_start, ff[0], ff[1], eul.0, eul.1, eul.2);
+            println!(
+                "F {:.3} L {:?} R {:?} base rpy {:+.3} {:+.3} {:+.3}",
+                plant.time() - t_start,
+                ff[0],
+                ff[1],
+                eul.0,
+                eul.1,
+                eul.2
+            );
             println!(
                 "D {:.3} y {:+.4} yd {:+.3} ydd {:+.2} copy {:+.4} pcy {:+.4} | x {:+.4} xd {:+.3} copx {:+.4} pcx {:+.4}",
                 plant.time() - t_start, x.y, v.y, a.y, c[1], p[1], x.x, v.x, c[0], p[0]

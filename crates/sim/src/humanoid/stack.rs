@@ -27,6 +27,8 @@
 //! the COP it commanded as p, and uses the measured COP only where it belongs, in
 //! the unexplained acceleration d. [`CopState::Measured`] keeps DESIGN's literal rule.
 
+use std::time::Instant;
+
 use nalgebra::{DVector, Vector2, Vector3};
 use poise_mpc_core::Measurement;
 use poise_wbc::spatial::join;
@@ -182,6 +184,9 @@ pub struct HumanoidStack {
     feet: [FootState; 2],
     /// Per foot, the step whose swing ended early (0: none yet).
     landed_early: [usize; 2],
+    /// Wall time of the last tick's MPC part (0 between MPC ticks) and WBC part, µs.
+    last_mpc_us: f64,
+    last_wbc_us: f64,
 }
 
 impl HumanoidStack {
@@ -256,6 +261,8 @@ impl HumanoidStack {
             commands: [AxisCommand::default(); 2],
             feet: [FootState::Stance; 2],
             landed_early: [0; 2],
+            last_mpc_us: 0.0,
+            last_wbc_us: 0.0,
         })
     }
 
@@ -306,6 +313,27 @@ impl HumanoidStack {
         out
     }
 
+    /// Wall time of the last tick's MPC part (0 when the MPC did not run) and of
+    /// the rest (references and WBC), µs.
+    pub fn last_tick_times_us(&self) -> (f64, f64) {
+        (self.last_mpc_us, self.last_wbc_us)
+    }
+
+    /// Whether each foot (left, right) is in stance, by the stack's contact logic.
+    pub fn stance(&self) -> [bool; 2] {
+        self.feet.map(|f| f == FootState::Stance)
+    }
+
+    /// WBC ticks per MPC tick.
+    pub fn mpc_every(&self) -> usize {
+        self.mpc_every
+    }
+
+    /// The ω² = g / zc of the MPC.
+    pub fn omega2(&self) -> f64 {
+        self.omega2
+    }
+
     /// The WBC (its last output, configuration, model).
     pub fn wbc(&self) -> &WholeBodyController {
         &self.wbc
@@ -326,24 +354,28 @@ impl HumanoidStack {
             let unexplained = s.com_acceleration[axis] - self.omega2 * (s.com[axis] - measured[axis]);
             self.disturbance[axis] += self.filter_gain * (unexplained - self.disturbance[axis]);
         }
+        self.last_mpc_us = 0.0;
         if self.tick % self.mpc_every == 0 {
+            let started = Instant::now();
             let k = self.tick / self.mpc_every;
-            for axis in 0..2 {
+            for (axis, &p) in p_state.iter().enumerate() {
                 let m = Measurement {
                     x: s.com[axis],
                     xd: s.com_velocity[axis],
-                    xdd: self.omega2 * (s.com[axis] - p_state[axis]) + self.disturbance[axis],
-                    p: p_state[axis],
+                    xdd: self.omega2 * (s.com[axis] - p) + self.disturbance[axis],
+                    p,
                 };
                 let cmd = self.mpc.step(axis, k, &m)?;
                 self.commands[axis] = cmd;
-                self.cop_at_tick[axis] = p_state[axis];
+                self.cop_at_tick[axis] = p;
                 self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
                 self.com_at_tick[axis] = s.com[axis];
                 self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(s.com[axis]);
             }
             self.t_tick = s.t;
+            self.last_mpc_us = started.elapsed().as_secs_f64() * 1e6;
         }
+        let started = Instant::now();
         self.tick += 1;
         let tau = ((s.t - self.t_tick) / self.mpc_dt).clamp(0.0, 1.0);
         let ground = self.stance_height();
@@ -365,6 +397,7 @@ impl HumanoidStack {
         self.update_feet(s, ground);
         self.share_cop();
         let out = self.wbc.step(&mut self.data, s.q, s.v, &self.reference)?;
+        self.last_wbc_us = started.elapsed().as_secs_f64() * 1e6;
         Ok(&out.tau)
     }
 

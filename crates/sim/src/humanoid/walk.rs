@@ -1,0 +1,488 @@
+//! The closed loop of DESIGN §11 on G1: the multibody plant at 2 kHz on the
+//! scenario's terrain, the [`HumanoidStack`] at 1 kHz (its MPC at 100 Hz), an
+//! optional pelvis push, and the failure rules:
+//! - the pelvis drops below 60 % of its standing height above the ground;
+//! - a link that is not a foot touches the ground;
+//! - a stance foot slides more than 5 cm from where it touched down;
+//! - the WBC has no solution for more than 10 consecutive ticks.
+//!
+//! [`settled_g1`] and [`gait_for`] build the robot and its walk the same way for
+//! the CLI, the benchmark, the tests and Python.
+
+use std::time::Instant;
+
+use nalgebra::{DVector, Vector3};
+use poise_mpc_core::Output;
+use poise_wbc::WbcStatus;
+
+use super::gait::{GaitPlan, Side};
+use super::scenario::HumanoidScenario;
+use super::stack::{sole_centers, HumanoidStack, RobotState, StackConfig, StackError};
+use crate::multibody::{MultibodyPlant, PdPosture, PlantConfig, PlantError, Robot, Terrain};
+use crate::runner::Percentiles;
+use crate::scenario::StepTiming;
+use crate::scheme::Scheme;
+
+/// Settings of one walk.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WalkConfig {
+    pub scenario: HumanoidScenario,
+    pub scheme: Scheme,
+    pub objective: Output,
+    /// Time the robot stands on its PD posture after the drop, before the
+    /// controller takes over, s.
+    pub settle: f64,
+    /// Plant step, s (the WBC runs every `wbc_dt / plant_dt` steps).
+    pub plant_dt: f64,
+    pub wbc_dt: f64,
+}
+
+impl WalkConfig {
+    /// D tracking the COP, 0.5 s settling, plant at 2 kHz, WBC at 1 kHz.
+    pub fn new(scenario: HumanoidScenario) -> Self {
+        Self {
+            scenario,
+            scheme: Scheme::Formulation(poise_mpc_core::Formulation::D),
+            objective: Output::Cop,
+            settle: 0.5,
+            plant_dt: 5e-4,
+            wbc_dt: 1e-3,
+        }
+    }
+
+    /// The stack's settings for `gait` over `duration`.
+    pub fn stack_config(&self, gait: GaitPlan, duration: f64) -> StackConfig {
+        let mut c = StackConfig::new(gait, duration);
+        c.mpc.scheme = self.scheme;
+        c.mpc.objective = self.objective;
+        c.wbc_dt = self.wbc_dt;
+        c
+    }
+}
+
+/// Why a walk could not be run at all (a fall is an outcome, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum WalkError {
+    #[error("unknown terrain `{0}` (flat, pitch5, roll10)")]
+    Terrain(String),
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Urdf(#[from] poise_wbc::UrdfError),
+    #[error(transparent)]
+    Stack(#[from] StackError),
+    #[error("the WBC period must be a whole number of plant steps (wbc_dt = {wbc_dt}, plant_dt = {plant_dt})")]
+    Periods { wbc_dt: f64, plant_dt: f64 },
+    #[error("settle time must be finite and >= 0, got {0}")]
+    Settle(f64),
+}
+
+/// Why a walk failed (DESIGN §11's rules).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FallReason {
+    /// The pelvis is below 60 % of its standing height above the ground.
+    PelvisLow { height: f64, standing: f64 },
+    /// A link that is not a foot touches the ground.
+    NonFootContact,
+    /// A stance foot slid more than 5 cm.
+    FootSlip { foot: usize, distance: f64 },
+    /// The WBC had no solution for more than 10 consecutive ticks.
+    WbcUnsolved { ticks: usize },
+    /// The controller returned an error (its message).
+    Controller { message: String },
+    /// The plant rejected the torques or diverged (its message).
+    Plant { message: String },
+}
+
+impl FallReason {
+    pub fn describe(&self) -> String {
+        match self {
+            FallReason::PelvisLow { height, standing } => format!(
+                "pelvis at {:.0} % of its standing height ({height:.3} of {standing:.3} m)",
+                100.0 * height / standing
+            ),
+            FallReason::NonFootContact => "a link that is not a foot touched the ground".into(),
+            FallReason::FootSlip { foot, distance } => format!(
+                "the {} stance foot slid {:.1} cm",
+                if *foot == 0 { "left" } else { "right" },
+                100.0 * distance
+            ),
+            FallReason::WbcUnsolved { ticks } => format!("the WBC had no solution for {ticks} consecutive ticks"),
+            FallReason::Controller { message } => format!("controller error: {message}"),
+            FallReason::Plant { message } => format!("plant error: {message}"),
+        }
+    }
+}
+
+/// How a walk ended.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum WalkOutcome {
+    Survived,
+    Fell { time: f64, reason: FallReason },
+}
+
+/// One touch-down: foot, time, planned and reached sole centre (x, y).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Landing {
+    pub foot: usize,
+    pub time: f64,
+    pub planned: [f64; 2],
+    pub reached: [f64; 2],
+    /// |reached − planned|, m.
+    pub error: f64,
+}
+
+/// Traces at the MPC rate (100 Hz), for plots and Python. Per-axis arrays hold
+/// `[x, y]` pairs; the COP is NaN while no foot touches.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct WalkTrace {
+    pub t: Vec<f64>,
+    pub com: Vec<[f64; 3]>,
+    pub com_velocity: Vec<[f64; 3]>,
+    pub cop: Vec<[f64; 2]>,
+    pub cop_cmd: Vec<[f64; 2]>,
+    pub cp: Vec<[f64; 2]>,
+    pub pref: Vec<[f64; 2]>,
+    pub pmin: Vec<[f64; 2]>,
+    pub pmax: Vec<[f64; 2]>,
+    pub pelvis_height: Vec<f64>,
+    /// Left, right in stance by the controller's contact logic.
+    pub stance: Vec<[bool; 2]>,
+}
+
+/// Everything a walk measured.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WalkResult {
+    pub config: WalkConfig,
+    pub outcome: WalkOutcome,
+    /// Simulated time after the controller took over, s.
+    pub duration: f64,
+    /// COM travel along x, m.
+    pub distance: f64,
+    /// Largest |COP − centre| / half-extent of the loaded feet's soles, over all MPC
+    /// ticks and both axes (1: the COP is at the edge of the soles, where a foot
+    /// starts to tip).
+    pub cop_margin_used: f64,
+    /// Largest slide of a stance foot from where it touched down, m.
+    pub max_foot_slip: f64,
+    pub landings: Vec<Landing>,
+    /// Wall time per MPC solve (both axes), per WBC tick (references and QP), per
+    /// stack tick (both), and per plant step, µs.
+    pub mpc_us: Percentiles,
+    pub wbc_us: Percentiles,
+    pub stack_us: Percentiles,
+    pub plant_us: Percentiles,
+    /// Simulated over wall time of the whole closed loop.
+    pub real_time_factor: f64,
+    pub trace: WalkTrace,
+}
+
+impl WalkResult {
+    pub fn survived(&self) -> bool {
+        self.outcome == WalkOutcome::Survived
+    }
+
+    /// The largest landing error, m (0 without landings).
+    pub fn max_landing_error(&self) -> f64 {
+        self.landings.iter().map(|l| l.error).fold(0.0, f64::max)
+    }
+}
+
+/// G1 on the `terrain` preset in its terrain-conforming standing posture
+/// ([`Robot::standing_on`]), dropped from 2 mm and settled for `settle` s on that
+/// posture's PD. Returns the plant and the posture.
+pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant, DVector<f64>), WalkError> {
+    if !(settle.is_finite() && settle >= 0.0) {
+        return Err(WalkError::Settle(settle));
+    }
+    let terrain_plane = Terrain::preset(terrain).ok_or_else(|| WalkError::Terrain(terrain.to_owned()))?;
+    let model = Robot::G1.model()?;
+    let config = PlantConfig {
+        dt,
+        imu_link: Some(Robot::G1.imu_link().into()),
+        ..PlantConfig::default()
+    };
+    let mut plant = MultibodyPlant::new(model, &Robot::G1.contacts(), terrain_plane, &config)?;
+    let q0 = Robot::G1.standing_on(&mut plant)?;
+    plant.reset_above_terrain(&q0, 0.002)?;
+    let pd = PdPosture::new(plant.model(), q0.clone());
+    let mut tau = vec![0.0; plant.actuated()];
+    for _ in 0..(settle / dt).round() as usize {
+        pd.torque(plant.q(), plant.v(), &mut tau);
+        plant.step(&tau)?;
+    }
+    Ok((plant, q0))
+}
+
+/// The sole centres (world) of the plant's two feet, for the WBC's sole geometry.
+pub fn sole_positions(plant: &MultibodyPlant, stack_soles: &[Vector3<f64>; 2]) -> [Vector3<f64>; 2] {
+    [0, 1].map(|k| plant.data().o_m_f[plant.feet()[k].frame].act_point(&stack_soles[k]))
+}
+
+/// The walk of `scenario` from where the settled robot's soles are: its steps
+/// straight along +x, the feet at their current lateral distance, walk-10s timing
+/// with a 0.4 s weight shift before the first step, and the G1 sole's MPC support
+/// (±8.5 cm × ±2.5 cm around the sole centre).
+pub fn gait_for(scenario: &HumanoidScenario, soles: &[Vector3<f64>; 2]) -> GaitPlan {
+    let timing = StepTiming {
+        weight_shift: 0.4,
+        ..StepTiming::default()
+    };
+    let (left, right) = (soles[0], soles[1]);
+    let mut gait = GaitPlan::straight(
+        scenario.steps,
+        scenario.step_length,
+        left.y - right.y,
+        timing,
+        [0.085, 0.025],
+    );
+    let x0 = 0.5 * (left.x + right.x);
+    let y0 = 0.5 * (left.y + right.y);
+    for p in gait.steps.iter_mut() {
+        p[0] += x0;
+        p[1] += y0;
+    }
+    gait.initial = [[left.x, left.y], [right.x, right.y]];
+    gait
+}
+
+/// Called after every plant step (for logging; the default does nothing).
+pub trait WalkObserver {
+    fn on_step(&mut self, _plant: &MultibodyPlant, _stack: &HumanoidStack) {}
+}
+
+/// No observer.
+pub struct NoWalkObserver;
+impl WalkObserver for NoWalkObserver {}
+
+const SLIP_LIMIT: f64 = 0.05;
+const PELVIS_FRACTION: f64 = 0.6;
+const WBC_UNSOLVED_LIMIT: usize = 10;
+
+/// Runs one walk to its end or its first failure.
+pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<WalkResult, WalkError> {
+    let ratio = config.wbc_dt / config.plant_dt;
+    if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
+        return Err(WalkError::Periods {
+            wbc_dt: config.wbc_dt,
+            plant_dt: config.plant_dt,
+        });
+    }
+    let wbc_every = ratio.round() as usize;
+    let scenario = &config.scenario;
+    let (mut plant, _) = settled_g1(&scenario.terrain, config.settle, config.plant_dt)?;
+    let soles_local = sole_centers(&poise_wbc::WbcConfig::default());
+    let soles = sole_positions(&plant, &soles_local);
+    let gait = gait_for(scenario, &soles);
+    let duration = if scenario.steps > 0 {
+        gait.end_of_walk() + scenario.rest
+    } else {
+        scenario.rest
+    };
+    let q_standing = plant.q().clone();
+    let mut stack = HumanoidStack::new(
+        plant.model().clone(),
+        &q_standing,
+        config.stack_config(gait.clone(), duration + 1.0),
+    )?;
+    let t_start = plant.time();
+    if let Some(push) = &scenario.push {
+        let f = push.force_vector();
+        plant.add_push(
+            "pelvis",
+            Vector3::new(f.x, f.y, 0.0),
+            Vector3::zeros(),
+            t_start + push.start,
+            push.duration,
+        )?;
+    }
+    let pelvis_height = |plant: &MultibodyPlant| {
+        let q = plant.q();
+        q[2] - plant.terrain().height_at(q[0], q[1])
+    };
+    let standing_height = pelvis_height(&plant);
+    let com0 = plant.com();
+    let steps = (duration / config.plant_dt).round() as usize;
+    let ticks = steps / wbc_every + 1;
+    let mpc_every = stack.mpc_every();
+    let mut trace = WalkTrace::default();
+    let (mut mpc_us, mut wbc_us, mut stack_us, mut plant_us) = (
+        Vec::with_capacity(ticks / mpc_every.max(1) + 1),
+        Vec::with_capacity(ticks),
+        Vec::with_capacity(ticks),
+        Vec::with_capacity(steps),
+    );
+    let mut tau = vec![0.0; plant.actuated()];
+    let (mut q, mut v) = (plant.q().clone(), plant.v().clone());
+    let mut touchdown: [Option<[f64; 2]>; 2] = [None, None];
+    let mut was_stance = [true, true];
+    let (mut max_slip, mut cop_margin, mut unsolved) = (0.0f64, 0.0f64, 0usize);
+    let mut landings = Vec::new();
+    let mut outcome = WalkOutcome::Survived;
+    let wall = Instant::now();
+    let fell = |time: f64, reason: FallReason| WalkOutcome::Fell { time, reason };
+    let mut tick = 0usize;
+    'run: for step in 0..steps {
+        let t = plant.time() - t_start;
+        if step % wbc_every == 0 {
+            q.copy_from(plant.q());
+            v.copy_from(plant.v());
+            let state = RobotState {
+                t,
+                q: &q,
+                v: &v,
+                com: plant.com(),
+                com_velocity: plant.com_velocity(),
+                com_acceleration: plant.com_acceleration(),
+                cop: plant.cop(),
+                foot_force: [plant.foot_load(0), plant.foot_load(1)],
+            };
+            match stack.step(&state) {
+                Ok(torques) => tau.copy_from_slice(torques.as_slice()),
+                Err(e) => {
+                    outcome = fell(t, FallReason::Controller { message: e.to_string() });
+                    break 'run;
+                }
+            }
+            let (m, w) = stack.last_tick_times_us();
+            if m > 0.0 {
+                mpc_us.push(m);
+            }
+            wbc_us.push(w);
+            stack_us.push(m + w);
+            let out = stack.wbc().output();
+            unsolved = if out.status == WbcStatus::Solved {
+                0
+            } else {
+                unsolved + 1
+            };
+            if unsolved > WBC_UNSOLVED_LIMIT {
+                outcome = fell(t, FallReason::WbcUnsolved { ticks: unsolved });
+                break 'run;
+            }
+            if tick % mpc_every == 0 {
+                let k = tick / mpc_every;
+                let sp = stack.support_at(k);
+                let com = plant.com();
+                let cv = plant.com_velocity();
+                let omega = stack.omega2().sqrt();
+                let cop = plant.cop().map_or([f64::NAN; 2], |c| [c.x, c.y]);
+                cop_margin = cop_margin.max(support_usage(&plant));
+                trace.t.push(t);
+                trace.com.push([com.x, com.y, com.z]);
+                trace.com_velocity.push([cv.x, cv.y, cv.z]);
+                trace.cop.push(cop);
+                trace.cop_cmd.push(stack.cop_command());
+                trace.cp.push([com.x + cv.x / omega, com.y + cv.y / omega]);
+                trace.pmin.push([sp[0][0], sp[1][0]]);
+                trace.pmax.push([sp[0][1], sp[1][1]]);
+                trace.pref.push([sp[0][2], sp[1][2]]);
+                trace.pelvis_height.push(pelvis_height(&plant));
+                trace.stance.push(stack.stance());
+            }
+            tick += 1;
+        }
+        let started = Instant::now();
+        if let Err(e) = plant.step(&tau) {
+            outcome = fell(t, FallReason::Plant { message: e.to_string() });
+            break;
+        }
+        plant_us.push(started.elapsed().as_secs_f64() * 1e6);
+        observer.on_step(&plant, &stack);
+        let t = plant.time() - t_start;
+        // Failure rules.
+        let height = pelvis_height(&plant);
+        // NaN (a diverged plant) counts as a fall too.
+        if height.is_nan() || height < PELVIS_FRACTION * standing_height {
+            outcome = fell(
+                t,
+                FallReason::PelvisLow {
+                    height,
+                    standing: standing_height,
+                },
+            );
+            break;
+        }
+        if plant.non_foot_contact() {
+            outcome = fell(t, FallReason::NonFootContact);
+            break;
+        }
+        let stance = stack.stance();
+        let soles = sole_positions(&plant, &soles_local);
+        for side in Side::BOTH {
+            let k = side.index();
+            let at = [soles[k].x, soles[k].y];
+            if stance[k] && !was_stance[k] {
+                // A touch-down: where the plan put this foot.
+                let planned = gait.foot_target(side, t);
+                let error = (at[0] - planned[0]).hypot(at[1] - planned[1]);
+                landings.push(Landing {
+                    foot: k,
+                    time: t,
+                    planned,
+                    reached: at,
+                    error,
+                });
+                touchdown[k] = Some(at);
+            }
+            if stance[k] {
+                let start = *touchdown[k].get_or_insert(at);
+                let slip = (at[0] - start[0]).hypot(at[1] - start[1]);
+                max_slip = max_slip.max(slip);
+                if slip > SLIP_LIMIT {
+                    outcome = fell(
+                        t,
+                        FallReason::FootSlip {
+                            foot: k,
+                            distance: slip,
+                        },
+                    );
+                    break 'run;
+                }
+            } else {
+                touchdown[k] = None;
+            }
+            was_stance[k] = stance[k];
+        }
+    }
+    let elapsed = wall.elapsed().as_secs_f64();
+    let simulated = plant.time() - t_start;
+    Ok(WalkResult {
+        config: config.clone(),
+        outcome,
+        duration: simulated,
+        distance: plant.com().x - com0.x,
+        cop_margin_used: cop_margin,
+        max_foot_slip: max_slip,
+        landings,
+        mpc_us: Percentiles::of(&mpc_us),
+        wbc_us: Percentiles::of(&wbc_us),
+        stack_us: Percentiles::of(&stack_us),
+        plant_us: Percentiles::of(&plant_us),
+        real_time_factor: if elapsed > 0.0 { simulated / elapsed } else { 0.0 },
+        trace,
+    })
+}
+
+/// |COP − centre| / half-extent, per axis, of the box around every contact point
+/// of the feet that carry load (the soles the robot stands on), the larger axis.
+fn support_usage(plant: &MultibodyPlant) -> f64 {
+    let Some(cop) = plant.cop() else { return 0.0 };
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for c in plant.contacts() {
+        let Some(foot) = c.foot else { continue };
+        if plant.foot_load(foot) <= 0.0 {
+            continue;
+        }
+        for a in 0..2 {
+            lo[a] = lo[a].min(c.position[a]);
+            hi[a] = hi[a].max(c.position[a]);
+        }
+    }
+    (0..2)
+        .filter(|&a| hi[a] > lo[a])
+        .map(|a| (cop[a] - 0.5 * (lo[a] + hi[a])).abs() / (0.5 * (hi[a] - lo[a])))
+        .fold(0.0, f64::max)
+}

@@ -1,0 +1,239 @@
+//! `poise walk`: G1 on the multibody plant under the humanoid stack (DESIGN §11):
+//! footstep plan → MPC (100 Hz) → WBC (1 kHz) → plant (2 kHz), on one of the
+//! scenarios, with an optional pelvis push. Prints survived or failed with the
+//! reason, the distance walked, the COP margin used, foot slip and landing errors,
+//! and the tick-time percentiles of MPC, WBC and plant; optionally writes a
+//! Foxglove MCAP of the robot and the paper-style per-axis plots.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Args;
+use poise::mpc::Output;
+use poise::sim::humanoid::{
+    run_walk, HumanoidScenario, HumanoidStack, PelvisPush, WalkConfig, WalkObserver, WalkResult,
+};
+use poise::sim::log::{RobotLayout, RobotLogger};
+use poise::sim::multibody::{MultibodyPlant, Robot};
+use poise::sim::Scheme;
+
+use crate::svg_plot::{Figure, Panel, Series};
+
+#[derive(Args, Debug, Clone)]
+pub struct WalkArgs {
+    /// Robot (only `g1` walks).
+    #[arg(long, default_value = "g1")]
+    pub robot: String,
+    /// g1-stand, g1-walk, g1-walk-pitch5 or g1-walk-roll10.
+    #[arg(long, default_value = "g1-walk")]
+    pub scenario: String,
+    /// MPC formulation: A, B, C, D, E or E-clip.
+    #[arg(long, default_value = "D")]
+    pub formulation: String,
+    /// Tracking objective: cop or cp.
+    #[arg(long, default_value = "cop")]
+    pub objective: String,
+    /// Pelvis push FORCE[N]:START:DURATION:DIRECTION (x, y, -x, -y or DEGdeg), e.g. 60N:2.6:0.1:x.
+    #[arg(long)]
+    pub push: Option<String>,
+    /// Write a Foxglove MCAP of the robot (3D panel) here.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// Record every N-th plant step into the MCAP (2 kHz / N).
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub log_every: usize,
+    /// Write COM, COP, CP and SP per axis (walk.svg) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Write the whole result, traces included, as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+impl WalkArgs {
+    /// The library config these flags describe.
+    pub fn config(&self) -> anyhow::Result<WalkConfig> {
+        if self.robot != "g1" {
+            anyhow::bail!("only `--robot g1` walks (got `{}`)", self.robot);
+        }
+        let push = self
+            .push
+            .as_deref()
+            .map(str::parse::<PelvisPush>)
+            .transpose()
+            .map_err(anyhow::Error::msg)?;
+        let scenario = HumanoidScenario::preset(&self.scenario)
+            .with_context(|| {
+                format!(
+                    "unknown scenario `{}` ({})",
+                    self.scenario,
+                    HumanoidScenario::NAMES.join(", ")
+                )
+            })?
+            .with_push(push);
+        let mut config = WalkConfig::new(scenario);
+        config.scheme = self.formulation.parse::<Scheme>()?;
+        config.objective = self.objective.parse::<Output>()?;
+        Ok(config)
+    }
+}
+
+/// Records the robot into an MCAP every `every` plant steps; the logger needs
+/// the plant's model, so it is created at the first step.
+struct McapObserver<'a> {
+    args: &'a WalkArgs,
+    log: Option<(RobotLogger, RobotLayout)>,
+    error: Option<poise::sim::log::LogError>,
+    step: usize,
+}
+
+impl WalkObserver for McapObserver<'_> {
+    fn on_step(&mut self, plant: &MultibodyPlant, _stack: &HumanoidStack) {
+        let Some(path) = &self.args.log else { return };
+        if self.log.is_none() && self.error.is_none() {
+            let mut config = plant.log_config(Robot::G1.urdf());
+            // Offline: room for every record, so the writer never drops one.
+            config.capacity = 20_000;
+            config.metadata.insert("command".into(), "poise walk".into());
+            config.metadata.insert("scenario".into(), self.args.scenario.clone());
+            config
+                .metadata
+                .insert("formulation".into(), self.args.formulation.clone());
+            match RobotLogger::create(path, plant.model(), config) {
+                Ok(logger) => {
+                    let layout = logger.layout().clone();
+                    self.log = Some((logger, layout));
+                }
+                Err(err) => self.error = Some(err),
+            }
+        }
+        if let Some((logger, layout)) = &mut self.log {
+            if self.step % self.args.log_every == 0 {
+                logger.record_with(|s| plant.fill_log_sample(layout, s));
+            }
+        }
+        self.step += 1;
+    }
+}
+
+pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
+    let config = args.config()?;
+    if args.log_every == 0 {
+        anyhow::bail!("--log-every must be at least 1");
+    }
+    let mut observer = McapObserver {
+        args,
+        log: None,
+        error: None,
+        step: 0,
+    };
+    let result = run_walk(&config, &mut observer)?;
+    if let Some(err) = observer.error {
+        return Err(anyhow::Error::new(err).context("cannot write the MCAP log"));
+    }
+    print_summary(&result);
+    if let Some((logger, _)) = observer.log {
+        let summary = logger.finish().context("cannot finish the MCAP log")?;
+        println!(
+            "wrote {} ({} records at {:.0} Hz, {} dropped, {:.1} MB): open it in Foxglove, 3D panel",
+            summary.path.display(),
+            summary.written,
+            1.0 / (config.plant_dt * args.log_every as f64),
+            summary.dropped,
+            summary.bytes as f64 / 1e6
+        );
+    }
+    if let Some(dir) = &args.plot {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let path = dir.join("walk.svg");
+        figure(&result)
+            .write(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string(&result)?;
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_summary(r: &WalkResult) {
+    let c = &r.config;
+    println!(
+        "poise walk: G1, {} on {}, {} {}{}",
+        c.scenario.name,
+        c.scenario.terrain,
+        c.scheme,
+        c.objective.label().to_uppercase(),
+        c.scenario.push.map(|p| format!(", push {p}")).unwrap_or_default()
+    );
+    match &r.outcome {
+        poise::sim::humanoid::WalkOutcome::Survived => {
+            println!("SURVIVED {:.2} s", r.duration)
+        }
+        poise::sim::humanoid::WalkOutcome::Fell { time, reason } => {
+            println!("FAILED at t = {time:.3} s: {}", reason.describe())
+        }
+    }
+    println!(
+        "walked {:.3} m; COP margin used {:.0} % of the SP; largest stance-foot slip {:.1} mm; {} landings, largest error {:.1} cm",
+        r.distance,
+        100.0 * r.cop_margin_used,
+        1e3 * r.max_foot_slip,
+        r.landings.len(),
+        100.0 * r.max_landing_error()
+    );
+    println!(
+        "tick times (µs, median / p99 / max): MPC {:.0} / {:.0} / {:.0}, WBC {:.0} / {:.0} / {:.0}, MPC + WBC {:.0} / {:.0} / {:.0}, plant step {:.1} / {:.1} / {:.1}",
+        r.mpc_us.median,
+        r.mpc_us.p99,
+        r.mpc_us.max,
+        r.wbc_us.median,
+        r.wbc_us.p99,
+        r.wbc_us.max,
+        r.stack_us.median,
+        r.stack_us.p99,
+        r.stack_us.max,
+        r.plant_us.median,
+        r.plant_us.p99,
+        r.plant_us.max
+    );
+    println!("closed loop: {:.2}x real time on one core", r.real_time_factor);
+}
+
+/// COM, COP (measured and commanded), CP and the SP bounds per axis, as the
+/// paper's figures.
+fn figure(r: &WalkResult) -> Figure {
+    let tr = &r.trace;
+    let series = |axis: usize, f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
+        let _ = axis;
+        tr.t.iter()
+            .enumerate()
+            .map(|(i, &t)| (t, f(i)))
+            .filter(|p| p.1.is_finite())
+            .collect()
+    };
+    let mut fig = Figure::new(format!(
+        "poise walk: G1 {} on {}, {} {}",
+        r.config.scenario.name,
+        r.config.scenario.terrain,
+        r.config.scheme,
+        r.config.objective.label().to_uppercase()
+    ))
+    .with_size(900, 320);
+    for (axis, name) in [(0, "x (sagittal)"), (1, "y (lateral)")] {
+        fig = fig.with_panel(
+            Panel::new(format!("{name}: COM, COP, CP and SP"), "t (s)", "m")
+                .with_series(Series::new("SP min", series(axis, &|i| tr.pmin[i][axis])))
+                .with_series(Series::new("SP max", series(axis, &|i| tr.pmax[i][axis])))
+                .with_series(Series::new("COP ref", series(axis, &|i| tr.pref[i][axis])))
+                .with_series(Series::new("COP (measured)", series(axis, &|i| tr.cop[i][axis])))
+                .with_series(Series::new("COP (commanded)", series(axis, &|i| tr.cop_cmd[i][axis])))
+                .with_series(Series::new("CP", series(axis, &|i| tr.cp[i][axis])))
+                .with_series(Series::new("COM", series(axis, &|i| tr.com[i][axis]))),
+        );
+    }
+    fig
+}
