@@ -12,6 +12,7 @@ mod model;
 mod mpc;
 mod plant;
 mod sim;
+mod walk;
 mod wbc;
 
 use pyo3::prelude::*;
@@ -33,6 +34,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mpc::walk_timeline, m)?)?;
     m.add_function(wrap_pyfunction!(sim::run, m)?)?;
     m.add_function(wrap_pyfunction!(sim::bench_disturbance, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::walk, m)?)?;
     mcap::register(m)?;
     m.add_class::<wbc::PyRobot>()?;
     m.add_class::<wbc::PyWholeBodyController>()?;

@@ -29,6 +29,9 @@ Example::
     plant = poise.MultibodyPlant("g1", terrain="flat")  # the multibody plant, dropped from 2 cm
     plant.step_posture(2000)                       # 1 s holding the PD standing posture
     forces = plant.contacts()["force"]             # per sole corner, world frame
+
+    res = poise.walk("g1-walk", push="40N:3.0:0.1:x")  # G1 walks under MPC D + WBC
+    res["survived"], res["com"], res["cop"], res["landings"]["error"]
 """
 
 from ._poise import (
@@ -56,6 +59,7 @@ from ._poise import (
     qp_matrices,
     run,
     read_log,
+    walk,
     walk_timeline,
     write_synthetic_log,
 )
@@ -85,6 +89,7 @@ __all__ = [
     "qp_matrices",
     "run",
     "read_log",
+    "walk",
     "walk_timeline",
     "write_synthetic_log",
 ]

@@ -263,6 +263,60 @@ class BenchReport(TypedDict):
     cells: list[BenchCell]
     elapsed_s: float
 
+
+class WalkFailure(TypedDict):
+    time: float
+    kind: Literal["pelvis_low", "non_foot_contact", "foot_slip", "wbc_unsolved", "controller", "plant"]
+    reason: str
+
+class WalkTickTimes(TypedDict):
+    mpc: TickTimes
+    wbc: TickTimes
+    mpc_wbc: TickTimes
+    plant: TickTimes
+
+class Landings(TypedDict):
+    foot: FloatArray
+    time: FloatArray
+    planned: FloatArray
+    reached: FloatArray
+    error: FloatArray
+
+class WalkResult(TypedDict):
+    survived: bool
+    failure: WalkFailure | None
+    duration: float
+    distance: float
+    cop_margin_used: float
+    max_foot_slip: float
+    real_time_factor: float
+    tick_time_us: WalkTickTimes
+    landings: Landings
+    t: FloatArray
+    com: FloatArray
+    com_velocity: FloatArray
+    cop: FloatArray
+    cop_cmd: FloatArray
+    cp: FloatArray
+    pref: FloatArray
+    pmin: FloatArray
+    pmax: FloatArray
+    pelvis_height: FloatArray
+    stance: FloatArray
+
+def walk(
+    scenario: Literal["g1-stand", "g1-walk", "g1-walk-pitch5", "g1-walk-roll10"] = "g1-walk",
+    formulation: SchemeLike = "D",
+    objective: OutputLike = "cop",
+    push: str | None = None,
+) -> WalkResult:
+    """G1 on the multibody plant under MPC (100 Hz) + WBC (1 kHz) (DESIGN §11).
+
+    ``push`` is ``"FORCE[N]:START:DURATION:DIRECTION"`` (``x``, ``y``, ``-x``,
+    ``-y`` or ``"45deg"``), e.g. ``"60N:2.6:0.1:x"``. Traces are at 100 Hz; the
+    per-axis ones are (n, 2) arrays of x and y, ``com`` is (n, 3).
+    """
+
 def bench_disturbance(
     qp: Literal["condensed", "sparse"] = "condensed",
     constraints: Literal["hard", "soft"] = "hard",

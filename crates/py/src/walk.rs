@@ -1,0 +1,140 @@
+//! `poise.walk`: G1 on the multibody plant under the humanoid stack (DESIGN §11),
+//! the same closed loop as `poise walk`, with its traces out as numpy arrays.
+//! Releases the GIL while running.
+
+use numpy::ndarray::Array2;
+use numpy::IntoPyArray;
+use poise_sim::humanoid::{
+    run_walk, HumanoidScenario, NoWalkObserver, PelvisPush, WalkConfig, WalkOutcome, WalkResult,
+};
+use poise_sim::runner::Percentiles;
+use poise_sim::Scheme;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert;
+
+fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> Bound<'py, numpy::PyArray2<f64>> {
+    Array2::from_shape_fn((v.len(), N), |(i, j)| v[i][j]).into_pyarray(py)
+}
+
+fn percentiles<'py>(py: Python<'py>, p: &Percentiles) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("median", p.median)?;
+    d.set_item("p99", p.p99)?;
+    d.set_item("max", p.max)?;
+    Ok(d)
+}
+
+fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("survived", r.survived())?;
+    match &r.outcome {
+        WalkOutcome::Survived => d.set_item("failure", py.None())?,
+        WalkOutcome::Fell { time, reason } => {
+            let f = PyDict::new(py);
+            f.set_item("time", time)?;
+            let kind = serde_json::to_value(reason)
+                .ok()
+                .and_then(|v| v.get("kind").and_then(|k| k.as_str().map(str::to_owned)))
+                .unwrap_or_default();
+            f.set_item("kind", kind)?;
+            f.set_item("reason", reason.describe())?;
+            d.set_item("failure", f)?;
+        }
+    }
+    d.set_item("duration", r.duration)?;
+    d.set_item("distance", r.distance)?;
+    d.set_item("cop_margin_used", r.cop_margin_used)?;
+    d.set_item("max_foot_slip", r.max_foot_slip)?;
+    d.set_item("real_time_factor", r.real_time_factor)?;
+    let ticks = PyDict::new(py);
+    ticks.set_item("mpc", percentiles(py, &r.mpc_us)?)?;
+    ticks.set_item("wbc", percentiles(py, &r.wbc_us)?)?;
+    ticks.set_item("mpc_wbc", percentiles(py, &r.stack_us)?)?;
+    ticks.set_item("plant", percentiles(py, &r.plant_us)?)?;
+    d.set_item("tick_time_us", ticks)?;
+    let l = PyDict::new(py);
+    let feet: Vec<f64> = r.landings.iter().map(|x| x.foot as f64).collect();
+    let times: Vec<f64> = r.landings.iter().map(|x| x.time).collect();
+    let errors: Vec<f64> = r.landings.iter().map(|x| x.error).collect();
+    let planned: Vec<[f64; 2]> = r.landings.iter().map(|x| x.planned).collect();
+    let reached: Vec<[f64; 2]> = r.landings.iter().map(|x| x.reached).collect();
+    l.set_item("foot", convert::vector(py, &feet))?;
+    l.set_item("time", convert::vector(py, &times))?;
+    l.set_item("error", convert::vector(py, &errors))?;
+    l.set_item("planned", rows(py, &planned))?;
+    l.set_item("reached", rows(py, &reached))?;
+    d.set_item("landings", l)?;
+    let tr = &r.trace;
+    d.set_item("t", convert::vector(py, &tr.t))?;
+    d.set_item("com", rows(py, &tr.com))?;
+    d.set_item("com_velocity", rows(py, &tr.com_velocity))?;
+    for (name, v) in [
+        ("cop", &tr.cop),
+        ("cop_cmd", &tr.cop_cmd),
+        ("cp", &tr.cp),
+        ("pref", &tr.pref),
+        ("pmin", &tr.pmin),
+        ("pmax", &tr.pmax),
+    ] {
+        d.set_item(name, rows(py, v))?;
+    }
+    d.set_item("pelvis_height", convert::vector(py, &tr.pelvis_height))?;
+    let stance: Vec<[f64; 2]> = tr.stance.iter().map(|s| s.map(|b| f64::from(u8::from(b)))).collect();
+    d.set_item("stance", rows(py, &stance))?;
+    Ok(d)
+}
+
+/// Runs one G1 walk or stand on the multibody plant (DESIGN §11): footstep plan →
+/// MPC (both axes, 100 Hz) → whole-body QP (1 kHz) → plant (2 kHz).
+///
+/// Args:
+///     scenario: "g1-stand", "g1-walk", "g1-walk-pitch5" or "g1-walk-roll10".
+///     formulation: "A", "B", "C", "D", "E" or "Eclip".
+///     objective: "cop" or "cp".
+///     push: a pelvis push "FORCE[N]:START:DURATION:DIRECTION" (DIRECTION x, y,
+///         -x, -y or an angle "45deg"), e.g. "60N:2.6:0.1:x"; or None.
+///
+/// Returns:
+///     dict with "survived", "failure" (None or time/kind/reason), "duration",
+///     "distance", "cop_margin_used", "max_foot_slip", "real_time_factor",
+///     "tick_time_us" ({"mpc", "wbc", "mpc_wbc", "plant"}: median/p99/max),
+///     "landings" (foot, time, planned (n, 2), reached (n, 2), error), and the
+///     100 Hz traces "t", "com" (n, 3), "com_velocity" (n, 3), "cop", "cop_cmd",
+///     "cp", "pref", "pmin", "pmax" (n, 2; x and y), "pelvis_height",
+///     "stance" (n, 2; 1 = left/right foot in stance).
+#[pyfunction]
+#[pyo3(signature = (scenario = "g1-walk", formulation = "D", objective = "cop", push = None))]
+pub fn walk<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    formulation: &str,
+    objective: &str,
+    push: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let push = push
+        .map(str::parse::<PelvisPush>)
+        .transpose()
+        .map_err(PyValueError::new_err)?;
+    let scenario = HumanoidScenario::preset(scenario)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "unknown scenario `{scenario}` ({})",
+                HumanoidScenario::NAMES.join(", ")
+            ))
+        })?
+        .with_push(push);
+    let mut config = WalkConfig::new(scenario);
+    config.scheme = formulation
+        .parse::<Scheme>()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    config.objective = objective
+        .parse()
+        .map_err(|e: poise_mpc_core::ParseError| PyValueError::new_err(e.to_string()))?;
+    let result = py
+        .detach(|| run_walk(&config, &mut NoWalkObserver))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    result_dict(py, &result)
+}

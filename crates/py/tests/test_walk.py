@@ -1,0 +1,72 @@
+"""poise.walk: G1 under the humanoid stack on the multibody plant (issue 8).
+
+The same closed loop as `poise walk`; checked for its physics, not just its shape:
+a walk ends where its landings say, each landing near its plan, the COM travels the
+plan's 2 m, a standing robot's COM comes back over its feet after a push, and bad
+arguments raise ValueError.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import poise
+
+
+def test_g1_walks_the_plan_and_lands_where_planned():
+    r = poise.walk("g1-walk")
+    assert r["survived"], r["failure"]
+    assert r["failure"] is None
+    n = len(r["t"])
+    assert r["com"].shape == (n, 3) and r["cop"].shape == (n, 2)
+    # 100 Hz traces over the run.
+    assert np.allclose(np.diff(r["t"]), 0.01, atol=1e-9)
+    landings = r["landings"]
+    assert len(landings["error"]) == 11
+    assert np.all(landings["error"] < 0.03)
+    assert np.allclose(
+        np.hypot(*(landings["reached"] - landings["planned"]).T), landings["error"], atol=1e-12
+    )
+    # The COM ends between the last two feet, 2 m ahead.
+    assert abs(r["distance"] - 2.0) < 0.1
+    last_feet = landings["reached"][-2:]
+    assert abs(r["com"][-1, 0] - last_feet[:, 0].mean()) < 0.05
+    # The commanded COP stays inside the MPC's support polygon but for the soft slack.
+    inside = (r["cop_cmd"] >= r["pmin"] - 0.01) & (r["cop_cmd"] <= r["pmax"] + 0.01)
+    assert inside.mean() > 0.97
+    for key in ("mpc", "wbc", "mpc_wbc", "plant"):
+        assert 0 < r["tick_time_us"][key]["median"] <= r["tick_time_us"][key]["p99"]
+
+
+def test_a_standing_push_is_survived_and_the_com_returns():
+    r = poise.walk("g1-stand", push="160N:1.0:0.05:x")
+    assert r["survived"], r["failure"]
+    t, com = r["t"], r["com"]
+    # The push moved the COM forward, and it came back over the feet.
+    after = (t > 1.0) & (t < 2.0)
+    assert com[after, 0].max() - com[0, 0] > 0.005
+    assert abs(com[-1, 0] - com[0, 0]) < 0.02
+
+
+def test_a_huge_push_is_a_fall_with_a_reason():
+    r = poise.walk("g1-stand", push="400N:1.0:0.1:x")
+    assert not r["survived"]
+    f = r["failure"]
+    assert f["kind"] in ("pelvis_low", "non_foot_contact", "foot_slip")
+    assert 1.0 < f["time"] < 4.0 and f["reason"]
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"scenario": "g1-fly"},
+        {"formulation": "Z"},
+        {"objective": "torque"},
+        {"push": "60N:2.6"},
+        {"push": "60N:2.6:0.1:up"},
+    ],
+)
+def test_bad_arguments_raise_value_error(kwargs):
+    with pytest.raises(ValueError):
+        poise.walk(**kwargs)
