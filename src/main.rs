@@ -5,6 +5,7 @@
 //! one clear message and exit code 1, never as a panic.
 
 mod analyze_cmd;
+mod bench_humanoid_cmd;
 mod bench_cmd;
 mod controller_cmd;
 mod figures;
@@ -44,6 +45,8 @@ enum Command {
     Sim(sim_cmd::SimArgs),
     /// G1 balancing and walking on the multibody plant under MPC + WBC (DESIGN §11).
     Walk(walk_cmd::WalkArgs),
+    /// Largest pelvis push G1 survives standing and walking, per formulation and objective.
+    BenchHumanoid(bench_humanoid_cmd::BenchHumanoidArgs),
     /// The LIPM plant as its own process, served by `poise controller` over shared memory (DESIGN §8).
     Plant(plant_cmd::PlantArgs),
     /// The MPC as its own process, answering `poise plant` over shared memory (DESIGN §8).
@@ -61,6 +64,7 @@ fn main() -> std::process::ExitCode {
         Some(Command::BenchDisturbance(args)) => bench_cmd::run(&args),
         Some(Command::Sim(args)) => sim_cmd::run(&args),
         Some(Command::Walk(args)) => walk_cmd::run(&args),
+        Some(Command::BenchHumanoid(args)) => bench_humanoid_cmd::run(&args),
         Some(Command::Plant(args)) => plant_cmd::run(&args),
         Some(Command::Controller(args)) => controller_cmd::run(&args),
     };

@@ -3,12 +3,14 @@
 //! trajectories, the controller stack (MPC → WBC), the scenarios, and the closed
 //! loop on the multibody plant with its failure rules.
 
+pub mod bench;
 pub mod gait;
 pub mod scenario;
 pub mod stack;
 pub mod swing;
 pub mod walk;
 
+pub use bench::{bench_humanoid, BenchColumn, BenchMode, HumanoidBenchConfig, HumanoidCell, PushAxis};
 pub use gait::{GaitError, GaitPlan, Phase, Side};
 pub use scenario::{HumanoidScenario, PelvisPush};
 pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};

@@ -1,0 +1,183 @@
+//! The humanoid disturbance benchmark (issue 8, beyond the paper): the largest
+//! pelvis push, force × 0.1 s in N·s, that G1 survives while standing (`g1-stand`,
+//! pushed 1 s in) and while walking (`g1-walk`, pushed at 2.6 s, in the single
+//! support of step 3 with the right foot in stance), sagittally (+x) and laterally
+//! (+y, toward the swing foot), for each scheme × objective.
+//!
+//! The impulse is searched with [`max_rejectable`]: a 2 N·s grid from 0 up to the
+//! first fall, bisected to 0.25 N·s. A cell that falls unpushed reports `None`.
+//! Cells run in parallel (rayon); each run is the full scenario to its end.
+
+use poise_mpc_core::Output;
+
+use super::scenario::{HumanoidScenario, PelvisPush};
+use super::walk::{run_walk, FallReason, NoWalkObserver, WalkConfig, WalkError, WalkOutcome};
+use crate::benchmark::{max_rejectable, SearchSettings};
+use crate::scheme::Scheme;
+
+/// Standing or walking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BenchMode {
+    Standing,
+    Walking,
+}
+
+/// The push's direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PushAxis {
+    /// +x.
+    Sagittal,
+    /// +y.
+    Lateral,
+}
+
+/// One column of the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct BenchColumn {
+    pub mode: BenchMode,
+    pub axis: PushAxis,
+}
+
+impl BenchColumn {
+    pub const ALL: [BenchColumn; 4] = [
+        BenchColumn {
+            mode: BenchMode::Standing,
+            axis: PushAxis::Sagittal,
+        },
+        BenchColumn {
+            mode: BenchMode::Standing,
+            axis: PushAxis::Lateral,
+        },
+        BenchColumn {
+            mode: BenchMode::Walking,
+            axis: PushAxis::Sagittal,
+        },
+        BenchColumn {
+            mode: BenchMode::Walking,
+            axis: PushAxis::Lateral,
+        },
+    ];
+
+    /// "stand x", "walk y", ...
+    pub fn label(&self) -> &'static str {
+        match (self.mode, self.axis) {
+            (BenchMode::Standing, PushAxis::Sagittal) => "stand x",
+            (BenchMode::Standing, PushAxis::Lateral) => "stand y",
+            (BenchMode::Walking, PushAxis::Sagittal) => "walk x",
+            (BenchMode::Walking, PushAxis::Lateral) => "walk y",
+        }
+    }
+
+    /// The scenario with a push of `impulse` N·s.
+    pub fn scenario(&self, impulse: f64, duration: f64) -> HumanoidScenario {
+        let (name, start) = match self.mode {
+            BenchMode::Standing => ("g1-stand", 1.0),
+            BenchMode::Walking => ("g1-walk", 2.6),
+        };
+        let push = (impulse > 0.0).then(|| PelvisPush::impulse(impulse, start, duration, self.axis == PushAxis::Lateral));
+        HumanoidScenario::preset(name)
+            .expect("built-in scenario")
+            .with_push(push)
+    }
+}
+
+/// What the benchmark runs.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct HumanoidBenchConfig {
+    pub schemes: Vec<Scheme>,
+    pub objectives: Vec<Output>,
+    pub columns: Vec<BenchColumn>,
+    /// Push duration, s.
+    pub push_duration: f64,
+    /// The impulse search, N·s.
+    pub search: SearchSettings,
+}
+
+impl Default for HumanoidBenchConfig {
+    /// C, D, E and E clip, COP and CP, all four columns, 0.1 s pushes, a 2 N·s grid
+    /// bisected to 0.25 N·s, up to 40 N·s.
+    fn default() -> Self {
+        Self {
+            schemes: vec![
+                Scheme::Formulation(poise_mpc_core::Formulation::C),
+                Scheme::Formulation(poise_mpc_core::Formulation::D),
+                Scheme::Formulation(poise_mpc_core::Formulation::E),
+                Scheme::EClip,
+            ],
+            objectives: vec![Output::Cop, Output::Cp],
+            columns: BenchColumn::ALL.to_vec(),
+            push_duration: 0.1,
+            search: SearchSettings {
+                grid_step: 2.0,
+                resolution: 0.25,
+                max: 40.0,
+            },
+        }
+    }
+}
+
+/// One cell: a scheme × objective × column.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct HumanoidCell {
+    pub scheme: Scheme,
+    pub objective: Output,
+    pub column: BenchColumn,
+    /// The largest impulse survived, N·s; `None` if the unpushed run falls.
+    pub max_impulse: Option<f64>,
+    /// The smallest impulse that failed and why.
+    pub first_failure: Option<(f64, String)>,
+    pub runs: usize,
+}
+
+/// Runs every cell; `on_cell` is called as each one finishes (from worker threads).
+pub fn bench_humanoid(
+    config: &HumanoidBenchConfig,
+    on_cell: &(dyn Fn(&HumanoidCell) + Sync),
+) -> Result<Vec<HumanoidCell>, WalkError> {
+    use rayon::prelude::*;
+    let mut jobs = Vec::new();
+    for &scheme in &config.schemes {
+        for &objective in &config.objectives {
+            for &column in &config.columns {
+                jobs.push((scheme, objective, column));
+            }
+        }
+    }
+    jobs.par_iter()
+        .map(|&(scheme, objective, column)| {
+            let mut error = None;
+            let search = max_rejectable(&config.search, |impulse| {
+                let mut walk = WalkConfig::new(column.scenario(impulse, config.push_duration));
+                walk.scheme = scheme;
+                walk.objective = objective;
+                match run_walk(&walk, &mut NoWalkObserver) {
+                    Ok(r) => match r.outcome {
+                        WalkOutcome::Survived => Ok(()),
+                        WalkOutcome::Fell { reason, .. } => Err(reason),
+                    },
+                    Err(e) => {
+                        error.get_or_insert(e);
+                        Err(FallReason::Controller {
+                            message: "setup error".into(),
+                        })
+                    }
+                }
+            });
+            if let Some(e) = error {
+                return Err(e);
+            }
+            let cell = HumanoidCell {
+                scheme,
+                objective,
+                column,
+                max_impulse: search.max_accel,
+                first_failure: search.first_failure.map(|(i, f)| (i, f.describe())),
+                runs: search.runs,
+            };
+            on_cell(&cell);
+            Ok(cell)
+        })
+        .collect()
+}

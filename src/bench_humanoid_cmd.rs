@@ -1,0 +1,197 @@
+//! `poise bench-humanoid`: the largest pelvis push G1 survives standing and
+//! walking, per scheme × objective (issue 8; the Table III analog on the full
+//! robot). Grid then bisection on the impulse, cells on all cores.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Args;
+use poise::mpc::Output;
+use poise::sim::humanoid::{bench_humanoid, BenchColumn, HumanoidBenchConfig, HumanoidCell};
+use poise::sim::Scheme;
+
+use crate::svg_plot::{Figure, Panel, Series};
+
+#[derive(Args, Debug)]
+pub struct BenchHumanoidArgs {
+    /// Rows (comma-separated): C, D, E, Eclip, ...
+    #[arg(long, default_value = "C,D,E,Eclip")]
+    formulations: String,
+    /// Objectives (comma-separated): cop, cp.
+    #[arg(long, default_value = "cop,cp")]
+    objectives: String,
+    /// Columns (comma-separated): stand-x, stand-y, walk-x, walk-y.
+    #[arg(long, default_value = "stand-x,stand-y,walk-x,walk-y")]
+    columns: String,
+    /// Impulse grid step and resolution, N·s.
+    #[arg(long, default_value_t = 2.0)]
+    grid: f64,
+    #[arg(long, default_value_t = 0.25)]
+    resolution: f64,
+    /// Write the table as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Write a bar-style figure (SVG) of the table here.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_column(s: &str) -> anyhow::Result<BenchColumn> {
+    BenchColumn::ALL
+        .into_iter()
+        .find(|c| c.label().replace(' ', "-") == s.trim())
+        .with_context(|| format!("unknown column `{s}` (stand-x, stand-y, walk-x, walk-y)"))
+}
+
+pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
+    let schemes = args
+        .formulations
+        .split(',')
+        .map(|s| s.trim().parse::<Scheme>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let objectives = args
+        .objectives
+        .split(',')
+        .map(|s| s.trim().parse::<Output>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let columns = args
+        .columns
+        .split(',')
+        .map(parse_column)
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if !(args.grid > 0.0 && args.resolution > 0.0 && args.resolution <= args.grid) {
+        anyhow::bail!("--grid and --resolution must be > 0, resolution <= grid");
+    }
+    let mut config = HumanoidBenchConfig {
+        schemes,
+        objectives,
+        columns,
+        ..HumanoidBenchConfig::default()
+    };
+    config.search.grid_step = args.grid;
+    config.search.resolution = args.resolution;
+    let total = config.schemes.len() * config.objectives.len() * config.columns.len();
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} cells  {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let cells = bench_humanoid(&config, &|cell: &HumanoidCell| {
+        bar.inc(1);
+        bar.set_message(format!(
+            "{} {} {}: {}",
+            cell.scheme,
+            cell.objective.label(),
+            cell.column.label(),
+            fmt(cell.max_impulse)
+        ));
+    })?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    print!("{}", render_table(&config, &cells, elapsed));
+    if let Some(path) = &args.json {
+        let report = serde_json::json!({
+            "config": config,
+            "elapsed_s": elapsed,
+            "cells": cells,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        figure(&config, &cells)
+            .write(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn fmt(x: Option<f64>) -> String {
+    x.map_or_else(|| "falls unpushed".into(), |x| format!("{x:.2} N·s"))
+}
+
+fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f64) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Largest pelvis push survived, N·s (force × {:.2} s; standing pushed at 1 s, walking at 2.6 s) | G1, MPC + WBC | {:.0} s",
+        config.push_duration, elapsed
+    );
+    let _ = write!(out, "{:<12}", "");
+    for c in &config.columns {
+        let _ = write!(out, "{:>12}", c.label());
+    }
+    out.push('\n');
+    for &scheme in &config.schemes {
+        for &objective in &config.objectives {
+            let _ = write!(out, "{:<12}", format!("{scheme} {}", objective.label().to_uppercase()));
+            for col in &config.columns {
+                let cell = cells
+                    .iter()
+                    .find(|c| c.scheme == scheme && c.objective == objective && c.column == *col);
+                let text = match cell.and_then(|c| c.max_impulse) {
+                    Some(x) => format!("{x:.2}"),
+                    None => "falls".into(),
+                };
+                let _ = write!(out, "{text:>12}");
+            }
+            out.push('\n');
+        }
+    }
+    let _ = writeln!(out, "first failures:");
+    for c in cells {
+        if let Some((impulse, reason)) = &c.first_failure {
+            let _ = writeln!(
+                out,
+                "  {:<12} {:<8} {impulse:>6.2} N·s: {reason}",
+                format!("{} {}", c.scheme, c.objective.label().to_uppercase()),
+                c.column.label()
+            );
+        }
+    }
+    out
+}
+
+/// One panel per column: the largest impulse per row (controllers along x).
+fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
+    let mut fig = Figure::new("poise bench-humanoid: largest pelvis push G1 survives (N·s)").with_size(900, 220);
+    for col in &config.columns {
+        let mut panel = Panel::new(
+            format!("{} (row index: controllers in table order)", col.label()),
+            "controller",
+            "N·s",
+        );
+        for &objective in &config.objectives {
+            let points: Vec<(f64, f64)> = config
+                .schemes
+                .iter()
+                .enumerate()
+                .filter_map(|(i, &scheme)| {
+                    cells
+                        .iter()
+                        .find(|c| c.scheme == scheme && c.objective == objective && c.column == *col)
+                        .map(|c| (i as f64, c.max_impulse.unwrap_or(0.0)))
+                })
+                .collect();
+            let names: Vec<String> = config.schemes.iter().map(|s| s.to_string()).collect();
+            panel = panel.with_series(Series::new(
+                format!("{} ({})", objective.label().to_uppercase(), names.join(", ")),
+                points,
+            ));
+        }
+        fig = fig.with_panel(panel);
+    }
+    fig
+}
