@@ -5,8 +5,8 @@
 //! one clear message and exit code 1, never as a panic.
 
 mod analyze_cmd;
-mod bench_humanoid_cmd;
 mod bench_cmd;
+mod bench_humanoid_cmd;
 mod controller_cmd;
 mod figures;
 mod plan_cmd;

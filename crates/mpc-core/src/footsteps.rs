@@ -252,6 +252,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_initial_weight_shift_ramps_the_reference_inside_the_initial_sp() {
+        let mut plan = FootstepPlan::straight(2, 0.2);
+        plan.initial_stance = Some(Stance {
+            pref: -0.1,
+            pmin: -0.3,
+            pmax: 0.2,
+        });
+        plan.initial_shift = 0.4;
+        assert_eq!(plan.validate(), Ok(()));
+        // Before the ramp: the stance; through it: linear to c_0 = 0; the SP unchanged.
+        assert_eq!(plan.support_at(0.5).pref, -0.1);
+        let mid = plan.support_at(0.8);
+        assert!((mid.pref - -0.05).abs() < 1e-12);
+        assert_eq!((mid.pmin, mid.pmax), (-0.3, 0.2));
+        assert!(plan.support_at(0.999_999).pref.abs() < 1e-5);
+        // Without a shift the reference stays on the stance until the first step.
+        plan.initial_shift = 0.0;
+        assert_eq!(plan.support_at(0.999).pref, -0.1);
+        plan.initial_shift = -1.0;
+        assert!(plan.validate().is_err());
+    }
+
+    #[test]
     fn walk_10s_matches_design_section_5() {
         let plan = FootstepPlan::walk_10s();
         let at = |t: f64| plan.support_at(t);

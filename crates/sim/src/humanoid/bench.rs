@@ -76,7 +76,8 @@ impl BenchColumn {
             BenchMode::Standing => ("g1-stand", 1.0),
             BenchMode::Walking => ("g1-walk", 2.6),
         };
-        let push = (impulse > 0.0).then(|| PelvisPush::impulse(impulse, start, duration, self.axis == PushAxis::Lateral));
+        let push =
+            (impulse > 0.0).then(|| PelvisPush::impulse(impulse, start, duration, self.axis == PushAxis::Lateral));
         HumanoidScenario::preset(name)
             .expect("built-in scenario")
             .with_push(push)

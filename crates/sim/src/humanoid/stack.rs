@@ -4,8 +4,9 @@
 //! never the terrain: it assumes flat ground at the stance feet's height.
 //!
 //! Per WBC tick ([`HumanoidStack::step`]):
-//! - every `mpc_every`-th tick, each axis's MPC gets DESIGN §11's measurement: COM
-//!   position and velocity, ẍ = ω²(x − p) + d with d the unexplained COM
+//! - once per MPC period (100 Hz) each axis's MPC gets DESIGN §11's measurement,
+//!   x on the period's first WBC tick and y on its second (so no tick carries both
+//!   QPs): COM position and velocity, ẍ = ω²(x − p) + d with d the unexplained COM
 //!   acceleration a − ω²(x − p_measured) (a push shows up in it), low-pass filtered;
 //!   its command is a COP rate over the next period;
 //! - between MPC ticks the commanded COP p_cmd ramps at that rate; the WBC's COM
@@ -172,7 +173,8 @@ pub struct HumanoidStack {
     cop_rate: [f64; 2],
     com_at_tick: [f64; 2],
     com_next: [f64; 2],
-    t_tick: f64,
+    /// When each axis's MPC last ran, s.
+    t_tick: [f64; 2],
     pd_max: f64,
     /// The COP commanded at the last tick, per axis.
     cop_cmd: [f64; 2],
@@ -253,7 +255,7 @@ impl HumanoidStack {
             cop_rate: [0.0; 2],
             com_at_tick: [0.0; 2],
             com_next: [0.0; 2],
-            t_tick: 0.0,
+            t_tick: [0.0; 2],
             pd_max: config.mpc.pd_max,
             cop_cmd: [0.0; 2],
             disturbance: [0.0; 2],
@@ -355,32 +357,37 @@ impl HumanoidStack {
             self.disturbance[axis] += self.filter_gain * (unexplained - self.disturbance[axis]);
         }
         self.last_mpc_us = 0.0;
-        if self.tick % self.mpc_every == 0 {
-            let started = Instant::now();
-            let k = self.tick / self.mpc_every;
-            for (axis, &p) in p_state.iter().enumerate() {
-                let m = Measurement {
-                    x: s.com[axis],
-                    xd: s.com_velocity[axis],
-                    xdd: self.omega2 * (s.com[axis] - p) + self.disturbance[axis],
-                    p,
-                };
-                let cmd = self.mpc.step(axis, k, &m)?;
-                self.commands[axis] = cmd;
-                self.cop_at_tick[axis] = p;
-                self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
-                self.com_at_tick[axis] = s.com[axis];
-                self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(s.com[axis]);
+        // The axes' QPs run on consecutive WBC ticks of each MPC period (x, then y),
+        // so no WBC tick carries both: the worst tick is one QP plus the WBC.
+        let phase = self.tick % self.mpc_every;
+        let k = self.tick / self.mpc_every;
+        for (axis, &p) in p_state.iter().enumerate() {
+            if phase != axis.min(self.mpc_every - 1) {
+                continue;
             }
-            self.t_tick = s.t;
-            self.last_mpc_us = started.elapsed().as_secs_f64() * 1e6;
+            let started = Instant::now();
+            let m = Measurement {
+                x: s.com[axis],
+                xd: s.com_velocity[axis],
+                xdd: self.omega2 * (s.com[axis] - p) + self.disturbance[axis],
+                p,
+            };
+            let cmd = self.mpc.step(axis, k, &m)?;
+            self.commands[axis] = cmd;
+            self.cop_at_tick[axis] = p;
+            self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
+            self.com_at_tick[axis] = s.com[axis];
+            self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(s.com[axis]);
+            self.t_tick[axis] = s.t;
+            self.last_mpc_us += started.elapsed().as_secs_f64() * 1e6;
         }
         let started = Instant::now();
         self.tick += 1;
-        let tau = ((s.t - self.t_tick) / self.mpc_dt).clamp(0.0, 1.0);
         let ground = self.stance_height();
         for axis in 0..2 {
-            let p_cmd = self.cop_at_tick[axis] + self.cop_rate[axis] * (s.t - self.t_tick);
+            let since = s.t - self.t_tick[axis];
+            let tau = (since / self.mpc_dt).clamp(0.0, 1.0);
+            let p_cmd = self.cop_at_tick[axis] + self.cop_rate[axis] * since;
             self.cop_cmd[axis] = p_cmd;
             let r = &mut self.reference;
             // The cart-table acceleration of p_cmd: what the contact forces must
