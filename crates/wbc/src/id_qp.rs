@@ -191,6 +191,10 @@ pub struct WbcConfig {
     pub friction: f64,
     /// Minimum normal force per corner, N (default 0).
     pub min_normal_force: f64,
+    /// Whether the reference may raise the minimum normal force of one foot
+    /// ([`WbcReference::min_normal_force`], e.g. to press a landing foot flat onto
+    /// the ground); builds the unilateral rows (default false).
+    pub per_foot_min_normal_force: bool,
     /// Multiplies the URDF effort limits (default 1).
     pub torque_limit_scale: f64,
     pub weights: WbcWeights,
@@ -255,6 +259,7 @@ impl Default for WbcConfig {
             feet: [FootConfig::g1(true), FootConfig::g1(false)],
             friction: 0.7,
             min_normal_force: 0.0,
+            per_foot_min_normal_force: false,
             torque_limit_scale: 1.0,
             weights: WbcWeights::default(),
             com_kp: 50.0,
@@ -420,6 +425,10 @@ pub struct WbcReference {
     pub cop: [Option<Vector2<f64>>; 2],
     /// Posture reference q* (nq; only the one-dof joints are used).
     pub posture: DVector<f64>,
+    /// Minimum normal force per corner of each foot in contact, N, on top of
+    /// [`WbcConfig::min_normal_force`] (the larger applies). Used only with
+    /// [`WbcConfig::per_foot_min_normal_force`].
+    pub min_normal_force: [f64; 2],
 }
 
 impl WbcReference {
@@ -450,6 +459,7 @@ impl WbcReference {
             feet,
             cop: [None, None],
             posture: q.clone(),
+            min_normal_force: [0.0; 2],
         })
     }
 }
@@ -563,6 +573,8 @@ pub struct WholeBodyController {
 }
 
 const NC: usize = 4;
+/// Bound of an inactive unilateral row, N: −n·f ≤ this never binds.
+const UNILATERAL_SLACK: f64 = 1e4;
 
 impl WholeBodyController {
     /// Loads nothing: takes a floating-base `model`, resolves the foot frames, and
@@ -804,7 +816,15 @@ impl WholeBodyController {
                     for ax in 0..3 {
                         pr.g[(rn, col0 + ax)] = -nn[ax];
                     }
-                    pr.h[rn] = -cfg.min_normal_force;
+                    let f_min = if cfg.per_foot_min_normal_force {
+                        cfg.min_normal_force.max(r.min_normal_force[foot])
+                    } else {
+                        cfg.min_normal_force
+                    };
+                    // Without a minimum the row would repeat the cone's own
+                    // n·f >= 0 at its apex (see `ContactQp::unilateral`): keep it
+                    // slack instead.
+                    pr.h[rn] = if f_min > 0.0 { -f_min } else { UNILATERAL_SLACK };
                 }
             }
         }
@@ -1075,7 +1095,8 @@ fn check_reference(model: &Model, r: &WbcReference) -> Result<(), WbcError> {
             .all(|x| x.is_finite())
     });
     let cop_finite = r.cop.iter().flatten().all(|c| c.iter().all(|x| x.is_finite()));
-    if vecs_finite && feet_finite && cop_finite {
+    let fmin_ok = r.min_normal_force.iter().all(|f| f.is_finite() && *f >= 0.0);
+    if vecs_finite && feet_finite && cop_finite && fmin_ok {
         Ok(())
     } else {
         Err(WbcError::NonFiniteReference)
@@ -1094,7 +1115,7 @@ fn build_qp(
     let stance: Vec<usize> = (0..2).filter(|&f| set.has(f)).collect();
     let ns = stance.len();
     let n = na + 3 * NC * ns;
-    let unilateral = cfg.min_normal_force > 0.0;
+    let unilateral = cfg.min_normal_force > 0.0 || cfg.per_foot_min_normal_force;
     let dims = SocpDims {
         n,
         p: 6 * ns,
