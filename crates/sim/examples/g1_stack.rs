@@ -5,7 +5,7 @@
 //! `cargo run --release -p poise-sim --example g1_stack -- [steps] [impulse N·s]`
 
 use nalgebra::Vector3;
-use poise_sim::humanoid::{GaitPlan, HumanoidStack, RobotState, StackConfig};
+use poise_sim::humanoid::{GaitPlan, HumanoidStack, Phase, RobotState, Side, StackConfig};
 use poise_sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 use poise_sim::StepTiming;
 
@@ -60,7 +60,25 @@ fn main() {
         p[0] += x0;
     }
     let duration = gait.end_of_walk() + 4.0;
-    let stack_config = StackConfig::new(gait.clone(), duration);
+    let mut stack_config = StackConfig::new(gait.clone(), duration);
+    // Experiment overrides (unset: the stack's defaults).
+    {
+        let get = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<f64>().ok());
+        let c = &mut stack_config;
+        if let Some(v) = get("WBC_MU") { c.wbc.friction = v; }
+        if let Some(v) = get("WBC_FMIN") { c.wbc.min_normal_force = v; }
+        if let Some(v) = get("WBC_AM_W") { c.wbc.weights.angular_momentum = v; }
+        if let Some(v) = get("WBC_AM_K") { c.wbc.angular_momentum_damping = v; }
+        if let Some(v) = get("WBC_COP_W") { c.wbc.weights.cop = v; }
+        if let Some(v) = get("WBC_CONTACT_DAMP") { c.wbc.contact_damping = v; }
+        if let Some(v) = get("WBC_SWING_KP") { c.wbc.swing_kp = v; c.wbc.swing_kd = 2.0 * v.sqrt(); }
+        if let Some(v) = get("WBC_COM_KP") { c.wbc.com_kp = v; c.wbc.com_kd = 2.0 * v.sqrt(); }
+        if let Some(v) = get("MPC_R") { c.mpc.params.r = v; }
+        if let Some(v) = get("MPC_PDMAX") { c.mpc.pd_max = v; }
+        if let Some(v) = get("DFILT") { c.disturbance_filter = v; }
+        if let Some(v) = get("TD_FORCE") { c.touchdown_force = v; }
+        if let Some(v) = get("SS_MIN_FORCE") { c.single_support_min_force = v; }
+    }
     let mut stack = HumanoidStack::new(model.clone(), &plant.q().clone(), stack_config).unwrap();
     println!("zc {:.3} width {width:.3}", stack.com_height());
     let t_start = plant.time();
@@ -77,7 +95,14 @@ fn main() {
     }
     let z0 = plant.com().z;
     let debug = std::env::var("DEBUG").is_ok();
+    // DEBUG_EVERY: print every this many plant steps (0.5 ms each; default 20 = 10 ms),
+    // DEBUG_FROM / DEBUG_TO: only between these times, s.
+    let env_f = |name: &str, default: f64| std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default);
+    let debug_every = env_f("DEBUG_EVERY", 20.0).max(1.0) as usize;
+    let (debug_from, debug_to) = (env_f("DEBUG_FROM", f64::NEG_INFINITY), env_f("DEBUG_TO", f64::INFINITY));
     let mut times = Vec::new();
+    let mut was_single = false;
+    let mut max_err: f64 = 0.0;
     let steps_total = ((duration - 0.5) / plant.dt()) as usize;
     for k in 0..steps_total {
         if k % 2 == 0 {
@@ -103,7 +128,29 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e6);
         }
         plant.step(&tau).unwrap();
-        if debug && k % 20 == 0 {
+        // At each lift-off (double → single support) and at the end of the walk:
+        // each sole centre's offset from its planned place (the foot that landed
+        // last, after its double support; the lifting foot, after its whole stance).
+        {
+            let t = plant.time() - t_start;
+            let single = matches!(gait.phase_at(t), Phase::Single { .. });
+            let end = (t - gait.end_of_walk() - 0.5).abs() < 0.25 * plant.dt();
+            if (single && !was_single) || end {
+                let mut line = format!("L {t:.3}");
+                for side in Side::BOTH {
+                    let k = side.index();
+                    let c = plant.data().o_m_f[plant.feet()[k].frame].act_point(&centers[k]);
+                    let p = gait.foot_target(side, t - 1e-3);
+                    let e = ((c.x - p[0]).powi(2) + (c.y - p[1]).powi(2)).sqrt();
+                    line += &format!(" {side:?} err {:.3} (dx {:+.3} dy {:+.3})", e, c.x - p[0], c.y - p[1]);
+                    max_err = max_err.max(e);
+                }
+                println!("{line}");
+            }
+            was_single = single;
+        }
+        let t_now = plant.time() - t_start;
+        if debug && k % debug_every == 0 && t_now >= debug_from && t_now <= debug_to {
             let c = plant.cop().map(|c| [c.x, c.y]).unwrap_or([f64::NAN; 2]);
             let p = stack.cop_command();
             let (x, v, a) = (plant.com(), plant.com_velocity(), plant.com_acceleration());
@@ -208,6 +255,7 @@ fn main() {
         feet[1].as_slice(),
         plant.com().as_slice()
     );
+    println!("max landing error {max_err:.3} m");
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     println!(
         "stack tick median {:.0} µs p99 {:.0} µs",

@@ -75,6 +75,19 @@ pub struct StackConfig {
     /// Descent speed of a foot that has not met the ground at its planned
     /// touch-down, m/s.
     pub descent_speed: f64,
+    /// Minimum normal force per sole corner of every foot on the ground during
+    /// the plan's single supports, N (the WBC's per-foot minimum). The WBC's
+    /// stance rows are rigid: a sole it leaves unloaded along one edge is held
+    /// wherever it is, so on the compliant ground it rolls onto its loaded edge
+    /// and stays there. That happens to the stance foot, whose COP the lateral
+    /// MPC swings edge to edge in single support, and to a foot that touched down
+    /// early (the plan still has the robot on the other foot, so the WBC leaves
+    /// it unloaded). On a 10° side slope the stance sole rolls 0.11–0.22 rad
+    /// (slope 0.175) and slips 2 cm downhill per step, and an early-landed foot
+    /// rolls to −0.2 rad, and G1 falls after 5 steps. Loading every corner keeps
+    /// both soles flat on the ground. Not in double support, so that standing
+    /// (and a push) keeps the whole support polygon.
+    pub single_support_min_force: f64,
 }
 
 impl StackConfig {
@@ -82,10 +95,12 @@ impl StackConfig {
     /// robot must act on every tick, and an infeasible hard QP leaves it without a
     /// command), the G1 WBC with its angular-momentum task on (weight 10), 5 cm
     /// swing apex, WBC at 1 kHz, a 0.1 s filter on d, 30 N touch-down load, and a
-    /// 0.25 m/s late-landing descent.
+    /// 0.25 m/s late-landing descent, and 10 N per sole corner on the ground in
+    /// single support.
     pub fn new(gait: GaitPlan, duration: f64) -> Self {
         let mut wbc = WbcConfig::default();
         wbc.weights.angular_momentum = 10.0;
+        wbc.per_foot_min_normal_force = true;
         Self {
             mpc: RunConfig {
                 constraints: crate::ConstraintMode::Soft,
@@ -100,6 +115,7 @@ impl StackConfig {
             cop_state: CopState::Commanded,
             touchdown_force: 30.0,
             descent_speed: 0.25,
+            single_support_min_force: 10.0,
         }
     }
 }
@@ -163,6 +179,7 @@ pub struct HumanoidStack {
     swing_apex: f64,
     touchdown_force: f64,
     descent_speed: f64,
+    single_support_min_force: f64,
     cop_state: CopState,
     mpc_dt: f64,
     mpc_every: usize,
@@ -201,6 +218,7 @@ impl HumanoidStack {
             ("disturbance_filter", config.disturbance_filter),
             ("touchdown_force", config.touchdown_force),
             ("descent_speed", config.descent_speed),
+            ("single_support_min_force", config.single_support_min_force),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(StackError::BadSetting { name, value });
@@ -245,6 +263,7 @@ impl HumanoidStack {
             swing_apex: config.swing_apex,
             touchdown_force: config.touchdown_force,
             descent_speed: config.descent_speed,
+            single_support_min_force: config.single_support_min_force,
             cop_state: config.cop_state,
             mpc_dt: t,
             mpc_every: ratio.round() as usize,
@@ -456,6 +475,8 @@ impl HumanoidStack {
             if let Some(target) = self.foot_reference(side, s.t, ground) {
                 self.reference.feet[k] = target;
             }
+            let single = matches!(phase, Phase::Single { .. });
+            self.reference.min_normal_force[k] = if single { self.single_support_min_force } else { 0.0 };
         }
         self.reference.contacts = match (self.feet[0] == FootState::Stance, self.feet[1] == FootState::Stance) {
             (true, true) => ContactSet::Both,
