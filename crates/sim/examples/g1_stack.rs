@@ -65,19 +65,47 @@ fn main() {
     {
         let get = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<f64>().ok());
         let c = &mut stack_config;
-        if let Some(v) = get("WBC_MU") { c.wbc.friction = v; }
-        if let Some(v) = get("WBC_FMIN") { c.wbc.min_normal_force = v; }
-        if let Some(v) = get("WBC_AM_W") { c.wbc.weights.angular_momentum = v; }
-        if let Some(v) = get("WBC_AM_K") { c.wbc.angular_momentum_damping = v; }
-        if let Some(v) = get("WBC_COP_W") { c.wbc.weights.cop = v; }
-        if let Some(v) = get("WBC_CONTACT_DAMP") { c.wbc.contact_damping = v; }
-        if let Some(v) = get("WBC_SWING_KP") { c.wbc.swing_kp = v; c.wbc.swing_kd = 2.0 * v.sqrt(); }
-        if let Some(v) = get("WBC_COM_KP") { c.wbc.com_kp = v; c.wbc.com_kd = 2.0 * v.sqrt(); }
-        if let Some(v) = get("MPC_R") { c.mpc.params.r = v; }
-        if let Some(v) = get("MPC_PDMAX") { c.mpc.pd_max = v; }
-        if let Some(v) = get("DFILT") { c.disturbance_filter = v; }
-        if let Some(v) = get("TD_FORCE") { c.touchdown_force = v; }
-        if let Some(v) = get("SS_MIN_FORCE") { c.single_support_min_force = v; }
+        if let Some(v) = get("WBC_MU") {
+            c.wbc.friction = v;
+        }
+        if let Some(v) = get("WBC_FMIN") {
+            c.wbc.min_normal_force = v;
+        }
+        if let Some(v) = get("WBC_AM_W") {
+            c.wbc.weights.angular_momentum = v;
+        }
+        if let Some(v) = get("WBC_AM_K") {
+            c.wbc.angular_momentum_damping = v;
+        }
+        if let Some(v) = get("WBC_COP_W") {
+            c.wbc.weights.cop = v;
+        }
+        if let Some(v) = get("WBC_CONTACT_DAMP") {
+            c.wbc.contact_damping = v;
+        }
+        if let Some(v) = get("WBC_SWING_KP") {
+            c.wbc.swing_kp = v;
+            c.wbc.swing_kd = 2.0 * v.sqrt();
+        }
+        if let Some(v) = get("WBC_COM_KP") {
+            c.wbc.com_kp = v;
+            c.wbc.com_kd = 2.0 * v.sqrt();
+        }
+        if let Some(v) = get("MPC_R") {
+            c.mpc.params.r = v;
+        }
+        if let Some(v) = get("MPC_PDMAX") {
+            c.mpc.pd_max = v;
+        }
+        if let Some(v) = get("DFILT") {
+            c.disturbance_filter = v;
+        }
+        if let Some(v) = get("TD_FORCE") {
+            c.touchdown_force = v;
+        }
+        if let Some(v) = get("SS_MIN_FORCE") {
+            c.single_support_min_force = v;
+        }
     }
     let mut stack = HumanoidStack::new(model.clone(), &plant.q().clone(), stack_config).unwrap();
     println!("zc {:.3} width {width:.3}", stack.com_height());

@@ -36,6 +36,11 @@ fn g1_walks_the_ten_steps_up_the_5_degree_ramp() {
 }
 
 #[test]
+fn g1_walks_the_ten_steps_across_the_10_degree_side_slope() {
+    walks_the_ten_steps("g1-walk-roll10");
+}
+
+#[test]
 fn g1_stand_survives_an_8_ns_sagittal_push_on_the_pelvis() {
     // 160 N for 50 ms, 1 s after the controller takes over.
     let push = PelvisPush::impulse(8.0, 1.0, 0.05, false);
