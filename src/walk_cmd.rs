@@ -33,6 +33,12 @@ pub struct WalkArgs {
     /// Tracking objective: cop or cp.
     #[arg(long, default_value = "cop")]
     pub objective: String,
+    /// The MPC's QP backend: riccati, dual-active-set, clarabel-sparse, clarabel-condensed.
+    #[arg(long, default_value = "riccati")]
+    pub backend: String,
+    /// The MPC's horizon N (T = 10 ms steps).
+    #[arg(long, default_value_t = 250)]
+    pub horizon: usize,
     /// Pelvis push FORCE[N]:START:DURATION:DIRECTION (x, y, -x, -y or DEGdeg), e.g. 60N:2.6:0.1:x.
     #[arg(long)]
     pub push: Option<String>,
@@ -74,6 +80,8 @@ impl WalkArgs {
         let mut config = WalkConfig::new(scenario);
         config.scheme = self.formulation.parse::<Scheme>()?;
         config.objective = self.objective.parse::<Output>()?;
+        config.backend = crate::run_cmd::parse_backend(&self.backend)?;
+        config.horizon = self.horizon;
         Ok(config)
     }
 }
@@ -178,9 +186,10 @@ fn print_summary(r: &WalkResult) {
         }
     }
     println!(
-        "walked {:.3} m; COP margin used {:.0} % of the SP; largest stance-foot slip {:.1} mm; {} landings, largest error {:.1} cm",
+        "walked {:.3} m; COP margin used (|COP − centre| / half-extent of the loaded soles) {:.0} % max, {:.0} % p95; largest stance-foot slip {:.1} mm; {} landings, largest error {:.1} cm",
         r.distance,
         100.0 * r.cop_margin_used,
+        100.0 * r.cop_margin_p95,
         1e3 * r.max_foot_slip,
         r.landings.len(),
         100.0 * r.max_landing_error()

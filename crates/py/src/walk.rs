@@ -47,6 +47,7 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
     d.set_item("duration", r.duration)?;
     d.set_item("distance", r.distance)?;
     d.set_item("cop_margin_used", r.cop_margin_used)?;
+    d.set_item("cop_margin_p95", r.cop_margin_p95)?;
     d.set_item("max_foot_slip", r.max_foot_slip)?;
     d.set_item("real_time_factor", r.real_time_factor)?;
     let ticks = PyDict::new(py);
@@ -82,6 +83,7 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
         d.set_item(name, rows(py, v))?;
     }
     d.set_item("pelvis_height", convert::vector(py, &tr.pelvis_height))?;
+    d.set_item("support_usage", convert::vector(py, &tr.support_usage))?;
     let stance: Vec<[f64; 2]> = tr.stance.iter().map(|s| s.map(|b| f64::from(u8::from(b)))).collect();
     d.set_item("stance", rows(py, &stance))?;
     Ok(d)
@@ -99,11 +101,12 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///
 /// Returns:
 ///     dict with "survived", "failure" (None or time/kind/reason), "duration",
-///     "distance", "cop_margin_used", "max_foot_slip", "real_time_factor",
+///     "distance", "cop_margin_used" (max of |COP − centre| / half-extent of the
+///     loaded soles; 1 = at the edge), "cop_margin_p95", "max_foot_slip", "real_time_factor",
 ///     "tick_time_us" ({"mpc", "wbc", "mpc_wbc", "plant"}: median/p99/max),
 ///     "landings" (foot, time, planned (n, 2), reached (n, 2), error), and the
 ///     100 Hz traces "t", "com" (n, 3), "com_velocity" (n, 3), "cop", "cop_cmd",
-///     "cp", "pref", "pmin", "pmax" (n, 2; x and y), "pelvis_height",
+///     "cp", "pref", "pmin", "pmax" (n, 2; x and y), "pelvis_height", "support_usage",
 ///     "stance" (n, 2; 1 = left/right foot in stance).
 #[pyfunction]
 #[pyo3(signature = (scenario = "g1-walk", formulation = "D", objective = "cop", push = None))]

@@ -70,3 +70,15 @@ def test_a_huge_push_is_a_fall_with_a_reason():
 def test_bad_arguments_raise_value_error(kwargs):
     with pytest.raises(ValueError):
         poise.walk(**kwargs)
+
+
+def test_the_walk_plot_example_runs(tmp_path):
+    pytest.importorskip("matplotlib")
+    import runpy
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "plot_walk.py"
+    module = runpy.run_path(str(example), run_name="plot_walk")
+    r = module["main"](str(tmp_path), "g1-stand", "120N:1.0:0.05:x")
+    assert r["survived"]
+    assert (tmp_path / "g1-stand.png").stat().st_size > 10_000

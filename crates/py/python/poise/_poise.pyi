@@ -288,6 +288,7 @@ class WalkResult(TypedDict):
     duration: float
     distance: float
     cop_margin_used: float
+    cop_margin_p95: float
     max_foot_slip: float
     real_time_factor: float
     tick_time_us: WalkTickTimes
@@ -302,6 +303,7 @@ class WalkResult(TypedDict):
     pmin: FloatArray
     pmax: FloatArray
     pelvis_height: FloatArray
+    support_usage: FloatArray
     stance: FloatArray
 
 def walk(

@@ -29,6 +29,10 @@ pub struct WalkConfig {
     pub scenario: HumanoidScenario,
     pub scheme: Scheme,
     pub objective: Output,
+    /// The MPC's QP backend.
+    pub backend: poise_mpc_core::BackendKind,
+    /// The MPC's horizon N (steps of T = 10 ms).
+    pub horizon: usize,
     /// Time the robot stands on its PD posture after the drop, before the
     /// controller takes over, s.
     pub settle: f64,
@@ -44,6 +48,8 @@ impl WalkConfig {
             scenario,
             scheme: Scheme::Formulation(poise_mpc_core::Formulation::D),
             objective: Output::Cop,
+            backend: poise_mpc_core::BackendKind::default(),
+            horizon: poise_mpc_core::Params::default().n,
             settle: 0.5,
             plant_dt: 5e-4,
             wbc_dt: 1e-3,
@@ -55,6 +61,8 @@ impl WalkConfig {
         let mut c = StackConfig::new(gait, duration);
         c.mpc.scheme = self.scheme;
         c.mpc.objective = self.objective;
+        c.mpc.backend = self.backend;
+        c.mpc.params.n = self.horizon;
         c.wbc_dt = self.wbc_dt;
         c
     }
@@ -148,6 +156,8 @@ pub struct WalkTrace {
     pub pmin: Vec<[f64; 2]>,
     pub pmax: Vec<[f64; 2]>,
     pub pelvis_height: Vec<f64>,
+    /// |COP − centre| / half-extent of the loaded soles (see `cop_margin_used`).
+    pub support_usage: Vec<f64>,
     /// Left, right in stance by the controller's contact logic.
     pub stance: Vec<[bool; 2]>,
 }
@@ -165,6 +175,8 @@ pub struct WalkResult {
     /// ticks and both axes (1: the COP is at the edge of the soles, where a foot
     /// starts to tip).
     pub cop_margin_used: f64,
+    /// The 95th percentile of the same over the MPC ticks.
+    pub cop_margin_p95: f64,
     /// Largest slide of a stance foot from where it touched down, m.
     pub max_foot_slip: f64,
     pub landings: Vec<Landing>,
@@ -369,7 +381,9 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
                 let cv = plant.com_velocity();
                 let omega = stack.omega2().sqrt();
                 let cop = plant.cop().map_or([f64::NAN; 2], |c| [c.x, c.y]);
-                cop_margin = cop_margin.max(support_usage(&plant));
+                let usage = support_usage(&plant);
+                cop_margin = cop_margin.max(usage);
+                trace.support_usage.push(usage);
                 trace.t.push(t);
                 trace.com.push([com.x, com.y, com.z]);
                 trace.com_velocity.push([cv.x, cv.y, cv.z]);
@@ -455,6 +469,13 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         duration: simulated,
         distance: plant.com().x - com0.x,
         cop_margin_used: cop_margin,
+        cop_margin_p95: {
+            let mut u = trace.support_usage.clone();
+            u.sort_by(f64::total_cmp);
+            u.get(((0.95 * u.len() as f64).ceil() as usize).saturating_sub(1))
+                .copied()
+                .unwrap_or(0.0)
+        },
         max_foot_slip: max_slip,
         landings,
         mpc_us: Percentiles::of(&mpc_us),
