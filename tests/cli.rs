@@ -283,3 +283,48 @@ fn sim_log_holds_the_robot_for_foxglove() {
         assert_eq!(counts.get(topic), Some(&20), "{topic}: {counts:?}");
     }
 }
+
+#[test]
+fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
+    let dir = temp_dir("walk");
+    let (json, mcap) = (dir.join("walk.json"), dir.join("walk.mcap"));
+    let out = poise(&[
+        "walk",
+        "--scenario",
+        "g1-stand",
+        "--push",
+        "120N:1.0:0.05:x",
+        "--json",
+        json.to_str().unwrap(),
+        "--plot",
+        dir.to_str().unwrap(),
+        "--log",
+        mcap.to_str().unwrap(),
+    ]);
+    assert!(out.contains("SURVIVED"), "{out}");
+    assert!(out.contains("tick times") && out.contains("real time"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["outcome"]["outcome"], "survived");
+    assert_eq!(v["config"]["scenario"]["name"], "g1-stand");
+    assert!(v["trace"]["t"].as_array().unwrap().len() > 390);
+    assert_svg(&dir.join("walk.svg"));
+    assert!(std::fs::metadata(&mcap).unwrap().len() > 100_000);
+    // A fall is an outcome, reported with its reason, not an error.
+    let out = poise(&["walk", "--scenario", "g1-stand", "--push", "400N:1.0:0.1:x"]);
+    assert!(out.contains("FAILED at t = "), "{out}");
+}
+
+#[test]
+fn walk_rejects_bad_arguments() {
+    for args in [
+        &["walk", "--scenario", "g1-fly"][..],
+        &["walk", "--robot", "solo12"],
+        &["walk", "--push", "60N:2.6"],
+        &["walk", "--formulation", "Z"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_poise")).args(args).output().unwrap();
+        assert!(!out.status.success(), "poise {args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
+    }
+}
