@@ -73,16 +73,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         config.base.backend = crate::run_cmd::parse_backend(name)?;
     }
     let total = config.schemes.len() * config.objectives.len() * config.pushes.len();
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(total as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} cells  {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    let bar = progress_bar(total, args.quiet);
     let done = AtomicUsize::new(0);
     let report = bench_disturbance(&config, &|cell: &Cell| {
         done.fetch_add(1, Ordering::Relaxed);
@@ -106,6 +97,21 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         write_figures(dir, &config)?;
     }
     Ok(())
+}
+
+/// The benchmarks' progress bar over `total` cells (hidden with `quiet`).
+pub fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} cells  {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
 }
 
 fn parse_push_shape(s: &str) -> anyhow::Result<PushShape> {

@@ -74,16 +74,7 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
     config.search.grid_step = args.grid;
     config.search.resolution = args.resolution;
     let total = config.schemes.len() * config.objectives.len() * config.columns.len();
-    let bar = if args.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(total as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} cells  {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    let bar = crate::bench_cmd::progress_bar(total, args.quiet);
     let started = std::time::Instant::now();
     let cells = bench_humanoid(&config, &|cell: &HumanoidCell| {
         bar.inc(1);

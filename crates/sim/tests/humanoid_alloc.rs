@@ -4,7 +4,7 @@
 //! pelvis push in single support.
 
 use poise_sim::humanoid::{
-    gait_for, settled_g1, sole_centers, sole_positions, HumanoidScenario, HumanoidStack, PelvisPush, RobotState,
+    gait_for, robot_state, settled_g1, sole_centers, sole_positions, HumanoidScenario, HumanoidStack, PelvisPush,
     WalkConfig,
 };
 
@@ -46,17 +46,7 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
             if step % 2 == 0 {
                 q.copy_from(plant.q());
                 v.copy_from(plant.v());
-                let state = RobotState {
-                    t: plant.time() - t0,
-                    q: &q,
-                    v: &v,
-                    com: plant.com(),
-                    com_velocity: plant.com_velocity(),
-                    com_acceleration: plant.com_acceleration(),
-                    cop: plant.cop(),
-                    foot_force: [plant.foot_load(0), plant.foot_load(1)],
-                };
-                match stack.step(&state) {
+                match stack.step(&robot_state(&plant, plant.time() - t0, &q, &v)) {
                     Ok(t) => tau.copy_from_slice(t.as_slice()),
                     Err(_) => return false,
                 }

@@ -16,6 +16,6 @@ pub use scenario::{HumanoidScenario, PelvisPush};
 pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};
 pub use swing::{SwingSample, SwingTrajectory};
 pub use walk::{
-    gait_for, run_walk, settled_g1, sole_positions, FallReason, Landing, NoWalkObserver, WalkConfig, WalkError,
-    WalkObserver, WalkOutcome, WalkResult, WalkTrace,
+    gait_for, robot_state, run_walk, settled_g1, sole_positions, FallReason, Landing, NoWalkObserver, WalkConfig,
+    WalkError, WalkObserver, WalkOutcome, WalkResult, WalkTrace,
 };

@@ -260,6 +260,22 @@ pub fn gait_for(scenario: &HumanoidScenario, soles: &[Vector3<f64>; 2]) -> GaitP
     gait
 }
 
+/// What the controller reads from the plant at time `t` after the controller took
+/// over (its joint state copied into `q`, `v` by the caller): COM, its velocity and
+/// acceleration, the measured COP and each foot's load, as the sensors give them.
+pub fn robot_state<'a>(plant: &MultibodyPlant, t: f64, q: &'a DVector<f64>, v: &'a DVector<f64>) -> RobotState<'a> {
+    RobotState {
+        t,
+        q,
+        v,
+        com: plant.com(),
+        com_velocity: plant.com_velocity(),
+        com_acceleration: plant.com_acceleration(),
+        cop: plant.cop(),
+        foot_force: [plant.foot_load(0), plant.foot_load(1)],
+    }
+}
+
 /// Called after every plant step (for logging; the default does nothing).
 pub trait WalkObserver {
     fn on_step(&mut self, _plant: &MultibodyPlant, _stack: &HumanoidStack) {}
@@ -341,17 +357,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         if step % wbc_every == 0 {
             q.copy_from(plant.q());
             v.copy_from(plant.v());
-            let state = RobotState {
-                t,
-                q: &q,
-                v: &v,
-                com: plant.com(),
-                com_velocity: plant.com_velocity(),
-                com_acceleration: plant.com_acceleration(),
-                cop: plant.cop(),
-                foot_force: [plant.foot_load(0), plant.foot_load(1)],
-            };
-            match stack.step(&state) {
+            match stack.step(&robot_state(&plant, t, &q, &v)) {
                 Ok(torques) => tau.copy_from_slice(torques.as_slice()),
                 Err(e) => {
                     outcome = fell(t, FallReason::Controller { message: e.to_string() });
