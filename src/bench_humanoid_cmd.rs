@@ -155,15 +155,20 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
     out
 }
 
-/// One panel per column: the largest impulse per row (controllers along x).
+/// One panel per column: the largest impulse per controller (x: the rows in table
+/// order, named in the axis label), one line per objective; 0 is "falls unpushed".
 fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
-    let mut fig = Figure::new("poise bench-humanoid: largest pelvis push G1 survives (N·s)").with_size(900, 220);
+    let names: Vec<String> = config
+        .schemes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| format!("{i} = {s}"))
+        .collect();
+    let x_label = format!("controller ({})", names.join(", "));
+    let mut fig = Figure::new("poise bench-humanoid: largest pelvis push G1 survives, N·s (0: falls unpushed)")
+        .with_size(900, 220);
     for col in &config.columns {
-        let mut panel = Panel::new(
-            format!("{} (row index: controllers in table order)", col.label()),
-            "controller",
-            "N·s",
-        );
+        let mut panel = Panel::new(col.label(), x_label.clone(), "N·s");
         for &objective in &config.objectives {
             let points: Vec<(f64, f64)> = config
                 .schemes
@@ -176,9 +181,8 @@ fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
                         .map(|c| (i as f64, c.max_impulse.unwrap_or(0.0)))
                 })
                 .collect();
-            let names: Vec<String> = config.schemes.iter().map(|s| s.to_string()).collect();
             panel = panel.with_series(Series::new(
-                format!("{} ({})", objective.label().to_uppercase(), names.join(", ")),
+                format!("{} tracking", objective.label().to_uppercase()),
                 points,
             ));
         }
