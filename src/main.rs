@@ -11,6 +11,7 @@ mod controller_cmd;
 mod figures;
 mod plan_cmd;
 mod plant_cmd;
+mod plant_log;
 mod run_cmd;
 mod sim_cmd;
 mod svg_plot;

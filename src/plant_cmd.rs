@@ -330,16 +330,6 @@ impl Plant<'_> {
         if rtt > self.config.params.dt * 1e6 {
             self.deadline_misses += 1;
         }
-        if !self.connected {
-            if let (Some(at), Some(f)) = (self.lost_at.take(), self.faults.last_mut()) {
-                f.reconnected_after_ms = Some(at.elapsed().as_secs_f64() * 1e3);
-                eprintln!(
-                    "plant: controller reconnected after {:.1} ms",
-                    at.elapsed().as_secs_f64() * 1e3
-                );
-            }
-            self.connected = true;
-        }
     }
 
     fn fault(&mut self, kind: &'static str, k: usize, t: f64, sent: Instant) {

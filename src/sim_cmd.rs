@@ -10,9 +10,9 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::sim::log::{RobotLayout, RobotLogger};
 use poise::sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 
+use crate::plant_log::PlantLog;
 use crate::svg_plot::{Figure, HLine, Panel, Series};
 
 #[derive(Args, Debug, Clone)]
@@ -143,53 +143,19 @@ pub fn simulate(
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     let robot: Robot = args.robot.parse().map_err(anyhow::Error::msg)?;
-    if args.log_every == 0 {
-        anyhow::bail!("--log-every must be at least 1");
-    }
-    // The logger needs the plant's Model: it is created at the first step.
-    let mut log: Option<(RobotLogger, RobotLayout)> = None;
-    let mut log_error = None;
-    let mut step = 0usize;
-    let records = (args.duration / args.dt / args.log_every as f64).ceil() as usize + 1;
-    let (plant, r) = simulate(args, |plant| {
-        let Some(path) = &args.log else { return };
-        if log.is_none() && log_error.is_none() {
-            let mut config = plant.log_config(robot.urdf());
-            // Offline: room for every record, so the writer never drops one.
-            config.capacity = records.clamp(16, 20_000);
-            config.metadata.insert("command".into(), "poise sim".into());
-            config.metadata.insert("robot".into(), args.robot.clone());
-            config.metadata.insert("terrain".into(), args.terrain.clone());
-            match RobotLogger::create(path, plant.model(), config) {
-                Ok(logger) => {
-                    let layout = logger.layout().clone();
-                    log = Some((logger, layout));
-                }
-                Err(err) => log_error = Some(err),
-            }
-        }
-        if let Some((logger, layout)) = &mut log {
-            if step % args.log_every == 0 {
-                logger.record_with(|s| plant.fill_log_sample(layout, s));
-            }
-        }
-        step += 1;
-    })?;
-    if let Some(err) = log_error {
-        return Err(anyhow::Error::new(err).context("cannot write the MCAP log"));
-    }
+    let records = (args.duration / args.dt / args.log_every.max(1) as f64).ceil() as usize + 1;
+    let metadata = [
+        ("command", "poise sim"),
+        ("robot", args.robot.as_str()),
+        ("terrain", args.terrain.as_str()),
+    ]
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .into();
+    let mut log = PlantLog::new(args.log.clone(), robot.urdf(), args.log_every, records, metadata)?;
+    let (plant, r) = simulate(args, |plant| log.record(plant))?;
+    log.check()?;
     print_summary(args, &plant, &r);
-    if let Some((logger, _)) = log {
-        let summary = logger.finish().context("cannot finish the MCAP log")?;
-        println!(
-            "wrote {} ({} records at {:.0} Hz, {} dropped, {:.1} MB): open it in Foxglove, 3D panel",
-            summary.path.display(),
-            summary.written,
-            1.0 / (args.dt * args.log_every as f64),
-            summary.dropped,
-            summary.bytes as f64 / 1e6
-        );
-    }
+    log.finish(args.dt)?;
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("sim.svg");

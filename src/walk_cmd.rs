@@ -13,10 +13,10 @@ use poise::mpc::Output;
 use poise::sim::humanoid::{
     run_walk, HumanoidScenario, HumanoidStack, PelvisPush, WalkConfig, WalkObserver, WalkResult,
 };
-use poise::sim::log::{RobotLayout, RobotLogger};
 use poise::sim::multibody::{MultibodyPlant, Robot};
 use poise::sim::Scheme;
 
+use crate::plant_log::PlantLog;
 use crate::svg_plot::{Figure, Panel, Series};
 
 #[derive(Args, Debug, Clone)]
@@ -86,71 +86,30 @@ impl WalkArgs {
     }
 }
 
-/// Records the robot into an MCAP every `every` plant steps; the logger needs
-/// the plant's model, so it is created at the first step.
-struct McapObserver<'a> {
-    args: &'a WalkArgs,
-    log: Option<(RobotLogger, RobotLayout)>,
-    error: Option<poise::sim::log::LogError>,
-    step: usize,
-}
+/// Records the robot into the MCAP, if asked for.
+struct McapObserver(PlantLog);
 
-impl WalkObserver for McapObserver<'_> {
+impl WalkObserver for McapObserver {
     fn on_step(&mut self, plant: &MultibodyPlant, _stack: &HumanoidStack) {
-        let Some(path) = &self.args.log else { return };
-        if self.log.is_none() && self.error.is_none() {
-            let mut config = plant.log_config(Robot::G1.urdf());
-            // Offline: room for every record, so the writer never drops one.
-            config.capacity = 20_000;
-            config.metadata.insert("command".into(), "poise walk".into());
-            config.metadata.insert("scenario".into(), self.args.scenario.clone());
-            config
-                .metadata
-                .insert("formulation".into(), self.args.formulation.clone());
-            match RobotLogger::create(path, plant.model(), config) {
-                Ok(logger) => {
-                    let layout = logger.layout().clone();
-                    self.log = Some((logger, layout));
-                }
-                Err(err) => self.error = Some(err),
-            }
-        }
-        if let Some((logger, layout)) = &mut self.log {
-            if self.step % self.args.log_every == 0 {
-                logger.record_with(|s| plant.fill_log_sample(layout, s));
-            }
-        }
-        self.step += 1;
+        self.0.record(plant);
     }
 }
 
 pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
     let config = args.config()?;
-    if args.log_every == 0 {
-        anyhow::bail!("--log-every must be at least 1");
-    }
-    let mut observer = McapObserver {
-        args,
-        log: None,
-        error: None,
-        step: 0,
-    };
+    let metadata = [
+        ("command", "poise walk"),
+        ("scenario", args.scenario.as_str()),
+        ("formulation", args.formulation.as_str()),
+    ]
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .into();
+    let log = PlantLog::new(args.log.clone(), Robot::G1.urdf(), args.log_every, 20_000, metadata)?;
+    let mut observer = McapObserver(log);
     let result = run_walk(&config, &mut observer)?;
-    if let Some(err) = observer.error {
-        return Err(anyhow::Error::new(err).context("cannot write the MCAP log"));
-    }
+    observer.0.check()?;
     print_summary(&result);
-    if let Some((logger, _)) = observer.log {
-        let summary = logger.finish().context("cannot finish the MCAP log")?;
-        println!(
-            "wrote {} ({} records at {:.0} Hz, {} dropped, {:.1} MB): open it in Foxglove, 3D panel",
-            summary.path.display(),
-            summary.written,
-            1.0 / (config.plant_dt * args.log_every as f64),
-            summary.dropped,
-            summary.bytes as f64 / 1e6
-        );
-    }
+    observer.0.finish(config.plant_dt)?;
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("walk.svg");

@@ -18,10 +18,16 @@ use serde_json::Value;
 const DEADLINE: Duration = Duration::from_secs(240);
 
 /// Kills every child still running when dropped (a failed assertion included).
-struct Children(Vec<Child>);
+/// Each child keeps the path of its log, for the failure messages.
+struct Children(Vec<Child>, Vec<PathBuf>);
 
 impl Children {
+    fn new() -> Self {
+        Children(Vec::new(), Vec::new())
+    }
+
     fn spawn(&mut self, args: &[&str], out: &std::path::Path) -> usize {
+        self.1.push(out.to_path_buf());
         let log = std::fs::File::create(out).unwrap();
         let child = Command::new(env!("CARGO_BIN_EXE_poise"))
             .args(args)
@@ -44,6 +50,18 @@ impl Children {
             assert!(start.elapsed() < DEADLINE, "{what} did not exit within {DEADLINE:?}");
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+
+    /// Waits for child `i` and fails the test, with its log, unless it exited 0.
+    fn succeeds(&mut self, i: usize, what: &str) {
+        let status = self.wait(i, what);
+        assert!(status.success(), "{what} failed: {}", log_of(&self.1[i]));
+    }
+
+    /// SIGKILLs child `i` and reaps it.
+    fn kill(&mut self, i: usize) {
+        self.0[i].kill().unwrap();
+        self.0[i].wait().unwrap();
     }
 }
 
@@ -90,7 +108,7 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
     let d = dir("lockstep");
     let json = d.join("plant.json");
     let mcap = d.join("plant.mcap");
-    let mut kids = Children(Vec::new());
+    let mut kids = Children::new();
     // The controller first: either may start first.
     let c = kids.spawn(
         &["controller", "--namespace", &ns, "--max-idle", "60"],
@@ -110,12 +128,8 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
         ],
         &d.join("plant.log"),
     );
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
-    assert!(
-        kids.wait(c, "controller").success(),
-        "{}",
-        log_of(&d.join("controller.log"))
-    );
+    kids.succeeds(p, "plant");
+    kids.succeeds(c, "controller");
 
     let push: Disturbance = PUSH.parse().unwrap();
     let reference = poise::sim::run(
@@ -189,7 +203,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
     let ns = namespace("fault");
     let d = dir("fault");
     let json = d.join("plant.json");
-    let mut kids = Children(Vec::new());
+    let mut kids = Children::new();
     // Paced at half real time, so that the watcher sees tick 300 go by.
     let p = kids.spawn(
         &[
@@ -211,19 +225,14 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
     );
     wait_for_tick(&ns, 300);
     let killed_at = unix_ns();
-    kids.0[c1].kill().unwrap(); // SIGKILL
-    kids.0[c1].wait().unwrap();
+    kids.kill(c1); // SIGKILL
     std::thread::sleep(Duration::from_millis(300));
     let c2 = kids.spawn(
         &["controller", "--namespace", &ns, "--max-idle", "60"],
         &d.join("controller2.log"),
     );
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
-    assert!(
-        kids.wait(c2, "controller").success(),
-        "{}",
-        log_of(&d.join("controller2.log"))
-    );
+    kids.succeeds(p, "plant");
+    kids.succeeds(c2, "controller");
 
     let plant = read_json(&json);
     let faults = plant["summary"]["faults"].as_array().unwrap();
@@ -270,8 +279,8 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
         &["controller", "--namespace", &ns, "--duration", "1", "--max-idle", "60"],
         &d.join("controller3.log"),
     );
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant2.log")));
-    assert!(kids.wait(c, "controller").success());
+    kids.succeeds(p, "plant");
+    kids.succeeds(c, "controller");
     assert_eq!(read_json(&json2)["summary"]["faults"].as_array().unwrap().len(), 0);
     assert_eq!(
         list_services(&Namespace::new(&ns).unwrap()).unwrap(),
@@ -284,7 +293,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
 fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_next_start() {
     let ns = namespace("plantkill");
     let d = dir("plantkill");
-    let mut kids = Children(Vec::new());
+    let mut kids = Children::new();
     let c = kids.spawn(
         &[
             "controller",
@@ -299,8 +308,7 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
     );
     let p = kids.spawn(&["plant", "--namespace", &ns, "--pace", "0.5"], &d.join("plant.log"));
     wait_for_tick(&ns, 100);
-    kids.0[p].kill().unwrap();
-    kids.0[p].wait().unwrap();
+    kids.kill(p);
     // The controller notices and idles (blocking waits: it uses little CPU).
     let start = Instant::now();
     while !log_of(&d.join("controller.log")).contains("plant dead") {
@@ -321,8 +329,7 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
     std::thread::sleep(Duration::from_secs(1));
     let ticks = cpu(pid) - before; // clock ticks (1/100 s) of CPU in 1 s
     assert!(ticks <= 20, "the idle controller used {ticks}% of a core");
-    kids.0[c].kill().unwrap();
-    kids.0[c].wait().unwrap();
+    kids.kill(c);
     // Both killed: their services are stale now.
     let ns_ = Namespace::new(&ns).unwrap();
     assert!(!list_services(&ns_).unwrap().is_empty());
@@ -336,12 +343,8 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
         &["controller", "--namespace", &ns, "--max-idle", "60"],
         &d.join("controller2.log"),
     );
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant2.log")));
-    assert!(
-        kids.wait(c, "controller").success(),
-        "{}",
-        log_of(&d.join("controller2.log"))
-    );
+    kids.succeeds(p, "plant");
+    kids.succeeds(c, "controller");
     // Which process removed the stale resources is not asserted: any iceoryx2
     // node that starts on the machine (another test's, too) cleans every dead node.
     assert_eq!(list_services(&ns_).unwrap(), Vec::<String>::new());
@@ -353,7 +356,7 @@ fn realtime_mode_steps_on_the_wall_clock() {
     let ns = namespace("realtime");
     let d = dir("realtime");
     let json = d.join("plant.json");
-    let mut kids = Children(Vec::new());
+    let mut kids = Children::new();
     let p = kids.spawn(
         &[
             "plant",
@@ -373,13 +376,9 @@ fn realtime_mode_steps_on_the_wall_clock() {
         &d.join("controller.log"),
     );
     let start = Instant::now();
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    kids.succeeds(p, "plant");
     let wall = start.elapsed();
-    assert!(
-        kids.wait(c, "controller").success(),
-        "{}",
-        log_of(&d.join("controller.log"))
-    );
+    kids.succeeds(c, "controller");
     // 1 s of simulated time takes at least 1 s of wall time (1000 slots of 1 ms).
     assert!(wall >= Duration::from_millis(1000), "1 s of real time took {wall:?}");
     let plant = read_json(&json);
@@ -395,7 +394,7 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
     let ns = namespace("end");
     let d = dir("end");
     let json = d.join("plant.json");
-    let mut kids = Children(Vec::new());
+    let mut kids = Children::new();
     let p = kids.spawn(
         &[
             "plant",
@@ -415,9 +414,8 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
         &d.join("controller.log"),
     );
     wait_for_tick(&ns, 50);
-    kids.0[c].kill().unwrap();
-    kids.0[c].wait().unwrap();
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    kids.kill(c);
+    kids.succeeds(p, "plant");
     let plant = read_json(&json);
     assert_eq!(plant["outcome"], "controller_lost");
     let faults = plant["summary"]["faults"].as_array().unwrap();
@@ -439,7 +437,7 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
     let ns = namespace("malformed");
     let d = dir("malformed");
     let json = d.join("plant.json");
-    let mut kids = Children(Vec::new());
+    let mut kids = Children::new();
     let p = kids.spawn(
         &[
             "plant",
@@ -485,7 +483,7 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
         }
         ep.answer(&good).unwrap();
     }
-    assert!(kids.wait(p, "plant").success(), "{}", log_of(&d.join("plant.log")));
+    kids.succeeds(p, "plant");
     let plant = read_json(&json);
     let rejected = plant["summary"]["rejected_commands"].as_u64().unwrap();
     assert_eq!(sent_bad, 18);

@@ -35,11 +35,7 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
         WalkOutcome::Fell { time, reason } => {
             let f = PyDict::new(py);
             f.set_item("time", time)?;
-            let kind = serde_json::to_value(reason)
-                .ok()
-                .and_then(|v| v.get("kind").and_then(|k| k.as_str().map(str::to_owned)))
-                .unwrap_or_default();
-            f.set_item("kind", kind)?;
+            f.set_item("kind", reason.kind())?;
             f.set_item("reason", reason.describe())?;
             d.set_item("failure", f)?;
         }

@@ -435,19 +435,16 @@ impl HumanoidStack {
             let k = side.index();
             let loaded = s.foot_force[k] > self.touchdown_force;
             let sole = self.data.o_m_f[frames[k]].act_point(&self.sole_center[k]);
-            let swinging = match phase {
-                Phase::Single { stance, step, .. } if stance != side => Some(step),
-                _ => None,
+            // The step this foot swings in, and whether its swing is in its second half.
+            let (swinging, late_half) = match phase {
+                Phase::Single { stance, step, t0, t1 } if stance != side => (Some(step), s.t >= 0.5 * (t0 + t1)),
+                _ => (None, false),
             };
             self.feet[k] = match swinging {
                 // Touched down early in this step: stance until the step ends.
                 Some(step) if self.landed_early[k] == step => FootState::Stance,
                 Some(step) => match self.feet[k] {
                     FootState::Swing { step: current, liftoff } if current == step => {
-                        let late_half = self
-                            .gait
-                            .swing_at(s.t, ground, self.swing_apex)
-                            .is_some_and(|(_, w)| s.t >= w.t0 + 0.5 * w.duration);
                         if late_half && loaded {
                             self.landed_early[k] = step;
                             FootState::Stance

@@ -104,6 +104,18 @@ pub enum FallReason {
 }
 
 impl FallReason {
+    /// The serialised tag: "pelvis_low", "non_foot_contact", ...
+    pub fn kind(&self) -> &'static str {
+        match self {
+            FallReason::PelvisLow { .. } => "pelvis_low",
+            FallReason::NonFootContact => "non_foot_contact",
+            FallReason::FootSlip { .. } => "foot_slip",
+            FallReason::WbcUnsolved { .. } => "wbc_unsolved",
+            FallReason::Controller { .. } => "controller",
+            FallReason::Plant { .. } => "plant",
+        }
+    }
+
     pub fn describe(&self) -> String {
         match self {
             FallReason::PelvisLow { height, standing } => format!(
@@ -160,6 +172,25 @@ pub struct WalkTrace {
     pub support_usage: Vec<f64>,
     /// Left, right in stance by the controller's contact logic.
     pub stance: Vec<[bool; 2]>,
+}
+
+impl WalkTrace {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            t: Vec::with_capacity(n),
+            com: Vec::with_capacity(n),
+            com_velocity: Vec::with_capacity(n),
+            cop: Vec::with_capacity(n),
+            cop_cmd: Vec::with_capacity(n),
+            cp: Vec::with_capacity(n),
+            pref: Vec::with_capacity(n),
+            pmin: Vec::with_capacity(n),
+            pmax: Vec::with_capacity(n),
+            pelvis_height: Vec::with_capacity(n),
+            support_usage: Vec::with_capacity(n),
+            stance: Vec::with_capacity(n),
+        }
+    }
 }
 
 /// Everything a walk measured.
@@ -335,7 +366,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
     let steps = (duration / config.plant_dt).round() as usize;
     let ticks = steps / wbc_every + 1;
     let mpc_every = stack.mpc_every();
-    let mut trace = WalkTrace::default();
+    let mut trace = WalkTrace::with_capacity(ticks / mpc_every.max(1) + 1);
     let (mut mpc_us, mut wbc_us, mut stack_us, mut plant_us) = (
         Vec::with_capacity(ticks / mpc_every.max(1) + 1),
         Vec::with_capacity(ticks),
@@ -497,10 +528,10 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
 /// of the feet that carry load (the soles the robot stands on), the larger axis.
 fn support_usage(plant: &MultibodyPlant) -> f64 {
     let Some(cop) = plant.cop() else { return 0.0 };
+    let loaded = [0, 1].map(|k| plant.foot_load(k) > 0.0);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for c in plant.contacts() {
-        let Some(foot) = c.foot else { continue };
-        if plant.foot_load(foot) <= 0.0 {
+        if !c.foot.is_some_and(|k| loaded.get(k).copied().unwrap_or(false)) {
             continue;
         }
         for a in 0..2 {
