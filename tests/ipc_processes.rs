@@ -52,6 +52,11 @@ impl Children {
         }
     }
 
+    /// A controller on namespace `ns` that idles out after 60 s without a plant.
+    fn controller(&mut self, ns: &str, out: &std::path::Path) -> usize {
+        self.spawn(&["controller", "--namespace", ns, "--max-idle", "60"], out)
+    }
+
     /// Waits for child `i` and fails the test, with its log, unless it exited 0.
     fn succeeds(&mut self, i: usize, what: &str) {
         let status = self.wait(i, what);
@@ -110,10 +115,7 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
     let mcap = d.join("plant.mcap");
     let mut kids = Children::new();
     // The controller first: either may start first.
-    let c = kids.spawn(
-        &["controller", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.controller(&ns, &d.join("controller.log"));
     let p = kids.spawn(
         &[
             "plant",
@@ -219,18 +221,12 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
         ],
         &d.join("plant.log"),
     );
-    let c1 = kids.spawn(
-        &["controller", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller1.log"),
-    );
+    let c1 = kids.controller(&ns, &d.join("controller1.log"));
     wait_for_tick(&ns, 300);
     let killed_at = unix_ns();
     kids.kill(c1); // SIGKILL
     std::thread::sleep(Duration::from_millis(300));
-    let c2 = kids.spawn(
-        &["controller", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller2.log"),
-    );
+    let c2 = kids.controller(&ns, &d.join("controller2.log"));
     kids.succeeds(p, "plant");
     kids.succeeds(c2, "controller");
 
@@ -339,10 +335,7 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
         &["plant", "--namespace", &ns, "--duration", "0.5"],
         &d.join("plant2.log"),
     );
-    let c = kids.spawn(
-        &["controller", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller2.log"),
-    );
+    let c = kids.controller(&ns, &d.join("controller2.log"));
     kids.succeeds(p, "plant");
     kids.succeeds(c, "controller");
     // Which process removed the stale resources is not asserted: any iceoryx2
@@ -371,10 +364,7 @@ fn realtime_mode_steps_on_the_wall_clock() {
         ],
         &d.join("plant.log"),
     );
-    let c = kids.spawn(
-        &["controller", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.controller(&ns, &d.join("controller.log"));
     let start = Instant::now();
     kids.succeeds(p, "plant");
     let wall = start.elapsed();
@@ -409,10 +399,7 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
         ],
         &d.join("plant.log"),
     );
-    let c = kids.spawn(
-        &["controller", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.controller(&ns, &d.join("controller.log"));
     wait_for_tick(&ns, 50);
     kids.kill(c);
     kids.succeeds(p, "plant");
