@@ -66,6 +66,15 @@ pub struct SolveInfo {
     pub primal_residual: f64,
 }
 
+/// Where a solve split into slices stands ([`QpBackend::start`], [`QpBackend::resume`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SolveProgress {
+    /// Still iterating; `iterations` so far.
+    Running { iterations: u32 },
+    /// Done: the same report `solve` gives.
+    Finished(SolveInfo),
+}
+
 /// A QP backend for [`OcpQp`] problems.
 ///
 /// Implementations allocate at construction only where they can; whether `solve`
@@ -75,6 +84,22 @@ pub trait QpBackend {
     fn name(&self) -> &'static str;
     /// Solves `qp`, whose matrices must be those the backend was built with.
     fn solve(&mut self, qp: &OcpQp) -> SolveInfo;
+    /// Starts a solve of `qp` that runs at most `max_iterations` iterations now;
+    /// [`QpBackend::resume`] continues it. Splitting a solve this way changes nothing in
+    /// its result: it lets a real-time loop spread one QP over several ticks (DESIGN §11's
+    /// 1 kHz WBC around a 100 Hz MPC). The default solves completely at once (backends
+    /// that cannot pause, such as Clarabel, return `Finished` here).
+    fn start(&mut self, qp: &OcpQp, max_iterations: u32) -> SolveProgress {
+        let _ = max_iterations;
+        SolveProgress::Finished(self.solve(qp))
+    }
+    /// Continues the solve `start` began, for at most `max_iterations` more iterations.
+    /// `qp` must be the same, unchanged. Without a solve in progress it returns the last
+    /// solve's report (default: it solves `qp` completely).
+    fn resume(&mut self, qp: &OcpQp, max_iterations: u32) -> SolveProgress {
+        let _ = max_iterations;
+        SolveProgress::Finished(self.solve(qp))
+    }
     /// Inputs of the last solve, nu × N (column k is u_k).
     fn inputs(&self) -> &DMatrix<f64>;
     /// States of the last solve, nx × (N + 1) (column 0 is x0).

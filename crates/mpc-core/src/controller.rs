@@ -11,6 +11,11 @@
 //! the configured backend. If that QP has no solution, a defined fallback command
 //! is returned together with the failed status (see [`CommandSource`]).
 //!
+//! A loop that runs faster than the MPC can split a tick: [`Mpc::begin`] does all of
+//! `step` but lets the solver run only a few iterations, and [`Mpc::advance`] continues
+//! it on later calls, until [`Mpc::command`] has the very command `step` would have
+//! returned (the solver's iterates are the same; only the time is spread).
+//!
 //! ```
 //! use poise_mpc_core::{FootstepPlan, Measurement, Mpc, MpcConfig, Preview};
 //!
@@ -34,7 +39,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::backend::{BackendKind, BackendSetupError, QpBackend, QpStatus};
+use crate::backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveProgress};
 use crate::condensed::CondensedOcp;
 use crate::config::Params;
 use crate::error::ModelError;
@@ -288,6 +293,53 @@ pub struct Mpc {
     have_plan: bool,
     cop: Vec<f64>,
     com: Vec<f64>,
+    /// The tick between [`Mpc::begin`] and the [`Mpc::advance`] that finishes it.
+    pending: Option<PendingTick>,
+    /// The scalars of the last finished tick's command (its trajectories are `cop`,
+    /// `com` and `inputs`).
+    last: Option<CommandScalars>,
+}
+
+/// Where a tick split into slices stands ([`Mpc::begin`], [`Mpc::advance`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickProgress {
+    /// The QP is still being solved: call [`Mpc::advance`] again.
+    Running,
+    /// The command is ready: [`Mpc::command`].
+    Ready,
+}
+
+/// Which QP a pending tick is solving.
+#[derive(Debug, Clone, Copy)]
+enum PendingStage {
+    Hard,
+    /// The soft fallback, after the hard QP ended with `hard` in `hard_iterations`.
+    Soft {
+        hard: QpStatus,
+        hard_iterations: u32,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PendingTick {
+    measurement: Measurement,
+    stage: PendingStage,
+    /// Iterations of the current stage's solve so far.
+    stage_iterations: u32,
+    /// Time spent in this tick's slices so far.
+    spent: Duration,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct CommandScalars {
+    u0: f64,
+    cop_rate: f64,
+    next_cop: f64,
+    status: QpStatus,
+    source: CommandSource,
+    iterations: u32,
+    solve_time: Duration,
+    primal_residual: f64,
 }
 
 impl Mpc {
@@ -352,6 +404,8 @@ impl Mpc {
             have_plan: false,
             cop: vec![0.0; n],
             com: vec![0.0; n],
+            pending: None,
+            last: None,
             structure,
             qp,
             backend,
@@ -391,21 +445,162 @@ impl Mpc {
         &self.com
     }
 
-    /// Forgets the previous plan (the shifted-plan fallback then holds).
+    /// Forgets the previous plan (the shifted-plan fallback then holds) and abandons
+    /// a tick in progress.
     pub fn reset(&mut self) {
         self.have_plan = false;
+        self.pending = None;
     }
 
     /// One control tick. Allocation-free.
     pub fn step(&mut self, m: &Measurement, preview: &Preview<'_>) -> Result<Command<'_>, StepError> {
+        let mut progress = self.begin(m, preview, u32::MAX)?;
+        while progress == TickProgress::Running {
+            progress = self.advance(u32::MAX);
+        }
+        Ok(self.ready_command())
+    }
+
+    /// Starts a tick that may be finished later, in slices: everything [`Mpc::step`]
+    /// does, but the QP solver runs at most `max_iterations` iterations now, and
+    /// [`Mpc::advance`] continues it. The result is the one `step` gives; only the time
+    /// is spread. A real-time loop that runs faster than the MPC (DESIGN §11's 1 kHz
+    /// WBC around a 100 Hz MPC) uses this to keep every one of its ticks short. The fast
+    /// path and the preview are dealt with here, so the caller's buffers need not
+    /// outlive this call. Backends that cannot pause (Clarabel) finish here.
+    ///
+    /// A tick still in progress is abandoned. Errors are those of `step`, and leave
+    /// the controller as `step`'s do (no tick in progress).
+    pub fn begin(
+        &mut self,
+        m: &Measurement,
+        preview: &Preview<'_>,
+        max_iterations: u32,
+    ) -> Result<TickProgress, StepError> {
+        self.pending = None;
         self.validate(m, preview)?;
         let started = Instant::now();
         self.write_state(m);
         self.structure
             .fill(&mut self.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
-        let (status, source, iterations, residual) = self.solve_tick(preview);
-        let solve_time = started.elapsed();
-        Ok(self.command(m, status, source, iterations, solve_time, residual))
+        if self.try_fast_path(preview.reference) {
+            self.finish_tick(
+                m,
+                QpStatus::FastPath,
+                CommandSource::FastPath,
+                0,
+                started.elapsed(),
+                0.0,
+            );
+            return Ok(TickProgress::Ready);
+        }
+        // The fallback's QP is filled now: the preview is not kept.
+        if let Some(soft) = &mut self.soft {
+            soft.structure
+                .fill(&mut soft.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
+        }
+        self.pending = Some(PendingTick {
+            measurement: *m,
+            stage: PendingStage::Hard,
+            stage_iterations: 0,
+            spent: Duration::ZERO,
+        });
+        let progress = self.backend.start(&self.qp, max_iterations);
+        Ok(self.after_slice(progress, max_iterations, started))
+    }
+
+    /// Continues the tick [`Mpc::begin`] started, for at most `max_iterations` more
+    /// solver iterations (the hard QP's and, if it fails, the fallback's together).
+    /// Without a tick in progress it returns `Ready` and changes nothing.
+    pub fn advance(&mut self, max_iterations: u32) -> TickProgress {
+        let Some(pending) = self.pending else {
+            return TickProgress::Ready;
+        };
+        let started = Instant::now();
+        let progress = match (pending.stage, &mut self.soft) {
+            (PendingStage::Soft { .. }, Some(soft)) => soft.backend.resume(&soft.qp, max_iterations),
+            _ => self.backend.resume(&self.qp, max_iterations),
+        };
+        self.after_slice(progress, max_iterations, started)
+    }
+
+    /// Whether a tick is in progress (begun, not finished).
+    pub fn in_progress(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// The command of the last finished tick (`None` before the first, and while a
+    /// tick is in progress).
+    pub fn command(&self) -> Option<Command<'_>> {
+        match (self.pending, self.last) {
+            (None, Some(_)) => Some(self.ready_command()),
+            _ => None,
+        }
+    }
+
+    /// Books one slice's outcome: moves from the hard QP to the fallback (in the same
+    /// slice, with what is left of its iterations) and finishes the tick when the last
+    /// solve ends. The order of decisions is DESIGN §9's: solver, soft fallback,
+    /// shifted plan.
+    fn after_slice(&mut self, mut progress: SolveProgress, budget: u32, started: Instant) -> TickProgress {
+        let Some(mut pending) = self.pending else {
+            return TickProgress::Ready;
+        };
+        let mut used = 0u32;
+        loop {
+            let info = match progress {
+                SolveProgress::Running { iterations } => {
+                    pending.stage_iterations = iterations;
+                    pending.spent += started.elapsed();
+                    self.pending = Some(pending);
+                    return TickProgress::Running;
+                }
+                SolveProgress::Finished(info) => info,
+            };
+            used += info.iterations.saturating_sub(pending.stage_iterations);
+            let elapsed = pending.spent + started.elapsed();
+            let m = pending.measurement;
+            match (pending.stage, &mut self.soft) {
+                (PendingStage::Hard, _) if info.status.is_optimal() => {
+                    self.inputs.copy_from(self.backend.inputs());
+                    self.states.copy_from(self.backend.states());
+                    self.have_plan = true;
+                    let (it, r) = (info.iterations, info.primal_residual);
+                    self.finish_tick(&m, info.status, CommandSource::Solver, it, elapsed, r);
+                }
+                (PendingStage::Hard, Some(soft)) => {
+                    pending.stage = PendingStage::Soft {
+                        hard: info.status,
+                        hard_iterations: info.iterations,
+                    };
+                    pending.stage_iterations = 0;
+                    progress = soft.backend.start(&soft.qp, budget.saturating_sub(used));
+                    continue;
+                }
+                (PendingStage::Hard, None) => {
+                    let source = self.shift_plan();
+                    self.finish_tick(&m, info.status, source, info.iterations, elapsed, f64::NAN);
+                }
+                (PendingStage::Soft { hard, hard_iterations }, soft) => {
+                    let iterations = hard_iterations + info.iterations;
+                    match soft {
+                        Some(soft) if info.status.is_optimal() => {
+                            self.inputs.copy_from(soft.backend.inputs());
+                            self.states.copy_from(soft.backend.states());
+                            self.have_plan = true;
+                            let r = info.primal_residual;
+                            self.finish_tick(&m, hard, CommandSource::SoftFallback, iterations, elapsed, r);
+                        }
+                        _ => {
+                            let source = self.shift_plan();
+                            self.finish_tick(&m, hard, source, iterations, elapsed, f64::NAN);
+                        }
+                    }
+                }
+            }
+            self.pending = None;
+            return TickProgress::Ready;
+        }
     }
 
     fn validate(&self, m: &Measurement, preview: &Preview<'_>) -> Result<(), StepError> {
@@ -449,44 +644,6 @@ impl Mpc {
         self.x0.copy_from_slice(values);
     }
 
-    fn solve_tick(&mut self, preview: &Preview<'_>) -> (QpStatus, CommandSource, u32, f64) {
-        if self.try_fast_path(preview.reference) {
-            return (QpStatus::FastPath, CommandSource::FastPath, 0, 0.0);
-        }
-        let info = self.backend.solve(&self.qp);
-        if info.status.is_optimal() {
-            self.inputs.copy_from(self.backend.inputs());
-            self.states.copy_from(self.backend.states());
-            self.have_plan = true;
-            return (
-                info.status,
-                CommandSource::Solver,
-                info.iterations,
-                info.primal_residual,
-            );
-        }
-        let mut iterations = info.iterations;
-        if let Some(soft) = &mut self.soft {
-            soft.structure
-                .fill(&mut soft.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
-            let relaxed = soft.backend.solve(&soft.qp);
-            iterations += relaxed.iterations;
-            if relaxed.status.is_optimal() {
-                self.inputs.copy_from(soft.backend.inputs());
-                self.states.copy_from(soft.backend.states());
-                self.have_plan = true;
-                return (
-                    info.status,
-                    CommandSource::SoftFallback,
-                    iterations,
-                    relaxed.primal_residual,
-                );
-            }
-        }
-        let source = self.shift_plan();
-        (info.status, source, iterations, f64::NAN)
-    }
-
     /// Unconstrained optimum and the exactness check; on success it is the plan.
     fn try_fast_path(&mut self, zref: &[f64]) -> bool {
         let Some(fast) = &mut self.fast else { return false };
@@ -521,7 +678,8 @@ impl Mpc {
         CommandSource::ShiftedPlan
     }
 
-    fn command(
+    /// Predicted trajectories from the plan and the command's scalars.
+    fn finish_tick(
         &mut self,
         m: &Measurement,
         status: QpStatus,
@@ -529,7 +687,7 @@ impl Mpc {
         iterations: u32,
         solve_time: Duration,
         primal_residual: f64,
-    ) -> Command<'_> {
+    ) {
         let n = self.horizon();
         let nx = self.x0.len();
         for i in 1..=n {
@@ -545,18 +703,42 @@ impl Mpc {
             Formulation::E => (next_cop - m.p) / dt,
             _ => self.structure.cop_rate(&self.x0.as_slice()[..nx], u0),
         };
-        Command {
+        self.last = Some(CommandScalars {
             u0,
             cop_rate,
             next_cop,
-            predicted_cop: &self.cop,
-            predicted_com: &self.com,
-            inputs: self.inputs.as_slice(),
             status,
             source,
             iterations,
             solve_time,
             primal_residual,
+        });
+    }
+
+    /// The last finished tick's command (the default one before any tick).
+    fn ready_command(&self) -> Command<'_> {
+        let c = self.last.unwrap_or(CommandScalars {
+            u0: 0.0,
+            cop_rate: 0.0,
+            next_cop: 0.0,
+            status: QpStatus::NotSolved,
+            source: CommandSource::Hold,
+            iterations: 0,
+            solve_time: Duration::ZERO,
+            primal_residual: f64::NAN,
+        });
+        Command {
+            u0: c.u0,
+            cop_rate: c.cop_rate,
+            next_cop: c.next_cop,
+            predicted_cop: &self.cop,
+            predicted_com: &self.com,
+            inputs: self.inputs.as_slice(),
+            status: c.status,
+            source: c.source,
+            iterations: c.iterations,
+            solve_time: c.solve_time,
+            primal_residual: c.primal_residual,
         }
     }
 }

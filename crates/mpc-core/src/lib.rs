@@ -24,9 +24,11 @@ pub mod prediction;
 pub mod qp;
 
 pub use analysis::{analyze, study_cell, StudyCell, DEFAULT_HORIZONS, INV_EPS};
-pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo, UnknownBackend};
+pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo, SolveProgress, UnknownBackend};
 pub use config::{Params, GRAVITY};
-pub use controller::{Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
+pub use controller::{
+    Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress,
+};
 pub use discretize::LipmModel;
 pub use dual_active_set::{DasSettings, DualActiveSet, WarmStart};
 pub use error::{ConfigError, ModelError};

@@ -7,7 +7,7 @@ mod common;
 use common::{preview_at, rel_close, walk_timeline, Plant};
 use poise_mpc_core::{
     BackendKind, BackendSetupError, CommandSource, ConstraintSet, DasSettings, DualActiveSet, Formulation, Measurement,
-    Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpBackend, QpStatus, StepError, WarmStart,
+    Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpBackend, QpStatus, StepError, TickProgress, WarmStart,
 };
 
 fn objectives(f: Formulation) -> &'static [Output] {
@@ -337,4 +337,79 @@ fn dual_active_set_warm_start_equals_cold_in_closed_loop() {
         assert!(it_warm <= it_shifted && it_warm <= it_cold, "{f} {constraints:?}");
     }
     assert!(checked[0] > 1000 && checked[1] > 0 && checked[2] > 200, "{checked:?}");
+}
+
+/// A tick in slices (`begin` + `advance`, a few solver iterations per call) returns
+/// exactly what `step` returns, in closed loop with pushes, on a tick whose hard QP is
+/// infeasible (soft fallback, spread over slices too), and after an input error; a
+/// controller that cannot pause (Clarabel) finishes in `begin`.
+#[test]
+fn a_tick_in_slices_equals_one_step() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 10.0);
+    let w2 = params.omega().powi(2);
+    let runaway = Measurement {
+        x: 0.3,
+        xd: 0.0,
+        xdd: w2 * (0.3 - 0.3),
+        p: 0.3,
+    };
+    for (constraints, slice) in [
+        (ConstraintSet::ZmpAndRate, 2),
+        (ConstraintSet::soft(), 3),
+        (ConstraintSet::ZmpAndRate, 0),
+    ] {
+        let config = MpcConfig::default().constraints(constraints);
+        let mut whole = Mpc::new(config).unwrap();
+        let mut sliced = Mpc::new(config).unwrap();
+        let mut plant = Plant::new(&params);
+        let mut slices_seen = 0;
+        for k in 0..300 {
+            let push = match k {
+                100..=104 => 2.0,
+                200..=203 => -1.5,
+                _ => 0.0,
+            };
+            let preview = preview_at(&tl, Output::Cop, k, params.n);
+            let m = if k == 150 { runaway } else { plant.measure(push) };
+            let reference = whole.step(&m, &preview).unwrap();
+            let (status, source, iterations) = (reference.status, reference.source, reference.iterations);
+            let (inputs, cop_rate) = (reference.inputs.to_vec(), reference.cop_rate);
+            let mut progress = sliced.begin(&m, &preview, slice).unwrap();
+            let mut calls = 1;
+            while progress == TickProgress::Running {
+                assert!(sliced.in_progress() && sliced.command().is_none(), "tick {k}");
+                progress = sliced.advance(slice.max(1));
+                calls += 1;
+            }
+            slices_seen += calls - 1;
+            let got = sliced.command().expect("a finished tick has its command");
+            assert_eq!(
+                (got.status, got.source, got.iterations),
+                (status, source, iterations),
+                "tick {k}"
+            );
+            assert_eq!(got.inputs, &inputs[..], "tick {k}");
+            assert_eq!(got.cop_rate, cop_rate, "tick {k}");
+            if k == 150 && constraints.has_hard_zmp() {
+                assert_eq!(
+                    (status, source),
+                    (QpStatus::PrimalInfeasible, CommandSource::SoftFallback)
+                );
+                assert!(calls > 2, "the fallback ran in slices too: {calls} calls");
+            }
+            if k == 160 {
+                // An error abandons nothing it should not: the next tick works.
+                let bad = Measurement { x: f64::NAN, ..m };
+                assert!(sliced.begin(&bad, &preview, slice).is_err());
+                assert!(!sliced.in_progress());
+            }
+            plant.step(cop_rate.clamp(-2.0, 2.0), push, params.dt);
+        }
+        assert!(slices_seen > 20, "{constraints:?}: only {slices_seen} extra slices");
+    }
+    let mut clarabel = Mpc::new(MpcConfig::default().backend(BackendKind::ClarabelSparse)).unwrap();
+    let preview = preview_at(&tl, Output::Cop, 0, params.n);
+    assert_eq!(clarabel.begin(&runaway, &preview, 1).unwrap(), TickProgress::Ready);
+    assert_eq!(clarabel.command().unwrap().source, CommandSource::SoftFallback);
 }

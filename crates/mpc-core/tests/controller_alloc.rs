@@ -6,7 +6,9 @@
 mod common;
 
 use common::{preview_at, walk_timeline, Plant};
-use poise_mpc_core::{BackendKind, CommandSource, ConstraintSet, Measurement, Mpc, MpcConfig, Output, Params, Preview};
+use poise_mpc_core::{
+    BackendKind, CommandSource, ConstraintSet, Measurement, Mpc, MpcConfig, Output, Params, Preview, TickProgress,
+};
 
 #[path = "../../../tests/support/counting_allocator.rs"]
 mod counting_allocator;
@@ -54,7 +56,16 @@ fn closed_loop_allocations(config: MpcConfig, ticks: usize) -> (usize, [usize; 5
             } else {
                 preview_at(&tl, Output::Cop, k, n)
             };
-            let cmd = mpc.step(&m, &preview).unwrap();
+            // Every other tick runs in slices of two solver iterations (`begin`/`advance`).
+            let cmd = if k % 2 == 1 {
+                let mut progress = mpc.begin(&m, &preview, 2).unwrap();
+                while progress == TickProgress::Running {
+                    progress = mpc.advance(2);
+                }
+                mpc.command().unwrap()
+            } else {
+                mpc.step(&m, &preview).unwrap()
+            };
             sources[match cmd.source {
                 CommandSource::FastPath => 0,
                 CommandSource::Solver => 1,

@@ -58,6 +58,14 @@
 //! outputs) or a breakdown far from the solution. Every solve starts afresh (unless
 //! `warm_start`), so a failed solve leaves the solver usable.
 //!
+//! # Slices
+//!
+//! [`QpBackend::start`] and [`QpBackend::resume`] run the same iteration a few Newton
+//! iterations at a time: the loop state lives in `Run` and `Work` between the calls, so
+//! a solve in slices returns the very iterates of one uninterrupted `solve` (a test checks
+//! it bit for bit). The humanoid stack uses this to spread a hard MPC QP over several
+//! 1 kHz WBC ticks.
+//!
 //! # Speed
 //!
 //! All buffers are flat column-major `Vec<f64>` sized in `new`; small per-stage vectors and
@@ -72,7 +80,7 @@ use nalgebra::DMatrix;
 
 use super::common::{self, OcpSetupError};
 use super::qp::{OcpDims, OcpQp};
-use crate::backend::{QpBackend, QpStatus, SolveInfo};
+use crate::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
 
 // ---------------------------------------------------------------------------------------
 // Settings
@@ -662,6 +670,51 @@ pub struct RiccatiIpm {
     info: SolveInfo,
     /// Whether `work.x`/`work.u` hold a usable previous solution (for warm starts).
     have_solution: bool,
+    /// The loop state of a solve in progress, between `start`/`resume` slices.
+    run: Option<Run>,
+}
+
+/// What the iteration carries from one Newton iteration to the next, besides `Work`.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    pscale: f64,
+    dscale: f64,
+    comp_tol: f64,
+    best: f64,
+    since_best: u32,
+    iterations: u32,
+}
+
+/// Runs `$body` with `$sz` bound to the monomorphised size of `$dims` (module docs, Speed).
+macro_rules! with_size {
+    ($dims:expr, $sz:ident => $body:expr) => {
+        match ($dims.nx, $dims.nu) {
+            (2, 1) => {
+                let $sz = Fixed::<2, 1>;
+                $body
+            }
+            (3, 1) => {
+                let $sz = Fixed::<3, 1>;
+                $body
+            }
+            (4, 1) => {
+                let $sz = Fixed::<4, 1>;
+                $body
+            }
+            (5, 1) => {
+                let $sz = Fixed::<5, 1>;
+                $body
+            }
+            (6, 1) => {
+                let $sz = Fixed::<6, 1>;
+                $body
+            }
+            (nx, nu) => {
+                let $sz = Dyn { nx, nu };
+                $body
+            }
+        }
+    };
 }
 
 impl RiccatiIpm {
@@ -714,6 +767,7 @@ impl RiccatiIpm {
             inputs: DMatrix::zeros(nu, n),
             info: SolveInfo::default(),
             have_solution: false,
+            run: None,
         })
     }
 
@@ -740,6 +794,7 @@ impl RiccatiIpm {
     }
 
     fn fail_early(&mut self, status: QpStatus) -> SolveInfo {
+        self.run = None;
         self.states.fill(f64::NAN);
         self.inputs.fill(f64::NAN);
         self.have_solution = false;
@@ -752,81 +807,117 @@ impl RiccatiIpm {
         self.info
     }
 
-    fn solve_sized<S: Sz>(&mut self, sz: S, qp: &OcpQp) -> SolveInfo {
+    /// Everything before the first Newton iteration: loads the per-tick data, detects
+    /// trivial infeasibility, takes the unconstrained start (and the fast path) and sets
+    /// the rows' slacks and duals. `Some` when the solve already ended.
+    fn begin_sized<S: Sz>(&mut self, sz: S, qp: &OcpQp) -> Option<SolveInfo> {
+        self.run = None;
         let st = self.settings;
         let m = &self.model;
         let w = &mut self.work;
         let warm = st.warm_start && self.have_solution;
         let (pscale, dscale) = load(m, w, qp);
-        // Complementarity target in the problem's units (t ~ row magnitudes, λ ~ costs).
-        let comp_tol = st.tol_comp * pscale * dscale;
         if trivially_infeasible(m, w, qp) {
             // Still return a finite point: the cold start.
             init_primal(m, w, qp, false);
-            return self.finish_with(qp, QpStatus::PrimalInfeasible, 0);
+            return Some(self.finish_with(qp, QpStatus::PrimalInfeasible, 0));
         }
         init_primal(m, w, qp, warm);
         if !warm && st.unconstrained_start {
             if !unconstrained_step(sz, m, w, qp) {
-                return self.finish_with(qp, QpStatus::NumericalError, 0);
+                return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
             }
             if satisfies_rows(w) {
                 // The unconstrained optimum is feasible, hence optimal (all λ = 0).
-                return self.finish_with(qp, QpStatus::FastPath, 0);
+                return Some(self.finish_with(qp, QpStatus::FastPath, 0));
             }
         }
         init_rows(sz, m, w, &st);
+        self.run = Some(Run {
+            pscale,
+            dscale,
+            // Complementarity target in the problem's units (t ~ row magnitudes, λ ~ costs).
+            comp_tol: st.tol_comp * pscale * dscale,
+            best: f64::INFINITY,
+            since_best: 0,
+            iterations: 0,
+        });
+        None
+    }
+
+    /// One whole solve with the kernels of `sz` (tests compare the kernels).
+    #[cfg(test)]
+    fn solve_sized<S: Sz>(&mut self, sz: S, qp: &OcpQp) -> SolveInfo {
+        match self.begin_sized(sz, qp) {
+            Some(info) => info,
+            None => self.iterate_sized(sz, qp, u32::MAX).unwrap_or(self.info),
+        }
+    }
+
+    /// At most `max_steps` Newton iterations of the solve in progress; `Some` when it
+    /// ended. Stopping between iterations and calling again gives the same iterates as
+    /// one uninterrupted loop: everything carried over lives in `Run` and `Work`.
+    fn iterate_sized<S: Sz>(&mut self, sz: S, qp: &OcpQp, max_steps: u32) -> Option<SolveInfo> {
+        let Some(mut run) = self.run else {
+            return Some(self.info);
+        };
+        let st = self.settings;
+        let m = &self.model;
+        let w = &mut self.work;
+        let comp_tol = run.comp_tol;
 
         // The best iterate so far (by `merit`, the largest residual over its tolerance) is
         // kept in xb/ub: when the iteration cannot continue (failed factorisation, no step,
         // non-finite values, stall, iteration limit) it is what is returned, as Solved if
         // it meets every tolerance times `reduced_tol_factor`.
-        let mut best = f64::INFINITY;
-        let mut since_best = 0u32;
         let mut status = QpStatus::MaxIterations;
-        let mut iterations = 0;
         let mut stopped = false;
+        let mut steps = 0u32;
         loop {
+            if steps == max_steps {
+                self.run = Some(run);
+                return None;
+            }
             let res = residuals(sz, m, w, qp);
             if !(res.primal.is_finite() && res.dual.is_finite() && res.mu.is_finite()) {
                 stopped = true;
                 break;
             }
-            let ptol = st.tol_primal * pscale.max(1.0 + res.primal_norm);
-            let dtol = st.tol_dual * dscale.max(1.0 + res.grad_norm.max(res.dual_norm));
+            let ptol = st.tol_primal * run.pscale.max(1.0 + res.primal_norm);
+            let dtol = st.tol_dual * run.dscale.max(1.0 + res.grad_norm.max(res.dual_norm));
             let merit = (res.primal / ptol).max(res.dual / dtol).max(res.mu / comp_tol);
             if merit <= 1.0 {
                 status = QpStatus::Solved;
-                best = merit;
+                run.best = merit;
                 w.xb.copy_from_slice(&w.x);
                 w.ub.copy_from_slice(&w.u);
                 break;
             }
-            if merit < best {
-                best = merit;
-                since_best = 0;
+            if merit < run.best {
+                run.best = merit;
+                run.since_best = 0;
                 w.xb.copy_from_slice(&w.x);
                 w.ub.copy_from_slice(&w.u);
             } else {
-                since_best += 1;
+                run.since_best += 1;
             }
             if res.primal > ptol
-                && res.dual_norm >= st.infeas_min_dual * dscale
+                && res.dual_norm >= st.infeas_min_dual * run.dscale
                 && res.homog <= st.tol_infeas
-                && res.farkas > st.tol_infeas * pscale
+                && res.farkas > st.tol_infeas * run.pscale
             {
                 status = QpStatus::PrimalInfeasible;
                 break;
             }
-            if iterations >= st.max_iter {
+            if run.iterations >= st.max_iter {
                 break;
             }
-            if since_best >= STALL_ITERS && best <= st.reduced_tol_factor {
+            if run.since_best >= STALL_ITERS && run.best <= st.reduced_tol_factor {
                 stopped = true;
                 break;
             }
-            iterations += 1;
-
+            run.iterations += 1;
+            steps += 1;
             // Factorise with the weights set by `residuals`.
             if !factor(sz, m, w) {
                 stopped = true;
@@ -864,12 +955,12 @@ impl RiccatiIpm {
             }
             take_step(w, alpha);
         }
-        if status != QpStatus::PrimalInfeasible && best.is_finite() {
+        if status != QpStatus::PrimalInfeasible && run.best.is_finite() {
             // Return the best iterate (the current one when it converged).
             w.x.copy_from_slice(&w.xb);
             w.u.copy_from_slice(&w.ub);
             if status == QpStatus::MaxIterations || stopped {
-                status = if best <= st.reduced_tol_factor {
+                status = if run.best <= st.reduced_tol_factor {
                     QpStatus::Solved
                 } else if stopped {
                     QpStatus::NumericalError
@@ -880,7 +971,8 @@ impl RiccatiIpm {
         } else if stopped && status != QpStatus::PrimalInfeasible {
             status = QpStatus::NumericalError;
         }
-        self.finish_with(qp, status, iterations)
+        self.run = None;
+        Some(self.finish_with(qp, status, run.iterations))
     }
 
     /// Copies the iterate out and fills `info` (objective and violation recomputed with
@@ -930,16 +1022,32 @@ impl QpBackend for RiccatiIpm {
     /// bounds) returns `NumericalError` at iteration 0 with NaN states and inputs; the
     /// solver stays usable, as every solve restarts from its own initial point.
     fn solve(&mut self, qp: &OcpQp) -> SolveInfo {
-        if !common::per_tick_data_ok(qp, &self.dims) {
-            return self.fail_early(QpStatus::NumericalError);
+        match self.start(qp, u32::MAX) {
+            SolveProgress::Finished(info) => info,
+            // Unreachable: `max_iter` bounds the loop long before u32::MAX steps.
+            SolveProgress::Running { .. } => self.fail_early(QpStatus::NumericalError),
         }
-        match (self.dims.nx, self.dims.nu) {
-            (2, 1) => self.solve_sized(Fixed::<2, 1>, qp),
-            (3, 1) => self.solve_sized(Fixed::<3, 1>, qp),
-            (4, 1) => self.solve_sized(Fixed::<4, 1>, qp),
-            (5, 1) => self.solve_sized(Fixed::<5, 1>, qp),
-            (6, 1) => self.solve_sized(Fixed::<6, 1>, qp),
-            (nx, nu) => self.solve_sized(Dyn { nx, nu }, qp),
+    }
+
+    /// Same checks as `solve`; a new start abandons a solve in progress.
+    fn start(&mut self, qp: &OcpQp, max_iterations: u32) -> SolveProgress {
+        if !common::per_tick_data_ok(qp, &self.dims) {
+            self.run = None;
+            return SolveProgress::Finished(self.fail_early(QpStatus::NumericalError));
+        }
+        if let Some(info) = with_size!(self.dims, sz => self.begin_sized(sz, qp)) {
+            return SolveProgress::Finished(info);
+        }
+        self.resume(qp, max_iterations)
+    }
+
+    /// Without a solve in progress: the last report.
+    fn resume(&mut self, qp: &OcpQp, max_iterations: u32) -> SolveProgress {
+        match with_size!(self.dims, sz => self.iterate_sized(sz, qp, max_iterations)) {
+            Some(info) => SolveProgress::Finished(info),
+            None => SolveProgress::Running {
+                iterations: self.run.map_or(0, |r| r.iterations),
+            },
         }
     }
 
@@ -1824,6 +1932,39 @@ mod tests {
         let mut public = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
         public.solve(&qp);
         assert_eq!(public.inputs(), fixed.inputs());
+    }
+
+    #[test]
+    fn a_solve_in_slices_returns_the_iterates_of_one_solve() {
+        let qp = small_qp(60);
+        let mut whole = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+        let reference = whole.solve(&qp);
+        assert_eq!(reference.status, QpStatus::Solved, "{reference:?}");
+        assert!(reference.iterations > 3, "{reference:?}");
+        for slice in [0, 1, 2, 5] {
+            let mut sliced = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+            // A start with 0 iterations only prepares the solve.
+            let mut progress = sliced.start(&qp, slice);
+            let mut allowed = slice;
+            while let SolveProgress::Running { iterations } = progress {
+                assert!(iterations <= allowed, "{iterations} iterations, {allowed} allowed");
+                progress = sliced.resume(&qp, slice.max(1));
+                allowed += slice.max(1);
+            }
+            assert_eq!(progress, SolveProgress::Finished(reference), "slices of {slice}");
+            assert_eq!(sliced.inputs(), whole.inputs(), "slices of {slice}");
+            assert_eq!(sliced.states(), whole.states(), "slices of {slice}");
+            // Nothing in progress any more: resume reports the finished solve again.
+            assert_eq!(sliced.resume(&qp, 1), SolveProgress::Finished(reference));
+        }
+        // A new start abandons a solve in progress; the solver stays usable.
+        let mut restarted = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+        assert!(matches!(
+            restarted.start(&qp, 2),
+            SolveProgress::Running { iterations: 2 }
+        ));
+        assert_eq!(restarted.start(&qp, u32::MAX), SolveProgress::Finished(reference));
+        assert_eq!(restarted.inputs(), whole.inputs());
     }
 
     #[test]
