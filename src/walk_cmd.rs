@@ -39,6 +39,10 @@ pub struct WalkArgs {
     /// The MPC's horizon N (T = 10 ms steps).
     #[arg(long, default_value_t = 250)]
     pub horizon: usize,
+    /// MPC solver iterations per WBC tick (a hard QP is spread over several ticks), or
+    /// `whole` to solve each QP in the tick it starts.
+    #[arg(long, default_value = "3", value_name = "N|whole")]
+    pub mpc_iterations: String,
     /// Pelvis push FORCE[N]:START:DURATION:DIRECTION (x, y, -x, -y or DEGdeg), e.g. 60N:2.6:0.1:x.
     #[arg(long)]
     pub push: Option<String>,
@@ -82,6 +86,13 @@ impl WalkArgs {
         config.objective = self.objective.parse::<Output>()?;
         config.backend = crate::run_cmd::parse_backend(&self.backend)?;
         config.horizon = self.horizon;
+        config.mpc_iterations_per_tick = match self.mpc_iterations.as_str() {
+            "whole" => None,
+            n => match n.parse::<u32>() {
+                Ok(n) if n > 0 => Some(n),
+                _ => anyhow::bail!("--mpc-iterations must be a positive whole number or `whole` (got `{n}`)"),
+            },
+        };
         Ok(config)
     }
 }

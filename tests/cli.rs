@@ -321,6 +321,8 @@ fn walk_rejects_bad_arguments() {
         &["walk", "--robot", "solo12"],
         &["walk", "--push", "60N:2.6"],
         &["walk", "--formulation", "Z"],
+        &["walk", "--mpc-iterations", "0"],
+        &["walk", "--mpc-iterations", "all"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_poise")).args(args).output().unwrap();
         assert!(!out.status.success(), "poise {args:?} succeeded");

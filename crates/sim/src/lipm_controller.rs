@@ -4,7 +4,7 @@
 //! tick. The in-process runner and the controller process of the IPC split both
 //! use it.
 
-use poise_mpc_core::{CommandSource, Measurement, Mpc, Output, Preview, QpStatus, StepError, Timeline};
+use poise_mpc_core::{CommandSource, Measurement, Mpc, Output, Preview, QpStatus, StepError, TickProgress, Timeline};
 
 use crate::runner::{RunConfig, RunError};
 use crate::scenario::Scenario;
@@ -27,6 +27,10 @@ pub struct AxisCommand {
 struct ControllerAxis {
     mpc: Mpc,
     timeline: Timeline,
+    /// The tick index and measurement of the last `begin` (the E-clip command needs
+    /// them when the tick finishes).
+    k: usize,
+    measurement: Measurement,
 }
 
 /// The MPC of every axis of a scenario.
@@ -52,6 +56,8 @@ impl LipmController {
                 Ok(ControllerAxis {
                     mpc: Mpc::new(config.mpc_config())?,
                     timeline: plan.sample(p.dt, ticks + p.n + 1, p.omega()),
+                    k: 0,
+                    measurement: Measurement::default(),
                 })
             })
             .collect::<Result<Vec<_>, RunError>>()?;
@@ -91,7 +97,23 @@ impl LipmController {
 
     /// One tick k of `axis` from its measurement.
     pub fn step(&mut self, axis: usize, k: usize, m: &Measurement) -> Result<AxisCommand, StepError> {
-        let (n, dt, clip, objective) = (self.n, self.dt, self.scheme.clips(), self.objective);
+        let mut progress = self.begin(axis, k, m, u32::MAX)?;
+        while progress == TickProgress::Running {
+            progress = self.advance(axis, u32::MAX);
+        }
+        Ok(self.command(axis).unwrap_or_default())
+    }
+
+    /// Starts tick k of `axis` with at most `max_iterations` solver iterations now
+    /// ([`Mpc::begin`]); [`LipmController::advance`] continues it.
+    pub fn begin(
+        &mut self,
+        axis: usize,
+        k: usize,
+        m: &Measurement,
+        max_iterations: u32,
+    ) -> Result<TickProgress, StepError> {
+        let (n, objective) = (self.n, self.objective);
         let a = &mut self.axes[axis];
         let tl = &a.timeline;
         let last = tl.len().saturating_sub(n + 1);
@@ -106,15 +128,35 @@ impl LipmController {
             pmin: &tl.pmin[window.clone()],
             pmax: &tl.pmax[window],
         };
-        let cmd = a.mpc.step(m, &preview)?;
-        let cop_rate_cmd = if clip {
+        let progress = a.mpc.begin(m, &preview, max_iterations)?;
+        a.k = k;
+        a.measurement = *m;
+        Ok(progress)
+    }
+
+    /// Continues `axis`'s tick for at most `max_iterations` solver iterations.
+    pub fn advance(&mut self, axis: usize, max_iterations: u32) -> TickProgress {
+        self.axes[axis].mpc.advance(max_iterations)
+    }
+
+    /// Whether `axis` has a tick in progress.
+    pub fn in_progress(&self, axis: usize) -> bool {
+        self.axes[axis].mpc.in_progress()
+    }
+
+    /// The command of `axis`'s last finished tick (`None` while one is in progress).
+    pub fn command(&self, axis: usize) -> Option<AxisCommand> {
+        let a = &self.axes[axis];
+        let cmd = a.mpc.command()?;
+        let (tl, k, m) = (&a.timeline, a.k, &a.measurement);
+        let cop_rate_cmd = if self.scheme.clips() {
             // DESIGN §5 "E clip": the CTM's COP clipped into SP(t_{k+1}).
             let p_cmd = cmd.next_cop.clamp(tl.pmin[k + 1], tl.pmax[k + 1]);
-            (p_cmd - m.p) / dt
+            (p_cmd - m.p) / self.dt
         } else {
             cmd.cop_rate
         };
-        Ok(AxisCommand {
+        Some(AxisCommand {
             u0: cmd.u0,
             cop_rate_cmd,
             next_cop: cmd.next_cop,

@@ -40,6 +40,7 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
     let mut worst = 0;
     let mut ticks = 0;
     let mut solved = 0;
+    let mut spread = 0;
     // 3 s: the weight shift, three steps and the push.
     for step in 0..6000 {
         let (ok, n) = allocations_in(|| {
@@ -61,6 +62,7 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
                 .filter(|c| c.source == poise_mpc_core::CommandSource::Solver)
                 .count();
         }
+        spread += usize::from(step % 2 == 0 && stack.mpc_in_progress());
         worst = worst.max(n);
         ticks += usize::from(step % 2 == 0);
         assert_eq!(
@@ -74,5 +76,7 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
     assert_eq!(ticks, 3000);
     // The hard ticks ran too: the QP solver, not only the unconstrained fast path.
     assert!(solved > 0, "no MPC tick needed the solver");
+    // And some of those QPs were spread over several WBC ticks (begin/advance).
+    assert!(spread > 0, "no MPC QP ran in slices");
     assert!(!plant.non_foot_contact(), "the robot fell during the allocation test");
 }

@@ -4,11 +4,18 @@
 //! never the terrain: it assumes flat ground at the stance feet's height.
 //!
 //! Per WBC tick ([`HumanoidStack::step`]):
-//! - once per MPC period (100 Hz) each axis's MPC gets DESIGN §11's measurement,
-//!   x on the period's first WBC tick and y on its second (so no tick carries both
-//!   QPs): COM position and velocity, ẍ = ω²(x − p) + d with d the unexplained COM
+//! - once per MPC period (100 Hz) each axis's MPC gets DESIGN §11's measurement:
+//!   COM position and velocity, ẍ = ω²(x − p) + d with d the unexplained COM
 //!   acceleration a − ω²(x − p_measured) (a push shows up in it), low-pass filtered;
 //!   its command is a COP rate over the next period;
+//! - the MPC's QPs run one at a time, x then y, and a WBC tick gives them at most
+//!   [`StackConfig::mpc_iterations_per_tick`] solver iterations (one `begin` or
+//!   `advance` of [`poise_mpc_core::Mpc`] per tick). An axis whose unconstrained
+//!   optimum is feasible (most ticks) finishes in its first tick; a hard lateral QP
+//!   of single support (10–23 IPM iterations of ~80 µs at N = 250) is spread over a
+//!   few ticks instead of stretching one WBC tick to 2 ms. Its command then applies
+//!   from the tick it is ready, a few ms after its measurement, and the COP command
+//!   continues from where it is, at the new rate (no jump);
 //! - between MPC ticks the commanded COP p_cmd ramps at that rate; the WBC's COM
 //!   acceleration reference is the cart-table ω²(x − p_cmd), with the MPC's
 //!   predicted COM as the COM feedback reference, and each stance foot gets its
@@ -31,7 +38,7 @@
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector2, Vector3};
-use poise_mpc_core::Measurement;
+use poise_mpc_core::{Measurement, TickProgress};
 use poise_wbc::spatial::join;
 use poise_wbc::{ContactSet, Data, FootReference, Model, Se3, WbcConfig, WbcError, WbcReference, WholeBodyController};
 
@@ -88,9 +95,18 @@ pub struct StackConfig {
     /// both soles flat on the ground. Not in double support, so that standing
     /// (and a push) keeps the whole support polygon.
     pub single_support_min_force: f64,
+    /// The MPC solver iterations a WBC tick may run (module docs); `None` solves each
+    /// axis's QP whole in the tick it starts. Default 3: a tick then carries at most
+    /// ~0.3 ms of MPC, and a 23-iteration QP is ready 9 ms after its measurement. G1
+    /// still walks with 2 (up to 13 ms late); with 1 the commands come a whole period
+    /// late and it falls.
+    pub mpc_iterations_per_tick: Option<u32>,
 }
 
 impl StackConfig {
+    /// See [`StackConfig::mpc_iterations_per_tick`].
+    pub const DEFAULT_MPC_ITERATIONS_PER_TICK: Option<u32> = Some(3);
+
     /// The defaults for a gait: D tracking the COP under soft ZMP constraints (a
     /// robot must act on every tick, and an infeasible hard QP leaves it without a
     /// command), the G1 WBC with its angular-momentum task on (weight 10), 5 cm
@@ -116,6 +132,7 @@ impl StackConfig {
             touchdown_force: 30.0,
             descent_speed: 0.25,
             single_support_min_force: 10.0,
+            mpc_iterations_per_tick: Self::DEFAULT_MPC_ITERATIONS_PER_TICK,
         }
     }
 }
@@ -135,6 +152,8 @@ pub enum StackError {
     Periods { t: f64, wbc_dt: f64 },
     #[error("bad stack setting `{name}` = {value} (must be finite and >= 0)")]
     BadSetting { name: &'static str, value: f64 },
+    #[error("mpc_iterations_per_tick must be at least 1 (None solves each QP whole)")]
+    ZeroMpcIterations,
 }
 
 /// What the stack reads from the robot at one WBC tick.
@@ -190,8 +209,17 @@ pub struct HumanoidStack {
     cop_rate: [f64; 2],
     com_at_tick: [f64; 2],
     com_next: [f64; 2],
-    /// When each axis's MPC last ran, s.
-    t_tick: [f64; 2],
+    /// Per axis, when the last applied command's measurement was taken (the COM
+    /// reference interpolates from there) and when it was applied (the COP ramp
+    /// starts there), s.
+    t_measured: [f64; 2],
+    t_applied: [f64; 2],
+    /// The MPC iterations per WBC tick (u32::MAX: whole QPs).
+    mpc_slice: u32,
+    /// The axis whose QP is in progress, with its measurement's p, COM and time.
+    solving: Option<(usize, f64, f64, f64)>,
+    /// Axes due for a QP (requested at the period's start, not begun yet).
+    due: [bool; 2],
     pd_max: f64,
     /// The COP commanded at the last tick, per axis.
     cop_cmd: [f64; 2],
@@ -206,6 +234,8 @@ pub struct HumanoidStack {
     /// Wall time of the last tick's MPC part (0 between MPC ticks) and WBC part, µs.
     last_mpc_us: f64,
     last_wbc_us: f64,
+    /// Whether this tick did MPC work.
+    ran_mpc: bool,
 }
 
 impl HumanoidStack {
@@ -223,6 +253,9 @@ impl HumanoidStack {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(StackError::BadSetting { name, value });
             }
+        }
+        if config.mpc_iterations_per_tick == Some(0) {
+            return Err(StackError::ZeroMpcIterations);
         }
         config.gait.validate()?;
         let mut data = Data::new(&model);
@@ -274,7 +307,11 @@ impl HumanoidStack {
             cop_rate: [0.0; 2],
             com_at_tick: [0.0; 2],
             com_next: [0.0; 2],
-            t_tick: [0.0; 2],
+            t_measured: [0.0; 2],
+            t_applied: [0.0; 2],
+            mpc_slice: config.mpc_iterations_per_tick.unwrap_or(u32::MAX),
+            solving: None,
+            due: [false; 2],
             pd_max: config.mpc.pd_max,
             cop_cmd: [0.0; 2],
             disturbance: [0.0; 2],
@@ -284,6 +321,7 @@ impl HumanoidStack {
             landed_early: [0; 2],
             last_mpc_us: 0.0,
             last_wbc_us: 0.0,
+            ran_mpc: false,
         })
     }
 
@@ -345,6 +383,11 @@ impl HumanoidStack {
         self.feet.map(|f| f == FootState::Stance)
     }
 
+    /// Whether an MPC QP is in progress, spread over WBC ticks (module docs).
+    pub fn mpc_in_progress(&self) -> bool {
+        self.solving.is_some()
+    }
+
     /// WBC ticks per MPC tick.
     pub fn mpc_every(&self) -> usize {
         self.mpc_every
@@ -375,38 +418,20 @@ impl HumanoidStack {
             let unexplained = s.com_acceleration[axis] - self.omega2 * (s.com[axis] - measured[axis]);
             self.disturbance[axis] += self.filter_gain * (unexplained - self.disturbance[axis]);
         }
-        self.last_mpc_us = 0.0;
-        // The axes' QPs run on consecutive WBC ticks of each MPC period (x, then y),
-        // so no WBC tick carries both: the worst tick is one QP plus the WBC.
-        let phase = self.tick % self.mpc_every;
-        let k = self.tick / self.mpc_every;
-        for (axis, &p) in p_state.iter().enumerate() {
-            if phase != axis.min(self.mpc_every - 1) {
-                continue;
-            }
-            let started = Instant::now();
-            let m = Measurement {
-                x: s.com[axis],
-                xd: s.com_velocity[axis],
-                xdd: self.omega2 * (s.com[axis] - p) + self.disturbance[axis],
-                p,
-            };
-            let cmd = self.mpc.step(axis, k, &m)?;
-            self.commands[axis] = cmd;
-            self.cop_at_tick[axis] = p;
-            self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
-            self.com_at_tick[axis] = s.com[axis];
-            self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(s.com[axis]);
-            self.t_tick[axis] = s.t;
-            self.last_mpc_us += started.elapsed().as_secs_f64() * 1e6;
-        }
+        let started = Instant::now();
+        self.run_mpc(s, p_state)?;
+        self.last_mpc_us = if self.ran_mpc {
+            started.elapsed().as_secs_f64() * 1e6
+        } else {
+            0.0
+        };
         let started = Instant::now();
         self.tick += 1;
         let ground = self.stance_height();
         for axis in 0..2 {
-            let since = s.t - self.t_tick[axis];
+            let since = s.t - self.t_measured[axis];
             let tau = (since / self.mpc_dt).clamp(0.0, 1.0);
-            let p_cmd = self.cop_at_tick[axis] + self.cop_rate[axis] * since;
+            let p_cmd = self.cop_at_tick[axis] + self.cop_rate[axis] * (s.t - self.t_applied[axis]);
             self.cop_cmd[axis] = p_cmd;
             let r = &mut self.reference;
             // The cart-table acceleration of p_cmd: what the contact forces must
@@ -425,6 +450,59 @@ impl HumanoidStack {
         let out = self.wbc.step(&mut self.data, s.q, s.v, &self.reference)?;
         self.last_wbc_us = started.elapsed().as_secs_f64() * 1e6;
         Ok(&out.tau)
+    }
+
+    /// This tick's share of the MPC (module docs): requests both axes at the start of
+    /// each MPC period, then one `begin` (of the next due axis) or one `advance` (of
+    /// the QP in progress) with at most `mpc_slice` solver iterations; a finished
+    /// command is applied at once. An axis still due at the next period's start is
+    /// requested only once, so a slow QP delays the other axis but never queues it
+    /// twice.
+    fn run_mpc(&mut self, s: &RobotState<'_>, p_state: [f64; 2]) -> Result<(), StackError> {
+        self.ran_mpc = false;
+        let k = self.tick / self.mpc_every;
+        if self.tick % self.mpc_every == 0 {
+            self.due = [true; 2];
+        }
+        let (axis, progress) = match self.solving {
+            Some((axis, ..)) => (axis, self.mpc.advance(axis, self.mpc_slice)),
+            None => {
+                let Some(axis) = self.due.iter().position(|&d| d) else {
+                    return Ok(());
+                };
+                self.due[axis] = false;
+                let p = p_state[axis];
+                let m = Measurement {
+                    x: s.com[axis],
+                    xd: s.com_velocity[axis],
+                    xdd: self.omega2 * (s.com[axis] - p) + self.disturbance[axis],
+                    p,
+                };
+                let progress = self.mpc.begin(axis, k, &m, self.mpc_slice)?;
+                self.solving = Some((axis, p, s.com[axis], s.t));
+                (axis, progress)
+            }
+        };
+        self.ran_mpc = true;
+        if progress == TickProgress::Running {
+            return Ok(());
+        }
+        let Some((_, p, com, t_measured)) = self.solving.take() else {
+            return Ok(());
+        };
+        let Some(cmd) = self.mpc.command(axis) else {
+            return Ok(());
+        };
+        self.commands[axis] = cmd;
+        // Applied in the tick of its measurement: the ramp starts from the p it was
+        // given. Later: from where the COP command is now, so it does not jump.
+        self.cop_at_tick[axis] = if t_measured == s.t { p } else { self.cop_cmd[axis] };
+        self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
+        self.com_at_tick[axis] = com;
+        self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(com);
+        self.t_measured[axis] = t_measured;
+        self.t_applied[axis] = s.t;
+        Ok(())
     }
 
     /// The contact logic of the module docs, and the swing references.

@@ -33,6 +33,8 @@ pub struct WalkConfig {
     pub backend: poise_mpc_core::BackendKind,
     /// The MPC's horizon N (steps of T = 10 ms).
     pub horizon: usize,
+    /// The MPC solver iterations per WBC tick ([`StackConfig::mpc_iterations_per_tick`]).
+    pub mpc_iterations_per_tick: Option<u32>,
     /// Time the robot stands on its PD posture after the drop, before the
     /// controller takes over, s.
     pub settle: f64,
@@ -50,6 +52,7 @@ impl WalkConfig {
             objective: Output::Cop,
             backend: poise_mpc_core::BackendKind::default(),
             horizon: poise_mpc_core::Params::default().n,
+            mpc_iterations_per_tick: StackConfig::DEFAULT_MPC_ITERATIONS_PER_TICK,
             settle: 0.5,
             plant_dt: 5e-4,
             wbc_dt: 1e-3,
@@ -63,6 +66,7 @@ impl WalkConfig {
         c.mpc.objective = self.objective;
         c.mpc.backend = self.backend;
         c.mpc.params.n = self.horizon;
+        c.mpc_iterations_per_tick = self.mpc_iterations_per_tick;
         c.wbc_dt = self.wbc_dt;
         c
     }
