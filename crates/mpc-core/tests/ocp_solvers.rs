@@ -335,6 +335,8 @@ fn bounds_may_switch_between_finite_and_infinite_between_solves() {
     patterns.push(base.clone());
 
     let mut a = ipm(&base);
+    // Without the warm active set every solve starts afresh: the same bits as a new solver.
+    let mut cold = RiccatiIpm::new(&base, IpmSettings::default().warm_active_set(false)).unwrap();
     let mut b = clarabel(&base);
     for (i, qp) in patterns.iter().enumerate() {
         let ia = a.solve(qp);
@@ -347,7 +349,15 @@ fn bounds_may_switch_between_finite_and_infinite_between_solves() {
         let mut fb = clarabel(qp);
         fa.solve(qp);
         fb.solve(qp);
-        assert_eq!(a.inputs(), fa.inputs(), "pattern {i}: riccati depends on history");
+        cold.solve(qp);
+        assert_eq!(cold.inputs(), fa.inputs(), "pattern {i}: riccati depends on history");
+        // With it (the default) a solve may start from the last active set, which the
+        // bounds' changes make wrong here: the answer is still the fresh one.
+        assert_close(
+            a.inputs(),
+            fa.inputs(),
+            &format!("pattern {i}: warm active set vs fresh"),
+        );
         assert_close(b.inputs(), fb.inputs(), &format!("pattern {i}: clarabel vs fresh"));
         assert_close(a.inputs(), b.inputs(), &format!("pattern {i}: riccati vs clarabel"));
     }

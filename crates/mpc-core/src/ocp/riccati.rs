@@ -41,8 +41,13 @@
 //!
 //! By default the iteration starts from the unconstrained optimum (one Newton step with no
 //! rows). If that point satisfies every row it is the solution: the solve returns
-//! `FastPath` after 0 iterations. Otherwise slacks start at max(h(z), 0.1) and duals at
-//! 0.1 / t; soft rows start dual-feasible (λ_l + λ_u + λ_v = ρ) with v = 0.1.
+//! `FastPath` after 0 iterations. Otherwise, if the last solve ended `Solved`, its active
+//! set shifted one stage on is tried first (`warm_active_set`, module `polish`): the
+//! equality-constrained QP it defines is solved by the same Riccati recursion and the
+//! point accepted only if it meets the KKT conditions, with up to three primal-dual
+//! active-set corrections; `iterations` then counts those solves (1–4). Otherwise slacks
+//! start at max(h(z), 0.1) and duals at 0.1 / t; soft rows start dual-feasible
+//! (λ_l + λ_u + λ_v = ρ) with v = 0.1.
 //!
 //! # Termination
 //!
@@ -56,7 +61,8 @@
 //! whose multipliers form an approximate Farkas certificate ([`IpmSettings::tol_infeas`]).
 //! `NumericalError`: non-finite data (x0, costs, NaN bounds: typed early return with NaN
 //! outputs) or a breakdown far from the solution. Every solve starts afresh (unless
-//! `warm_start`), so a failed solve leaves the solver usable.
+//! `warm_start`; the warm active set only picks the starting guess, and a failed or
+//! unsolved QP clears it), so a failed solve leaves the solver usable.
 //!
 //! # Slices
 //!
@@ -81,6 +87,8 @@ use nalgebra::DMatrix;
 use super::common::{self, OcpSetupError};
 use super::qp::{OcpDims, OcpQp};
 use crate::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
+
+mod polish;
 
 // ---------------------------------------------------------------------------------------
 // Settings
@@ -144,6 +152,17 @@ pub struct IpmSettings {
     /// ended Solved, FastPath or MaxIterations; slacks and duals are re-initialised from it
     /// as in a cold start (default false). Only useful when consecutive problems are close.
     pub warm_start: bool,
+    /// Try the active-set polish (module `polish`) whenever the iterate's guess of the
+    /// active set changes, from iteration [`POLISH_AFTER`] on: an accepted polish is a
+    /// KKT point of the QP within the tolerances, reached before μ is. Default false: on
+    /// the LIPM's pushed ticks it saved 0–2 of 10–17 iterations but its rejected attempts
+    /// (the guess keeps changing until late) cost more than that.
+    pub polish: bool,
+    /// Before iterating, try the last solved QP's active set shifted one stage on
+    /// (module `polish`; default true). Consecutive MPC ticks share most of their active
+    /// set, so a constrained tick after a constrained tick is usually solved by one or
+    /// two equality-constrained Riccati solves instead of ~10 IPM iterations.
+    pub warm_active_set: bool,
 }
 
 impl Default for IpmSettings {
@@ -161,6 +180,8 @@ impl Default for IpmSettings {
             reduced_tol_factor: 1e3,
             unconstrained_start: true,
             warm_start: false,
+            polish: false,
+            warm_active_set: true,
         }
     }
 }
@@ -216,6 +237,14 @@ impl IpmSettings {
     }
     pub fn warm_start(mut self, v: bool) -> Self {
         self.warm_start = v;
+        self
+    }
+    pub fn polish(mut self, v: bool) -> Self {
+        self.polish = v;
+        self
+    }
+    pub fn warm_active_set(mut self, v: bool) -> Self {
+        self.warm_active_set = v;
         self
     }
 
@@ -313,6 +342,14 @@ impl Sz for Dyn {
 /// Iterations without a better iterate after which a nearly converged solve stops.
 const STALL_ITERS: u32 = 5;
 
+/// Newton iterations before the first polish attempt (the guess is poor before).
+pub const POLISH_AFTER: u32 = 2;
+
+/// Active-set corrections within one polish attempt inside the IPM, and within the
+/// warm-started attempt before it (module `polish`).
+const POLISH_CORRECTIONS: usize = 1;
+const WARM_CORRECTIONS: usize = 3;
+
 /// Small per-stage vectors up to this size are kept on the stack (see `solve_step`).
 const LOC: usize = 8;
 
@@ -352,6 +389,8 @@ struct Model {
     /// Soft weight of every row of the horizon (stage rows, then terminal rows).
     rho: Vec<f64>,
     rho_max: f64,
+    /// 1 + the largest |entry| of Q, R and Q_N (the polish's penalty scale).
+    hessian_scale: f64,
 }
 
 /// Every per-solve buffer.
@@ -422,6 +461,18 @@ struct Work {
     dlu: Vec<f64>,
     dv: Vec<f64>,
     dlv: Vec<f64>,
+    // The polish's guessed active set, the last one it tried, its row targets, and the
+    // IPM's row terms saved while it runs.
+    act: Vec<u8>,
+    act_tried: Vec<u8>,
+    /// The active set of the last solve that ended Solved (for the next one's guess).
+    act_last: Vec<u8>,
+    have_active_set: bool,
+    /// Whether `act` is the active set of the current point (an accepted polish).
+    act_valid: bool,
+    target: Vec<f64>,
+    wsave: Vec<f64>,
+    csave: Vec<f64>,
     // Number of complementarity pairs of this solve.
     m: usize,
 }
@@ -497,6 +548,14 @@ impl Work {
             dlu: zeros(nr),
             dv: zeros(nr),
             dlv: zeros(nr),
+            act: vec![polish::FREE; nr],
+            act_tried: vec![polish::FREE; nr],
+            act_last: vec![polish::FREE; nr],
+            have_active_set: false,
+            act_valid: false,
+            target: zeros(nr),
+            wsave: zeros(nr),
+            csave: zeros(nr),
             m: 0,
         }
     }
@@ -757,6 +816,7 @@ impl RiccatiIpm {
             has_e: (0..ng).map(|i| qp.e.row(i).iter().any(|&v| v != 0.0)).collect(),
             rho,
             rho_max,
+            hessian_scale: 1.0 + qp.q.amax().max(qp.r.amax()).max(qp.q_terminal.amax()),
         };
         Ok(Self {
             settings,
@@ -812,6 +872,7 @@ impl RiccatiIpm {
     /// the rows' slacks and duals. `Some` when the solve already ended.
     fn begin_sized<S: Sz>(&mut self, sz: S, qp: &OcpQp) -> Option<SolveInfo> {
         self.run = None;
+        self.work.act_valid = false;
         let st = self.settings;
         let m = &self.model;
         let w = &mut self.work;
@@ -831,8 +892,23 @@ impl RiccatiIpm {
                 // The unconstrained optimum is feasible, hence optimal (all λ = 0).
                 return Some(self.finish_with(qp, QpStatus::FastPath, 0));
             }
+            if st.warm_active_set && w.have_active_set && polish::guess_shifted(w, m.ng, m.n) {
+                // The last solve's active set one stage on (module `polish`): after the
+                // first tick of a constrained stretch it is usually right, or a
+                // correction or two away, and then no IPM iteration runs.
+                let res = residuals(sz, m, w, qp);
+                let tol = polish::Tolerances {
+                    primal: st.tol_primal * pscale.max(1.0 + res.primal_norm),
+                    dual: st.tol_dual * dscale.max(1.0 + res.grad_norm.max(res.dual_norm)),
+                };
+                if let Some(solves) = polish::solve_active_set(sz, m, w, tol, WARM_CORRECTIONS) {
+                    w.act_valid = true;
+                    return Some(self.finish_with(qp, QpStatus::Solved, solves));
+                }
+            }
         }
         init_rows(sz, m, w, &st);
+        w.act_tried.fill(polish::FREE);
         self.run = Some(Run {
             pscale,
             dscale,
@@ -916,6 +992,20 @@ impl RiccatiIpm {
                 stopped = true;
                 break;
             }
+            if st.polish && run.iterations >= POLISH_AFTER && polish::guess_from_iterate(w) {
+                let tol = polish::Tolerances {
+                    primal: ptol,
+                    dual: dtol,
+                };
+                if polish::solve_active_set(sz, m, w, tol, POLISH_CORRECTIONS).is_some() {
+                    w.act_valid = true;
+                    // Counted as one iteration: it costs about one.
+                    run.iterations += 1;
+                    run.best = 0.0;
+                    status = QpStatus::Solved;
+                    break;
+                }
+            }
             run.iterations += 1;
             steps += 1;
             // Factorise with the weights set by `residuals`.
@@ -982,6 +1072,18 @@ impl RiccatiIpm {
         self.states.as_mut_slice().copy_from_slice(&w.x);
         self.inputs.as_mut_slice().copy_from_slice(&w.u);
         self.info = finish(qp, &self.states, &self.inputs, &mut w.y, status, iterations);
+        // The active set of a solved QP, for the next solve's warm guess: the polish's
+        // own when it produced the point, else what the converged iterate shows.
+        w.have_active_set = self.info.status == QpStatus::Solved;
+        if w.have_active_set {
+            if w.act_valid {
+                w.act_last.copy_from_slice(&w.act);
+            } else {
+                let mut last = std::mem::take(&mut w.act_last);
+                polish::classify(w, &mut last);
+                w.act_last = last;
+            }
+        }
         self.have_solution = matches!(
             self.info.status,
             QpStatus::Solved | QpStatus::FastPath | QpStatus::MaxIterations

@@ -1,0 +1,301 @@
+//! Active-set polish of the Riccati IPM.
+//!
+//! An interior-point iterate tells early which rows will be active (λ ≫ t), long before
+//! μ is small enough for the tolerances, and the last iterations of the IPM only drive μ
+//! down (the tight complementarity tolerance that the 1e-6 accuracy in u needs, see
+//! [`super::IpmSettings::tol_comp`]). The polish takes that guess and solves the
+//! equality-constrained QP it defines directly: one Riccati factorisation in which each
+//! guessed-active row carries a quadratic penalty ρ (g − τ)² (the same scalar row weight
+//! the IPM's barrier uses), and up to [`AL_UPDATES`] re-solves with the same factors in
+//! which the targets τ move by the remaining violation (the method of multipliers), until
+//! the rows sit on their bounds. The point is accepted only if it satisfies the KKT
+//! conditions of the original QP within the IPM's own tolerances:
+//!
+//! * every hard row within its bounds, every guessed-active row on its bound,
+//! * the multiplier of every active row of the right sign (λ = ρ (τ − g) for a lower
+//!   side, ρ (g − τ) for an upper one), at most ρ_soft for a soft row,
+//! * a soft row guessed violated still violated on the same side (its L1 term is then a
+//!   linear one, ±ρ_soft g),
+//!
+//! stationarity and the dynamics holding exactly by construction (a Newton step of a
+//! QP). For a convex QP with R ≻ 0 such a KKT point is the solution, so an accepted
+//! polish is the IPM's answer, reached a few iterations early. A rejected one costs
+//! about one iteration and changes nothing: the IPM continues from its own iterate.
+//! OSQP's solution polishing is the same idea on an ADMM iterate.
+
+use super::{factor, solve_step, Model, Sz, Work, LO, SOFT, UP};
+
+/// Row states of a guessed active set.
+pub(super) const FREE: u8 = 0;
+const AT_LO: u8 = 1;
+const AT_UP: u8 = 2;
+/// A soft row violated below its lower bound (its L1 penalty is linear there).
+const OVER_LO: u8 = 3;
+const OVER_UP: u8 = 4;
+
+/// Multiplier updates after the first solve (each one a vector pass, no factorisation).
+pub(super) const AL_UPDATES: usize = 5;
+
+/// Penalty weight of an active row relative to the cost's Hessian scale. Large enough
+/// that three multiplier updates bring a row to within (1/PENALTY)³ of its bound, small
+/// enough that the Riccati factors keep ~10 digits (the IPM's own weights reach 1e15).
+pub(super) const PENALTY: f64 = 1e4;
+
+/// The multiplier-sign checks use this fraction of the dual tolerance: that tolerance is
+/// scaled by the largest cost term (ρ_soft = 1e4 in the MPC), so taken whole it would
+/// accept a wrong-sign multiplier of 1e-6, and the polished point's objective would be
+/// ~1e-9 relative above the optimum. The multipliers ρ (τ − g) themselves are exact to
+/// roundoff.
+const DUAL_SIGN_FRACTION: f64 = 1e-3;
+
+/// The IPM's tolerances for the current iterate (absolute: primal in row units, dual in
+/// cost units).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Tolerances {
+    pub primal: f64,
+    pub dual: f64,
+}
+
+/// The active set an IPM iterate suggests, row by row into `out`: a side is active when
+/// its multiplier exceeds its slack; a soft row is violated when its violation exceeds
+/// its multiplier. At convergence this is the solution's active set.
+pub(super) fn classify(w: &Work, out: &mut [u8]) {
+    for (r, state) in out.iter_mut().enumerate() {
+        let f = w.flag[r];
+        let g = w.g[r];
+        *state = if f & SOFT != 0 && w.v[r] > w.lv[r] {
+            if f & LO != 0 && g < w.lo[r] {
+                OVER_LO
+            } else if f & UP != 0 && g > w.up[r] {
+                OVER_UP
+            } else {
+                FREE
+            }
+        } else if f & LO != 0 && w.ll[r] > w.tl[r] {
+            AT_LO
+        } else if f & UP != 0 && w.lu[r] > w.tu[r] {
+            AT_UP
+        } else {
+            FREE
+        };
+    }
+}
+
+/// Guesses the active set from the IPM iterate into `w.act` ([`classify`]). False when
+/// the guess is the one tried last (and failed) or has no active row at all (the
+/// unconstrained optimum, already rejected).
+pub(super) fn guess_from_iterate(w: &mut Work) -> bool {
+    let mut act = std::mem::take(&mut w.act);
+    classify(w, &mut act);
+    w.act = act;
+    w.act.iter().any(|&a| a != FREE) && w.act != w.act_tried
+}
+
+/// The last solve's active set, one stage on (stage k takes stage k + 1's rows, the last
+/// stage keeps its own, the terminal rows theirs), as the guess for the next tick's QP,
+/// whose preview has moved one step. False when it has no active row.
+pub(super) fn guess_shifted(w: &mut Work, ng: usize, n: usize) -> bool {
+    if ng > 0 && n > 1 {
+        w.act[..(n - 1) * ng].copy_from_slice(&w.act_last[ng..n * ng]);
+        w.act[(n - 1) * ng..].copy_from_slice(&w.act_last[(n - 1) * ng..]);
+    } else {
+        w.act.copy_from_slice(&w.act_last);
+    }
+    // A side that no longer exists (bounds may change between ticks) is not active.
+    for r in 0..w.act.len() {
+        let f = w.flag[r];
+        let ok = match w.act[r] {
+            AT_LO => f & LO != 0,
+            AT_UP => f & UP != 0,
+            OVER_LO => f & SOFT != 0 && f & LO != 0,
+            OVER_UP => f & SOFT != 0 && f & UP != 0,
+            _ => true,
+        };
+        if !ok {
+            w.act[r] = FREE;
+        }
+    }
+    w.act.iter().any(|&a| a != FREE)
+}
+
+/// Solves the equality-constrained QP of `w.act` from the current point (whose
+/// gradients, dynamics residuals and row values `residuals` has just computed) and
+/// accepts it as the solution if it passes the checks of the module docs; otherwise
+/// corrects the guess as a primal-dual active-set method does (violated free rows in,
+/// active rows with a wrong-sign multiplier out) and tries again, at most `corrections`
+/// times. Returns the number of equality-constrained solves (factorisations) if one was
+/// accepted, with the point in `x`, `u` (and `xb`, `ub`); otherwise `None`, with the
+/// IPM's row terms restored and the first guess remembered as tried.
+pub(super) fn solve_active_set<S: Sz>(
+    sz: S,
+    m: &Model,
+    w: &mut Work,
+    tol: Tolerances,
+    corrections: usize,
+) -> Option<u32> {
+    let rho = PENALTY * m.hessian_scale;
+    w.wsave.copy_from_slice(&w.wagg);
+    w.csave.copy_from_slice(&w.cagg);
+    w.act_tried.copy_from_slice(&w.act);
+    let mut solves = 0u32;
+    let accepted = loop {
+        set_row_terms(m, w, rho);
+        solves += 1;
+        if !(factor(sz, m, w) && solve_with_updates(sz, m, w, rho, tol)) {
+            break false;
+        }
+        if kkt_holds(m, w, rho, tol) {
+            break true;
+        }
+        if solves as usize > corrections || !correct_guess(m, w, rho, tol) {
+            break false;
+        }
+    };
+    if !accepted {
+        w.wagg.copy_from_slice(&w.wsave);
+        w.cagg.copy_from_slice(&w.csave);
+        return None;
+    }
+    for (x, d) in w.x.iter_mut().zip(&w.dx) {
+        *x += d;
+    }
+    for (u, d) in w.u.iter_mut().zip(&w.du) {
+        *u += d;
+    }
+    for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
+        *p += d;
+    }
+    w.xb.copy_from_slice(&w.x);
+    w.ub.copy_from_slice(&w.u);
+    Some(solves)
+}
+
+/// The row weights and terms of the penalised QP of `w.act` (targets on the bounds).
+fn set_row_terms(m: &Model, w: &mut Work, rho: f64) {
+    for r in 0..w.flag.len() {
+        let (wr, cr) = match w.act[r] {
+            AT_LO => {
+                w.target[r] = w.lo[r];
+                (rho, rho * (w.g[r] - w.lo[r]))
+            }
+            AT_UP => {
+                w.target[r] = w.up[r];
+                (rho, rho * (w.g[r] - w.up[r]))
+            }
+            // d/dg of ρ_s (lo − g) and of ρ_s (g − up).
+            OVER_LO => (0.0, -m.rho[r]),
+            OVER_UP => (0.0, m.rho[r]),
+            _ => (0.0, 0.0),
+        };
+        w.wagg[r] = wr;
+        w.cagg[r] = cr;
+    }
+}
+
+/// One primal-dual active-set update of `w.act` from the rejected point g⁺ = g + Δg:
+/// free rows that it violates become active on that side (a soft one too), active rows
+/// whose multiplier has the wrong sign become free, soft active rows whose multiplier
+/// exceeds ρ_soft become violated, violated soft rows back inside become active.
+/// Returns whether anything changed.
+fn correct_guess(m: &Model, w: &mut Work, rho: f64, tol: Tolerances) -> bool {
+    let (p, d) = (tol.primal, DUAL_SIGN_FRACTION * tol.dual);
+    let mut changed = false;
+    for r in 0..w.flag.len() {
+        let f = w.flag[r];
+        let g = w.g[r] + w.dg[r];
+        let soft = f & SOFT != 0;
+        let next = match w.act[r] {
+            AT_LO => {
+                let lambda = rho * (w.target[r] - g);
+                if lambda < -d {
+                    FREE
+                } else if soft && lambda > m.rho[r] + d {
+                    OVER_LO
+                } else {
+                    AT_LO
+                }
+            }
+            AT_UP => {
+                let lambda = rho * (g - w.target[r]);
+                if lambda < -d {
+                    FREE
+                } else if soft && lambda > m.rho[r] + d {
+                    OVER_UP
+                } else {
+                    AT_UP
+                }
+            }
+            OVER_LO if g > w.lo[r] + p => AT_LO,
+            OVER_UP if g < w.up[r] - p => AT_UP,
+            FREE if f & LO != 0 && g < w.lo[r] - p => AT_LO,
+            FREE if f & UP != 0 && g > w.up[r] + p => AT_UP,
+            state => state,
+        };
+        changed |= next != w.act[r];
+        w.act[r] = next;
+    }
+    changed
+}
+
+/// The first solve and the multiplier updates: τ ← τ + (bound − g⁺) on every active row,
+/// until each is on its bound within a tenth of the primal tolerance. False if the
+/// step is not finite.
+fn solve_with_updates<S: Sz>(sz: S, m: &Model, w: &mut Work, rho: f64, tol: Tolerances) -> bool {
+    for update in 0..=AL_UPDATES {
+        solve_step(sz, m, w);
+        let mut worst: f64 = 0.0;
+        for r in 0..w.flag.len() {
+            let bound = match w.act[r] {
+                AT_LO => w.lo[r],
+                AT_UP => w.up[r],
+                _ => continue,
+            };
+            let off = bound - (w.g[r] + w.dg[r]);
+            if !off.is_finite() {
+                return false;
+            }
+            worst = worst.max(off.abs());
+            if update < AL_UPDATES {
+                w.target[r] += off;
+                w.cagg[r] = rho * (w.g[r] - w.target[r]);
+            }
+        }
+        if worst <= 1e-3 * tol.primal {
+            return true;
+        }
+    }
+    true
+}
+
+/// The KKT checks of the module docs on g⁺ = g + Δg.
+fn kkt_holds(m: &Model, w: &Work, rho: f64, tol: Tolerances) -> bool {
+    let (p, d) = (tol.primal, DUAL_SIGN_FRACTION * tol.dual);
+    for r in 0..w.flag.len() {
+        let f = w.flag[r];
+        let g = w.g[r] + w.dg[r];
+        if !g.is_finite() {
+            return false;
+        }
+        let below = f & LO != 0 && g < w.lo[r] - p;
+        let above = f & UP != 0 && g > w.up[r] + p;
+        let soft = f & SOFT != 0;
+        let ok = match w.act[r] {
+            AT_LO => {
+                let lambda = rho * (w.target[r] - g);
+                (w.lo[r] - g).abs() <= p && lambda >= -d && (!soft || lambda <= m.rho[r] + d)
+            }
+            AT_UP => {
+                let lambda = rho * (g - w.target[r]);
+                (g - w.up[r]).abs() <= p && lambda >= -d && (!soft || lambda <= m.rho[r] + d)
+            }
+            OVER_LO => g <= w.lo[r] + p,
+            OVER_UP => g >= w.up[r] - p,
+            // Free: inside the bounds (a soft row too: outside, its L1 term would act).
+            _ => !below && !above,
+        };
+        if !ok {
+            return false;
+        }
+    }
+    true
+}
