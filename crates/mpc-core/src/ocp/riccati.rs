@@ -885,17 +885,13 @@ impl RiccatiIpm {
         }
         init_primal(m, w, qp, warm);
         if !warm && st.unconstrained_start {
-            if !unconstrained_step(sz, m, w, qp) {
-                return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
-            }
-            if satisfies_rows(w) {
-                // The unconstrained optimum is feasible, hence optimal (all λ = 0).
-                return Some(self.finish_with(qp, QpStatus::FastPath, 0));
-            }
             if st.warm_active_set && w.have_active_set && polish::guess_shifted(w, m.ng, m.n) {
                 // The last solve's active set one stage on (module `polish`): after the
                 // first tick of a constrained stretch it is usually right, or a
-                // correction or two away, and then no IPM iteration runs.
+                // correction or two away, and then no IPM iteration runs. Tried from
+                // the initial point (a Newton step of a QP is exact from anywhere), so a
+                // success costs no unconstrained step either.
+                neutral_rows(w);
                 let res = residuals(sz, m, w, qp);
                 let tol = polish::Tolerances {
                     primal: st.tol_primal * pscale.max(1.0 + res.primal_norm),
@@ -903,8 +899,21 @@ impl RiccatiIpm {
                 };
                 if let Some(solves) = polish::solve_active_set(sz, m, w, tol, WARM_CORRECTIONS) {
                     w.act_valid = true;
-                    return Some(self.finish_with(qp, QpStatus::Solved, solves));
+                    // Every guessed row corrected away: the unconstrained optimum.
+                    let (status, iterations) = if w.act.iter().all(|&a| a == polish::FREE) {
+                        (QpStatus::FastPath, 0)
+                    } else {
+                        (QpStatus::Solved, solves)
+                    };
+                    return Some(self.finish_with(qp, status, iterations));
                 }
+            }
+            if !unconstrained_step(sz, m, w, qp) {
+                return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
+            }
+            if satisfies_rows(w) {
+                // The unconstrained optimum is feasible, hence optimal (all λ = 0).
+                return Some(self.finish_with(qp, QpStatus::FastPath, 0));
             }
         }
         init_rows(sz, m, w, &st);
@@ -1237,13 +1246,7 @@ fn init_primal(m: &Model, w: &mut Work, qp: &OcpQp, warm: bool) {
 /// Replaces the primal iterate by the unconstrained optimum (dynamics only): one Newton
 /// step with no rows from the current point. False if the factorisation fails.
 fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> bool {
-    // Neutral rows so that `residuals` only provides gradients and dynamics residuals.
-    w.tl.fill(1.0);
-    w.tu.fill(1.0);
-    w.v.fill(1.0);
-    w.ll.fill(0.0);
-    w.lu.fill(0.0);
-    w.lv.fill(0.0);
+    neutral_rows(w);
     let _ = residuals(sz, m, w, qp);
     w.wagg.fill(0.0);
     w.cagg.fill(0.0);
@@ -1261,6 +1264,17 @@ fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> bool
         *p += d;
     }
     true
+}
+
+/// Slacks 1 and multipliers 0 on every row, so that `residuals` only provides gradients,
+/// dynamics residuals and row values.
+fn neutral_rows(w: &mut Work) {
+    w.tl.fill(1.0);
+    w.tu.fill(1.0);
+    w.v.fill(1.0);
+    w.ll.fill(0.0);
+    w.lu.fill(0.0);
+    w.lv.fill(0.0);
 }
 
 /// Whether the rows of the current iterate (g after `solve_step`: g + Δg) lie within

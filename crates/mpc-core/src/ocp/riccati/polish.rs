@@ -36,10 +36,12 @@ const OVER_UP: u8 = 4;
 /// Multiplier updates after the first solve (each one a vector pass, no factorisation).
 pub(super) const AL_UPDATES: usize = 5;
 
-/// Penalty weight of an active row relative to the cost's Hessian scale. Large enough
-/// that three multiplier updates bring a row to within (1/PENALTY)³ of its bound, small
-/// enough that the Riccati factors keep ~10 digits (the IPM's own weights reach 1e15).
-pub(super) const PENALTY: f64 = 1e4;
+/// Penalty weight of an active row relative to the cost's Hessian scale. Each multiplier
+/// update shrinks a row's distance to its bound by roughly this factor, and the Riccati
+/// factors lose about as many digits. On the LIPM's pushed ticks (N = 250): 1e4 needed
+/// 3–4 updates and matched the cold IPM to 5e-9 in u; 1e5 needs 2 and matches to 2e-8;
+/// 1e6 to 2e-7 and 1e8 to 4e-5 (roundoff).
+pub(super) const PENALTY: f64 = 1e5;
 
 /// The multiplier-sign checks use this fraction of the dual tolerance: that tolerance is
 /// scaled by the largest cost term (ρ_soft = 1e4 in the MPC), so taken whole it would
