@@ -91,10 +91,16 @@ fn bench_ticks(c: &mut Criterion) {
                 } else {
                     "after-push-unconstrained"
                 };
+                // Reset before each solve: the same QP again would otherwise start from its
+                // own active set (the Riccati IPM's warm active set); consecutive ticks of
+                // a closed loop are in `tick_latency`.
                 let mut mpc = Mpc::new(config.fast_path(false)).expect("valid config");
                 let pv = common::preview(&tl, config.objective, k, n);
                 group.bench_function(BenchmarkId::new(format!("{}/{case}", f.label()), n), |b| {
-                    b.iter(|| mpc.step(&state, &pv).map(|c| c.u0))
+                    b.iter(|| {
+                        mpc.reset();
+                        mpc.step(&state, &pv).map(|c| c.u0)
+                    })
                 });
             }
         }

@@ -100,6 +100,10 @@ pub trait QpBackend {
         let _ = max_iterations;
         SolveProgress::Finished(self.solve(qp))
     }
+    /// Forgets whatever the backend carries from one solve to the next (warm starts,
+    /// the Riccati IPM's warm active set), so that the next solve starts as the first
+    /// did. The default has nothing to forget.
+    fn reset(&mut self) {}
     /// Inputs of the last solve, nu × N (column k is u_k).
     fn inputs(&self) -> &DMatrix<f64>;
     /// States of the last solve, nx × (N + 1) (column 0 is x0).

@@ -445,11 +445,16 @@ impl Mpc {
         &self.com
     }
 
-    /// Forgets the previous plan (the shifted-plan fallback then holds) and abandons
-    /// a tick in progress.
+    /// Forgets the previous plan (the shifted-plan fallback then holds), abandons a tick
+    /// in progress and resets the backends (`QpBackend::reset`: the next QP is solved
+    /// as if it were the first).
     pub fn reset(&mut self) {
         self.have_plan = false;
         self.pending = None;
+        self.backend.reset();
+        if let Some(soft) = &mut self.soft {
+            soft.backend.reset();
+        }
     }
 
     /// One control tick. Allocation-free.

@@ -477,3 +477,36 @@ fn riccati_warm_active_set_equals_cold_in_closed_loop() {
         );
     }
 }
+
+/// `Mpc::reset` resets the backends too: the same QP solved again after a reset takes
+/// the same path as the first time (the Riccati IPM's warm active set forgotten).
+#[test]
+fn reset_makes_the_next_solve_a_first_one() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 10.0);
+    // The first tick after a 1 m/s² push whose QP has active constraints.
+    let mut probe = Mpc::new(MpcConfig::default()).unwrap();
+    let mut plant = Plant::new(&params);
+    let (mut pushed, mut k_hard) = (Measurement::default(), 0);
+    for k in 0..300 {
+        let push = if (240..245).contains(&k) { 1.0 } else { 0.0 };
+        let m = plant.measure(push);
+        let cmd = probe.step(&m, &preview_at(&tl, Output::Cop, k, params.n)).unwrap();
+        if cmd.source == CommandSource::Solver {
+            (pushed, k_hard) = (m, k);
+            break;
+        }
+        plant.step(cmd.cop_rate.clamp(-2.0, 2.0), push, params.dt);
+    }
+    assert!(k_hard > 0, "no constrained tick");
+    let preview = preview_at(&tl, Output::Cop, k_hard, params.n);
+    let mut mpc = Mpc::new(MpcConfig::default().fast_path(false)).unwrap();
+    let first = mpc.step(&pushed, &preview).unwrap();
+    let (status, iterations, inputs) = (first.status, first.iterations, first.inputs.to_vec());
+    assert_eq!(status, QpStatus::Solved);
+    assert!(iterations > 4, "the first solve runs the IPM ({iterations} iterations)");
+    mpc.reset();
+    let again = mpc.step(&pushed, &preview).unwrap();
+    assert_eq!((again.status, again.iterations), (status, iterations));
+    assert_eq!(again.inputs, &inputs[..]);
+}

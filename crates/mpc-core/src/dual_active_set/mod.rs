@@ -162,6 +162,10 @@ impl QpBackend for DualActiveSet {
         "dual-active-set"
     }
 
+    fn reset(&mut self) {
+        DualActiveSet::reset(self);
+    }
+
     fn solve(&mut self, qp: &OcpQp) -> SolveInfo {
         if !per_tick_data_ok(qp, &self.sides.dims) {
             return self.fail(QpStatus::NumericalError);

@@ -1162,6 +1162,12 @@ impl QpBackend for RiccatiIpm {
         }
     }
 
+    fn reset(&mut self) {
+        self.have_solution = false;
+        self.work.have_active_set = false;
+        self.run = None;
+    }
+
     fn inputs(&self) -> &DMatrix<f64> {
         &self.inputs
     }
