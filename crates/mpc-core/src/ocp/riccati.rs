@@ -742,6 +742,17 @@ struct Run {
     best: f64,
     since_best: u32,
     iterations: u32,
+    /// The warm active set's attempt, before the IPM proper (None: the IPM runs).
+    warm: Option<WarmAttempt>,
+}
+
+/// The warm active set's attempt in progress (module `polish`): its tolerances and the
+/// equality-constrained solves made so far. Each solve counts as one iteration of a
+/// slice's budget.
+#[derive(Debug, Clone, Copy)]
+struct WarmAttempt {
+    tol: polish::Tolerances,
+    solves: u32,
 }
 
 /// Runs `$body` with `$sz` bound to the monomorphised size of `$dims` (module docs, Speed).
@@ -890,23 +901,24 @@ impl RiccatiIpm {
                 // first tick of a constrained stretch it is usually right, or a
                 // correction or two away, and then no IPM iteration runs. Tried from
                 // the initial point (a Newton step of a QP is exact from anywhere), so a
-                // success costs no unconstrained step either.
+                // success costs no unconstrained step either; its solves run in
+                // `iterate_sized`, within the slices' budget.
                 neutral_rows(w);
                 let res = residuals(sz, m, w, qp);
                 let tol = polish::Tolerances {
                     primal: st.tol_primal * pscale.max(1.0 + res.primal_norm),
                     dual: st.tol_dual * dscale.max(1.0 + res.grad_norm.max(res.dual_norm)),
                 };
-                if let Some(solves) = polish::solve_active_set(sz, m, w, tol, WARM_CORRECTIONS) {
-                    w.act_valid = true;
-                    // Every guessed row corrected away: the unconstrained optimum.
-                    let (status, iterations) = if w.act.iter().all(|&a| a == polish::FREE) {
-                        (QpStatus::FastPath, 0)
-                    } else {
-                        (QpStatus::Solved, solves)
-                    };
-                    return Some(self.finish_with(qp, status, iterations));
-                }
+                self.run = Some(Run {
+                    pscale,
+                    dscale,
+                    comp_tol: st.tol_comp * pscale * dscale,
+                    best: f64::INFINITY,
+                    since_best: 0,
+                    iterations: 0,
+                    warm: Some(WarmAttempt { tol, solves: 0 }),
+                });
+                return None;
             }
             if !unconstrained_step(sz, m, w, qp) {
                 return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
@@ -926,6 +938,7 @@ impl RiccatiIpm {
             best: f64::INFINITY,
             since_best: 0,
             iterations: 0,
+            warm: None,
         });
         None
     }
@@ -962,6 +975,43 @@ impl RiccatiIpm {
             if steps == max_steps {
                 self.run = Some(run);
                 return None;
+            }
+            if let Some(mut attempt) = run.warm {
+                // One solve of the warm active set (module `polish`).
+                steps += 1;
+                attempt.solves += 1;
+                match polish::active_set_step(sz, m, w, attempt.tol) {
+                    polish::Step::Accepted => {
+                        w.act_valid = true;
+                        self.run = None;
+                        // Every guessed row corrected away: the unconstrained optimum.
+                        let (status, iterations) = if w.act.iter().all(|&a| a == polish::FREE) {
+                            (QpStatus::FastPath, 0)
+                        } else {
+                            (QpStatus::Solved, attempt.solves)
+                        };
+                        return Some(self.finish_with(qp, status, iterations));
+                    }
+                    polish::Step::Corrected if attempt.solves as usize <= WARM_CORRECTIONS => {
+                        run.warm = Some(attempt);
+                    }
+                    _ => {
+                        // Rejected: the cold start, from the initial point again.
+                        run.warm = None;
+                        init_primal(m, w, qp, false);
+                        if !unconstrained_step(sz, m, w, qp) {
+                            self.run = None;
+                            return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
+                        }
+                        if satisfies_rows(w) {
+                            self.run = None;
+                            return Some(self.finish_with(qp, QpStatus::FastPath, 0));
+                        }
+                        init_rows(sz, m, w, &st);
+                        w.act_tried.fill(polish::FREE);
+                    }
+                }
+                continue;
             }
             let res = residuals(sz, m, w, qp);
             if !(res.primal.is_finite() && res.dual.is_finite() && res.mu.is_finite()) {

@@ -120,14 +120,52 @@ pub(super) fn guess_shifted(w: &mut Work, ng: usize, n: usize) -> bool {
     w.act.iter().any(|&a| a != FREE)
 }
 
-/// Solves the equality-constrained QP of `w.act` from the current point (whose
-/// gradients, dynamics residuals and row values `residuals` has just computed) and
-/// accepts it as the solution if it passes the checks of the module docs; otherwise
-/// corrects the guess as a primal-dual active-set method does (violated free rows in,
-/// active rows with a wrong-sign multiplier out) and tries again, at most `corrections`
-/// times. Returns the number of equality-constrained solves (factorisations) if one was
-/// accepted, with the point in `x`, `u` (and `xb`, `ub`); otherwise `None`, with the
-/// IPM's row terms restored and the first guess remembered as tried.
+/// What one equality-constrained solve of the guess did ([`active_set_step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Step {
+    /// The point met the KKT conditions: it is the solution, now in `x`, `u`, `xb`, `ub`.
+    Accepted,
+    /// Rejected, and the guess was corrected: another step may succeed.
+    Corrected,
+    /// Rejected with nothing left to correct (or a failed factorisation).
+    Rejected,
+}
+
+/// One equality-constrained solve of the guess `w.act` from the current point (whose
+/// gradients, dynamics residuals and row values `residuals` has just computed): accepted
+/// if it passes the checks of the module docs, otherwise the guess is corrected as a
+/// primal-dual active-set method does (violated free rows in, active rows with a
+/// wrong-sign multiplier out). Overwrites the row terms `wagg`/`cagg`.
+pub(super) fn active_set_step<S: Sz>(sz: S, m: &Model, w: &mut Work, tol: Tolerances) -> Step {
+    let rho = PENALTY * m.hessian_scale;
+    set_row_terms(m, w, rho);
+    if !(factor(sz, m, w) && solve_with_updates(sz, m, w, rho, tol)) {
+        return Step::Rejected;
+    }
+    if kkt_holds(m, w, rho, tol) {
+        for (x, d) in w.x.iter_mut().zip(&w.dx) {
+            *x += d;
+        }
+        for (u, d) in w.u.iter_mut().zip(&w.du) {
+            *u += d;
+        }
+        for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
+            *p += d;
+        }
+        w.xb.copy_from_slice(&w.x);
+        w.ub.copy_from_slice(&w.u);
+        return Step::Accepted;
+    }
+    if correct_guess(m, w, rho, tol) {
+        Step::Corrected
+    } else {
+        Step::Rejected
+    }
+}
+
+/// [`active_set_step`] until accepted or at most `corrections` corrections, from inside
+/// the IPM (the polish): on failure the IPM's row terms are restored and the first guess
+/// is remembered as tried. Returns the number of solves when accepted.
 pub(super) fn solve_active_set<S: Sz>(
     sz: S,
     m: &Model,
@@ -135,41 +173,21 @@ pub(super) fn solve_active_set<S: Sz>(
     tol: Tolerances,
     corrections: usize,
 ) -> Option<u32> {
-    let rho = PENALTY * m.hessian_scale;
     w.wsave.copy_from_slice(&w.wagg);
     w.csave.copy_from_slice(&w.cagg);
     w.act_tried.copy_from_slice(&w.act);
     let mut solves = 0u32;
-    let accepted = loop {
-        set_row_terms(m, w, rho);
+    loop {
         solves += 1;
-        if !(factor(sz, m, w) && solve_with_updates(sz, m, w, rho, tol)) {
-            break false;
+        match active_set_step(sz, m, w, tol) {
+            Step::Accepted => return Some(solves),
+            Step::Corrected if (solves as usize) <= corrections => continue,
+            _ => break,
         }
-        if kkt_holds(m, w, rho, tol) {
-            break true;
-        }
-        if solves as usize > corrections || !correct_guess(m, w, rho, tol) {
-            break false;
-        }
-    };
-    if !accepted {
-        w.wagg.copy_from_slice(&w.wsave);
-        w.cagg.copy_from_slice(&w.csave);
-        return None;
     }
-    for (x, d) in w.x.iter_mut().zip(&w.dx) {
-        *x += d;
-    }
-    for (u, d) in w.u.iter_mut().zip(&w.du) {
-        *u += d;
-    }
-    for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
-        *p += d;
-    }
-    w.xb.copy_from_slice(&w.x);
-    w.ub.copy_from_slice(&w.u);
-    Some(solves)
+    w.wagg.copy_from_slice(&w.wsave);
+    w.cagg.copy_from_slice(&w.csave);
+    None
 }
 
 /// The row weights and terms of the penalised QP of `w.act` (targets on the bounds).
