@@ -98,8 +98,8 @@ pub struct StackConfig {
     /// The MPC solver iterations a WBC tick may run (module docs); `None` solves each
     /// axis's QP whole in the tick it starts. Default 3: a tick then carries at most
     /// ~0.3 ms of MPC, and a 23-iteration QP is ready 9 ms after its measurement. G1
-    /// still walks with 2 (up to 13 ms late); with 1 the commands come a whole period
-    /// late and it falls.
+    /// still walks every terrain with 2 (up to 13 ms late); with 1 the commands come a
+    /// whole period late and it falls on flat ground and on the ramp.
     pub mpc_iterations_per_tick: Option<u32>,
 }
 
