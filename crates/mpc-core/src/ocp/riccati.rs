@@ -42,7 +42,7 @@
 //! By default the iteration starts from the unconstrained optimum (one Newton step with no
 //! rows). If that point satisfies every row it is the solution: the solve returns
 //! `FastPath` after 0 iterations. Otherwise, if the last solve ended `Solved`, its active
-//! set shifted one stage on is tried first (`warm_active_set`, module `polish`): the
+//! set shifted one stage on is tried first (`warm_active_set`, module `active_set`): the
 //! equality-constrained QP it defines is solved by the same Riccati recursion and the
 //! point accepted only if it meets the KKT conditions, with up to three primal-dual
 //! active-set corrections; `iterations` then counts those solves (1–4). Otherwise slacks
@@ -88,7 +88,7 @@ use super::common::{self, OcpSetupError};
 use super::qp::{OcpDims, OcpQp};
 use crate::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
 
-mod polish;
+mod active_set;
 
 // ---------------------------------------------------------------------------------------
 // Settings
@@ -152,14 +152,14 @@ pub struct IpmSettings {
     /// ended Solved, FastPath or MaxIterations; slacks and duals are re-initialised from it
     /// as in a cold start (default false). Only useful when consecutive problems are close.
     pub warm_start: bool,
-    /// Try the active-set polish (module `polish`) whenever the iterate's guess of the
+    /// Try the active-set polish (module `active_set`) whenever the iterate's guess of the
     /// active set changes, from iteration [`POLISH_AFTER`] on: an accepted polish is a
     /// KKT point of the QP within the tolerances, reached before μ is. Default false: on
     /// the LIPM's pushed ticks it saved 0–2 of 10–17 iterations but its rejected attempts
     /// (the guess keeps changing until late) cost more than that.
     pub polish: bool,
     /// Before iterating, try the last solved QP's active set shifted one stage on
-    /// (module `polish`; default true). Consecutive MPC ticks share most of their active
+    /// (module `active_set`; default true). Consecutive MPC ticks share most of their active
     /// set, so a constrained tick after a constrained tick is usually solved by one or
     /// two equality-constrained Riccati solves instead of ~10 IPM iterations.
     pub warm_active_set: bool,
@@ -346,7 +346,7 @@ const STALL_ITERS: u32 = 5;
 pub const POLISH_AFTER: u32 = 2;
 
 /// Active-set corrections within one polish attempt inside the IPM, and within the
-/// warm-started attempt before it (module `polish`).
+/// warm-started attempt before it (module `active_set`).
 const POLISH_CORRECTIONS: usize = 1;
 const WARM_CORRECTIONS: usize = 3;
 
@@ -389,7 +389,7 @@ struct Model {
     /// Soft weight of every row of the horizon (stage rows, then terminal rows).
     rho: Vec<f64>,
     rho_max: f64,
-    /// 1 + the largest |entry| of Q, R and Q_N (the polish's penalty scale).
+    /// 1 + the largest |entry| of Q, R and Q_N (the active-set solves' penalty scale).
     hessian_scale: f64,
 }
 
@@ -461,14 +461,14 @@ struct Work {
     dlu: Vec<f64>,
     dv: Vec<f64>,
     dlv: Vec<f64>,
-    // The polish's guessed active set, the last one it tried, its row targets, and the
-    // IPM's row terms saved while it runs.
+    // The guessed active set (module `active_set`), the last guess the polish tried, the
+    // rows' targets, and the IPM's row terms saved while the polish runs.
     act: Vec<u8>,
     act_tried: Vec<u8>,
     /// The active set of the last solve that ended Solved (for the next one's guess).
     act_last: Vec<u8>,
     have_active_set: bool,
-    /// Whether `act` is the active set of the current point (an accepted polish).
+    /// Whether `act` is the active set of the current point (an accepted guess).
     act_valid: bool,
     target: Vec<f64>,
     wsave: Vec<f64>,
@@ -548,9 +548,9 @@ impl Work {
             dlu: zeros(nr),
             dv: zeros(nr),
             dlv: zeros(nr),
-            act: vec![polish::FREE; nr],
-            act_tried: vec![polish::FREE; nr],
-            act_last: vec![polish::FREE; nr],
+            act: vec![active_set::FREE; nr],
+            act_tried: vec![active_set::FREE; nr],
+            act_last: vec![active_set::FREE; nr],
             have_active_set: false,
             act_valid: false,
             target: zeros(nr),
@@ -746,12 +746,12 @@ struct Run {
     warm: Option<WarmAttempt>,
 }
 
-/// The warm active set's attempt in progress (module `polish`): its tolerances and the
+/// The warm active set's attempt in progress (module `active_set`): its tolerances and the
 /// equality-constrained solves made so far. Each solve counts as one iteration of a
 /// slice's budget.
 #[derive(Debug, Clone, Copy)]
 struct WarmAttempt {
-    tol: polish::Tolerances,
+    tol: active_set::Tolerances,
     solves: u32,
 }
 
@@ -896,8 +896,8 @@ impl RiccatiIpm {
         }
         init_primal(m, w, qp, warm);
         if !warm && st.unconstrained_start {
-            if st.warm_active_set && w.have_active_set && polish::guess_shifted(w, m.ng, m.n) {
-                // The last solve's active set one stage on (module `polish`): after the
+            if st.warm_active_set && w.have_active_set && active_set::guess_shifted(w, m.ng, m.n) {
+                // The last solve's active set one stage on (module `active_set`): after the
                 // first tick of a constrained stretch it is usually right, or a
                 // correction or two away, and then no IPM iteration runs. Tried from
                 // the initial point (a Newton step of a QP is exact from anywhere), so a
@@ -905,7 +905,7 @@ impl RiccatiIpm {
                 // `iterate_sized`, within the slices' budget.
                 neutral_rows(w);
                 let res = residuals(sz, m, w, qp);
-                let tol = polish::Tolerances {
+                let tol = active_set::Tolerances {
                     primal: st.tol_primal * pscale.max(1.0 + res.primal_norm),
                     dual: st.tol_dual * dscale.max(1.0 + res.grad_norm.max(res.dual_norm)),
                 };
@@ -929,7 +929,7 @@ impl RiccatiIpm {
             }
         }
         init_rows(sz, m, w, &st);
-        w.act_tried.fill(polish::FREE);
+        w.act_tried.fill(active_set::FREE);
         self.run = Some(Run {
             pscale,
             dscale,
@@ -977,22 +977,22 @@ impl RiccatiIpm {
                 return None;
             }
             if let Some(mut attempt) = run.warm {
-                // One solve of the warm active set (module `polish`).
+                // One solve of the warm active set (module `active_set`).
                 steps += 1;
                 attempt.solves += 1;
-                match polish::active_set_step(sz, m, w, attempt.tol) {
-                    polish::Step::Accepted => {
+                match active_set::active_set_step(sz, m, w, attempt.tol) {
+                    active_set::Step::Accepted => {
                         w.act_valid = true;
                         self.run = None;
                         // Every guessed row corrected away: the unconstrained optimum.
-                        let (status, iterations) = if w.act.iter().all(|&a| a == polish::FREE) {
+                        let (status, iterations) = if w.act.iter().all(|&a| a == active_set::FREE) {
                             (QpStatus::FastPath, 0)
                         } else {
                             (QpStatus::Solved, attempt.solves)
                         };
                         return Some(self.finish_with(qp, status, iterations));
                     }
-                    polish::Step::Corrected if attempt.solves as usize <= WARM_CORRECTIONS => {
+                    active_set::Step::Corrected if attempt.solves as usize <= WARM_CORRECTIONS => {
                         run.warm = Some(attempt);
                     }
                     _ => {
@@ -1008,7 +1008,7 @@ impl RiccatiIpm {
                             return Some(self.finish_with(qp, QpStatus::FastPath, 0));
                         }
                         init_rows(sz, m, w, &st);
-                        w.act_tried.fill(polish::FREE);
+                        w.act_tried.fill(active_set::FREE);
                     }
                 }
                 continue;
@@ -1051,12 +1051,12 @@ impl RiccatiIpm {
                 stopped = true;
                 break;
             }
-            if st.polish && run.iterations >= POLISH_AFTER && polish::guess_from_iterate(w) {
-                let tol = polish::Tolerances {
+            if st.polish && run.iterations >= POLISH_AFTER && active_set::guess_from_iterate(w) {
+                let tol = active_set::Tolerances {
                     primal: ptol,
                     dual: dtol,
                 };
-                if polish::solve_active_set(sz, m, w, tol, POLISH_CORRECTIONS).is_some() {
+                if active_set::solve_active_set(sz, m, w, tol, POLISH_CORRECTIONS).is_some() {
                     w.act_valid = true;
                     // Counted as one iteration: it costs about one.
                     run.iterations += 1;
@@ -1139,7 +1139,7 @@ impl RiccatiIpm {
                 w.act_last.copy_from_slice(&w.act);
             } else {
                 let mut last = std::mem::take(&mut w.act_last);
-                polish::classify(w, &mut last);
+                active_set::classify(w, &mut last);
                 w.act_last = last;
             }
         }

@@ -1,15 +1,19 @@
-//! Active-set polish of the Riccati IPM.
+//! Active sets for the Riccati IPM: solve the QP a guessed active set defines, and keep
+//! the point only if it is the solution.
 //!
-//! An interior-point iterate tells early which rows will be active (λ ≫ t), long before
-//! μ is small enough for the tolerances, and the last iterations of the IPM only drive μ
-//! down (the tight complementarity tolerance that the 1e-6 accuracy in u needs, see
-//! [`super::IpmSettings::tol_comp`]). The polish takes that guess and solves the
-//! equality-constrained QP it defines directly: one Riccati factorisation in which each
-//! guessed-active row carries a quadratic penalty ρ (g − τ)² (the same scalar row weight
-//! the IPM's barrier uses), and up to [`AL_UPDATES`] re-solves with the same factors in
-//! which the targets τ move by the remaining violation (the method of multipliers), until
-//! the rows sit on their bounds. The point is accepted only if it satisfies the KKT
-//! conditions of the original QP within the IPM's own tolerances:
+//! Two guesses use it. The **warm active set** (`IpmSettings::warm_active_set`, on by
+//! default) is the last solved QP's active set one stage on: consecutive MPC ticks share
+//! most of theirs, so inside a constrained stretch one to three solves replace ~10 IPM
+//! iterations. The **polish** (`IpmSettings::polish`, off) reads the guess off an IPM
+//! iterate (λ > t), which tells early which rows will be active, long before μ is small
+//! enough for the tolerances (see [`super::IpmSettings::tol_comp`]).
+//!
+//! Either way the equality-constrained QP of the guess is solved directly: one Riccati
+//! factorisation in which each guessed-active row carries a quadratic penalty ρ (g − τ)²
+//! (the same scalar row weight the IPM's barrier uses), and up to [`AL_UPDATES`] re-solves
+//! with the same factors in which the targets τ move by the remaining violation (the
+//! method of multipliers), until the rows sit on their bounds. The point is accepted only
+//! if it satisfies the KKT conditions of the original QP within the IPM's own tolerances:
 //!
 //! * every hard row within its bounds, every guessed-active row on its bound,
 //! * the multiplier of every active row of the right sign (λ = ρ (τ − g) for a lower
@@ -18,10 +22,11 @@
 //!   linear one, ±ρ_soft g),
 //!
 //! stationarity and the dynamics holding exactly by construction (a Newton step of a
-//! QP). For a convex QP with R ≻ 0 such a KKT point is the solution, so an accepted
-//! polish is the IPM's answer, reached a few iterations early. A rejected one costs
-//! about one iteration and changes nothing: the IPM continues from its own iterate.
-//! OSQP's solution polishing is the same idea on an ADMM iterate.
+//! QP). For a convex QP with R ≻ 0 such a KKT point is the solution, so an accepted guess
+//! gives the IPM's answer without its iterations. A rejected guess is corrected as a
+//! primal-dual active-set method does (violated rows in, wrong-sign multipliers out) a
+//! bounded number of times; after that the IPM runs as if nothing had been tried. OSQP's
+//! solution polishing is the same idea on an ADMM iterate.
 
 use super::{factor, solve_step, Model, Sz, Work, LO, SOFT, UP};
 
@@ -45,9 +50,8 @@ pub(super) const PENALTY: f64 = 1e5;
 
 /// The multiplier-sign checks use this fraction of the dual tolerance: that tolerance is
 /// scaled by the largest cost term (ρ_soft = 1e4 in the MPC), so taken whole it would
-/// accept a wrong-sign multiplier of 1e-6, and the polished point's objective would be
-/// ~1e-9 relative above the optimum. The multipliers ρ (τ − g) themselves are exact to
-/// roundoff.
+/// accept a wrong-sign multiplier of up to 1e-6. The multipliers ρ (τ − g) themselves are
+/// exact to roundoff, so the tighter check costs nothing.
 const DUAL_SIGN_FRACTION: f64 = 1e-3;
 
 /// The IPM's tolerances for the current iterate (absolute: primal in row units, dual in
