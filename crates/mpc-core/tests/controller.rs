@@ -418,9 +418,9 @@ fn a_tick_in_slices_equals_one_step() {
 /// QP's active set one stage on) in closed loop with pushes, hard and soft constraints:
 /// every tick equals a cold solve of the same QP (warm active set off), statuses
 /// included (to 1e-6 in u with hard rows; with soft ones, whose QP is flat along u, no
-/// worse than 1e-8 in the objective and to 1e-4 in u), and most constrained ticks after the first of a stretch take the warm path
-/// (at most 4 equality-constrained solves, against 5–30 IPM iterations). The optional
-/// in-IPM polish agrees too.
+/// worse than 1e-8 in the objective and to 1e-4 in u), and most constrained ticks after
+/// the first of a stretch take the warm path (at most 4 equality-constrained solves,
+/// against 5–30 IPM iterations).
 #[test]
 fn riccati_warm_active_set_equals_cold_in_closed_loop() {
     use poise_mpc_core::ocp::{IpmSettings, RiccatiIpm};
@@ -428,9 +428,7 @@ fn riccati_warm_active_set_equals_cold_in_closed_loop() {
     let tl = walk_timeline(&params, 10.0);
     for constraints in [ConstraintSet::ZmpAndRate, ConstraintSet::soft()] {
         let mut mpc = Mpc::new(MpcConfig::default().constraints(constraints)).unwrap();
-        let cold_settings = IpmSettings::default().warm_active_set(false);
-        let mut cold = RiccatiIpm::new(mpc.last_qp(), cold_settings).unwrap();
-        let mut polished = RiccatiIpm::new(mpc.last_qp(), cold_settings.polish(true)).unwrap();
+        let mut cold = RiccatiIpm::new(mpc.last_qp(), IpmSettings::default().warm_active_set(false)).unwrap();
         let mut plant = Plant::new(&params);
         let (mut solved, mut warm) = (0, 0);
         for k in 0..450 {
@@ -449,23 +447,21 @@ fn riccati_warm_active_set_equals_cold_in_closed_loop() {
                 let mut x = nalgebra::DMatrix::zeros(qp.dims.nx, qp.dims.n + 1);
                 poise_mpc_core::condensed::CondensedOcp::rollout(qp, &u, &mut x);
                 let objective = qp.objective(&x, &u);
-                for (name, solver) in [("cold", &mut cold), ("polished", &mut polished)] {
-                    let info = solver.solve(qp);
-                    assert_eq!(info.status, status, "{constraints:?} tick {k} {name}");
-                    // Soft rows leave the IPM's u less exact along flat directions
-                    // (R/Q = 1e-6), and ρ_soft = 1e4 turns tolerance-level differences
-                    // in violation into ~1e-9 of the objective: there the warm point
-                    // must be no worse than 1e-8 in the objective, which is what decides
-                    // optimality on such a flat QP, and within 1e-4 in u.
-                    let soft = constraints != ConstraintSet::ZmpAndRate;
-                    let (ok, err) = rel_close(&inputs, solver.inputs().as_slice(), if soft { 1e-4 } else { 1e-6 });
-                    assert!(
-                        objective <= info.objective + 1e-8 * (1.0 + info.objective.abs()),
-                        "{constraints:?} tick {k}: objective {objective} vs {name} {}",
-                        info.objective
-                    );
-                    assert!(ok, "{constraints:?} tick {k}: warm vs {name} {err:e}");
-                }
+                let info = cold.solve(qp);
+                assert_eq!(info.status, status, "{constraints:?} tick {k}");
+                // Soft rows leave the IPM's u less exact along flat directions (R/Q =
+                // 1e-6), and ρ_soft = 1e4 turns tolerance-level differences in violation
+                // into ~1e-9 of the objective: there the warm point must be no worse than
+                // 1e-8 in the objective, which is what decides optimality on such a flat
+                // QP, and within 1e-4 in u.
+                let soft = constraints != ConstraintSet::ZmpAndRate;
+                let (ok, err) = rel_close(&inputs, cold.inputs().as_slice(), if soft { 1e-4 } else { 1e-6 });
+                assert!(
+                    objective <= info.objective + 1e-8 * (1.0 + info.objective.abs()),
+                    "{constraints:?} tick {k}: objective {objective} vs cold {}",
+                    info.objective
+                );
+                assert!(ok, "{constraints:?} tick {k}: warm vs cold {err:e}");
                 solved += 1;
                 warm += usize::from(iterations <= 4);
             }

@@ -152,12 +152,6 @@ pub struct IpmSettings {
     /// ended Solved, FastPath or MaxIterations; slacks and duals are re-initialised from it
     /// as in a cold start (default false). Only useful when consecutive problems are close.
     pub warm_start: bool,
-    /// Try the active-set polish (module `active_set`) whenever the iterate's guess of the
-    /// active set changes, from iteration [`POLISH_AFTER`] on: an accepted polish is a
-    /// KKT point of the QP within the tolerances, reached before μ is. Default false: on
-    /// the LIPM's pushed ticks it saved 0–2 of 10–17 iterations but its rejected attempts
-    /// (the guess keeps changing until late) cost more than that.
-    pub polish: bool,
     /// Before iterating, try the last solved QP's active set shifted one stage on
     /// (module `active_set`; default true). Consecutive MPC ticks share most of their active
     /// set, so a constrained tick after a constrained tick is usually solved by one or
@@ -180,7 +174,6 @@ impl Default for IpmSettings {
             reduced_tol_factor: 1e3,
             unconstrained_start: true,
             warm_start: false,
-            polish: false,
             warm_active_set: true,
         }
     }
@@ -237,10 +230,6 @@ impl IpmSettings {
     }
     pub fn warm_start(mut self, v: bool) -> Self {
         self.warm_start = v;
-        self
-    }
-    pub fn polish(mut self, v: bool) -> Self {
-        self.polish = v;
         self
     }
     pub fn warm_active_set(mut self, v: bool) -> Self {
@@ -342,12 +331,8 @@ impl Sz for Dyn {
 /// Iterations without a better iterate after which a nearly converged solve stops.
 const STALL_ITERS: u32 = 5;
 
-/// Newton iterations before the first polish attempt (the guess is poor before).
-pub const POLISH_AFTER: u32 = 2;
-
-/// Active-set corrections within one polish attempt inside the IPM, and within the
-/// warm-started attempt before it (module `active_set`).
-const POLISH_CORRECTIONS: usize = 1;
+/// Primal-dual active-set corrections of the warm guess before the IPM takes over
+/// (module `active_set`).
 const WARM_CORRECTIONS: usize = 3;
 
 /// Small per-stage vectors up to this size are kept on the stack (see `solve_step`).
@@ -461,18 +446,14 @@ struct Work {
     dlu: Vec<f64>,
     dv: Vec<f64>,
     dlv: Vec<f64>,
-    // The guessed active set (module `active_set`), the last guess the polish tried, the
-    // rows' targets, and the IPM's row terms saved while the polish runs.
+    // The guessed active set (module `active_set`) and the rows' targets.
     act: Vec<u8>,
-    act_tried: Vec<u8>,
     /// The active set of the last solve that ended Solved (for the next one's guess).
     act_last: Vec<u8>,
     have_active_set: bool,
     /// Whether `act` is the active set of the current point (an accepted guess).
     act_valid: bool,
     target: Vec<f64>,
-    wsave: Vec<f64>,
-    csave: Vec<f64>,
     // Number of complementarity pairs of this solve.
     m: usize,
 }
@@ -549,13 +530,10 @@ impl Work {
             dv: zeros(nr),
             dlv: zeros(nr),
             act: vec![active_set::FREE; nr],
-            act_tried: vec![active_set::FREE; nr],
             act_last: vec![active_set::FREE; nr],
             have_active_set: false,
             act_valid: false,
             target: zeros(nr),
-            wsave: zeros(nr),
-            csave: zeros(nr),
             m: 0,
         }
     }
@@ -895,6 +873,7 @@ impl RiccatiIpm {
             return Some(self.finish_with(qp, QpStatus::PrimalInfeasible, 0));
         }
         init_primal(m, w, qp, warm);
+        let mut attempt = None;
         if !warm && st.unconstrained_start {
             if st.warm_active_set && w.have_active_set && active_set::guess_shifted(w, m.ng, m.n) {
                 // The last solve's active set one stage on (module `active_set`): after the
@@ -905,31 +884,17 @@ impl RiccatiIpm {
                 // `iterate_sized`, within the slices' budget.
                 neutral_rows(w);
                 let res = residuals(sz, m, w, qp);
-                let tol = active_set::Tolerances {
-                    primal: st.tol_primal * pscale.max(1.0 + res.primal_norm),
-                    dual: st.tol_dual * dscale.max(1.0 + res.grad_norm.max(res.dual_norm)),
-                };
-                self.run = Some(Run {
-                    pscale,
-                    dscale,
-                    comp_tol: st.tol_comp * pscale * dscale,
-                    best: f64::INFINITY,
-                    since_best: 0,
-                    iterations: 0,
-                    warm: Some(WarmAttempt { tol, solves: 0 }),
+                let (primal, dual) = tolerances(&st, pscale, dscale, &res);
+                attempt = Some(WarmAttempt {
+                    tol: active_set::Tolerances { primal, dual },
+                    solves: 0,
                 });
-                return None;
+            } else if let Err(status) = cold_start(sz, m, w, qp, &st) {
+                return Some(self.finish_with(qp, status, 0));
             }
-            if !unconstrained_step(sz, m, w, qp) {
-                return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
-            }
-            if satisfies_rows(w) {
-                // The unconstrained optimum is feasible, hence optimal (all λ = 0).
-                return Some(self.finish_with(qp, QpStatus::FastPath, 0));
-            }
+        } else {
+            init_rows(sz, m, w, &st);
         }
-        init_rows(sz, m, w, &st);
-        w.act_tried.fill(active_set::FREE);
         self.run = Some(Run {
             pscale,
             dscale,
@@ -938,7 +903,7 @@ impl RiccatiIpm {
             best: f64::INFINITY,
             since_best: 0,
             iterations: 0,
-            warm: None,
+            warm: attempt,
         });
         None
     }
@@ -999,16 +964,10 @@ impl RiccatiIpm {
                         // Rejected: the cold start, from the initial point again.
                         run.warm = None;
                         init_primal(m, w, qp, false);
-                        if !unconstrained_step(sz, m, w, qp) {
+                        if let Err(status) = cold_start(sz, m, w, qp, &st) {
                             self.run = None;
-                            return Some(self.finish_with(qp, QpStatus::NumericalError, 0));
+                            return Some(self.finish_with(qp, status, 0));
                         }
-                        if satisfies_rows(w) {
-                            self.run = None;
-                            return Some(self.finish_with(qp, QpStatus::FastPath, 0));
-                        }
-                        init_rows(sz, m, w, &st);
-                        w.act_tried.fill(active_set::FREE);
                     }
                 }
                 continue;
@@ -1018,8 +977,7 @@ impl RiccatiIpm {
                 stopped = true;
                 break;
             }
-            let ptol = st.tol_primal * run.pscale.max(1.0 + res.primal_norm);
-            let dtol = st.tol_dual * run.dscale.max(1.0 + res.grad_norm.max(res.dual_norm));
+            let (ptol, dtol) = tolerances(&st, run.pscale, run.dscale, &res);
             let merit = (res.primal / ptol).max(res.dual / dtol).max(res.mu / comp_tol);
             if merit <= 1.0 {
                 status = QpStatus::Solved;
@@ -1050,20 +1008,6 @@ impl RiccatiIpm {
             if run.since_best >= STALL_ITERS && run.best <= st.reduced_tol_factor {
                 stopped = true;
                 break;
-            }
-            if st.polish && run.iterations >= POLISH_AFTER && active_set::guess_from_iterate(w) {
-                let tol = active_set::Tolerances {
-                    primal: ptol,
-                    dual: dtol,
-                };
-                if active_set::solve_active_set(sz, m, w, tol, POLISH_CORRECTIONS).is_some() {
-                    w.act_valid = true;
-                    // Counted as one iteration: it costs about one.
-                    run.iterations += 1;
-                    run.best = 0.0;
-                    status = QpStatus::Solved;
-                    break;
-                }
             }
             run.iterations += 1;
             steps += 1;
@@ -1131,8 +1075,8 @@ impl RiccatiIpm {
         self.states.as_mut_slice().copy_from_slice(&w.x);
         self.inputs.as_mut_slice().copy_from_slice(&w.u);
         self.info = finish(qp, &self.states, &self.inputs, &mut w.y, status, iterations);
-        // The active set of a solved QP, for the next solve's warm guess: the polish's
-        // own when it produced the point, else what the converged iterate shows.
+        // The active set of a solved QP, for the next solve's warm guess: the accepted
+        // guess when it produced the point, else what the converged iterate shows.
         w.have_active_set = self.info.status == QpStatus::Solved;
         if w.have_active_set {
             if w.act_valid {
@@ -1320,6 +1264,29 @@ fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> bool
         *p += d;
     }
     true
+}
+
+/// The IPM's absolute primal and dual tolerances at an iterate with residuals `res`.
+fn tolerances(st: &IpmSettings, pscale: f64, dscale: f64, res: &Residuals) -> (f64, f64) {
+    (
+        st.tol_primal * pscale.max(1.0 + res.primal_norm),
+        st.tol_dual * dscale.max(1.0 + res.grad_norm.max(res.dual_norm)),
+    )
+}
+
+/// The IPM's own start from the current point: the unconstrained optimum, then the rows'
+/// slacks and duals. `Err` with the status the solve ends with right there: `FastPath`
+/// when that optimum satisfies every row, `NumericalError` when its factorisation fails.
+fn cold_start<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, st: &IpmSettings) -> Result<(), QpStatus> {
+    if !unconstrained_step(sz, m, w, qp) {
+        return Err(QpStatus::NumericalError);
+    }
+    if satisfies_rows(w) {
+        // The unconstrained optimum is feasible, hence optimal (all λ = 0).
+        return Err(QpStatus::FastPath);
+    }
+    init_rows(sz, m, w, st);
+    Ok(())
 }
 
 /// Slacks 1 and multipliers 0 on every row, so that `residuals` only provides gradients,

@@ -1,14 +1,14 @@
-//! Active sets for the Riccati IPM: solve the QP a guessed active set defines, and keep
+//! The Riccati IPM's warm active set: solve the QP a guessed active set defines, and keep
 //! the point only if it is the solution.
 //!
-//! Two guesses use it. The **warm active set** (`IpmSettings::warm_active_set`, on by
-//! default) is the last solved QP's active set one stage on: consecutive MPC ticks share
-//! most of theirs, so inside a constrained stretch one to three solves replace ~10 IPM
-//! iterations. The **polish** (`IpmSettings::polish`, off) reads the guess off an IPM
-//! iterate (λ > t), which tells early which rows will be active, long before μ is small
-//! enough for the tolerances (see [`super::IpmSettings::tol_comp`]).
+//! The guess (`IpmSettings::warm_active_set`, on by default) is the last solved QP's
+//! active set one stage on: consecutive MPC ticks share most of theirs, so inside a
+//! constrained stretch one to three solves replace ~10 IPM iterations. (Guessing from an
+//! IPM iterate instead, λ > t, as a polish of the IPM's last iterations, was measured in
+//! session 5: it saved 0–2 of 10–17 iterations and its rejected attempts cost more, so it
+//! was dropped; [`classify`] is that reading of an iterate, used at convergence only.)
 //!
-//! Either way the equality-constrained QP of the guess is solved directly: one Riccati
+//! The equality-constrained QP of the guess is solved directly: one Riccati
 //! factorisation in which each guessed-active row carries a quadratic penalty ρ (g − τ)²
 //! (the same scalar row weight the IPM's barrier uses), and up to [`AL_UPDATES`] re-solves
 //! with the same factors in which the targets τ move by the remaining violation (the
@@ -39,14 +39,14 @@ const OVER_LO: u8 = 3;
 const OVER_UP: u8 = 4;
 
 /// Multiplier updates after the first solve (each one a vector pass, no factorisation).
-pub(super) const AL_UPDATES: usize = 5;
+const AL_UPDATES: usize = 5;
 
 /// Penalty weight of an active row relative to the cost's Hessian scale. Each multiplier
 /// update shrinks a row's distance to its bound by roughly this factor, and the Riccati
 /// factors lose about as many digits. On the LIPM's pushed ticks (N = 250): 1e4 needed
 /// 3–4 updates and matched the cold IPM to 5e-9 in u; 1e5 needs 2 and matches to 2e-8;
 /// 1e6 to 2e-7 and 1e8 to 4e-5 (roundoff).
-pub(super) const PENALTY: f64 = 1e5;
+const PENALTY: f64 = 1e5;
 
 /// The multiplier-sign checks use this fraction of the dual tolerance: that tolerance is
 /// scaled by the largest cost term (ρ_soft = 1e4 in the MPC), so taken whole it would
@@ -85,16 +85,6 @@ pub(super) fn classify(w: &Work, out: &mut [u8]) {
             FREE
         };
     }
-}
-
-/// Guesses the active set from the IPM iterate into `w.act` ([`classify`]). False when
-/// the guess is the one tried last (and failed) or has no active row at all (the
-/// unconstrained optimum, already rejected).
-pub(super) fn guess_from_iterate(w: &mut Work) -> bool {
-    let mut act = std::mem::take(&mut w.act);
-    classify(w, &mut act);
-    w.act = act;
-    w.act.iter().any(|&a| a != FREE) && w.act != w.act_tried
 }
 
 /// The last solve's active set, one stage on (stage k takes stage k + 1's rows, the last
@@ -165,33 +155,6 @@ pub(super) fn active_set_step<S: Sz>(sz: S, m: &Model, w: &mut Work, tol: Tolera
     } else {
         Step::Rejected
     }
-}
-
-/// [`active_set_step`] until accepted or at most `corrections` corrections, from inside
-/// the IPM (the polish): on failure the IPM's row terms are restored and the first guess
-/// is remembered as tried. Returns the number of solves when accepted.
-pub(super) fn solve_active_set<S: Sz>(
-    sz: S,
-    m: &Model,
-    w: &mut Work,
-    tol: Tolerances,
-    corrections: usize,
-) -> Option<u32> {
-    w.wsave.copy_from_slice(&w.wagg);
-    w.csave.copy_from_slice(&w.cagg);
-    w.act_tried.copy_from_slice(&w.act);
-    let mut solves = 0u32;
-    loop {
-        solves += 1;
-        match active_set_step(sz, m, w, tol) {
-            Step::Accepted => return Some(solves),
-            Step::Corrected if (solves as usize) <= corrections => continue,
-            _ => break,
-        }
-    }
-    w.wagg.copy_from_slice(&w.wsave);
-    w.cagg.copy_from_slice(&w.csave);
-    None
 }
 
 /// The row weights and terms of the penalised QP of `w.act` (targets on the bounds).
