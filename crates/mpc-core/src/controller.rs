@@ -563,15 +563,11 @@ impl Mpc {
                 SolveProgress::Finished(info) => info,
             };
             used += info.iterations.saturating_sub(pending.stage_iterations);
-            let elapsed = pending.spent + started.elapsed();
-            let m = pending.measurement;
-            match (pending.stage, &mut self.soft) {
+            // What the tick reports, and whose solution becomes the plan (the hard QP's
+            // backend, the fallback's, or none: the shifted plan).
+            let (status, iterations, solved_by) = match (pending.stage, &mut self.soft) {
                 (PendingStage::Hard, _) if info.status.is_optimal() => {
-                    self.inputs.copy_from(self.backend.inputs());
-                    self.states.copy_from(self.backend.states());
-                    self.have_plan = true;
-                    let (it, r) = (info.iterations, info.primal_residual);
-                    self.finish_tick(&m, info.status, CommandSource::Solver, it, elapsed, r);
+                    (info.status, info.iterations, Some(CommandSource::Solver))
                 }
                 (PendingStage::Hard, Some(soft)) => {
                     pending.stage = PendingStage::Soft {
@@ -582,27 +578,28 @@ impl Mpc {
                     progress = soft.backend.start(&soft.qp, budget.saturating_sub(used));
                     continue;
                 }
-                (PendingStage::Hard, None) => {
-                    let source = self.shift_plan();
-                    self.finish_tick(&m, info.status, source, info.iterations, elapsed, f64::NAN);
+                (PendingStage::Hard, None) => (info.status, info.iterations, None),
+                (PendingStage::Soft { hard, hard_iterations }, _) => (
+                    hard,
+                    hard_iterations + info.iterations,
+                    info.status.is_optimal().then_some(CommandSource::SoftFallback),
+                ),
+            };
+            let (source, residual) = match solved_by {
+                Some(source) => {
+                    let backend = match (&self.soft, source) {
+                        (Some(soft), CommandSource::SoftFallback) => &soft.backend,
+                        _ => &self.backend,
+                    };
+                    self.inputs.copy_from(backend.inputs());
+                    self.states.copy_from(backend.states());
+                    self.have_plan = true;
+                    (source, info.primal_residual)
                 }
-                (PendingStage::Soft { hard, hard_iterations }, soft) => {
-                    let iterations = hard_iterations + info.iterations;
-                    match soft {
-                        Some(soft) if info.status.is_optimal() => {
-                            self.inputs.copy_from(soft.backend.inputs());
-                            self.states.copy_from(soft.backend.states());
-                            self.have_plan = true;
-                            let r = info.primal_residual;
-                            self.finish_tick(&m, hard, CommandSource::SoftFallback, iterations, elapsed, r);
-                        }
-                        _ => {
-                            let source = self.shift_plan();
-                            self.finish_tick(&m, hard, source, iterations, elapsed, f64::NAN);
-                        }
-                    }
-                }
-            }
+                None => (self.shift_plan(), f64::NAN),
+            };
+            let elapsed = pending.spent + started.elapsed();
+            self.finish_tick(&pending.measurement, status, source, iterations, elapsed, residual);
             self.pending = None;
             return TickProgress::Ready;
         }
