@@ -216,8 +216,8 @@ pub struct HumanoidStack {
     t_applied: [f64; 2],
     /// The MPC iterations per WBC tick (u32::MAX: whole QPs).
     mpc_slice: u32,
-    /// The axis whose QP is in progress, with its measurement's p, COM and time.
-    solving: Option<(usize, f64, f64, f64)>,
+    /// The axis whose QP is in progress, and what its measurement was.
+    solving: Option<AxisSolve>,
     /// Axes due for a QP (requested at the period's start, not begun yet).
     due: [bool; 2],
     pd_max: f64,
@@ -234,8 +234,16 @@ pub struct HumanoidStack {
     /// Wall time of the last tick's MPC part (0 between MPC ticks) and WBC part, µs.
     last_mpc_us: f64,
     last_wbc_us: f64,
-    /// Whether this tick did MPC work.
-    ran_mpc: bool,
+}
+
+/// An axis's MPC tick in progress (begun, not finished): the p, COM and time of its
+/// measurement, which the command is applied against when it is ready.
+#[derive(Debug, Clone, Copy)]
+struct AxisSolve {
+    axis: usize,
+    p: f64,
+    com: f64,
+    t: f64,
 }
 
 impl HumanoidStack {
@@ -321,7 +329,6 @@ impl HumanoidStack {
             landed_early: [0; 2],
             last_mpc_us: 0.0,
             last_wbc_us: 0.0,
-            ran_mpc: false,
         })
     }
 
@@ -419,8 +426,7 @@ impl HumanoidStack {
             self.disturbance[axis] += self.filter_gain * (unexplained - self.disturbance[axis]);
         }
         let started = Instant::now();
-        self.run_mpc(s, p_state)?;
-        self.last_mpc_us = if self.ran_mpc {
+        self.last_mpc_us = if self.run_mpc(s, p_state)? {
             started.elapsed().as_secs_f64() * 1e6
         } else {
             0.0
@@ -457,18 +463,17 @@ impl HumanoidStack {
     /// the QP in progress) with at most `mpc_slice` solver iterations; a finished
     /// command is applied at once. An axis still due at the next period's start is
     /// requested only once, so a slow QP delays the other axis but never queues it
-    /// twice.
-    fn run_mpc(&mut self, s: &RobotState<'_>, p_state: [f64; 2]) -> Result<(), StackError> {
-        self.ran_mpc = false;
+    /// twice. Returns whether the tick did MPC work.
+    fn run_mpc(&mut self, s: &RobotState<'_>, p_state: [f64; 2]) -> Result<bool, StackError> {
         let k = self.tick / self.mpc_every;
         if self.tick % self.mpc_every == 0 {
             self.due = [true; 2];
         }
-        let (axis, progress) = match self.solving {
-            Some((axis, ..)) => (axis, self.mpc.advance(axis, self.mpc_slice)),
+        let (solve, progress, begun_now) = match self.solving {
+            Some(solve) => (solve, self.mpc.advance(solve.axis, self.mpc_slice), false),
             None => {
                 let Some(axis) = self.due.iter().position(|&d| d) else {
-                    return Ok(());
+                    return Ok(false);
                 };
                 self.due[axis] = false;
                 let p = p_state[axis];
@@ -479,30 +484,33 @@ impl HumanoidStack {
                     p,
                 };
                 let progress = self.mpc.begin(axis, k, &m, self.mpc_slice)?;
-                self.solving = Some((axis, p, s.com[axis], s.t));
-                (axis, progress)
+                let solve = AxisSolve {
+                    axis,
+                    p,
+                    com: s.com[axis],
+                    t: s.t,
+                };
+                (solve, progress, true)
             }
         };
-        self.ran_mpc = true;
         if progress == TickProgress::Running {
-            return Ok(());
+            self.solving = Some(solve);
+            return Ok(true);
         }
-        let Some((_, p, com, t_measured)) = self.solving.take() else {
-            return Ok(());
-        };
-        let Some(cmd) = self.mpc.command(axis) else {
-            return Ok(());
-        };
-        self.commands[axis] = cmd;
-        // Applied in the tick of its measurement: the ramp starts from the p it was
-        // given. Later: from where the COP command is now, so it does not jump.
-        self.cop_at_tick[axis] = if t_measured == s.t { p } else { self.cop_cmd[axis] };
-        self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
-        self.com_at_tick[axis] = com;
-        self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(com);
-        self.t_measured[axis] = t_measured;
-        self.t_applied[axis] = s.t;
-        Ok(())
+        self.solving = None;
+        let axis = solve.axis;
+        if let Some(cmd) = self.mpc.command(axis) {
+            self.commands[axis] = cmd;
+            // Ready in the tick of its measurement: the ramp starts from the p it was
+            // given. Later: from where the COP command is now, so it does not jump.
+            self.cop_at_tick[axis] = if begun_now { solve.p } else { self.cop_cmd[axis] };
+            self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
+            self.com_at_tick[axis] = solve.com;
+            self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(solve.com);
+            self.t_measured[axis] = solve.t;
+            self.t_applied[axis] = s.t;
+        }
+        Ok(true)
     }
 
     /// The contact logic of the module docs, and the swing references.
