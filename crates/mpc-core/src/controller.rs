@@ -451,6 +451,10 @@ impl Mpc {
     pub fn reset(&mut self) {
         self.have_plan = false;
         self.pending = None;
+        self.reset_backends();
+    }
+
+    fn reset_backends(&mut self) {
         self.backend.reset();
         if let Some(soft) = &mut self.soft {
             soft.backend.reset();
@@ -489,6 +493,10 @@ impl Mpc {
         self.structure
             .fill(&mut self.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
         if self.try_fast_path(preview.reference) {
+            // This tick's solution has no active constraint, so a backend's warm state
+            // (the Riccati IPM's active set, the dual active set's working set) from an
+            // older solve would only mislead the next one: forget it.
+            self.reset_backends();
             self.finish_tick(
                 m,
                 QpStatus::FastPath,

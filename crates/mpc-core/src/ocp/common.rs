@@ -181,7 +181,7 @@ pub fn per_tick_data_ok(qp: &OcpQp, dims: &OcpDims) -> bool {
 }
 
 /// y = M x for a column-major `rows × cols` matrix, into `out[..rows]`.
-#[inline]
+#[inline(always)]
 fn matvec(m: &[f64], rows: usize, x: &[f64], out: &mut [f64]) {
     out[..rows].fill(0.0);
     for (j, &xj) in x.iter().enumerate() {
@@ -193,13 +193,13 @@ fn matvec(m: &[f64], rows: usize, x: &[f64], out: &mut [f64]) {
 }
 
 /// Row i of a column-major `rows × cols` matrix times x.
-#[inline]
+#[inline(always)]
 fn row_dot(m: &[f64], rows: usize, i: usize, x: &[f64]) -> f64 {
     x.iter().enumerate().map(|(j, &xj)| m[i + j * rows] * xj).sum()
 }
 
 /// ½ xᵀ M x for a column-major square matrix.
-#[inline]
+#[inline(always)]
 fn quad(m: &[f64], x: &[f64]) -> f64 {
     let n = x.len();
     let mut acc = 0.0;
@@ -213,10 +213,30 @@ fn quad(m: &[f64], x: &[f64]) -> f64 {
     0.5 * acc
 }
 
+/// Calls `$f(qp, .., nx, nu)` with nx and nu as constants for the LIPM's sizes (nu = 1,
+/// nx = 2..=4), so that the small loops of the inlined body unroll; run-time sizes
+/// otherwise. These evaluations run once per solve, next to solvers whose own kernels
+/// are monomorphised: generic loops over 4-vectors cost as much as a Riccati pass.
+macro_rules! with_lipm_size {
+    ($f:ident($qp:expr $(, $arg:expr)*)) => {
+        match ($qp.dims.nx, $qp.dims.nu) {
+            (2, 1) => $f($qp $(, $arg)*, 2, 1),
+            (3, 1) => $f($qp $(, $arg)*, 3, 1),
+            (4, 1) => $f($qp $(, $arg)*, 4, 1),
+            (nx, nu) => $f($qp $(, $arg)*, nx, nu),
+        }
+    };
+}
+
 /// `OcpQp::objective` without allocating: `states` is nx × (N+1) and `inputs` nu × N,
 /// both column-major slices. Stage-0 constants and soft penalties are included.
 pub fn objective(qp: &OcpQp, states: &[f64], inputs: &[f64]) -> f64 {
-    let OcpDims { nx, nu, n, ng, .. } = qp.dims;
+    with_lipm_size!(objective_sized(qp, states, inputs))
+}
+
+#[inline(always)]
+fn objective_sized(qp: &OcpQp, states: &[f64], inputs: &[f64], nx: usize, nu: usize) -> f64 {
+    let OcpDims { n, ng, .. } = qp.dims;
     let (q, s, r, qn) = (
         qp.q.as_slice(),
         qp.s.as_slice(),
@@ -262,7 +282,12 @@ pub fn objective(qp: &OcpQp, states: &[f64], inputs: &[f64]) -> f64 {
 
 /// `OcpQp::max_violation` without allocating. `scratch` must hold at least nx values.
 pub fn max_violation(qp: &OcpQp, states: &[f64], inputs: &[f64], scratch: &mut [f64]) -> f64 {
-    let OcpDims { nx, nu, n, ng, .. } = qp.dims;
+    with_lipm_size!(max_violation_sized(qp, states, inputs, scratch))
+}
+
+#[inline(always)]
+fn max_violation_sized(qp: &OcpQp, states: &[f64], inputs: &[f64], scratch: &mut [f64], nx: usize, nu: usize) -> f64 {
+    let OcpDims { n, ng, .. } = qp.dims;
     let (a, b) = (qp.a.as_slice(), qp.b.as_slice());
     let (d, e) = (qp.d.as_slice(), qp.e.as_slice());
     let (lo, up) = (qp.lower.as_slice(), qp.upper.as_slice());

@@ -376,6 +376,18 @@ struct Model {
     rho_max: f64,
     /// 1 + the largest |entry| of Q, R and Q_N (the active-set solves' penalty scale).
     hessian_scale: f64,
+    /// The factorisation with no row weights (see `restore_unconstrained`); None while
+    /// `new` computes it.
+    free: Option<Factors>,
+}
+
+/// A Riccati factorisation: P_k, K_k, the LDLᵀ factors of Q_uu and their 1 / D.
+#[derive(Debug, Clone)]
+struct Factors {
+    pm: Vec<f64>,
+    km: Vec<f64>,
+    lm: Vec<f64>,
+    dinv: Vec<f64>,
 }
 
 /// Every per-solve buffer.
@@ -403,6 +415,8 @@ struct Work {
     dinv: Vec<f64>,
     pv: Vec<f64>,
     kv: Vec<f64>,
+    /// Stages from this one on hold `Model::free`'s factors (n + 1: none).
+    free_from: usize,
     // Small temporaries.
     hxx: Vec<f64>,
     gub: Vec<f64>,
@@ -490,6 +504,7 @@ impl Work {
             dinv: zeros(n * nu),
             pv: zeros((n + 1) * nx),
             kv: zeros(n * nu),
+            free_from: n + 1,
             hxx: zeros(nx * nx),
             gub: zeros(nu),
             pa: zeros(nx * nx),
@@ -787,7 +802,7 @@ impl RiccatiIpm {
         }
         rho.extend(qp.soft_weight_terminal.iter().copied());
         let rho_max = rho.iter().copied().fold(0.0, f64::max);
-        let model = Model {
+        let mut model = Model {
             nx,
             nu,
             n,
@@ -806,12 +821,24 @@ impl RiccatiIpm {
             rho,
             rho_max,
             hessian_scale: 1.0 + qp.q.amax().max(qp.r.amax()).max(qp.q_terminal.amax()),
+            free: None,
         };
+        let mut work = Work::new(&dims);
+        work.wagg.fill(0.0);
+        if with_size!(dims, sz => factor(sz, &model, &mut work)) {
+            model.free = Some(Factors {
+                pm: work.pm.clone(),
+                km: work.km.clone(),
+                lm: work.lm.clone(),
+                dinv: work.dinv.clone(),
+            });
+            work.free_from = 0;
+        }
         Ok(Self {
             settings,
             dims,
             model,
-            work: Work::new(&dims),
+            work,
             states: DMatrix::zeros(nx, n + 1),
             inputs: DMatrix::zeros(nu, n),
             info: SolveInfo::default(),
@@ -1715,12 +1742,53 @@ fn take_step(w: &mut Work, a: f64) {
     }
 }
 
+/// The factors of the stages that carry no row weight, from the first such stage `top`
+/// after the last weighted one (n + 1 if a terminal row is weighted): those are the
+/// unconstrained problem's, computed once in `RiccatiIpm::new` (`Model::free`) and copied
+/// into place here unless they already are (`Work::free_from`). A warm active-set solve
+/// whose active rows sit in the first stages (a push's) then factorises those stages
+/// only, and the unconstrained start none. Returns `top`; everything below it is
+/// `factor`'s to compute. The stage factors are bit for bit those `factor` would compute
+/// (the same code ran them with zero weights, which it skips).
+fn restore_unconstrained(m: &Model, w: &mut Work) -> usize {
+    let (n, ng) = (m.n, m.ng);
+    let Some(free) = &m.free else {
+        return n + 1;
+    };
+    // NaN weights count as weights (the factorisation then fails, as it should).
+    let weighted = |r: &[f64]| r.iter().any(|&v| v != 0.0);
+    let top = if weighted(&w.wagg[n * ng..]) {
+        n + 1
+    } else {
+        (0..n)
+            .rev()
+            .find(|&k| weighted(&w.wagg[k * ng..(k + 1) * ng]))
+            .map_or(0, |k| k + 1)
+    };
+    if top < w.free_from {
+        let (nx, nu) = (m.nx, m.nu);
+        let (lo, hi) = (top, w.free_from.min(n + 1));
+        let (nxx, nux, nuu) = (nx * nx, nu * nx, nu * nu);
+        w.pm[lo * nxx..hi * nxx].copy_from_slice(&free.pm[lo * nxx..hi * nxx]);
+        let hi = hi.min(n);
+        if lo < hi {
+            w.km[lo * nux..hi * nux].copy_from_slice(&free.km[lo * nux..hi * nux]);
+            w.lm[lo * nuu..hi * nuu].copy_from_slice(&free.lm[lo * nuu..hi * nuu]);
+            w.dinv[lo * nu..hi * nu].copy_from_slice(&free.dinv[lo * nu..hi * nu]);
+        }
+    }
+    w.free_from = top;
+    top
+}
+
 /// Backward Riccati factorisation with the current row weights. False when a Q_uu is
 /// not positive definite (or not finite).
 #[inline(never)]
 fn factor<S: Sz>(sz: S, m: &Model, w: &mut Work) -> bool {
     let (nx, nu, n, ng, ngt) = (sz.nx(), sz.nu(), m.n, m.ng, m.ngt);
     let (nxx, nux, nuu) = (nx * nx, nu * nx, nu * nu);
+    // Stages from `top` on carry no row weight: theirs are the unconstrained factors.
+    let top = restore_unconstrained(m, w);
     let a = &m.a[..nxx];
     let b = &m.b[..nx * nu];
     // Temporaries on the stack when they fit (see `solve_step`); P_{k+1} is carried from
@@ -1748,22 +1816,26 @@ fn factor<S: Sz>(sz: S, m: &Model, w: &mut Work) -> bool {
             &mut w.qux[..nux],
         )
     };
-    // Terminal: P_N = Q_N + Σ w d dᵀ.
-    pn.copy_from_slice(&m.qn[..nxx]);
-    for i in 0..ngt {
-        let wi = w.wagg[n * ng + i];
-        if wi != 0.0 {
-            let d = &m.dnrow[i * nx..(i + 1) * nx];
-            for c in 0..nx {
-                let wdc = wi * d[c];
-                for rr in 0..nx {
-                    pn[rr + c * nx] += wdc * d[rr];
+    if top <= n {
+        pn.copy_from_slice(&w.pm[top * nxx..(top + 1) * nxx]);
+    } else {
+        // Terminal: P_N = Q_N + Σ w d dᵀ.
+        pn.copy_from_slice(&m.qn[..nxx]);
+        for i in 0..ngt {
+            let wi = w.wagg[n * ng + i];
+            if wi != 0.0 {
+                let d = &m.dnrow[i * nx..(i + 1) * nx];
+                for c in 0..nx {
+                    let wdc = wi * d[c];
+                    for rr in 0..nx {
+                        pn[rr + c * nx] += wdc * d[rr];
+                    }
                 }
             }
         }
+        w.pm[n * nxx..(n + 1) * nxx].copy_from_slice(pn);
     }
-    w.pm[n * nxx..(n + 1) * nxx].copy_from_slice(pn);
-    for k in (0..n).rev() {
+    for k in (0..top.min(n)).rev() {
         // Stage Hessian with the row weights: Quu = R + Σ w e eᵀ, Qux = S + Σ w e dᵀ,
         // P_k starts as Q + Σ w d dᵀ.
         quu.copy_from_slice(&m.r[..nuu]);
@@ -2071,6 +2143,38 @@ mod tests {
         let mut public = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
         public.solve(&qp);
         assert_eq!(public.inputs(), fixed.inputs());
+    }
+
+    #[test]
+    fn factors_reused_from_the_unconstrained_ones_equal_a_full_factorisation() {
+        let qp = small_qp(40);
+        let s = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+        let mut full_model = s.model.clone();
+        full_model.free = None;
+        let (mut reused, mut full) = (s.work.clone(), s.work.clone());
+        let sz = Fixed::<4, 1>;
+        let ng = qp.dims.ng;
+        let factors = |w: &Work| (w.pm[4 * 4..].to_vec(), w.km.clone(), w.lm.clone(), w.dinv.clone());
+        // Weights everywhere (an IPM iteration), then on the first stages only (a warm
+        // active set after a push: the tail is copied back in), then on none (the
+        // unconstrained start), then on the first stages again.
+        for last_weighted in [usize::MAX, 7, 0, 3] {
+            for (r, wagg) in reused.wagg.iter_mut().enumerate() {
+                let stage = r / ng;
+                *wagg = if last_weighted == usize::MAX || (last_weighted > 0 && stage < last_weighted) {
+                    1.0 + 0.1 * r as f64
+                } else {
+                    0.0
+                };
+            }
+            full.wagg.copy_from_slice(&reused.wagg);
+            assert!(factor(sz, &s.model, &mut reused));
+            assert!(factor(sz, &full_model, &mut full));
+            assert!(
+                factors(&reused) == factors(&full),
+                "stages weighted up to {last_weighted}"
+            );
+        }
     }
 
     #[test]
