@@ -12,7 +12,7 @@ mod common;
 
 use std::time::Instant;
 
-use poise::mpc::{BackendKind, CommandSource, Formulation, Mpc, MpcConfig, Output};
+use poise::mpc::{BackendKind, CommandSource, Formulation, Mpc, MpcConfig, Output, TwoAxisMpc, TwoAxisSettings};
 
 struct Stats {
     label: String,
@@ -30,7 +30,16 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[i]
 }
 
-fn replay(label: String, config: MpcConfig, push: &dyn Fn(f64) -> f64, repeats: usize) -> Stats {
+/// How the two axes are stepped.
+#[derive(Clone, Copy, PartialEq)]
+enum Axes {
+    /// Two `Mpc`s, one after the other on this thread.
+    Sequential,
+    /// `TwoAxisMpc`: y on its worker thread while x runs here.
+    TwoThreads,
+}
+
+fn replay(label: String, config: MpcConfig, axes: Axes, push: &dyn Fn(f64) -> f64, repeats: usize) -> Stats {
     let seconds = 10.0;
     let seq = common::record(
         MpcConfig {
@@ -48,14 +57,21 @@ fn replay(label: String, config: MpcConfig, push: &dyn Fn(f64) -> f64, repeats: 
     for _ in 0..repeats {
         let mut x_axis = Mpc::new(config).expect("valid config");
         let mut y_axis = Mpc::new(config).expect("valid config");
+        let mut pair = (axes == Axes::TwoThreads)
+            .then(|| TwoAxisMpc::symmetric(config, TwoAxisSettings::default()).expect("valid config"));
         for (k, m) in seq.iter().enumerate() {
             let pv = common::preview(&tl, config.objective, k, n);
             let started = Instant::now();
-            let sx = x_axis.step(m, &pv).map(|c| c.source);
-            let sy = y_axis.step(m, &pv).map(|c| c.source);
+            let (sx, sy) = if let Some(pair) = &mut pair {
+                let cmds = pair.step(m, &pv, m, &pv);
+                (cmds.x.map(|c| c.source).ok(), cmds.y.map(|c| c.source).ok())
+            } else {
+                let sx = x_axis.step(m, &pv).map(|c| c.source).ok();
+                (sx, y_axis.step(m, &pv).map(|c| c.source).ok())
+            };
             let us = started.elapsed().as_secs_f64() * 1e6;
             all.push(us);
-            if sx.is_ok_and(|s| s != CommandSource::FastPath) || sy.is_ok_and(|s| s != CommandSource::FastPath) {
+            if sx.is_some_and(|s| s != CommandSource::FastPath) || sy.is_some_and(|s| s != CommandSource::FastPath) {
                 constrained.push(us);
                 solver_ticks += 1;
             }
@@ -88,11 +104,12 @@ fn main() {
     println!("| scenario | controller (both axes) | ticks | ticks with solver | median µs | p99 µs | max µs | constrained median µs | constrained p99 µs |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for (name, push) in &scenarios {
-        for (backend, repeats) in [
-            (BackendKind::Riccati, 5),
-            (BackendKind::ClarabelSparse, 1),
-            (BackendKind::ClarabelCondensed, 1),
-            (BackendKind::DualActiveSet, 1),
+        for (backend, axes, repeats) in [
+            (BackendKind::Riccati, Axes::Sequential, 5),
+            (BackendKind::Riccati, Axes::TwoThreads, 5),
+            (BackendKind::ClarabelSparse, Axes::Sequential, 1),
+            (BackendKind::ClarabelCondensed, Axes::Sequential, 1),
+            (BackendKind::DualActiveSet, Axes::Sequential, 1),
         ] {
             if backend == BackendKind::ClarabelCondensed && *name != "impulse 0.5 m/s2 @2.40" {
                 continue; // ~0.1-1 s per solve: one scenario is enough to show it
@@ -101,9 +118,11 @@ fn main() {
                 .formulation(Formulation::D)
                 .objective(Output::Cop)
                 .backend(backend);
+            let threads = if axes == Axes::TwoThreads { ", two threads" } else { "" };
             let s = replay(
-                format!("D/COP N=250 {}", backend.label()),
+                format!("D/COP N=250 {}{threads}", backend.label()),
                 config,
+                axes,
                 push.as_ref(),
                 repeats,
             );

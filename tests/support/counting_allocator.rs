@@ -12,10 +12,12 @@
 //! that runs the measured closure*, so other test threads of the same binary, a
 //! logger's writer thread or a library's background thread never spoil a count;
 //! deallocations are free. The counter lives in a thread-local `Cell` with a const
-//! initialiser, so counting itself allocates nothing.
+//! initialiser, so counting itself allocates nothing. [`allocations_on_every_thread_in`]
+//! counts every thread instead, for code with worker threads of its own.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 struct Counting;
 
@@ -24,6 +26,10 @@ thread_local! {
     static COUNT: Cell<Option<usize>> = const { Cell::new(None) };
 }
 
+/// Allocations on every thread while `EVERY_THREAD_ARMED` ([`allocations_on_every_thread_in`]).
+static EVERY_THREAD: AtomicUsize = AtomicUsize::new(0);
+static EVERY_THREAD_ARMED: AtomicBool = AtomicBool::new(false);
+
 fn note() {
     // `try_with`: allocations during thread teardown find no thread-local.
     let _ = COUNT.try_with(|c| {
@@ -31,6 +37,9 @@ fn note() {
             c.set(Some(n + 1));
         }
     });
+    if EVERY_THREAD_ARMED.load(Ordering::Relaxed) {
+        EVERY_THREAD.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 unsafe impl GlobalAlloc for Counting {
@@ -61,6 +70,19 @@ pub fn allocations_in<R>(f: impl FnOnce() -> R) -> (R, usize) {
     let result = f();
     let n = COUNT.with(|c| c.replace(outer)).unwrap_or(0);
     (result, n)
+}
+
+/// Runs `f` and returns its result with the number of allocations made meanwhile on
+/// *every* thread, for code that hands work to threads of its own (`TwoAxisMpc`'s
+/// worker). Anything else running in the process counts too, so a binary that uses
+/// this runs one measurement at a time (`harness = false`).
+#[allow(dead_code)]
+pub fn allocations_on_every_thread_in<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    EVERY_THREAD.store(0, Ordering::SeqCst);
+    EVERY_THREAD_ARMED.store(true, Ordering::SeqCst);
+    let result = f();
+    EVERY_THREAD_ARMED.store(false, Ordering::SeqCst);
+    (result, EVERY_THREAD.load(Ordering::SeqCst))
 }
 
 /// The counter counts: a test binary calls this once so that a broken allocator

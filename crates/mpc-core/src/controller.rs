@@ -726,7 +726,8 @@ impl Mpc {
     }
 
     /// The last finished tick's command (the default one before any tick).
-    fn ready_command(&self) -> Command<'_> {
+    /// The last finished tick's command (a Hold one before the first).
+    pub(crate) fn ready_command(&self) -> Command<'_> {
         let c = self.last.unwrap_or(CommandScalars {
             u0: 0.0,
             cop_rate: 0.0,

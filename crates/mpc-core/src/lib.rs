@@ -22,6 +22,7 @@ pub mod ocp;
 pub mod planner;
 pub mod prediction;
 pub mod qp;
+pub mod two_axis;
 
 pub use analysis::{analyze, study_cell, StudyCell, DEFAULT_HORIZONS, INV_EPS};
 pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo, SolveProgress, UnknownBackend};
@@ -39,3 +40,4 @@ pub use ocp::{OcpDims, OcpQp};
 pub use planner::{plan, Plan, PlannerConfig, PlannerError};
 pub use prediction::PredictionMatrices;
 pub use qp::CondensedQp;
+pub use two_axis::{AxisError, TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError};

@@ -551,3 +551,85 @@ fn a_fast_path_tick_makes_the_next_solve_a_first_one() {
     assert_eq!(again, first, "(status, source, iterations, solver steps)");
     assert!(again_inputs == inputs);
 }
+
+/// `TwoAxisMpc` (y on a worker thread) gives each axis the very command of its own
+/// `Mpc` stepped alone, bit for bit, in closed loop with pushes on both axes,
+/// infeasible ticks, input errors on either axis and a reset; an error on one axis
+/// leaves the other's command unchanged.
+#[test]
+fn two_axes_on_two_threads_equal_two_controllers() {
+    use poise_mpc_core::{AxisError, TwoAxisMpc, TwoAxisSettings};
+    let config = MpcConfig::default();
+    let params = config.params;
+    let n = params.n;
+    let tl = walk_timeline(&params, 10.0);
+    let mut pair = TwoAxisMpc::symmetric(config, TwoAxisSettings::default()).unwrap();
+    let (mut alone_x, mut alone_y) = (Mpc::new(config).unwrap(), Mpc::new(config).unwrap());
+    let (mut px, mut py) = (Plant::new(&params), Plant::new(&params));
+    let shifted_min: Vec<f64> = tl.pmin.iter().map(|v| v + 0.4).collect();
+    let shifted_max: Vec<f64> = tl.pmax.iter().map(|v| v + 0.4).collect();
+    let bad = Measurement {
+        xd: f64::INFINITY,
+        ..Measurement::default()
+    };
+    let mut solver_ticks = 0;
+    for k in 0..420 {
+        let (push_x, push_y) = match k {
+            240..=244 => (1.5, 0.0),
+            260..=264 => (1.0, -1.5),
+            330..=334 => (0.0, 2.0),
+            _ => (0.0, 0.0),
+        };
+        let (mx, my) = (px.measure(push_x), py.measure(push_y));
+        let preview = preview_at(&tl, Output::Cop, k, n);
+        let py_k = if k == 300 {
+            Preview {
+                pmin: &shifted_min[k + 1..k + 1 + n],
+                pmax: &shifted_max[k + 1..k + 1 + n],
+                ..preview
+            }
+        } else {
+            preview
+        };
+        if k == 350 {
+            pair.reset();
+            alone_x.reset();
+            alone_y.reset();
+        }
+        if k % 61 == 7 {
+            // Errors on one axis at a time: the other axis ticks as usual.
+            let (x_bad, y_bad) = if k % 2 == 0 { (&bad, &my) } else { (&mx, &bad) };
+            let cmds = pair.step(x_bad, &preview, y_bad, &py_k);
+            let (ex, ey) = (alone_x.step(x_bad, &preview), alone_y.step(y_bad, &py_k));
+            assert_eq!(
+                cmds.x.as_ref().err(),
+                ex.as_ref().err().map(|&e| AxisError::Step(e)).as_ref()
+            );
+            assert_eq!(
+                cmds.y.as_ref().err(),
+                ey.as_ref().err().map(|&e| AxisError::Step(e)).as_ref()
+            );
+        }
+        let cmds = pair.step(&mx, &preview, &my, &py_k);
+        let (cx, cy) = (cmds.x.unwrap(), cmds.y.unwrap());
+        let (ax, ay) = (alone_x.step(&mx, &preview).unwrap(), alone_y.step(&my, &py_k).unwrap());
+        for (axis, got, want) in [("x", &cx, &ax), ("y", &cy, &ay)] {
+            assert_eq!(
+                (got.status, got.source, got.iterations, got.cop_rate.to_bits()),
+                (want.status, want.source, want.iterations, want.cop_rate.to_bits()),
+                "{axis} tick {k}"
+            );
+            assert!(
+                got.inputs == want.inputs && got.predicted_cop == want.predicted_cop,
+                "{axis} tick {k}"
+            );
+        }
+        solver_ticks +=
+            usize::from(cx.source != CommandSource::FastPath) + usize::from(cy.source != CommandSource::FastPath);
+        let (ux, uy) = (cx.cop_rate, cy.cop_rate);
+        px.step(ux.clamp(-2.0, 2.0), push_x, params.dt);
+        py.step(uy.clamp(-2.0, 2.0), push_y, params.dt);
+    }
+    assert!(solver_ticks > 20, "{solver_ticks} solver ticks");
+    assert!(pair.y().is_some());
+}
