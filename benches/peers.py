@@ -104,6 +104,8 @@ class Tick:
     cmd: dict
     step_wall_s: float
     stage: dict
+    # What poise.Mpc.step took: the measurement (x, xd, xdd, p) and the preview.
+    step_args: tuple = ()
     cond: dict | None = None
     sparse_vec: dict | None = None
     cond_vec: tuple | None = None  # (f, l, u) of CondensedForm
@@ -141,7 +143,7 @@ def run_closed_loop(impulses, n: int, seconds: float, max_hard: int, easy_target
             kind, easy = "easy", easy + 1
         # The stage QP of every tick feeds the OSQP warm chain (vectors only, cheap);
         # the condensed export (H, G dense) only for the ticks that are compared.
-        tick = Tick(k, t, kind, dict(cmd), wall, mpc.stage_qp())
+        tick = Tick(k, t, kind, dict(cmd), wall, mpc.stage_qp(), (x, xd, xdd, p, ref, lo, hi))
         if kind:
             tick.cond = mpc.condensed_qp()
         ticks.append(tick)
@@ -344,6 +346,27 @@ def two_sided(cond: dict):
 
 
 # ----------------------------------------------------------------------------- peers
+
+
+def run_chain(make, ticks, compared, repeats: int, record):
+    """A warm chain: a fresh workspace from `make()` steps every tick of the loop up to
+    the last compared one, `repeats` times over; each compared tick is recorded with the
+    first run's solution and the median of its times over the runs (this VM's noise is
+    ±30 % from one second to the next, more than the differences measured)."""
+    last = compared[-1].k if compared else -1
+    runs: dict[int, list] = {tk.k: [] for tk in compared}
+    for _ in range(max(1, repeats)):
+        chain = make()
+        for tk in ticks[: last + 1]:
+            r = guarded(chain.step, tk)
+            if tk.kind:
+                runs[tk.k].append(r)
+            if r["x"] is None and r["status"].startswith("error"):
+                chain = make()  # a crashed workspace is rebuilt
+    for tk in compared:
+        rs = runs[tk.k]
+        med = lambda key: float(np.median([r[key] for r in rs]))  # noqa: E731
+        record(tk, dict(rs[0], solve_s=med("solve_s"), setup_s=med("setup_s"), wall_s=med("wall_s")))
 
 
 def result(x=None, ok=False, status="", solve_s=math.nan, setup_s=math.nan, wall_s=math.nan, iters=-1):
@@ -683,6 +706,7 @@ def main(argv=None):
     ap.add_argument("--scenarios", default=",".join(SCENARIOS), help=f"comma-separated, of {list(SCENARIOS)}")
     ap.add_argument("--seconds", type=float, default=10.0, help="closed-loop length (default 10 s)")
     ap.add_argument("--n", type=int, default=250, help="horizon N (default 250)")
+    ap.add_argument("--chain-repeats", type=int, default=5, help="runs of each warm chain (poise replay, daqp-model, osqp-warm); per-tick median (default 5)")
     ap.add_argument("--skip", default="", help="comma-separated solvers to skip (e.g. clarabel-condensed,osqp-warm)")
     ap.add_argument("--json", metavar="FILE", help="dump raw per-tick results to FILE")
     args = ap.parse_args(argv)
@@ -803,19 +827,30 @@ def main(argv=None):
             r2 = dict(r, solve_s=tk.step_wall_s)
             record(tk, "poise", "riccati", "default (fast_path)", "step() wall (Python)", r2)
 
+        # poise as a warm chain too, timed as daqp-model is: a fresh controller replays
+        # the recorded measurements and previews in a tight loop. In the closed loop
+        # above each tick ran between the plant's Python steps and the QP exports
+        # (~2.5 MB of dense condensed matrices on compared ticks), with cold caches. The
+        # replay must give the very same plans: the controller is deterministic.
+        class PoiseChain:
+            def __init__(self):
+                self.mpc = poise.Mpc("D", "cop", poise.Params(n=args.n), backend="riccati", fast_path=True)
+
+            def step(self, tk: Tick):
+                t0 = time.perf_counter()
+                c = self.mpc.step(*tk.step_args)
+                wall = time.perf_counter() - t0
+                if tk.kind and not np.array_equal(np.asarray(c["inputs"]), np.asarray(tk.cmd["inputs"])):
+                    raise SystemExit(f"poise replay differs from the closed loop at tick {tk.k}")
+                return result(np.asarray(c["inputs"]), c["status"] in ("solved", "fast_path"), f"{c['source']}/{c['status']}", c["solve_time_s"], math.nan, wall, int(c["iterations"]))
+
+        run_chain(PoiseChain, ticks, compared, args.chain_repeats, lambda tk, r: record(tk, "poise", "riccati", "default (fast_path)", "tick solve_time_s, replay chain (as daqp-model)", r))
+
         for solver, formname, setname, settings, timing in configs:
             t0 = time.perf_counter()
             if solver in ("osqp-warm", "daqp-model"):
-                # A warm chain runs every tick of the loop up to the last compared one.
                 make = (lambda: OsqpWarm(form, settings)) if solver == "osqp-warm" else (lambda: DaqpChain(cform, settings))
-                chain = make()
-                last = compared[-1].k if compared else -1
-                for tk in ticks[: last + 1]:
-                    r = guarded(chain.step, tk)
-                    if tk.kind:
-                        record(tk, solver, formname, setname, timing, r)
-                    if r["x"] is None and r["status"].startswith("error"):
-                        chain = make()  # a crashed workspace is rebuilt
+                run_chain(make, ticks, compared, args.chain_repeats, lambda tk, r: record(tk, solver, formname, setname, timing, r))
             else:
                 for j, tk in enumerate([compared[0], *compared]):
                     gc.collect()

@@ -3,7 +3,8 @@
 //!
 //! One `Mpc` controls one horizontal axis. The x and y axes of a biped are
 //! independent in the LIPM (DESIGN §2), so a robot runs two `Mpc`s with the same
-//! config; nothing couples them and each can be stepped on its own thread.
+//! config; nothing couples them and each can be stepped on its own thread
+//! ([`crate::TwoAxisMpc`] does that, allocation-free).
 //!
 //! Per tick: validate the measurement and the preview (typed errors, nothing
 //! changed), write the QP's vectors, try the exact fast path (the unconstrained
@@ -45,7 +46,7 @@ use crate::config::Params;
 use crate::error::ModelError;
 use crate::model::{Formulation, Output};
 use crate::mpc_qp::{ConstraintSet, MpcStructure};
-use crate::ocp::{OcpDims, OcpQp};
+use crate::ocp::{IpmSettings, OcpDims, OcpQp, RiccatiIpm};
 
 /// Everything an [`Mpc`] is built from. Defaults are DESIGN's values with the
 /// proposed formulation D tracking the COP.
@@ -239,35 +240,21 @@ pub struct Command<'a> {
     pub primal_residual: f64,
 }
 
-/// The exact unconstrained optimum, precomputed: U* = K_r zref − K_x x0, with its
-/// own candidate buffers so a rejected candidate never overwrites the last plan.
+/// The exact unconstrained optimum: one Riccati pass over the stage-wise QP with the
+/// factorisation computed at construction ([`RiccatiIpm::unconstrained_optimum`]), O(N)
+/// whatever the backend, in its own buffers so that a rejected candidate never
+/// overwrites the last plan. (Until session 6 it was the dense U* = K_r zref − K_x x0 of
+/// the condensed QP: O(N²), and unavailable where the condensed H is too ill-conditioned
+/// for a Cholesky factorisation, A and B at long horizons.)
 struct FastPath {
-    k_x: DMatrix<f64>,
-    k_r: DMatrix<f64>,
-    inputs: DMatrix<f64>,
-    states: DMatrix<f64>,
+    lqr: RiccatiIpm,
 }
 
 impl FastPath {
-    /// None when H is not numerically positive definite (then the solver always runs).
-    fn new(structure: &MpcStructure, qp: &OcpQp) -> Option<Self> {
-        let cond = CondensedOcp::new(qp);
-        let OcpDims { nx, n, .. } = qp.dims;
-        let chol = cond.h.clone().cholesky()?;
-        // Γᵀ q_stack = −Btrᵀ zref, Btr row i−1 = c Γ_i (the tracked output's Bt).
-        let mut btr = DMatrix::zeros(n, n);
-        for i in 1..=n {
-            let gi = cond.condensing.gamma.view((i * nx, 0), (nx, n));
-            btr.row_mut(i - 1).copy_from(&(&structure.track_row * gi));
-        }
-        let k_r = chol.solve(&btr.transpose());
-        let k_x = chol.solve(&cond.f_x);
-        Some(Self {
-            k_x,
-            k_r,
-            inputs: DMatrix::zeros(1, n),
-            states: DMatrix::zeros(nx, n + 1),
-        })
+    /// None when the stage-wise QP has no Riccati factorisation (then the solver always
+    /// runs).
+    fn new(qp: &OcpQp) -> Option<Self> {
+        RiccatiIpm::new(qp, IpmSettings::default()).ok().map(|lqr| Self { lqr })
     }
 }
 
@@ -390,11 +377,7 @@ impl Mpc {
             }
             _ => None,
         };
-        let fast = if config.fast_path {
-            FastPath::new(&structure, &qp)
-        } else {
-            None
-        };
+        let fast = if config.fast_path { FastPath::new(&qp) } else { None };
         let OcpDims { nx, n, .. } = qp.dims;
         Ok(Self {
             config,
@@ -428,7 +411,8 @@ impl Mpc {
         &self.qp
     }
 
-    /// Whether the exact fast path is available (H numerically positive definite).
+    /// Whether the exact fast path is available (the stage-wise QP has a Riccati
+    /// factorisation, which every valid config has, and `fast_path` is on).
     pub fn has_fast_path(&self) -> bool {
         self.fast.is_some()
     }
@@ -492,7 +476,7 @@ impl Mpc {
         self.write_state(m);
         self.structure
             .fill(&mut self.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
-        if self.try_fast_path(preview.reference) {
+        if self.try_fast_path() {
             // This tick's solution has no active constraint, so a backend's warm state
             // (the Riccati IPM's active set, the dual active set's working set) from an
             // older solve would only mislead the next one: forget it.
@@ -655,21 +639,15 @@ impl Mpc {
     }
 
     /// Unconstrained optimum and the exactness check; on success it is the plan.
-    fn try_fast_path(&mut self, zref: &[f64]) -> bool {
+    fn try_fast_path(&mut self) -> bool {
         let Some(fast) = &mut self.fast else { return false };
-        let n = self.config.params.n;
+        if !fast.lqr.unconstrained_optimum(&self.qp)
+            || !satisfies_constraints(&self.qp, fast.lqr.states(), fast.lqr.inputs(), FAST_PATH_TOL)
         {
-            let zref = nalgebra::DVectorView::from_slice(zref, n);
-            let mut u = nalgebra::DVectorViewMut::from_slice(fast.inputs.as_mut_slice(), n);
-            u.gemv(1.0, &fast.k_r, &zref, 0.0);
-            u.gemv(-1.0, &fast.k_x, &self.x0, 1.0);
-        }
-        CondensedOcp::rollout(&self.qp, &fast.inputs, &mut fast.states);
-        if !satisfies_constraints(&self.qp, &fast.states, &fast.inputs, FAST_PATH_TOL) {
             return false;
         }
-        self.inputs.copy_from(&fast.inputs);
-        self.states.copy_from(&fast.states);
+        self.inputs.copy_from(fast.lqr.inputs());
+        self.states.copy_from(fast.lqr.states());
         self.have_plan = true;
         true
     }

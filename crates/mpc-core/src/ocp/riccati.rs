@@ -78,6 +78,12 @@
 //! matrices live on the stack. The kernels are written once for any (nx, nu) and
 //! monomorphised for nu = 1, nx = 2..=6 (loop bounds become constants, so the small
 //! products unroll); other sizes run the same code with run-time sizes.
+//!
+//! The factorisation with no row weights is computed once in `new`. Stages after the
+//! last weighted row take their factors from it instead of recomputing them
+//! (`restore_unconstrained`), bit for bit the same: the unconstrained start then costs
+//! no factorisation, and a warm active set whose rows sit in the first stages (a push's)
+//! factorises only those stages.
 
 // Small dense kernels read best as index loops over the math's subscripts.
 #![allow(clippy::needless_range_loop)]
@@ -869,6 +875,29 @@ impl RiccatiIpm {
         self.info
     }
 
+    /// The unconstrained optimum of `qp` (the dynamics only, every row ignored) into
+    /// [`QpBackend::states`] and [`QpBackend::inputs`]: one Riccati vector pass with the
+    /// factorisation computed in `new`, O(N (nx + nu)²) and allocation-free. It is the
+    /// point the IPM's unconstrained start computes, bit for bit, and the controller's
+    /// exact fast path. False (outputs untouched) when the per-tick data are not finite.
+    /// Abandons a solve in progress; the warm active set is kept.
+    pub fn unconstrained_optimum(&mut self, qp: &OcpQp) -> bool {
+        self.run = None;
+        // Its x and u are no solve's solution (for `warm_start`).
+        self.have_solution = false;
+        if self.model.free.is_none() || !common::per_tick_data_ok(qp, &self.dims) {
+            return false;
+        }
+        let (m, w) = (&self.model, &mut self.work);
+        init_primal(m, w, qp, false);
+        if !with_size!(self.dims, sz => unconstrained_step(sz, m, w, qp)) {
+            return false;
+        }
+        self.states.as_mut_slice().copy_from_slice(&w.x);
+        self.inputs.as_mut_slice().copy_from_slice(&w.u);
+        true
+    }
+
     fn fail_early(&mut self, status: QpStatus) -> SolveInfo {
         self.run = None;
         self.states.fill(f64::NAN);
@@ -909,8 +938,7 @@ impl RiccatiIpm {
                 // the initial point (a Newton step of a QP is exact from anywhere), so a
                 // success costs no unconstrained step either; its solves run in
                 // `iterate_sized`, within the slices' budget.
-                neutral_rows(w);
-                let res = residuals(sz, m, w, qp);
+                let res = start_terms(sz, m, w, qp);
                 let (primal, dual) = tolerances(&st, pscale, dscale, &res);
                 attempt = Some(WarmAttempt {
                     tol: active_set::Tolerances { primal, dual },
@@ -1270,11 +1298,11 @@ fn init_primal(m: &Model, w: &mut Work, qp: &OcpQp, warm: bool) {
     w.pi.fill(0.0);
 }
 
-/// Replaces the primal iterate by the unconstrained optimum (dynamics only): one Newton
-/// step with no rows from the current point. False if the factorisation fails.
+/// Replaces the primal iterate, the initial point of [`init_primal`], by the unconstrained
+/// optimum (dynamics only): one Newton step with no rows. False if the factorisation
+/// fails.
 fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> bool {
-    neutral_rows(w);
-    let _ = residuals(sz, m, w, qp);
+    let _ = start_terms(sz, m, w, qp);
     w.wagg.fill(0.0);
     w.cagg.fill(0.0);
     if !factor(sz, m, w) {
@@ -1314,17 +1342,6 @@ fn cold_start<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, st: &IpmSetting
     }
     init_rows(sz, m, w, st);
     Ok(())
-}
-
-/// Slacks 1 and multipliers 0 on every row, so that `residuals` only provides gradients,
-/// dynamics residuals and row values.
-fn neutral_rows(w: &mut Work) {
-    w.tl.fill(1.0);
-    w.tu.fill(1.0);
-    w.v.fill(1.0);
-    w.ll.fill(0.0);
-    w.lu.fill(0.0);
-    w.lv.fill(0.0);
 }
 
 /// Whether the rows of the current iterate (g after `solve_step`: g + Δg) lie within
@@ -1616,6 +1633,45 @@ fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Residuals {
         dual_norm,
         primal_norm,
         grad_norm,
+    }
+}
+
+/// What [`residuals`] gives at the initial point of [`init_primal`] (x = (x0, 0, …, 0),
+/// u = 0, π = 0) with neutral rows, for what its callers read there (the unconstrained
+/// start and the warm active set): the gradients, the dynamics residuals and the row
+/// values in `Work`, and the scales [`tolerances`] takes. Most terms vanish at that
+/// point, so this costs a stage-0 product and copies instead of a pass over the horizon.
+fn start_terms<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Residuals {
+    let (nx, nu, n, ng) = (sz.nx(), sz.nu(), m.n, m.ng);
+    debug_assert!(w.x[nx..].iter().chain(&w.u).chain(&w.pi).all(|&v| v == 0.0));
+    let x0 = &w.x[..nx];
+    let ql = qp.q_lin.as_slice();
+    let rl = qp.r_lin.as_slice();
+    // b_0 = A x0 (x_1 = 0, u_0 = 0); every other b_k = 0.
+    w.bres.fill(0.0);
+    gemv_add(&m.a, nx, nx, x0, &mut w.bres[..nx]);
+    let mut primal_norm: f64 = 0.0;
+    for &v in x0 {
+        primal_norm = amax(primal_norm, v);
+    }
+    w.g.fill(0.0);
+    for i in 0..ng {
+        let g = dot(&m.drow[i * nx..(i + 1) * nx], x0);
+        w.g[i] = g;
+        primal_norm = amax(primal_norm, g);
+    }
+    // ∇_u J = r + S x (x = 0 after stage 0), ∇_x J = q.
+    w.gu.copy_from_slice(rl);
+    gemv_add(&m.s, nu, nx, x0, &mut w.gu[..nu]);
+    w.gx[nx..].copy_from_slice(&ql[nx..(n + 1) * nx]);
+    let mut grad_norm: f64 = 0.0;
+    for &v in w.gu.iter().chain(&w.gx[nx..]) {
+        grad_norm = amax(grad_norm, v);
+    }
+    Residuals {
+        primal_norm,
+        grad_norm,
+        ..Residuals::default()
     }
 }
 
