@@ -104,6 +104,10 @@ pub trait QpBackend {
     /// the Riccati IPM's warm active set), so that the next solve starts as the first
     /// did. The default has nothing to forget.
     fn reset(&mut self) {}
+    /// A tick passed without this backend (the controller's fast path took it): what it
+    /// carries from its last solve ages by one step (the Riccati IPM's warm active set
+    /// then moves one stage further on). The default has nothing to age.
+    fn skip_tick(&mut self) {}
     /// Inputs of the last solve, nu × N (column k is u_k).
     fn inputs(&self) -> &DMatrix<f64>;
     /// States of the last solve, nx × (N + 1) (column 0 is x0).

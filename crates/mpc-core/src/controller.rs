@@ -477,10 +477,13 @@ impl Mpc {
         self.structure
             .fill(&mut self.qp, &self.x0, preview.reference, preview.pmin, preview.pmax);
         if self.try_fast_path() {
-            // This tick's solution has no active constraint, so a backend's warm state
-            // (the Riccati IPM's active set, the dual active set's working set) from an
-            // older solve would only mislead the next one: forget it.
-            self.reset_backends();
+            // The backends' warm state (the Riccati IPM's active set) ages by this tick:
+            // the next QP's guess is the last solve's active set moved on by the ticks
+            // since, which is what it predicted for them.
+            self.backend.skip_tick();
+            if let Some(soft) = &mut self.soft {
+                soft.backend.skip_tick();
+            }
             self.finish_tick(
                 m,
                 QpStatus::FastPath,

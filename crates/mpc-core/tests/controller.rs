@@ -507,51 +507,6 @@ fn reset_makes_the_next_solve_a_first_one() {
     assert_eq!(again.inputs, &inputs[..]);
 }
 
-/// A fast-path tick forgets the backend's warm state: its solution has no active
-/// constraint, so the next constrained QP is solved as a first one, not from the active
-/// set of a solve several ticks old.
-#[test]
-fn a_fast_path_tick_makes_the_next_solve_a_first_one() {
-    let params = Params::default();
-    let tl = walk_timeline(&params, 10.0);
-    let mut probe = Mpc::new(MpcConfig::default()).unwrap();
-    let mut plant = Plant::new(&params);
-    let at_rest = plant.measure(0.0);
-    let (mut pushed, mut k_hard) = (Measurement::default(), 0);
-    for k in 0..300 {
-        let push = if (240..245).contains(&k) { 1.0 } else { 0.0 };
-        let m = plant.measure(push);
-        let cmd = probe.step(&m, &preview_at(&tl, Output::Cop, k, params.n)).unwrap();
-        if cmd.source == CommandSource::Solver {
-            (pushed, k_hard) = (m, k);
-            break;
-        }
-        plant.step(cmd.cop_rate.clamp(-2.0, 2.0), push, params.dt);
-    }
-    assert!(k_hard > 0, "no constrained tick");
-    let hard = preview_at(&tl, Output::Cop, k_hard, params.n);
-    let easy = preview_at(&tl, Output::Cop, 0, params.n);
-    let mut mpc = Mpc::new(MpcConfig::default()).unwrap();
-    // Solved one solver step per slice, so that the slices count the steps, the warm
-    // active set's solves included (a rejected guess leaves no other trace).
-    let sliced = |mpc: &mut Mpc| {
-        let mut progress = mpc.begin(&pushed, &hard, 1).unwrap();
-        let mut slices = 1;
-        while progress == TickProgress::Running {
-            progress = mpc.advance(1);
-            slices += 1;
-        }
-        let cmd = mpc.command().unwrap();
-        ((cmd.status, cmd.source, cmd.iterations, slices), cmd.inputs.to_vec())
-    };
-    let (first, inputs) = sliced(&mut mpc);
-    assert_eq!((first.0, first.1), (QpStatus::Solved, CommandSource::Solver));
-    assert_eq!(mpc.step(&at_rest, &easy).unwrap().source, CommandSource::FastPath);
-    let (again, again_inputs) = sliced(&mut mpc);
-    assert_eq!(again, first, "(status, source, iterations, solver steps)");
-    assert!(again_inputs == inputs);
-}
-
 /// `TwoAxisMpc` (y on a worker thread) gives each axis the very command of its own
 /// `Mpc` stepped alone, bit for bit, in closed loop with pushes on both axes,
 /// infeasible ticks, input errors on either axis and a reset; an error on one axis

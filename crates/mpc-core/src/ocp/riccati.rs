@@ -471,6 +471,8 @@ struct Work {
     /// The active set of the last solve that ended Solved (for the next one's guess).
     act_last: Vec<u8>,
     have_active_set: bool,
+    /// Ticks skipped since `act_last`'s solve (`QpBackend::skip_tick`).
+    skipped: usize,
     /// Whether `act` is the active set of the current point (an accepted guess).
     act_valid: bool,
     target: Vec<f64>,
@@ -553,6 +555,7 @@ impl Work {
             act: vec![active_set::FREE; nr],
             act_last: vec![active_set::FREE; nr],
             have_active_set: false,
+            skipped: 0,
             act_valid: false,
             target: zeros(nr),
             m: 0,
@@ -931,7 +934,7 @@ impl RiccatiIpm {
         init_primal(m, w, qp, warm);
         let mut attempt = None;
         if !warm && st.unconstrained_start {
-            if st.warm_active_set && w.have_active_set && active_set::guess_shifted(w, m.ng, m.n) {
+            if st.warm_active_set && w.have_active_set && active_set::guess_shifted(w, m.ng, m.n, 1 + w.skipped) {
                 // The last solve's active set one stage on (module `active_set`): after the
                 // first tick of a constrained stretch it is usually right, or a
                 // correction or two away, and then no IPM iteration runs. Tried from
@@ -1133,6 +1136,7 @@ impl RiccatiIpm {
         // The active set of a solved QP, for the next solve's warm guess: the accepted
         // guess when it produced the point, else what the converged iterate shows.
         w.have_active_set = self.info.status == QpStatus::Solved;
+        w.skipped = 0;
         if w.have_active_set {
             if w.act_valid {
                 w.act_last.copy_from_slice(&w.act);
@@ -1209,6 +1213,11 @@ impl QpBackend for RiccatiIpm {
                 iterations: self.run.map_or(0, |r| r.iterations),
             },
         }
+    }
+
+    /// The warm active set ages: the next guess moves one stage further on.
+    fn skip_tick(&mut self) {
+        self.work.skipped += 1;
     }
 
     fn reset(&mut self) {
@@ -2231,6 +2240,44 @@ mod tests {
                 "stages weighted up to {last_weighted}"
             );
         }
+    }
+
+    #[test]
+    fn skipped_ticks_move_the_warm_guess_further_on() {
+        let qp = small_qp(40);
+        let (n, ng) = (qp.dims.n, qp.dims.ng);
+        let mut s = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+        assert_eq!(s.solve(&qp).status, QpStatus::Solved);
+        let last = s.work.act_last.clone();
+        assert!(last[..n * ng].iter().any(|&a| a != active_set::FREE));
+        for skipped in [0, 2] {
+            for _ in 0..skipped {
+                s.skip_tick();
+            }
+            // A start with no iteration budget builds the guess and stops.
+            assert!(matches!(s.start(&qp, 0), SolveProgress::Running { .. }));
+            let shift = 1 + skipped;
+            for k in 0..n {
+                let from = (k + shift).min(n - 1);
+                assert_eq!(
+                    &s.work.act[k * ng..(k + 1) * ng],
+                    &last[from * ng..(from + 1) * ng],
+                    "stage {k}"
+                );
+            }
+            s.reset();
+            assert_eq!(s.solve(&qp).status, QpStatus::Solved);
+            assert_eq!(s.work.act_last, last);
+        }
+        // A guess a whole horizon old is no guess.
+        for _ in 0..n {
+            s.skip_tick();
+        }
+        assert!(matches!(s.start(&qp, 0), SolveProgress::Running { .. }));
+        assert!(
+            s.run.is_some_and(|r| r.warm.is_none()),
+            "the IPM starts without a guess"
+        );
     }
 
     #[test]

@@ -87,16 +87,19 @@ pub(super) fn classify(w: &Work, out: &mut [u8]) {
     }
 }
 
-/// The last solve's active set, one stage on (stage k takes stage k + 1's rows, the last
-/// stage keeps its own, the terminal rows theirs), as the guess for the next tick's QP,
-/// whose preview has moved one step. False when it has no active row.
-pub(super) fn guess_shifted(w: &mut Work, ng: usize, n: usize) -> bool {
-    if ng > 0 && n > 1 {
-        w.act[..(n - 1) * ng].copy_from_slice(&w.act_last[ng..n * ng]);
-        w.act[(n - 1) * ng..].copy_from_slice(&w.act_last[(n - 1) * ng..]);
-    } else {
-        w.act.copy_from_slice(&w.act_last);
+/// The last solve's active set moved on by `shift` stages, the ticks since that solve
+/// (stage k takes stage k + shift's rows, the last stages the last one's, the terminal
+/// rows theirs), as the guess for this tick's QP, whose preview has moved `shift` steps
+/// since. False when it has no active row, or when the solve is a horizon old.
+pub(super) fn guess_shifted(w: &mut Work, ng: usize, n: usize, shift: usize) -> bool {
+    if shift >= n {
+        return false;
     }
+    for k in 0..n {
+        let from = (k + shift).min(n - 1);
+        w.act[k * ng..(k + 1) * ng].copy_from_slice(&w.act_last[from * ng..(from + 1) * ng]);
+    }
+    w.act[n * ng..].copy_from_slice(&w.act_last[n * ng..]);
     // A side that no longer exists (bounds may change between ticks) is not active.
     for r in 0..w.act.len() {
         let f = w.flag[r];
