@@ -42,7 +42,9 @@
 //! By default the iteration starts from the unconstrained optimum (one Newton step with no
 //! rows). If that point satisfies every row it is the solution: the solve returns
 //! `FastPath` after 0 iterations. Otherwise, if the last solve ended `Solved`, its active
-//! set shifted one stage on is tried first (`warm_active_set`, module `active_set`): the
+//! set shifted one stage on per tick since (one, plus the ticks a controller's fast path
+//! took: [`QpBackend::skip_tick`]) is tried first (`warm_active_set`, module
+//! `active_set`): the
 //! equality-constrained QP it defines is solved by the same Riccati recursion and the
 //! point accepted only if it meets the KKT conditions, with up to three primal-dual
 //! active-set corrections; `iterations` then counts those solves (1–4). Otherwise slacks
@@ -158,8 +160,8 @@ pub struct IpmSettings {
     /// ended Solved, FastPath or MaxIterations; slacks and duals are re-initialised from it
     /// as in a cold start (default false). Only useful when consecutive problems are close.
     pub warm_start: bool,
-    /// Before iterating, try the last solved QP's active set shifted one stage on
-    /// (module `active_set`; default true). Consecutive MPC ticks share most of their active
+    /// Before iterating, try the last solved QP's active set shifted one stage on per
+    /// tick since (module `active_set`; default true). Consecutive MPC ticks share most of their active
     /// set, so a constrained tick after a constrained tick is usually solved by one or
     /// two equality-constrained Riccati solves instead of ~10 IPM iterations.
     pub warm_active_set: bool,

@@ -2,7 +2,11 @@
 //! the point only if it is the solution.
 //!
 //! The guess (`IpmSettings::warm_active_set`, on by default) is the last solved QP's
-//! active set one stage on: consecutive MPC ticks share most of theirs, so inside a
+//! active set one stage on per tick since (ticks the controller's fast path took count:
+//! what that solve planned for stage k + s is this tick's stage k, s ticks later). Reset
+//! instead on fast-path ticks, the G1 stack's lateral QPs, which alternate with fast-path
+//! ticks, lost their guesses and ran the IPM twice as often (session 6). Consecutive MPC
+//! ticks share most of their active sets, so inside a
 //! constrained stretch one to three solves replace ~10 IPM iterations. (Guessing from an
 //! IPM iterate instead, λ > t, as a polish of the IPM's last iterations, was measured in
 //! session 5: it saved 0–2 of 10–17 iterations and its rejected attempts cost more, so it
