@@ -71,7 +71,8 @@ fn bench_ticks(c: &mut Criterion) {
                 let rest = Measurement::default();
                 let pv = common::preview(&tl, config.objective, 0, n);
                 if kind == BackendKind::Riccati {
-                    // A and B's H is too ill-conditioned for the precomputed fast path.
+                    // Named by what the tick did: at rest every formulation's unconstrained
+                    // optimum should be feasible (the fast path), but the label is measured.
                     let source = mpc.step(&rest, &pv).map(|c| c.source);
                     let case = if source == Ok(CommandSource::FastPath) {
                         "fast-path"

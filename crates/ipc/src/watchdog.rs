@@ -128,8 +128,11 @@ pub enum Peer {
     Absent,
     /// At least one registered peer node is alive.
     Alive,
-    /// Peer ports are registered but every node holding them is dead (killed);
-    /// its resources are stale until cleaned.
+    /// Peer ports are registered but every node holding them is dead (killed) or
+    /// already gone: its resources are stale until cleaned. A node that leaves
+    /// gracefully unregisters its ports first, so registered ports whose node no
+    /// longer exists (another process cleaned the dead node's entry but not yet
+    /// the ports) are a dead peer too.
     Dead,
 }
 
@@ -138,22 +141,17 @@ pub fn peer_state(node: &Node<Ipc>, ids: &[iceoryx2::identifiers::UniqueNodeId])
     if ids.is_empty() {
         return Peer::Absent;
     }
-    let mut any_known = false;
     for id in ids {
         match Node::<Ipc>::state_of(node.config(), *id) {
             Ok(Some(NodeState::Alive(_))) => return Peer::Alive,
             // Without permission to judge, or mid-creation: assume alive.
             Ok(Some(NodeState::Inaccessible(_))) | Ok(Some(NodeState::Undefined(_))) | Err(_) => return Peer::Alive,
-            Ok(Some(NodeState::Dead(_))) => any_known = true,
-            Ok(None) => {}
+            // Dead, or its node entry already cleaned by another process (a graceful
+            // exit would have unregistered the port): either way the node died.
+            Ok(Some(NodeState::Dead(_))) | Ok(None) => {}
         }
     }
-    if any_known {
-        Peer::Dead
-    } else {
-        // Registered ports of nodes that no longer exist at all: cleaned already.
-        Peer::Absent
-    }
+    Peer::Dead
 }
 
 /// Blocks until `listener` has a notification or `timeout` passes, then drains
