@@ -435,10 +435,6 @@ impl Mpc {
     pub fn reset(&mut self) {
         self.have_plan = false;
         self.pending = None;
-        self.reset_backends();
-    }
-
-    fn reset_backends(&mut self) {
         self.backend.reset();
         if let Some(soft) = &mut self.soft {
             soft.backend.reset();

@@ -937,7 +937,8 @@ impl RiccatiIpm {
         let mut attempt = None;
         if !warm && st.unconstrained_start {
             if st.warm_active_set && w.have_active_set && active_set::guess_shifted(w, m.ng, m.n, 1 + w.skipped) {
-                // The last solve's active set one stage on (module `active_set`): after the
+                // The last solve's active set one stage on per tick since (module
+                // `active_set`): after the
                 // first tick of a constrained stretch it is usually right, or a
                 // correction or two away, and then no IPM iteration runs. Tried from
                 // the initial point (a Newton step of a QP is exact from anywhere), so a
@@ -2242,6 +2243,33 @@ mod tests {
                 "stages weighted up to {last_weighted}"
             );
         }
+    }
+
+    #[test]
+    fn start_terms_equal_the_residual_pass_at_the_initial_point() {
+        let qp = small_qp(30);
+        let s = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+        let sz = Fixed::<4, 1>;
+        let (mut closed, mut pass) = (s.work.clone(), s.work.clone());
+        load(&s.model, &mut pass, &qp);
+        init_primal(&s.model, &mut pass, &qp, false);
+        closed.clone_from(&pass);
+        // Neutral rows (t = 1, λ = 0), as the unconstrained start and the warm guess have.
+        for v in [&mut pass.tl, &mut pass.tu, &mut pass.v] {
+            v.fill(1.0);
+        }
+        for v in [&mut pass.ll, &mut pass.lu, &mut pass.lv] {
+            v.fill(0.0);
+        }
+        let want = residuals(sz, &s.model, &mut pass, &qp);
+        let got = start_terms(sz, &s.model, &mut closed, &qp);
+        let nx = qp.dims.nx;
+        assert_eq!(closed.bres, pass.bres);
+        assert_eq!(closed.gu, pass.gu);
+        assert_eq!(closed.gx[nx..], pass.gx[nx..]);
+        assert_eq!(closed.g, pass.g);
+        assert_eq!((got.primal_norm, got.grad_norm), (want.primal_norm, want.grad_norm));
+        assert_eq!(want.dual_norm, 0.0);
     }
 
     #[test]
