@@ -11,7 +11,7 @@ mod ocp_support;
 
 use nalgebra::DMatrix;
 use ocp_support::*;
-use poise_mpc_core::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm};
+use poise_mpc_core::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm, SolvePath};
 use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
 
 /// ‖a − b‖ ≤ 1e-6 ‖b‖ + 1e-9 (the acceptance criterion for inputs).
@@ -137,6 +137,65 @@ fn matches_the_exact_active_set_solution() {
         }
     }
     assert!(checked >= 6);
+}
+
+/// The dual active-set start against two independent solutions of the same QPs: the
+/// interior-point iteration alone (`dual_start` off) and the dense KKT solve of the
+/// active set it found (at N = 50; O(N³)). Instances with a few active rows must be
+/// solved by it, those with many must fall through to the IPM, and both must give the
+/// same answer.
+#[test]
+fn dual_start_equals_the_interior_point_and_the_exact_solution() {
+    let mut rng = Rng::new(33);
+    let (mut by_dual, mut fell_through) = (0, 0);
+    for variant in VARIANTS {
+        for n in [50, 250] {
+            for phase in (0..40).step_by(3) {
+                for pushed in [false, true] {
+                    let mut case = LipmCase::new(variant, n);
+                    case.phase = phase;
+                    let mut qp = lipm_qp(&case).qp;
+                    qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+                    let label = format!("{variant:?} N={n} phase {phase} pushed {pushed}");
+                    let mut dual = ipm(&qp);
+                    let info = dual.solve(&qp);
+                    let mut only_ipm = RiccatiIpm::new(&qp, IpmSettings::default().dual_start(false)).unwrap();
+                    let reference = only_ipm.solve(&qp);
+                    assert_eq!(info.status, reference.status, "{label}");
+                    match dual.path() {
+                        SolvePath::DualStart => by_dual += 1,
+                        SolvePath::InteriorPoint => fell_through += 1,
+                        SolvePath::Unconstrained => continue,
+                        other => panic!("{label}: {other:?} for a first solve"),
+                    }
+                    if !info.status.is_optimal() {
+                        continue;
+                    }
+                    assert_close(dual.inputs(), only_ipm.inputs(), &format!("{label}: inputs"));
+                    assert_close(dual.states(), only_ipm.states(), &format!("{label}: states"));
+                    if dual.path() == SolvePath::DualStart {
+                        assert!(info.primal_residual <= 1e-9, "{label}: {info:?}");
+                        if n > 50 {
+                            continue; // the dense KKT solve is O(N³)
+                        }
+                        let (u, x) = dense_active_set(&qp, dual.states(), dual.inputs(), 1e-9);
+                        let du = (dual.inputs() - &u).norm() / u.norm();
+                        let dx = (dual.states() - &x).norm() / x.norm();
+                        assert!(
+                            du < 1e-9 && dx < 1e-9,
+                            "{label}: {du:.2e} / {dx:.2e} from the exact solution"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("dual start: {by_dual} solved, {fell_through} to the IPM");
+    assert!(by_dual >= 20, "only {by_dual} instances solved by the dual start");
+    assert!(
+        fell_through >= 5,
+        "only {fell_through} instances fell through to the IPM"
+    );
 }
 
 #[test]

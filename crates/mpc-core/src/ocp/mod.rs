@@ -12,4 +12,4 @@ pub(crate) use clarabel_sparse::csc_from_triplets;
 pub use clarabel_sparse::{ClarabelSettings, ClarabelSparse};
 pub use common::{max_violation, objective, per_tick_data_ok, validate_setup, OcpSetupError};
 pub use qp::{OcpDims, OcpQp};
-pub use riccati::{IpmSettings, RiccatiIpm};
+pub use riccati::{IpmSettings, RiccatiIpm, SolvePath};

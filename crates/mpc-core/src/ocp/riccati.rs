@@ -47,9 +47,13 @@
 //! `active_set`): the
 //! equality-constrained QP it defines is solved by the same Riccati recursion and the
 //! point accepted only if it meets the KKT conditions, with up to three primal-dual
-//! active-set corrections; `iterations` then counts those solves (1–4). Otherwise slacks
-//! start at max(h(z), 0.1) and duals at 0.1 / t; soft rows start dual-feasible
-//! (λ_l + λ_u + λ_v = ρ) with v = 0.1.
+//! active-set corrections; `iterations` then counts those solves (1–4). Without a guess,
+//! or when it failed, a QP with hard rows only tries the dual active-set start
+//! (`dual_start`, module `dual_start`): constraints join one at a time, each costing a
+//! Riccati vector pass with the unconstrained factors, until none is violated;
+//! `iterations` then counts its steps. It gives up past 32 active sides (a strong push)
+//! and the IPM runs. Its slacks start at max(h(z), 0.1) and duals at 0.1 / t; soft rows
+//! start dual-feasible (λ_l + λ_u + λ_v = ρ) with v = 0.1.
 //!
 //! # Termination
 //!
@@ -97,6 +101,7 @@ use super::qp::{OcpDims, OcpQp};
 use crate::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
 
 mod active_set;
+mod dual_start;
 
 // ---------------------------------------------------------------------------------------
 // Settings
@@ -165,6 +170,12 @@ pub struct IpmSettings {
     /// set, so a constrained tick after a constrained tick is usually solved by one or
     /// two equality-constrained Riccati solves instead of ~10 IPM iterations.
     pub warm_active_set: bool,
+    /// When the unconstrained optimum violates rows and no warm guess applies (or it
+    /// failed), first try the dual active-set start (module `dual_start`; default true):
+    /// with few active rows, as after a moderate push, it solves the QP in that many
+    /// Riccati vector passes instead of ~10 IPM iterations. QPs with soft rows, or whose
+    /// active set grows past 32 sides, go to the IPM.
+    pub dual_start: bool,
 }
 
 impl Default for IpmSettings {
@@ -183,6 +194,7 @@ impl Default for IpmSettings {
             unconstrained_start: true,
             warm_start: false,
             warm_active_set: true,
+            dual_start: true,
         }
     }
 }
@@ -242,6 +254,10 @@ impl IpmSettings {
     }
     pub fn warm_active_set(mut self, v: bool) -> Self {
         self.warm_active_set = v;
+        self
+    }
+    pub fn dual_start(mut self, v: bool) -> Self {
+        self.dual_start = v;
         self
     }
 
@@ -478,6 +494,8 @@ struct Work {
     /// Whether `act` is the active set of the current point (an accepted guess).
     act_valid: bool,
     target: Vec<f64>,
+    /// The dual start's buffers (module `dual_start`).
+    dual: dual_start::DualWork,
     // Number of complementarity pairs of this solve.
     m: usize,
 }
@@ -560,6 +578,7 @@ impl Work {
             skipped: 0,
             act_valid: false,
             target: zeros(nr),
+            dual: dual_start::DualWork::new(nr),
             m: 0,
         }
     }
@@ -725,6 +744,7 @@ fn ratio(alpha: f64, t: f64, dt: f64) -> f64 {
 #[derive(Debug, Clone)]
 pub struct RiccatiIpm {
     settings: IpmSettings,
+    path: SolvePath,
     dims: OcpDims,
     model: Model,
     work: Work,
@@ -735,6 +755,32 @@ pub struct RiccatiIpm {
     have_solution: bool,
     /// The loop state of a solve in progress, between `start`/`resume` slices.
     run: Option<Run>,
+}
+
+/// Which part of [`RiccatiIpm`] produced the last solve's point (diagnostics, tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolvePath {
+    /// No solve yet, or none of the below ran (bad data, bounds no point satisfies, a
+    /// failed factorisation of the unconstrained QP).
+    #[default]
+    NoStart,
+    /// The unconstrained optimum satisfied every row (`FastPath`).
+    Unconstrained,
+    /// The last solve's active set, shifted and possibly corrected (module `active_set`).
+    WarmActiveSet,
+    /// The dual active-set start (module `dual_start`).
+    DualStart,
+    /// The interior-point iteration.
+    InteriorPoint,
+}
+
+/// The path of a solve that ended in `cold_start`.
+fn cold_path(status: QpStatus) -> SolvePath {
+    match status {
+        QpStatus::FastPath => SolvePath::Unconstrained,
+        QpStatus::Solved => SolvePath::DualStart,
+        _ => SolvePath::NoStart,
+    }
 }
 
 /// What the iteration carries from one Newton iteration to the next, besides `Work`.
@@ -847,6 +893,7 @@ impl RiccatiIpm {
         }
         Ok(Self {
             settings,
+            path: SolvePath::NoStart,
             dims,
             model,
             work,
@@ -880,6 +927,11 @@ impl RiccatiIpm {
         self.info
     }
 
+    /// Which part of the solver produced the last solve's point.
+    pub fn path(&self) -> SolvePath {
+        self.path
+    }
+
     /// The unconstrained optimum of `qp` (the dynamics only, every row ignored) into
     /// [`QpBackend::states`] and [`QpBackend::inputs`]: one Riccati vector pass with the
     /// factorisation computed in `new`, O(N (nx + nu)²) and allocation-free. It is the
@@ -895,7 +947,7 @@ impl RiccatiIpm {
         }
         let (m, w) = (&self.model, &mut self.work);
         init_primal(m, w, qp, false);
-        if !with_size!(self.dims, sz => unconstrained_step(sz, m, w, qp)) {
+        if with_size!(self.dims, sz => unconstrained_step(sz, m, w, qp)).is_none() {
             return false;
         }
         self.states.as_mut_slice().copy_from_slice(&w.x);
@@ -905,6 +957,7 @@ impl RiccatiIpm {
 
     fn fail_early(&mut self, status: QpStatus) -> SolveInfo {
         self.run = None;
+        self.path = SolvePath::NoStart;
         self.states.fill(f64::NAN);
         self.inputs.fill(f64::NAN);
         self.have_solution = false;
@@ -931,6 +984,7 @@ impl RiccatiIpm {
         if trivially_infeasible(m, w, qp) {
             // Still return a finite point: the cold start.
             init_primal(m, w, qp, false);
+            self.path = SolvePath::NoStart;
             return Some(self.finish_with(qp, QpStatus::PrimalInfeasible, 0));
         }
         init_primal(m, w, qp, warm);
@@ -950,8 +1004,9 @@ impl RiccatiIpm {
                     tol: active_set::Tolerances { primal, dual },
                     solves: 0,
                 });
-            } else if let Err(status) = cold_start(sz, m, w, qp, &st) {
-                return Some(self.finish_with(qp, status, 0));
+            } else if let Err((status, steps)) = cold_start(sz, m, w, qp, &st, (pscale, dscale)) {
+                self.path = cold_path(status);
+                return Some(self.finish_with(qp, status, steps));
             }
         } else {
             init_rows(sz, m, w, &st);
@@ -1011,11 +1066,12 @@ impl RiccatiIpm {
                         w.act_valid = true;
                         self.run = None;
                         // Every guessed row corrected away: the unconstrained optimum.
-                        let (status, iterations) = if w.act.iter().all(|&a| a == active_set::FREE) {
-                            (QpStatus::FastPath, 0)
+                        let (status, iterations, path) = if w.act.iter().all(|&a| a == active_set::FREE) {
+                            (QpStatus::FastPath, 0, SolvePath::Unconstrained)
                         } else {
-                            (QpStatus::Solved, attempt.solves)
+                            (QpStatus::Solved, attempt.solves, SolvePath::WarmActiveSet)
                         };
+                        self.path = path;
                         return Some(self.finish_with(qp, status, iterations));
                     }
                     active_set::Step::Corrected if attempt.solves as usize <= WARM_CORRECTIONS => {
@@ -1025,9 +1081,10 @@ impl RiccatiIpm {
                         // Rejected: the cold start, from the initial point again.
                         run.warm = None;
                         init_primal(m, w, qp, false);
-                        if let Err(status) = cold_start(sz, m, w, qp, &st) {
+                        if let Err((status, steps)) = cold_start(sz, m, w, qp, &st, (run.pscale, run.dscale)) {
                             self.run = None;
-                            return Some(self.finish_with(qp, status, 0));
+                            self.path = cold_path(status);
+                            return Some(self.finish_with(qp, status, attempt.solves + steps));
                         }
                     }
                 }
@@ -1126,6 +1183,7 @@ impl RiccatiIpm {
             status = QpStatus::NumericalError;
         }
         self.run = None;
+        self.path = SolvePath::InteriorPoint;
         Some(self.finish_with(qp, status, run.iterations))
     }
 
@@ -1313,12 +1371,12 @@ fn init_primal(m: &Model, w: &mut Work, qp: &OcpQp, warm: bool) {
 /// Replaces the primal iterate, the initial point of [`init_primal`], by the unconstrained
 /// optimum (dynamics only): one Newton step with no rows. False if the factorisation
 /// fails.
-fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> bool {
-    let _ = start_terms(sz, m, w, qp);
+fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Option<Residuals> {
+    let start = start_terms(sz, m, w, qp);
     w.wagg.fill(0.0);
     w.cagg.fill(0.0);
     if !factor(sz, m, w) {
-        return false;
+        return None;
     }
     solve_step(sz, m, w);
     for (x, d) in w.x.iter_mut().zip(&w.dx) {
@@ -1330,7 +1388,7 @@ fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> bool
     for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
         *p += d;
     }
-    true
+    Some(start)
 }
 
 /// The IPM's absolute primal and dual tolerances at an iterate with residuals `res`.
@@ -1341,16 +1399,31 @@ fn tolerances(st: &IpmSettings, pscale: f64, dscale: f64, res: &Residuals) -> (f
     )
 }
 
-/// The IPM's own start from the current point: the unconstrained optimum, then the rows'
-/// slacks and duals. `Err` with the status the solve ends with right there: `FastPath`
-/// when that optimum satisfies every row, `NumericalError` when its factorisation fails.
-fn cold_start<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, st: &IpmSettings) -> Result<(), QpStatus> {
-    if !unconstrained_step(sz, m, w, qp) {
-        return Err(QpStatus::NumericalError);
-    }
+/// The IPM's own start from the current point: the unconstrained optimum, then the dual
+/// start (module `dual_start`), then the rows' slacks and duals. `Err` with the status
+/// and iterations the solve ends with right there: `FastPath` when that optimum
+/// satisfies every row, `Solved` when the dual start found the solution,
+/// `NumericalError` when the factorisation fails.
+fn cold_start<S: Sz>(
+    sz: S,
+    m: &Model,
+    w: &mut Work,
+    qp: &OcpQp,
+    st: &IpmSettings,
+    scales: (f64, f64),
+) -> Result<(), (QpStatus, u32)> {
+    let Some(start) = unconstrained_step(sz, m, w, qp) else {
+        return Err((QpStatus::NumericalError, 0));
+    };
     if satisfies_rows(w) {
         // The unconstrained optimum is feasible, hence optimal (all λ = 0).
-        return Err(QpStatus::FastPath);
+        return Err((QpStatus::FastPath, 0));
+    }
+    if st.dual_start {
+        let (tol_primal, _) = tolerances(st, scales.0, scales.1, &start);
+        if let Some(steps) = dual_start::solve(sz, m, w, qp, tol_primal) {
+            return Err((QpStatus::Solved, steps));
+        }
     }
     init_rows(sz, m, w, st);
     Ok(())

@@ -36,8 +36,8 @@ use super::{factor, solve_step, Model, Sz, Work, LO, SOFT, UP};
 
 /// Row states of a guessed active set.
 pub(super) const FREE: u8 = 0;
-const AT_LO: u8 = 1;
-const AT_UP: u8 = 2;
+pub(super) const AT_LO: u8 = 1;
+pub(super) const AT_UP: u8 = 2;
 /// A soft row violated below its lower bound (its L1 penalty is linear there).
 const OVER_LO: u8 = 3;
 const OVER_UP: u8 = 4;
