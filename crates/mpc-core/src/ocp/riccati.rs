@@ -359,6 +359,13 @@ const STALL_ITERS: u32 = 5;
 /// (module `active_set`).
 const WARM_CORRECTIONS: usize = 3;
 
+/// Ticks of the controller's fast path after which the last active set is no longer
+/// tried as a guess (`QpBackend::skip_tick`). A constrained tick after a quiet stretch is
+/// a new push, whose active set the old one rarely is: on the strong-push replay the
+/// guesses 11 and 15 ticks old were rejected after four solves (~170 µs) every time. The
+/// humanoid's lateral QPs, which alternate with fast-path ticks, keep theirs (1–2 old).
+const MAX_GUESS_AGE: usize = 4;
+
 /// Small per-stage vectors up to this size are kept on the stack (see `solve_step`).
 const LOC: usize = 8;
 
@@ -947,7 +954,7 @@ impl RiccatiIpm {
         }
         let (m, w) = (&self.model, &mut self.work);
         init_primal(m, w, qp, false);
-        if with_size!(self.dims, sz => unconstrained_step(sz, m, w, qp)).is_none() {
+        if with_size!(self.dims, sz => unconstrained_step(sz, m, w, qp, false)).is_none() {
             return false;
         }
         self.states.as_mut_slice().copy_from_slice(&w.x);
@@ -990,7 +997,11 @@ impl RiccatiIpm {
         init_primal(m, w, qp, warm);
         let mut attempt = None;
         if !warm && st.unconstrained_start {
-            if st.warm_active_set && w.have_active_set && active_set::guess_shifted(w, m.ng, m.n, 1 + w.skipped) {
+            if st.warm_active_set
+                && w.have_active_set
+                && w.skipped < MAX_GUESS_AGE
+                && active_set::guess_shifted(w, m.ng, m.n, 1 + w.skipped)
+            {
                 // The last solve's active set one stage on per tick since (module
                 // `active_set`): after the
                 // first tick of a constrained stretch it is usually right, or a
@@ -1135,7 +1146,8 @@ impl RiccatiIpm {
                 break;
             }
             // Predictor (affine-scaling) direction; its row terms were set by `residuals`.
-            solve_step(sz, m, w);
+            // Without rows it is the step, π's included.
+            solve_step(sz, m, w, w.m == 0);
             let mu = res.mu;
             let mut scan = row_deltas(w, None, 1.0);
             if w.m > 0 {
@@ -1152,7 +1164,7 @@ impl RiccatiIpm {
                     0.0
                 };
                 row_rhs_corrector(m, w, smu);
-                solve_step(sz, m, w);
+                solve_step(sz, m, w, true);
                 // Fraction to the boundary: τ = max(step_fraction, 1 − μ) (IPOPT's rule),
                 // so the last iterations are not held to a 1/(1 − τ) reduction of μ.
                 let tau = st.step_fraction.max(1.0 - mu);
@@ -1369,24 +1381,26 @@ fn init_primal(m: &Model, w: &mut Work, qp: &OcpQp, warm: bool) {
 }
 
 /// Replaces the primal iterate, the initial point of [`init_primal`], by the unconstrained
-/// optimum (dynamics only): one Newton step with no rows. False if the factorisation
-/// fails.
-fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Option<Residuals> {
+/// optimum (dynamics only): one Newton step with no rows, π's too when `duals` (the IPM
+/// starts from it). The start point's terms, or None if the factorisation fails.
+fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, duals: bool) -> Option<Residuals> {
     let start = start_terms(sz, m, w, qp);
     w.wagg.fill(0.0);
     w.cagg.fill(0.0);
     if !factor(sz, m, w) {
         return None;
     }
-    solve_step(sz, m, w);
+    solve_step(sz, m, w, duals);
     for (x, d) in w.x.iter_mut().zip(&w.dx) {
         *x += d;
     }
     for (u, d) in w.u.iter_mut().zip(&w.du) {
         *u += d;
     }
-    for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
-        *p += d;
+    if duals {
+        for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
+            *p += d;
+        }
     }
     Some(start)
 }
@@ -1412,7 +1426,7 @@ fn cold_start<S: Sz>(
     st: &IpmSettings,
     scales: (f64, f64),
 ) -> Result<(), (QpStatus, u32)> {
-    let Some(start) = unconstrained_step(sz, m, w, qp) else {
+    let Some(start) = unconstrained_step(sz, m, w, qp, true) else {
         return Err((QpStatus::NumericalError, 0));
     };
     if satisfies_rows(w) {
@@ -2074,10 +2088,11 @@ fn factor<S: Sz>(sz: S, m: &Model, w: &mut Work) -> bool {
     true
 }
 
-/// Backward vector pass and forward rollout for the current row terms c; fills dx, du,
-/// dpi and dg.
+/// Backward vector pass and forward rollout for the current row terms c; fills dx, du
+/// and dg, and dpi when `duals` (only the IPM's iterate carries π: the predictor, the
+/// active-set solves and the dual start's point skip it, one P_{k+1} product a stage).
 #[inline(never)]
-fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work) {
+fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
     let (nx, nu, n, ng, ngt) = (sz.nx(), sz.nu(), m.n, m.ng, m.ngt);
     let nxx = nx * nx;
     // Small vectors live on the stack when they fit (always, for the fixed sizes), so
@@ -2103,9 +2118,13 @@ fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work) {
     w.pv[n * nx..(n + 1) * nx].copy_from_slice(pnext);
     for k in (0..n).rev() {
         let pn = &w.pm[(k + 1) * nxx..(k + 2) * nxx];
-        // y = P_{k+1} b_k + p_{k+1}.
+        // y = P_{k+1} b_k + p_{k+1} (b_k = 0 at most stages of the active-set solves and
+        // after full steps: the product is skipped).
         y.copy_from_slice(pnext);
-        gemv_add(pn, nx, nx, &w.bres[k * nx..(k + 1) * nx], y);
+        let bk = &w.bres[k * nx..(k + 1) * nx];
+        if bk.iter().any(|&v| v != 0.0) {
+            gemv_add(pn, nx, nx, bk, y);
+        }
         // q_u = ∇_u J + Σ c e + Bᵀ y.
         qu.copy_from_slice(&w.gu[k * nu..(k + 1) * nu]);
         gemv_t_add(&m.b, nx, nu, y, qu);
@@ -2170,14 +2189,16 @@ fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work) {
         gemv_add(&m.a, nx, nx, dx, dxn);
         gemv_add(&m.b, nx, nu, du, dxn);
         w.dx[(k + 1) * nx..(k + 2) * nx].copy_from_slice(dxn);
-        // π⁺_{k+1} = P_{k+1} Δx_{k+1} + p_{k+1}; store Δπ = π⁺ − π.
-        let dpi = &mut w.dpi[(k + 1) * nx..(k + 2) * nx];
-        let pvn = &w.pv[(k + 1) * nx..(k + 2) * nx];
-        let pi = &w.pi[(k + 1) * nx..(k + 2) * nx];
-        for j in 0..nx {
-            dpi[j] = pvn[j] - pi[j];
+        if duals {
+            // π⁺_{k+1} = P_{k+1} Δx_{k+1} + p_{k+1}; store Δπ = π⁺ − π.
+            let dpi = &mut w.dpi[(k + 1) * nx..(k + 2) * nx];
+            let pvn = &w.pv[(k + 1) * nx..(k + 2) * nx];
+            let pi = &w.pi[(k + 1) * nx..(k + 2) * nx];
+            for j in 0..nx {
+                dpi[j] = pvn[j] - pi[j];
+            }
+            gemv_add(&w.pm[(k + 1) * nxx..(k + 2) * nxx], nx, nx, dxn, dpi);
         }
-        gemv_add(&w.pm[(k + 1) * nxx..(k + 2) * nxx], nx, nx, dxn, dpi);
         dx.copy_from_slice(dxn);
     }
     for i in 0..ngt {
@@ -2372,8 +2393,8 @@ mod tests {
             assert_eq!(s.solve(&qp).status, QpStatus::Solved);
             assert_eq!(s.work.act_last, last);
         }
-        // A guess a whole horizon old is no guess.
-        for _ in 0..n {
+        // A guess `MAX_GUESS_AGE` ticks old is no guess (nor, a fortiori, one a horizon old).
+        for _ in 0..MAX_GUESS_AGE {
             s.skip_tick();
         }
         assert!(matches!(s.start(&qp, 0), SolveProgress::Running { .. }));

@@ -150,9 +150,7 @@ pub(super) fn active_set_step<S: Sz>(sz: S, m: &Model, w: &mut Work, tol: Tolera
         for (u, d) in w.u.iter_mut().zip(&w.du) {
             *u += d;
         }
-        for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
-            *p += d;
-        }
+        // π is not formed: only the IPM's iterate needs it, and the solve ends here.
         w.xb.copy_from_slice(&w.x);
         w.ub.copy_from_slice(&w.u);
         return Step::Accepted;
@@ -236,7 +234,7 @@ fn correct_guess(m: &Model, w: &mut Work, rho: f64, tol: Tolerances) -> bool {
 /// step is not finite.
 fn solve_with_updates<S: Sz>(sz: S, m: &Model, w: &mut Work, rho: f64, tol: Tolerances) -> bool {
     for update in 0..=AL_UPDATES {
-        solve_step(sz, m, w);
+        solve_step(sz, m, w, false);
         let mut worst: f64 = 0.0;
         for r in 0..w.flag.len() {
             let bound = match w.act[r] {

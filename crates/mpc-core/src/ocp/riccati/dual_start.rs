@@ -34,9 +34,10 @@
 //! * Only hard rows (a soft row's multiplier is also bounded above, which this method
 //!   does not handle): with any soft row the IPM runs as before.
 //! * At most [`MAX_ACTIVE`] active sides and [`MAX_STEPS`] steps. The attempt stops as
-//!   soon as the active sides plus the rows still violated exceed the cap: a strong
-//!   push (70–90 active rows at the solution, though its unconstrained optimum violates
-//!   only 3–25) crosses it within 0–8 steps and goes to the IPM.
+//!   soon as the active sides plus the rows still violated exceed the cap, or the
+//!   violated rows alone exceed half of it: a strong push (70–90 active rows at the
+//!   solution, though its unconstrained optimum violates only 3–25) gets there within
+//!   0–5 steps and goes to the IPM.
 //! * No step direction (σ ≈ 0 and no multiplier to decrease) means the rows are
 //!   infeasible: the IPM runs and reports it.
 //! * The final point is recomputed from scratch by one more Riccati pass with the found
@@ -123,7 +124,7 @@ pub(super) fn solve<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, tol_prima
     }
     // Rejected (roundoff): the IPM starts from the unconstrained optimum as usual.
     init_primal(m, w, qp, false);
-    unconstrained_step(sz, m, w, qp);
+    unconstrained_step(sz, m, w, qp, true);
     for (g, d) in w.g.iter_mut().zip(&w.dg) {
         *g += d;
     }
@@ -146,10 +147,11 @@ fn find_active_set<S: Sz>(sz: S, m: &Model, w: &mut Work, tol_primal: f64) -> Op
             let Some((r, s, b)) = worst else {
                 return Some((na, step as u32));
             };
-            // Every violated row may still have to join: past the cap, the IPM is the
-            // faster way (a strong push's long saturated arc shows up this way within a
-            // few steps, long before the set itself is that large).
-            if na + violated > MAX_ACTIVE {
+            // Every violated row may still have to join: past the cap, or with half the
+            // cap violated at once, the IPM is the faster way (a strong push's long
+            // saturated arc shows up this way within a few steps, long before the set
+            // itself is that large).
+            if na + violated > MAX_ACTIVE || violated > MAX_ACTIVE / 2 {
                 return None;
             }
             // The response to a unit linear term on row r, as the change of every row.
@@ -394,7 +396,7 @@ fn final_point<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, na: usize, tol
         let d = &w.dual;
         w.cagg[d.row[j]] = d.side[j] * d.lambda[j];
     }
-    solve_step(sz, m, w);
+    solve_step(sz, m, w, false);
     for j in 0..na {
         w.cagg[w.dual.row[j]] = 0.0;
     }
@@ -403,9 +405,6 @@ fn final_point<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, na: usize, tol
     }
     for (u, d) in w.u.iter_mut().zip(&w.du) {
         *u += d;
-    }
-    for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
-        *p += d;
     }
     for (g, d) in w.g.iter_mut().zip(&w.dg) {
         *g += d;
