@@ -51,7 +51,7 @@
 //! or when it failed, a QP with hard rows only tries the dual active-set start
 //! (`dual_start`, module `dual_start`): constraints join one at a time, each costing a
 //! Riccati vector pass with the unconstrained factors, until none is violated;
-//! `iterations` then counts its steps. It gives up past 32 active sides (a strong push)
+//! `iterations` then counts its steps. It gives up past 16 active sides (a strong push)
 //! and the IPM runs. Its slacks start at max(h(z), 0.1) and duals at 0.1 / t; soft rows
 //! start dual-feasible (λ_l + λ_u + λ_v = ρ) with v = 0.1.
 //!
@@ -174,7 +174,7 @@ pub struct IpmSettings {
     /// failed), first try the dual active-set start (module `dual_start`; default true):
     /// with few active rows, as after a moderate push, it solves the QP in that many
     /// Riccati vector passes instead of ~10 IPM iterations. QPs with soft rows, or whose
-    /// active set grows past 32 sides, go to the IPM.
+    /// active set grows past 16 sides, go to the IPM.
     pub dual_start: bool,
 }
 

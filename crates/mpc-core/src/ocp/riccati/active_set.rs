@@ -3,14 +3,19 @@
 //!
 //! The guess (`IpmSettings::warm_active_set`, on by default) is the last solved QP's
 //! active set one stage on per tick since (ticks the controller's fast path took count:
-//! what that solve planned for stage k + s is this tick's stage k, s ticks later). Reset
+//! what that solve planned for stage k + s is this tick's stage k, s ticks later), up to
+//! `MAX_GUESS_AGE` fast-path ticks old: an older one belongs to an earlier push. Reset
 //! instead on fast-path ticks, the G1 stack's lateral QPs, which alternate with fast-path
 //! ticks, lost their guesses and ran the IPM twice as often (session 6). Consecutive MPC
 //! ticks share most of their active sets, so inside a
 //! constrained stretch one to three solves replace ~10 IPM iterations. (Guessing from an
 //! IPM iterate instead, λ > t, as a polish of the IPM's last iterations, was measured in
 //! session 5: it saved 0–2 of 10–17 iterations and its rejected attempts cost more, so it
-//! was dropped; [`classify`] is that reading of an iterate, used at convergence only.)
+//! was dropped; [`classify`] is that reading of an iterate, used at convergence only.
+//! Session 7 tried it again, once the primal and dual residuals met their tolerances:
+//! on the strong-push first ticks that is 1–4 iterations before the end, yet the guess
+//! was rejected where most would be saved, weakly active rows still misread at μ ~ 1e8
+//! times its tolerance.)
 //!
 //! The equality-constrained QP of the guess is solved directly: one Riccati
 //! factorisation in which each guessed-active row carries a quadratic penalty ρ (g − τ)²

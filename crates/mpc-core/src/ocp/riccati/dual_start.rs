@@ -37,7 +37,7 @@
 //!   soon as the active sides plus the rows still violated exceed the cap, or the
 //!   violated rows alone exceed half of it: a strong push (70–90 active rows at the
 //!   solution, though its unconstrained optimum violates only 3–25) gets there within
-//!   0–5 steps and goes to the IPM.
+//!   0–2 steps and goes to the IPM.
 //! * No step direction (σ ≈ 0 and no multiplier to decrease) means the rows are
 //!   infeasible: the IPM runs and reports it.
 //! * The final point is recomputed from scratch by one more Riccati pass with the found
@@ -54,8 +54,13 @@ use super::{
 };
 use crate::ocp::qp::OcpQp;
 
-/// Largest active set the dual start builds before it gives the QP to the IPM.
-pub(super) const MAX_ACTIVE: usize = 32;
+/// Largest active set the dual start builds before it gives the QP to the IPM. A step
+/// costs ~3 µs plus |A| row passes at N = 250, so 16 steps (~100 µs) are still well
+/// under the ~10 IPM iterations they replace, and an attempt that fails wastes at most
+/// that. With 32, formulation E's first constrained tick after the 0.5 m/s² push built
+/// 24–28 sides before giving up and the tick took 0.83 ms instead of 0.40 (criterion,
+/// `tick/riccati/E/constrained/250`).
+pub(super) const MAX_ACTIVE: usize = 16;
 
 /// Steps (adds and drops) before it gives up: bounds the attempt's cost (~3–8 µs a step
 /// at N = 250) in a tick that may be sliced (`QpBackend::start` with a budget).
