@@ -1,6 +1,8 @@
 //! The Riccati IPM's cold start when the unconstrained optimum violates a few rows: a
 //! dual active-set method (Goldfarb & Idnani 1983) whose linear algebra is the
-//! unconstrained Riccati factorisation computed once in `RiccatiIpm::new`.
+//! unconstrained Riccati factorisation computed once in `RiccatiIpm::new`. It solves the
+//! MPC QP of DESIGN §3 (ZMP and COP-rate rows) within the real-time rules of §9: every
+//! buffer is sized at construction and every loop is bounded.
 //!
 //! # Why
 //!
@@ -58,8 +60,8 @@ use crate::ocp::qp::OcpQp;
 /// costs ~3 µs plus |A| row passes at N = 250, so 16 steps (~100 µs) are still well
 /// under the ~10 IPM iterations they replace, and an attempt that fails wastes at most
 /// that. With 32, formulation E's first constrained tick after the 0.5 m/s² push built
-/// 24–28 sides before giving up and the tick took 0.83 ms instead of 0.40 (criterion,
-/// `tick/riccati/E/constrained/250`).
+/// 24–28 sides before giving up and the tick took 0.83 ms instead of the IPM's 0.40
+/// (best of 200 solves of the tick of `tick/riccati/E/constrained/250`).
 pub(super) const MAX_ACTIVE: usize = 16;
 
 /// Steps (adds and drops) before it gives up: bounds the attempt's cost (~3–8 µs a step
