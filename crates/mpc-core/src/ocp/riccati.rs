@@ -706,6 +706,31 @@ fn unit_upper_solve(l: &[f64], n: usize, x: &mut [f64]) {
     }
 }
 
+/// k = −Q_uu⁻¹ q_u with stage k's LDLᵀ factors of Q_uu (`l`, and `dinv` = 1 / D): the
+/// feed-forward term of the Riccati vector pass.
+#[inline(always)]
+fn feedforward(l: &[f64], dinv: &[f64], qu: &[f64], kv: &mut [f64]) {
+    let nu = kv.len();
+    for j in 0..nu {
+        kv[j] = -qu[j];
+    }
+    unit_lower_solve(l, nu, kv);
+    for j in 0..nu {
+        kv[j] *= dinv[j];
+    }
+    unit_upper_solve(l, nu, kv);
+}
+
+/// x += Δx, u += Δu: the full primal step of the last `solve_step`.
+fn add_primal_step(w: &mut Work) {
+    for (x, d) in w.x.iter_mut().zip(&w.dx) {
+        *x += d;
+    }
+    for (u, d) in w.u.iter_mut().zip(&w.du) {
+        *u += d;
+    }
+}
+
 /// max(acc, |v|) as one `maxsd` (NaN in v is skipped: callers keep a NaN sentinel).
 #[inline(always)]
 fn amax(acc: f64, v: f64) -> f64 {
@@ -1391,12 +1416,7 @@ fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, duals: 
         return None;
     }
     solve_step(sz, m, w, duals);
-    for (x, d) in w.x.iter_mut().zip(&w.dx) {
-        *x += d;
-    }
-    for (u, d) in w.u.iter_mut().zip(&w.du) {
-        *u += d;
-    }
+    add_primal_step(w);
     if duals {
         for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
             *p += d;
@@ -2138,17 +2158,12 @@ fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
             }
         }
         // k_k = −Q_uu⁻¹ q_u.
-        let l = &w.lm[k * nu * nu..(k + 1) * nu * nu];
-        let dinv = &w.dinv[k * nu..(k + 1) * nu];
-        let kv = &mut w.kv[k * nu..(k + 1) * nu];
-        for j in 0..nu {
-            kv[j] = -qu[j];
-        }
-        unit_lower_solve(l, nu, kv);
-        for j in 0..nu {
-            kv[j] *= dinv[j];
-        }
-        unit_upper_solve(l, nu, kv);
+        feedforward(
+            &w.lm[k * nu * nu..(k + 1) * nu * nu],
+            &w.dinv[k * nu..(k + 1) * nu],
+            qu,
+            &mut w.kv[k * nu..(k + 1) * nu],
+        );
         if k == 0 {
             break;
         }

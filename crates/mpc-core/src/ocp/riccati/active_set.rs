@@ -37,7 +37,7 @@
 //! bounded number of times; after that the IPM runs as if nothing had been tried. OSQP's
 //! solution polishing is the same idea on an ADMM iterate.
 
-use super::{factor, solve_step, Model, Sz, Work, LO, SOFT, UP};
+use super::{add_primal_step, factor, solve_step, Model, Sz, Work, LO, SOFT, UP};
 
 /// Row states of a guessed active set.
 pub(super) const FREE: u8 = 0;
@@ -149,12 +149,7 @@ pub(super) fn active_set_step<S: Sz>(sz: S, m: &Model, w: &mut Work, tol: Tolera
         return Step::Rejected;
     }
     if kkt_holds(m, w, rho, tol) {
-        for (x, d) in w.x.iter_mut().zip(&w.dx) {
-            *x += d;
-        }
-        for (u, d) in w.u.iter_mut().zip(&w.du) {
-            *u += d;
-        }
+        add_primal_step(w);
         // π is not formed: only the IPM's iterate needs it, and the solve ends here.
         w.xb.copy_from_slice(&w.x);
         w.ub.copy_from_slice(&w.u);

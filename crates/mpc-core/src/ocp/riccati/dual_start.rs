@@ -51,8 +51,8 @@
 
 use super::active_set::{AT_LO, AT_UP, FREE};
 use super::{
-    dot, gemv_add, gemv_t_add, init_primal, solve_step, start_terms, unconstrained_step, unit_lower_solve,
-    unit_upper_solve, Model, Sz, Work, LO, LOC, SOFT, UP,
+    add_primal_step, dot, feedforward, gemv_add, gemv_t_add, init_primal, satisfies_rows, solve_step, start_terms,
+    unconstrained_step, Model, Sz, Work, LO, LOC, SOFT, UP,
 };
 use crate::ocp::qp::OcpQp;
 
@@ -132,9 +132,8 @@ pub(super) fn solve<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, tol_prima
     // Rejected (roundoff): the IPM starts from the unconstrained optimum as usual.
     init_primal(m, w, qp, false);
     unconstrained_step(sz, m, w, qp, true);
-    for (g, d) in w.g.iter_mut().zip(&w.dg) {
-        *g += d;
-    }
+    // Its row values, as `cold_start` had them (it already knows they are violated).
+    let _ = satisfies_rows(w);
     None
 }
 
@@ -147,11 +146,10 @@ fn find_active_set<S: Sz>(sz: S, m: &Model, w: &mut Work, tol_primal: f64) -> Op
     let pick = PICK_FRACTION * tol_primal;
     let mut na = 0usize;
     let mut pending = false;
-    let mut bound_p = 0.0;
     for step in 0..MAX_STEPS {
         if !pending {
             let (violated, worst) = violations(w, pick);
-            let Some((r, s, b)) = worst else {
+            let Some((r, s)) = worst else {
                 return Some((na, step as u32));
             };
             // Every violated row may still have to join: past the cap, or with half the
@@ -170,7 +168,6 @@ fn find_active_set<S: Sz>(sz: S, m: &Model, w: &mut Work, tol_primal: f64) -> Op
             d.row[na] = r;
             d.side[na] = s;
             d.lambda[na] = 0.0;
-            bound_p = b;
             pending = true;
         }
         let d = &mut w.dual;
@@ -206,7 +203,9 @@ fn find_active_set<S: Sz>(sz: S, m: &Model, w: &mut Work, tol_primal: f64) -> Op
                 }
             }
         }
-        let violation = sp * d.g[rp] - bound_p;
+        // s g ≤ b with b = upper (s = +1) or −lower (s = −1).
+        let bound = if sp > 0.0 { w.up[rp] } else { -w.lo[rp] };
+        let violation = sp * d.g[rp] - bound;
         let t_full = if sigma > DEPENDENT * m_pp.abs() && sigma.is_finite() {
             violation.max(0.0) / sigma
         } else {
@@ -264,10 +263,10 @@ fn find_active_set<S: Sz>(sz: S, m: &Model, w: &mut Work, tol_primal: f64) -> Op
 }
 
 /// How many rows without an active side are violated by more than `pick`, and the most
-/// violated side among them: (row, s, b).
-fn violations(w: &Work, pick: f64) -> (usize, Option<(usize, f64, f64)>) {
+/// violated side among them: (row, s).
+fn violations(w: &Work, pick: f64) -> (usize, Option<(usize, f64)>) {
     let d = &w.dual;
-    let mut best: Option<(usize, f64, f64)> = None;
+    let mut best: Option<(usize, f64)> = None;
     let mut worst = pick;
     let mut count = 0;
     for r in 0..d.rows {
@@ -283,11 +282,11 @@ fn violations(w: &Work, pick: f64) -> (usize, Option<(usize, f64, f64)>) {
         }
         if below > worst {
             worst = below;
-            best = Some((r, -1.0, -w.lo[r]));
+            best = Some((r, -1.0));
         }
         if above > worst {
             worst = above;
-            best = Some((r, 1.0, w.up[r]));
+            best = Some((r, 1.0));
         }
     }
     (count, best)
@@ -323,17 +322,12 @@ fn row_response<S: Sz>(sz: S, m: &Model, w: &mut Work, r: usize) {
                 *q += e;
             }
         }
-        let l = &w.lm[k * nu * nu..(k + 1) * nu * nu];
-        let dinv = &w.dinv[k * nu..(k + 1) * nu];
-        let kv = &mut w.kv[k * nu..(k + 1) * nu];
-        for j in 0..nu {
-            kv[j] = -qu[j];
-        }
-        unit_lower_solve(l, nu, kv);
-        for j in 0..nu {
-            kv[j] *= dinv[j];
-        }
-        unit_upper_solve(l, nu, kv);
+        feedforward(
+            &w.lm[k * nu * nu..(k + 1) * nu * nu],
+            &w.dinv[k * nu..(k + 1) * nu],
+            qu,
+            &mut w.kv[k * nu..(k + 1) * nu],
+        );
         if k == 0 {
             break;
         }
@@ -407,12 +401,7 @@ fn final_point<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, na: usize, tol
     for j in 0..na {
         w.cagg[w.dual.row[j]] = 0.0;
     }
-    for (x, d) in w.x.iter_mut().zip(&w.dx) {
-        *x += d;
-    }
-    for (u, d) in w.u.iter_mut().zip(&w.du) {
-        *u += d;
-    }
+    add_primal_step(w);
     for (g, d) in w.g.iter_mut().zip(&w.dg) {
         *g += d;
     }
