@@ -1,5 +1,5 @@
 """MuJoCo peer of the multibody-plant step (issue 7): the same Unitree G1 URDF
-(crates/wbc/robots, 29 DoF) loaded by MuJoCo with every visual and collision
+(crates/rbd/robots, 29 DoF) loaded by MuJoCo with every visual and collision
 geometry stripped, a free joint on the pelvis, the same 8 sole-corner contact
 points as 5 mm spheres (centres at the URDF's foot collision spheres, so their
 bottoms are poise's contact points) on a plane, mu = 0.8, dt = 0.5 ms, MuJoCo's

@@ -14,15 +14,20 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use poise_sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
+use poise_sim::multibody::{ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 
 /// G1 dropped from 2 cm and settled for 1 s, with its posture controller.
 fn standing_g1() -> (MultibodyPlant, PdPosture, Vec<f64>) {
     let model = Robot::G1.model().expect("vendored G1 URDF");
     let q = Robot::G1.standing(&model);
     let pd = PdPosture::new(&model, q.clone());
-    let mut plant = MultibodyPlant::new(model, &Robot::G1.contacts(), Terrain::flat(), &PlantConfig::default())
-        .expect("valid plant");
+    let mut plant = MultibodyPlant::new(
+        model,
+        &ContactGeometry::of(Robot::G1),
+        Terrain::flat(),
+        &PlantConfig::default(),
+    )
+    .expect("valid plant");
     plant.reset_above_terrain(&q, 0.02).expect("valid state");
     let mut tau = vec![0.0; plant.actuated()];
     for _ in 0..2000 {
@@ -51,17 +56,17 @@ fn bench_plant(c: &mut Criterion) {
     });
     // Its largest part: the forward dynamics with the contact forces, alone.
     let model = plant.model().clone();
-    let mut data = poise_wbc::Data::new(&model);
+    let mut data = poise_rbd::Data::new(&model);
     let tau_full = nalgebra::DVector::from_fn(model.nv, |i, _| if i < 6 { 0.0 } else { tau[i - 6] });
-    let mut fext = vec![poise_wbc::Force::zeros(); model.njoints()];
+    let mut fext = vec![poise_rbd::Force::zeros(); model.njoints()];
     for c in plant.contacts() {
         // Any representative per-joint forces: the foot joints carry the contacts.
-        fext[model.njoints() - 1] += poise_wbc::spatial::join(&c.force, &nalgebra::Vector3::zeros());
+        fext[model.njoints() - 1] += poise_rbd::spatial::join(&c.force, &nalgebra::Vector3::zeros());
     }
     let (q, v) = (plant.q().clone(), plant.v().clone());
     group.bench_function("aba_with_forces", |b| {
         b.iter(|| {
-            poise_wbc::aba_with_forces(&model, &mut data, black_box(&q), black_box(&v), &tau_full, &fext)
+            poise_rbd::aba_with_forces(&model, &mut data, black_box(&q), black_box(&v), &tau_full, &fext)
                 .expect("valid");
         })
     });

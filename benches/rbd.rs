@@ -11,12 +11,12 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
-use poise_wbc::{
+use poise_rbd::{
     aba, centroidal_map, compute_joint_jacobians, crba, frame_jacobian, jacobian_center_of_mass, nonlinear_effects,
     random_configuration, rnea, BaseKind, Data, Model, ReferenceFrame,
 };
 
-const G1: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/crates/wbc/robots/g1_29dof_rev_1_0.urdf");
+const G1: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/crates/rbd/robots/g1_29dof_rev_1_0.urdf");
 
 /// Deterministic N(0, 1)-ish entries (sum of uniforms), so every run times the same input.
 fn noise(n: usize, seed: u64) -> DVector<f64> {

@@ -6,7 +6,7 @@ Run through scripts/bench_rbd.sh (a venv with `pin` and the freshly built wheel)
     ./scripts/bench_rbd.sh                      # table on stdout
     ./scripts/bench_rbd.sh --calls 50000 --json rbd.json
 
-Robot: the Unitree G1 (29 DoF) URDF vendored in crates/wbc/robots, with a free-flyer
+Robot: the Unitree G1 (29 DoF) URDF vendored in crates/rbd/robots, with a free-flyer
 base (nq = 36, nv = 35), built by both libraries from the same file. Inputs: 16
 configurations from poise's `random_configuration` (seeds 1..16) and N(0, 1)
 velocities, accelerations and torques (numpy seed 0), cycled through call by call.

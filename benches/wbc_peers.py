@@ -8,7 +8,7 @@ freshly built wheel):
     ./scripts/bench_wbc.sh                       # table on stdout
     ./scripts/bench_wbc.sh --ticks 5000 --json wbc.json
 
-Robot: the Unitree G1 (29 DoF) URDF vendored in crates/wbc/robots with a
+Robot: the Unitree G1 (29 DoF) URDF vendored in crates/rbd/robots with a
 free-flyer base (placo gets a copy without <visual>/<collision>, whose meshes are
 not vendored). State: bent knees with flat feet, base at 0.75 m, a small generic
 velocity (as the Rust tests and benches/wbc_tick.rs). Both feet in contact.

@@ -10,10 +10,11 @@
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector3};
-use poise_wbc::{neutral, BaseKind, Data, Model, WbcConfig, WbcReference, WbcSolver, WholeBodyController};
+use poise_rbd::{neutral, BaseKind, Data, Model};
+use poise_wbc::{WbcConfig, WbcReference, WbcSolver, WholeBodyController};
 
 fn g1() -> Model {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/wbc/robots/g1_29dof_rev_1_0.urdf");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/rbd/robots/g1_29dof_rev_1_0.urdf");
     Model::from_urdf(path, BaseKind::Floating).expect("vendored G1 URDF")
 }
 

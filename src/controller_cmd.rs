@@ -58,7 +58,7 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
     let (scenario, _) = setup_scenario(&args.scenario)?;
     let config = setup_config(&args.controller)?;
     let ns = Namespace::new(&args.namespace)?;
-    let stop = poise::sim::log::install_interrupt_flag()?;
+    let stop = poise::log::install_interrupt_flag()?;
     let mut ep = ControllerEndpoint::open(&ns, Duration::from_secs(5))
         .with_context(|| format!("cannot open the services of namespace `{}`", ns.as_str()))?;
     if ep.cleaned_nodes() > 0 {

@@ -13,6 +13,9 @@ pub use poise_mpc_core as mpc;
 /// Plants and closed-loop machinery: the exact LIPM plant and the multibody plant.
 pub use poise_sim as sim;
 
+/// MCAP logging off the control path, reading logs back, the robot display (DESIGN §8).
+pub use poise_log as log;
+
 /// Plant and controller processes over iceoryx2 shared memory (DESIGN §8).
 pub use poise_ipc as ipc;
 

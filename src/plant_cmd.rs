@@ -30,9 +30,10 @@ use poise::ipc::{
     qp_status_from_code, source_from_code, Answer, AxisState, ControllerCommand, Namespace, PlantEndpoint, PlantState,
     COMMAND_FAILED, DEFAULT_NAMESPACE, STATE_END, STATE_FALLBACK_SEEN,
 };
+use poise::log::{install_interrupt_flag, McapLogger};
 use poise::mpc::{CommandSource, Measurement, QpStatus};
-use poise::sim::log::{install_interrupt_flag, run_logger_config, LogObserver, McapLogger};
 use poise::sim::runner::{AxisTick, Percentiles};
+use poise::sim::{run_logger_config, LogObserver};
 use poise::sim::{Disturbance, FailReason, Failure, LipmWorld, NoObserver, RunConfig, Scenario, TickObserver};
 
 use crate::run_cmd::{setup_scenario, ScenarioArgs};

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use poise::sim::log::{LogError, RobotLayout, RobotLogger};
+use poise::log::{LogError, RobotLayout, RobotLogger};
 use poise::sim::multibody::MultibodyPlant;
 
 pub struct PlantLog {

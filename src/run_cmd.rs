@@ -6,9 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
+use poise::log::{install_interrupt_flag, McapLogger};
 use poise::mpc::{BackendKind, Output};
-use poise::sim::log::{install_interrupt_flag, run_logger_config, LogObserver, McapLogger};
 use poise::sim::runner::AXIS_NAMES;
+use poise::sim::{run_logger_config, LogObserver};
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
 
 use crate::figures;

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
+use poise::sim::multibody::{standing_on, ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 
 use crate::plant_log::PlantLog;
 use crate::svg_plot::{Figure, HLine, Panel, Series};
@@ -82,8 +82,8 @@ pub fn simulate(
         imu_link: Some(robot.imu_link().to_string()),
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model, &robot.contacts(), terrain, &config)?;
-    let q = robot.standing_on(&mut plant)?;
+    let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(robot), terrain, &config)?;
+    let q = standing_on(robot, &mut plant)?;
     let pd = PdPosture::new(plant.model(), q.clone());
     plant.reset_above_terrain(&q, args.drop)?;
     let steps = (args.duration / args.dt).round() as usize;

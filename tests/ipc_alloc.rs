@@ -9,9 +9,9 @@ use std::time::{Duration, Instant};
 use poise::ipc::{ControllerEndpoint, Incoming, Namespace, PlantEndpoint, PlantState, COMMAND_OK, STATE_RUNNING};
 use poise::sim::{LipmController, LipmWorld, RunConfig, Scenario};
 
-#[path = "support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::allocations_in;
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::allocations_in;
 
 #[test]
 fn controller_tick_does_not_allocate_but_a_published_sample_does() {

@@ -166,7 +166,7 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
         );
     }
     // The plant's MCAP log has every tick, through the run logger's channels.
-    let log = poise::sim::log::read_log(&mcap).unwrap();
+    let log = poise::log::read_log(&mcap).unwrap();
     assert_eq!(log.channel("/state").map(|c| c.rows), Some(1000));
     // The push is in the plant's trace: the measured acceleration jumps by 0.8 m/s² at 2.4 s.
     let xdd = |k: usize| ours["xdd"][k].as_f64().unwrap();

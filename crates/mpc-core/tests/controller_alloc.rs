@@ -10,9 +10,9 @@ use poise_mpc_core::{
     BackendKind, CommandSource, ConstraintSet, Measurement, Mpc, MpcConfig, Output, Params, Preview, TickProgress,
 };
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 fn closed_loop_allocations(config: MpcConfig, ticks: usize) -> (usize, [usize; 5]) {
     let params = config.params;

@@ -13,9 +13,9 @@ use ocp_support::*;
 use poise_mpc_core::ocp::{IpmSettings, OcpQp, RiccatiIpm};
 use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::allocations_in as count;
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::allocations_in as count;
 
 #[test]
 fn riccati_solve_never_allocates() {

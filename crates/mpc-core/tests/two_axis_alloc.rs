@@ -8,9 +8,9 @@ mod common;
 use common::{preview_at, walk_timeline, Plant};
 use poise_mpc_core::{CommandSource, Measurement, MpcConfig, Output, Preview, TwoAxisMpc, TwoAxisSettings};
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_on_every_thread_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_on_every_thread_in, assert_the_counter_counts};
 
 fn main() {
     assert_the_counter_counts();

@@ -40,3 +40,23 @@ pub fn dvector(name: &'static str, a: &PyReadonlyArray1<'_, f64>, expected: usiz
     }
     Ok(DVector::from_iterator(view.len(), view.iter().copied()))
 }
+
+/// Copies a 1-D array into a preallocated buffer after checking its length and
+/// that every entry is finite.
+pub fn fill(what: &str, a: &PyReadonlyArray1<'_, f64>, out: &mut DVector<f64>) -> PyResult<()> {
+    let view = a.as_array();
+    if view.len() != out.len() {
+        return Err(crate::error::model_error(format!(
+            "{what} has length {}, expected {}",
+            view.len(),
+            out.len()
+        )));
+    }
+    for (o, x) in out.iter_mut().zip(view.iter()) {
+        if !x.is_finite() {
+            return Err(crate::error::model_error(format!("{what} contains a non-finite value")));
+        }
+        *o = *x;
+    }
+    Ok(())
+}

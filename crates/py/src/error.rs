@@ -5,8 +5,9 @@
 //! expect for bad arguments while `except poise.PoiseError` catches everything ours.
 
 use poise_mpc_core::{ConfigError, ModelError};
+use poise_rbd::{DynamicsError, UrdfError};
 use poise_sim::multibody::PlantError;
-use poise_wbc::{DynamicsError, UrdfError, WbcError};
+use poise_wbc::WbcError;
 use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;

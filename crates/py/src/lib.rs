@@ -11,6 +11,7 @@ mod mcap;
 mod model;
 mod mpc;
 mod plant;
+mod rbd;
 mod sim;
 mod walk;
 mod wbc;
@@ -36,7 +37,7 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::bench_disturbance, m)?)?;
     m.add_function(wrap_pyfunction!(walk::walk, m)?)?;
     mcap::register(m)?;
-    m.add_class::<wbc::PyRobot>()?;
+    m.add_class::<rbd::PyRobot>()?;
     m.add_class::<wbc::PyWholeBodyController>()?;
     m.add_class::<plant::PyMultibodyPlant>()?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;

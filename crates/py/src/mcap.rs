@@ -1,6 +1,6 @@
 //! MCAP logs (DESIGN §8): read a run's log into numpy columns, and write a synthetic
 //! log so the Python tests can check files made by the real writer. Thin: the work is
-//! in `poise_sim::log`; this converts at the edge and releases the GIL.
+//! in `poise_log`; this converts at the edge and releases the GIL.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::IntoPyArray;
-use poise_sim::log::{self, Column, LogCompression, LogError, LogSink, LoggerConfig};
+use poise_log::{self as log, Column, LogCompression, LogError, LogSink, LoggerConfig};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -9,8 +9,8 @@ use std::sync::Mutex;
 use nalgebra::{DVector, Vector2, Vector3};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
-use poise_sim::log::{RobotLayout, RobotLogger};
-use poise_sim::multibody::{MultibodyPlant, PdPosture, Plane, PlantConfig, Robot, Terrain};
+use poise_log::{RobotLayout, RobotLogger};
+use poise_sim::multibody::{ContactGeometry, MultibodyPlant, PdPosture, Plane, PlantConfig, Robot, Terrain};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -108,7 +108,9 @@ impl PyMultibodyPlant {
     #[new]
     #[pyo3(signature = (robot, terrain = TerrainArg::Preset("flat".into()), dt = 5e-4, mu = None, drop = 0.02))]
     fn new(robot: &str, terrain: TerrainArg, dt: f64, mu: Option<f64>, drop: f64) -> PyResult<Self> {
-        let which: Robot = robot.parse().map_err(PyValueError::new_err)?;
+        let which: Robot = robot
+            .parse()
+            .map_err(|e: poise_rbd::UnknownRobot| PyValueError::new_err(e.to_string()))?;
         let terrain = self::terrain(terrain)?;
         let model = which.model().py()?;
         let q = which.standing(&model);
@@ -118,7 +120,7 @@ impl PyMultibodyPlant {
             imu_link: Some(which.imu_link().to_string()),
             ..PlantConfig::default()
         };
-        let mut plant = MultibodyPlant::new(model, &which.contacts(), terrain.clone(), &config).py()?;
+        let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(which), terrain.clone(), &config).py()?;
         if let Some(mu) = mu {
             // The derived law with another friction coefficient.
             let mut p = *plant.contact_params();
@@ -127,7 +129,7 @@ impl PyMultibodyPlant {
                 contact: Some(p),
                 ..config
             };
-            plant = MultibodyPlant::new(plant.model().clone(), &which.contacts(), terrain, &config).py()?;
+            plant = MultibodyPlant::new(plant.model().clone(), &ContactGeometry::of(which), terrain, &config).py()?;
         }
         plant.reset_above_terrain(&q, drop).py()?;
         let (nu, nq, nv) = (plant.actuated(), plant.model().nq, plant.model().nv);

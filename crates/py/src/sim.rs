@@ -2,10 +2,11 @@
 //! Table III benchmark, with numpy traces out. Both release the GIL while running.
 
 use numpy::PyReadonlyArray1;
+use poise_log::McapLogger;
 use poise_mpc_core as core;
 use poise_sim::benchmark::{bench_disturbance as bench, BenchConfig};
-use poise_sim::log::{run_logger_config, LogObserver, McapLogger};
 use poise_sim::runner::{AxisTrace, AXIS_NAMES};
+use poise_sim::{run_logger_config, LogObserver};
 use poise_sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;

@@ -4,9 +4,9 @@
 
 use poise_sim::{ConstraintMode, Disturbance, LipmController, LipmWorld, RunConfig, Scenario, Scheme};
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 /// Steps the whole scenario and returns the allocations counted during the ticks.
 fn allocations_over_a_run(config: &RunConfig) -> usize {

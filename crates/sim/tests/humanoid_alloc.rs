@@ -8,9 +8,9 @@ use poise_sim::humanoid::{
     WalkConfig,
 };
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 #[test]
 fn a_walk_with_a_push_allocates_nothing_per_tick() {

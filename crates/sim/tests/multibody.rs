@@ -3,8 +3,8 @@
 //! on a separate Data).
 
 use nalgebra::{DVector, Vector2, Vector3};
+use poise_rbd::{centroidal_map, crba, frame_velocity, BaseKind, Data, Model, ReferenceFrame};
 use poise_sim::multibody::*;
-use poise_wbc::{centroidal_map, crba, frame_velocity, BaseKind, Data, Model, ReferenceFrame};
 
 const G: f64 = 9.81;
 
@@ -51,7 +51,7 @@ fn box_on_slope(theta: f64, mu: f64) -> MultibodyPlant {
         ..PlantConfig::default()
     };
     let mut plant = MultibodyPlant::new(model, &box_corners(BOX), terrain, &config).unwrap();
-    let mut q = poise_wbc::neutral(plant.model());
+    let mut q = poise_rbd::neutral(plant.model());
     // Rotation about y by −θ tilts the box's z axis onto the plane normal (−sin θ, 0, cos θ).
     q[4] = (-theta / 2.0).sin();
     q[6] = (theta / 2.0).cos();
@@ -64,7 +64,7 @@ fn box_on_slope(theta: f64, mu: f64) -> MultibodyPlant {
 fn box_rests_on_flat_ground_with_the_spring_law_sinkage() {
     let model = box_model(10.0, BOX);
     let mut plant = MultibodyPlant::new(model, &box_corners(BOX), Terrain::flat(), &PlantConfig::default()).unwrap();
-    let q = poise_wbc::neutral(plant.model());
+    let q = poise_rbd::neutral(plant.model());
     plant.reset_above_terrain(&q, 0.01).unwrap(); // dropped from 1 cm
     for _ in 0..3000 {
         plant.step(&[]).unwrap();
@@ -150,7 +150,7 @@ fn free_floating_robot_conserves_momentum_and_energy() {
         limit_frequency: 0.0,
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model.clone(), &Robot::G1.contacts(), far, &config).unwrap();
+    let mut plant = MultibodyPlant::new(model.clone(), &ContactGeometry::of(Robot::G1), far, &config).unwrap();
     let q0 = Robot::G1.standing(&model);
     let v0 = DVector::from_fn(model.nv, |i, _| 0.8 * (1.3 * i as f64 + 0.4).sin());
     plant.reset(&q0, &v0).unwrap();
@@ -185,7 +185,13 @@ fn push_on_a_link_delivers_its_impulse() {
     let mut model = Robot::G1.model().unwrap();
     model.gravity = Vector3::zeros();
     let far = Terrain::new(vec![Plane::flat(-100.0)]).unwrap();
-    let mut plant = MultibodyPlant::new(model.clone(), &Robot::G1.contacts(), far, &PlantConfig::default()).unwrap();
+    let mut plant = MultibodyPlant::new(
+        model.clone(),
+        &ContactGeometry::of(Robot::G1),
+        far,
+        &PlantConfig::default(),
+    )
+    .unwrap();
     plant
         .reset(&Robot::G1.standing(&model), &DVector::zeros(model.nv))
         .unwrap();
@@ -269,7 +275,7 @@ fn g1_plant(terrain: Terrain) -> (MultibodyPlant, PdPosture) {
         imu_link: Some(Robot::G1.imu_link().into()),
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model, &Robot::G1.contacts(), terrain, &config).unwrap();
+    let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(Robot::G1), terrain, &config).unwrap();
     plant.reset_above_terrain(&q, 0.02).unwrap();
     (plant, pd)
 }
@@ -385,10 +391,10 @@ fn malformed_inputs_give_typed_errors_and_leave_the_plant_usable() {
         ..PlantConfig::default()
     };
     assert!(matches!(
-        MultibodyPlant::new(model.clone(), &Robot::G1.contacts(), Terrain::flat(), &config),
+        MultibodyPlant::new(model.clone(), &ContactGeometry::of(Robot::G1), Terrain::flat(), &config),
         Err(PlantError::BadTimeStep(_))
     ));
-    let mut geometry = Robot::G1.contacts();
+    let mut geometry = ContactGeometry::of(Robot::G1);
     geometry.others.push(("no_such_link".into(), Vector3::zeros()));
     assert!(matches!(
         MultibodyPlant::new(model, &geometry, Terrain::flat(), &PlantConfig::default()),

@@ -4,9 +4,9 @@
 use nalgebra::Vector3;
 use poise_sim::multibody::*;
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 #[test]
 fn plant_step_and_sensors_do_not_allocate() {
@@ -24,7 +24,7 @@ fn plant_step_and_sensors_do_not_allocate() {
         Plane::new(0.0, 0.05, 0.02, nalgebra::Vector2::new(0.5, 0.0)).unwrap(),
     ])
     .unwrap();
-    let mut plant = MultibodyPlant::new(model, &Robot::G1.contacts(), terrain, &config).unwrap();
+    let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(Robot::G1), terrain, &config).unwrap();
     plant.reset_above_terrain(&q, 0.01).unwrap();
     plant
         .add_push("torso_link", Vector3::new(20.0, 0.0, 0.0), Vector3::zeros(), 0.01, 0.05)

@@ -1,6 +1,7 @@
 //! What the closed-loop runner logs to MCAP is read back equal to its own traces.
 
-use poise_sim::log::{read_log, Column, LogObserver, LoggerConfig, McapLogger};
+use poise_log::{read_log, Column, LoggerConfig, McapLogger};
+use poise_sim::LogObserver;
 use poise_sim::{run, Disturbance, RunConfig, Scenario};
 
 #[test]

@@ -297,7 +297,7 @@ pub const NO_PARENT: usize = usize::MAX;
 /// last dof of the parent joint; [`NO_PARENT`] at the root), the tree that the
 /// mass matrix's sparsity follows: M[i, j] ≠ 0 only if one dof is an ancestor of
 /// the other. Pinocchio's `parents_fromRow`.
-pub fn dof_parents(model: &crate::Model) -> Vec<usize> {
+pub fn dof_parents(model: &poise_rbd::Model) -> Vec<usize> {
     let mut last_dof = vec![NO_PARENT; model.njoints()];
     let mut parent = vec![NO_PARENT; model.nv];
     for (j, joint) in model.joints.iter().enumerate().skip(1) {
@@ -414,12 +414,12 @@ mod tests {
 
     #[test]
     fn ltdl_solves_the_g1_mass_matrix() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
-        let model = crate::Model::from_urdf(path, crate::BaseKind::Floating).unwrap();
-        let mut data = crate::Data::new(&model);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../rbd/robots/g1_29dof_rev_1_0.urdf");
+        let model = poise_rbd::Model::from_urdf(path, poise_rbd::BaseKind::Floating).unwrap();
+        let mut data = poise_rbd::Data::new(&model);
         let mut q = DVector::zeros(model.nq);
-        crate::random_configuration(&model, 3, &mut q).unwrap();
-        let m = crate::crba(&model, &mut data, &q).unwrap().clone();
+        poise_rbd::random_configuration(&model, 3, &mut q).unwrap();
+        let m = poise_rbd::crba(&model, &mut data, &q).unwrap().clone();
         let parent = dof_parents(&model);
         let mut f = m.clone();
         ltdl_in_place(&mut f, &parent).unwrap();

@@ -76,12 +76,12 @@ use nalgebra::{DMatrix, DVector, Vector2, Vector3, Vector6};
 
 use crate::dense;
 use crate::error::WbcError;
-use crate::model::ReferenceFrame;
 pub use crate::socp::WbcStatus;
 use crate::socp::{ClarabelSocp, DenseIpm, SocpBackend, SocpDims, SocpProblem, SocpSettings};
-use crate::spatial::{skew, Motion, Se3};
 use crate::tasks;
-use crate::{Data, JointKind, Model};
+use poise_rbd::spatial::{skew, Motion, Se3};
+use poise_rbd::ReferenceFrame;
+use poise_rbd::{Data, JointKind, Model};
 
 /// Which feet are in rigid contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,25 +119,23 @@ pub struct FootConfig {
 }
 
 impl FootConfig {
-    /// Unitree G1 (29 dof rev 1.0): the `*_ankle_roll_link` frames, and the sole
-    /// rectangle of the URDF's four collision spheres on each foot (centres at
-    /// x = −0.05 m / 0.12 m, y = ±0.025 m (heel) / ±0.03 m (toe), z = −0.03 m,
-    /// radius 0.005 m), so the corners sit on the sphere bottoms, z = −0.035 m.
+    /// A vendored robot's foot as a whole-body-controller foot: its link and its four
+    /// sole corners; `None` for a foot that is not a four-cornered sole (Solo12's
+    /// point feet).
+    pub fn from_foot(foot: &poise_rbd::Foot) -> Option<FootConfig> {
+        let corners: [Vector3<f64>; 4] = foot.points.clone().try_into().ok()?;
+        Some(FootConfig {
+            frame: foot.link.to_string(),
+            corners,
+        })
+    }
+
+    /// Unitree G1 (29 dof rev 1.0): the `*_ankle_roll_link` frames and their sole
+    /// rectangles ([`poise_rbd::Robot::feet`]).
     pub fn g1(left: bool) -> FootConfig {
-        let name = if left {
-            "left_ankle_roll_link"
-        } else {
-            "right_ankle_roll_link"
-        };
-        FootConfig {
-            frame: name.to_string(),
-            corners: [
-                Vector3::new(-0.05, 0.025, -0.035),
-                Vector3::new(-0.05, -0.025, -0.035),
-                Vector3::new(0.12, 0.03, -0.035),
-                Vector3::new(0.12, -0.03, -0.035),
-            ],
-        }
+        let feet = poise_rbd::Robot::G1.feet();
+        let foot = &feet[if left { 0 } else { 1 }];
+        FootConfig::from_foot(foot).expect("G1's feet are four-cornered soles")
     }
 }
 
@@ -442,10 +440,10 @@ impl WbcReference {
         v: &DVector<f64>,
     ) -> Result<Self, WbcError> {
         let model = &controller.model;
-        let jc = crate::jacobian_center_of_mass(model, data, q)?;
+        let jc = poise_rbd::jacobian_center_of_mass(model, data, q)?;
         let com_vel = Vector3::from_iterator((jc * v).iter().copied());
         let com_pos = data.com;
-        crate::frame_placements(model, data);
+        poise_rbd::frame_placements(model, data);
         let feet = controller.foot_frames.map(|f| FootReference {
             placement: data.o_m_f[f],
             velocity: Motion::zeros(),
@@ -584,7 +582,7 @@ impl WholeBodyController {
         let floating = model
             .joints
             .get(1)
-            .map(|j| j.kind == crate::JointKind::FreeFlyer)
+            .map(|j| j.kind == poise_rbd::JointKind::FreeFlyer)
             .unwrap_or(false);
         if !floating {
             return Err(WbcError::NotFloating);
@@ -719,20 +717,20 @@ impl WholeBodyController {
         let model = &self.model;
         let nv = model.nv;
         check_reference(model, r)?;
-        crate::crba(model, data, q)?;
-        crate::nonlinear_effects(model, data, q, v)?;
-        crate::jacobian_center_of_mass(model, data, q)?;
-        crate::compute_drift_kinematics(model, data, q, v)?;
+        poise_rbd::crba(model, data, q)?;
+        poise_rbd::nonlinear_effects(model, data, q, v)?;
+        poise_rbd::jacobian_center_of_mass(model, data, q)?;
+        poise_rbd::compute_drift_kinematics(model, data, q, v)?;
         self.com_drift = tasks::com_drift(model, data);
         let jc = &data.jacobian_com;
         let com_vel = Vector3::new(row_dot(jc, 0, v), row_dot(jc, 1, v), row_dot(jc, 2, v));
         let cfg = &self.config;
         self.com_des = r.com_acc + (r.com_pos - data.com) * cfg.com_kp + (r.com_vel - com_vel) * cfg.com_kd;
-        self.kdot_des = -crate::centroidal_angular_momentum(model, data) * cfg.angular_momentum_damping;
+        self.kdot_des = -poise_rbd::centroidal_angular_momentum(model, data) * cfg.angular_momentum_damping;
         for k in 0..2 {
             let f = self.foot_frames[k];
-            crate::frame_jacobian(model, data, f, ReferenceFrame::LocalWorldAligned, &mut self.j_foot[k])?;
-            self.drift_foot[k] = crate::frame_acceleration(model, data, f, ReferenceFrame::LocalWorldAligned)?;
+            poise_rbd::frame_jacobian(model, data, f, ReferenceFrame::LocalWorldAligned, &mut self.j_foot[k])?;
+            self.drift_foot[k] = poise_rbd::frame_acceleration(model, data, f, ReferenceFrame::LocalWorldAligned)?;
             let o_m_f = data.o_m_f[f];
             let rot = o_m_f.rotation;
             self.sole_axes[k] = [
@@ -743,7 +741,7 @@ impl WholeBodyController {
             for c in 0..NC {
                 self.corner_world[k][c] = o_m_f.act_point(&cfg.feet[k].corners[c]);
             }
-            let vel = crate::frame_velocity(model, data, f, ReferenceFrame::LocalWorldAligned)?;
+            let vel = poise_rbd::frame_velocity(model, data, f, ReferenceFrame::LocalWorldAligned)?;
             self.vel_foot[k] = vel;
             let fr = &r.feet[k];
             let err = tasks::placement_error(&fr.placement, &o_m_f);
@@ -969,7 +967,7 @@ impl WholeBodyController {
             // Safe output: qdd = 0, last feasible forces on the current stance feet,
             // gravity compensation clamped to the limits.
             out.qdd.fill(0.0);
-            crate::generalized_gravity(model, data, q)?;
+            poise_rbd::generalized_gravity(model, data, q)?;
             self.tau_full.copy_from(&data.g);
             for (s, &foot) in qp.stance.iter().enumerate() {
                 for c in 0..NC {
@@ -1078,7 +1076,7 @@ fn row_dot(m: &DMatrix<f64>, r: usize, x: &DVector<f64>) -> f64 {
 }
 
 fn check_reference(model: &Model, r: &WbcReference) -> Result<(), WbcError> {
-    crate::error::check_vec("reference.posture", model.nq, &r.posture)?;
+    poise_rbd::check_vec("reference.posture", model.nq, &r.posture)?;
     let vecs_finite = r
         .com_acc
         .iter()

@@ -5,14 +5,14 @@
 
 use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
-use crate::spatial::{ang, join, lin, skew, Motion, Se3};
-use crate::{Data, JointKind, Model};
+use poise_rbd::spatial::{ang, join, lin, skew, Motion, Se3};
+use poise_rbd::{Data, JointKind, Model};
 
 /// COM drift acceleration `J̇_com v` (world), after
-/// [`crate::compute_drift_kinematics`] (zero joint acceleration): the mass-weighted
+/// [`poise_rbd::compute_drift_kinematics`] (zero joint acceleration): the mass-weighted
 /// classical acceleration of every body's COM, `a_c = a + α × c + ω × (v + ω × c)`
 /// in the body frame, rotated to the world. `inertias[0]` is excluded as in
-/// [`crate::center_of_mass`].
+/// [`poise_rbd::center_of_mass`].
 pub fn com_drift(model: &Model, data: &Data) -> Vector3<f64> {
     let mut acc = Vector3::zeros();
     let mut mass = 0.0;

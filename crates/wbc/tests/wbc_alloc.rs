@@ -7,11 +7,12 @@
 //! asserted.
 
 use nalgebra::{DVector, Vector3};
+use poise_rbd::*;
 use poise_wbc::*;
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 fn count<R>(f: impl FnOnce() -> R) -> usize {
     allocations_in(|| std::hint::black_box(f())).1
@@ -20,7 +21,7 @@ fn count<R>(f: impl FnOnce() -> R) -> usize {
 #[test]
 fn tick_is_allocation_free() {
     assert_the_counter_counts();
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../rbd/robots/g1_29dof_rev_1_0.urdf");
     let model = Model::from_urdf(path, BaseKind::Floating).unwrap();
     let mut q = neutral(&model);
     q[2] = 0.75;

@@ -8,10 +8,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::{DMatrix, DVector, Vector2, Vector3};
+use poise_rbd::*;
 use poise_wbc::*;
 
 fn g1() -> Model {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/g1_29dof_rev_1_0.urdf");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../rbd/robots/g1_29dof_rev_1_0.urdf");
     Model::from_urdf(path, BaseKind::Floating).unwrap()
 }
 

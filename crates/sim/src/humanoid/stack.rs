@@ -39,8 +39,9 @@ use std::time::Instant;
 
 use nalgebra::{DVector, Vector2, Vector3};
 use poise_mpc_core::{Measurement, TickProgress};
-use poise_wbc::spatial::join;
-use poise_wbc::{ContactSet, Data, FootReference, Model, Se3, WbcConfig, WbcError, WbcReference, WholeBodyController};
+use poise_rbd::spatial::join;
+use poise_rbd::{Data, Model, Se3};
+use poise_wbc::{ContactSet, FootReference, WbcConfig, WbcError, WbcReference, WholeBodyController};
 
 use super::gait::{GaitPlan, Phase, Side};
 use crate::lipm_controller::{AxisCommand, LipmController};
@@ -267,9 +268,9 @@ impl HumanoidStack {
         }
         config.gait.validate()?;
         let mut data = Data::new(&model);
-        poise_wbc::forward_kinematics(&model, &mut data, q_standing).map_err(WbcError::from)?;
-        poise_wbc::frame_placements(&model, &mut data);
-        let com = *poise_wbc::center_of_mass(&model, &mut data, q_standing).map_err(WbcError::from)?;
+        poise_rbd::forward_kinematics(&model, &mut data, q_standing).map_err(WbcError::from)?;
+        poise_rbd::frame_placements(&model, &mut data);
+        let com = *poise_rbd::center_of_mass(&model, &mut data, q_standing).map_err(WbcError::from)?;
         let wbc = WholeBodyController::new(model.clone(), config.wbc.clone())?;
         let frames = wbc.foot_frames();
         let sole_center = sole_centers(&config.wbc);

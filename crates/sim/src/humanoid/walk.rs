@@ -18,7 +18,9 @@ use poise_wbc::WbcStatus;
 use super::gait::{GaitPlan, Side};
 use super::scenario::HumanoidScenario;
 use super::stack::{sole_centers, HumanoidStack, RobotState, StackConfig, StackError};
-use crate::multibody::{MultibodyPlant, PdPosture, PlantConfig, PlantError, Robot, Terrain};
+use crate::multibody::{
+    standing_on, ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, PlantError, Robot, Terrain,
+};
 use crate::runner::Percentiles;
 use crate::scenario::StepTiming;
 use crate::scheme::Scheme;
@@ -80,7 +82,7 @@ pub enum WalkError {
     #[error(transparent)]
     Plant(#[from] PlantError),
     #[error(transparent)]
-    Urdf(#[from] poise_wbc::UrdfError),
+    Urdf(#[from] poise_rbd::UrdfError),
     #[error(transparent)]
     Stack(#[from] StackError),
     #[error("the WBC period must be a whole number of plant steps (wbc_dt = {wbc_dt}, plant_dt = {plant_dt})")]
@@ -238,7 +240,7 @@ impl WalkResult {
 }
 
 /// G1 on the `terrain` preset in its terrain-conforming standing posture
-/// ([`Robot::standing_on`]), dropped from 2 mm and settled for `settle` s on that
+/// ([`standing_on`]), dropped from 2 mm and settled for `settle` s on that
 /// posture's PD. Returns the plant and the posture.
 pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant, DVector<f64>), WalkError> {
     if !(settle.is_finite() && settle >= 0.0) {
@@ -251,8 +253,8 @@ pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant
         imu_link: Some(Robot::G1.imu_link().into()),
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model, &Robot::G1.contacts(), terrain_plane, &config)?;
-    let q0 = Robot::G1.standing_on(&mut plant)?;
+    let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(Robot::G1), terrain_plane, &config)?;
+    let q0 = standing_on(Robot::G1, &mut plant)?;
     plant.reset_above_terrain(&q0, 0.002)?;
     let pd = PdPosture::new(plant.model(), q0.clone());
     let mut tau = vec![0.0; plant.actuated()];

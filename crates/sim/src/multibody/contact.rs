@@ -10,6 +10,7 @@
 //!   deflection, never by a velocity-proportional slip.
 
 use nalgebra::Vector3;
+use poise_rbd::Robot;
 
 use super::error::PlantError;
 
@@ -97,52 +98,18 @@ pub struct ContactGeometry {
 }
 
 impl ContactGeometry {
-    /// Unitree G1: the four sole corners of each ankle-roll link, the same rectangle
-    /// as the whole-body controller's feet ([`poise_wbc::FootConfig::g1`]).
-    pub fn g1() -> ContactGeometry {
-        let foot = |left| {
-            let f = poise_wbc::FootConfig::g1(left);
-            FootPoints {
-                link: f.frame,
-                points: f.corners.to_vec(),
-            }
-        };
+    /// A vendored robot's feet ([`Robot::feet`]: G1's and simple_humanoid's four sole
+    /// corners, Solo12's foot-ball centres), with no extra points.
+    pub fn of(robot: Robot) -> ContactGeometry {
         ContactGeometry {
-            feet: vec![foot(true), foot(false)],
-            others: vec![],
-        }
-    }
-
-    /// Solo12: one point per foot at the `*_FOOT` link origin (the URDF's feet are
-    /// meshes; the origin is the centre of the foot ball, so the point sinks by its
-    /// radius, ≈ 1.7 cm, below the drawn foot: a geometric offset, not dynamics).
-    pub fn solo12() -> ContactGeometry {
-        ContactGeometry {
-            feet: ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
-                .iter()
-                .map(|n| FootPoints {
-                    link: n.to_string(),
-                    points: vec![Vector3::zeros()],
+            feet: robot
+                .feet()
+                .into_iter()
+                .map(|f| FootPoints {
+                    link: f.link.to_string(),
+                    points: f.points,
                 })
                 .collect(),
-            others: vec![],
-        }
-    }
-
-    /// simple_humanoid: its URDF has no foot geometry, so we choose a 0.25 × 0.12 m
-    /// sole 0.1 m below each ankle-roll link origin, 5 cm behind to 20 cm ahead.
-    pub fn simple_humanoid() -> ContactGeometry {
-        let sole = |link: &str| FootPoints {
-            link: link.to_string(),
-            points: vec![
-                Vector3::new(-0.05, 0.06, -0.1),
-                Vector3::new(-0.05, -0.06, -0.1),
-                Vector3::new(0.2, 0.06, -0.1),
-                Vector3::new(0.2, -0.06, -0.1),
-            ],
-        };
-        ContactGeometry {
-            feet: vec![sole("l_ankle"), sole("r_ankle")],
             others: vec![],
         }
     }

@@ -1,7 +1,7 @@
 //! Typed errors of the multibody plant (DESIGN §9: bad input returns a typed error
 //! and leaves the plant usable; no panics on the step path).
 
-use poise_wbc::DynamicsError;
+use poise_rbd::DynamicsError;
 use thiserror::Error;
 
 /// Why the plant refused a construction argument or a step.

@@ -4,7 +4,7 @@
 //! recomputing anything (after `step`, the plant's Data already holds the frame
 //! placements of that instant).
 
-use crate::log::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotSample};
+use poise_log::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotSample};
 
 use super::plant::MultibodyPlant;
 

@@ -8,7 +8,7 @@
 //!    of the previous step) and the active pushes, as LOCAL joint forces;
 //! 3. forward dynamics by our ABA with those forces ([`aba_with_forces`]), no second
 //!    dynamics implementation;
-//! 4. `v⁺ = v + dt q̈`, `q⁺ = q ⊕ dt v⁺` ([`poise_wbc::integrate`]: the base rotates by
+//! 4. `v⁺ = v + dt q̈`, `q⁺ = q ⊕ dt v⁺` ([`poise_rbd::integrate`]: the base rotates by
 //!    the exponential map; its quaternion is renormalised so it stays unit);
 //! 5. floating base: the base velocity corrected by the rigid twist that makes the
 //!    spatial momentum equal its balance `h + dt W_ext` ([`PlantConfig::conserve_momentum`]);
@@ -21,8 +21,8 @@
 //! [`PlantError`] before any state changes.
 
 use nalgebra::{DMatrix, DVector, Vector3};
-use poise_wbc::spatial::{ang, join, lin};
-use poise_wbc::{
+use poise_rbd::spatial::{ang, join, lin};
+use poise_rbd::{
     aba_with_forces, compute_drift_kinematics, compute_joint_jacobians, crba, integrate, Data, Force, FrameKind,
     Inertia, JointKind, Model,
 };
@@ -260,7 +260,7 @@ impl MultibodyPlant {
         let imu = (imu_frame, model.frames[imu_frame].parent_joint);
 
         let mut data = Data::new(&model);
-        let q = poise_wbc::neutral(&model);
+        let q = poise_rbd::neutral(&model);
         let mobility = contact_mobility(&model, &mut data, &q, &points)?;
         let params = match config.contact {
             Some(p) => p,
@@ -788,7 +788,7 @@ pub fn effective_joint_inertia(model: &Model, data: &mut Data, q: &DVector<f64>)
     let m = crba(model, data, q)?.clone();
     let inv = m
         .cholesky()
-        .ok_or(PlantError::Dynamics(poise_wbc::DynamicsError::Singular(0)))?
+        .ok_or(PlantError::Dynamics(poise_rbd::DynamicsError::Singular(0)))?
         .inverse();
     Ok(inv.diagonal().map(|d| if d > 0.0 { 1.0 / d } else { f64::INFINITY }))
 }
@@ -820,7 +820,7 @@ fn contact_mobility(model: &Model, data: &mut Data, q: &DVector<f64>, points: &[
     }
     let chol = m
         .cholesky()
-        .ok_or(PlantError::Dynamics(poise_wbc::DynamicsError::Singular(0)))?;
+        .ok_or(PlantError::Dynamics(poise_rbd::DynamicsError::Singular(0)))?;
     let g = &jac * chol.solve(&jac.transpose());
     Ok(g.symmetric_eigenvalues().max())
 }
@@ -834,7 +834,7 @@ fn check_dt(dt: f64) -> Result<(), PlantError> {
 }
 
 fn check_state(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> Result<(), PlantError> {
-    let bad = |what, expected, got| PlantError::BadState(poise_wbc::DynamicsError::Dimension { what, expected, got });
+    let bad = |what, expected, got| PlantError::BadState(poise_rbd::DynamicsError::Dimension { what, expected, got });
     if q.len() != model.nq {
         return Err(bad("q", model.nq, q.len()));
     }
@@ -842,7 +842,7 @@ fn check_state(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> Result<(), 
         return Err(bad("v", model.nv, v.len()));
     }
     if !q.iter().chain(v.iter()).all(|x| x.is_finite()) {
-        return Err(PlantError::BadState(poise_wbc::DynamicsError::NonFinite("state")));
+        return Err(PlantError::BadState(poise_rbd::DynamicsError::NonFinite("state")));
     }
     Ok(())
 }

@@ -4,8 +4,8 @@
 //! noise-free ground truth. Reading allocates nothing.
 
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
-use poise_wbc::spatial::ang;
-use poise_wbc::Force;
+use poise_rbd::spatial::ang;
+use poise_rbd::Force;
 
 use super::plant::MultibodyPlant;
 
@@ -165,7 +165,7 @@ impl Sensors {
                 tq += (c.position - m.translation).cross(&c.force);
             }
             let rt = m.rotation.transpose();
-            t.foot_wrench[k] = poise_wbc::spatial::join(&(rt * fo), &(rt * tq));
+            t.foot_wrench[k] = poise_rbd::spatial::join(&(rt * fo), &(rt * tq));
         }
         let out = &mut self.measured;
         // Field by field: a derived `clone_from` would reallocate the vectors.

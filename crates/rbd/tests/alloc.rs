@@ -2,11 +2,11 @@
 //! global allocator around each call.
 
 use nalgebra::{DMatrix, DVector};
-use poise_wbc::*;
+use poise_rbd::*;
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::{allocations_in, assert_the_counter_counts};
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 fn count<R>(name: &str, f: impl FnOnce() -> R) {
     let (_, n) = allocations_in(|| std::hint::black_box(f()));

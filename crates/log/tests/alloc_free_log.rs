@@ -1,15 +1,15 @@
 //! `record` allocates nothing on the calling thread after `McapLogger::create`
 //! (DESIGN §9); the writer thread allocates freely, and is not counted.
 
-use poise_sim::log::{LogSample, LogSink, LoggerConfig, McapLogger};
+use poise_log::{LogSample, LogSink, LoggerConfig, McapLogger};
 
-#[path = "../../../tests/support/counting_allocator.rs"]
-mod counting_allocator;
-use counting_allocator::assert_the_counter_counts;
+#[global_allocator]
+static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
+use poise_test_support::assert_the_counter_counts;
 
 /// Allocations made by `f` on this thread.
 fn allocations_in(f: impl FnOnce()) -> usize {
-    counting_allocator::allocations_in(f).1
+    poise_test_support::allocations_in(f).1
 }
 
 const N: usize = 250;
@@ -76,15 +76,15 @@ fn dropping_does_not_allocate() {
 
 #[test]
 fn robot_record_does_not_allocate() {
-    use poise_sim::log::{ContactSample, RobotLogConfig, RobotLogger};
-    const G1: &str = include_str!("../../wbc/robots/g1_29dof_rev_1_0.urdf");
+    use poise_log::{ContactSample, RobotLogConfig, RobotLogger};
+    const G1: &str = include_str!("../../rbd/robots/g1_29dof_rev_1_0.urdf");
     let dir = std::env::temp_dir().join(format!("poise-alloc-robot-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let model = poise_wbc::Model::from_urdf_str(G1, poise_wbc::BaseKind::Floating).unwrap();
-    let mut data = poise_wbc::Data::new(&model);
-    let q = poise_wbc::neutral(&model);
-    poise_wbc::forward_kinematics(&model, &mut data, &q).unwrap();
-    poise_wbc::frame_placements(&model, &mut data);
+    let model = poise_rbd::Model::from_urdf_str(G1, poise_rbd::BaseKind::Floating).unwrap();
+    let mut data = poise_rbd::Data::new(&model);
+    let q = poise_rbd::neutral(&model);
+    poise_rbd::forward_kinematics(&model, &mut data, &q).unwrap();
+    poise_rbd::frame_placements(&model, &mut data);
     let v = vec![0.1; model.nv];
     let points: Vec<String> = (0..8).map(|i| format!("p{i}")).collect();
     let config = RobotLogConfig {

@@ -4,7 +4,7 @@
 //! Jacobian columns of the joints that support it (DESIGN §10).
 
 use nalgebra::DVector;
-use poise_wbc::*;
+use poise_rbd::*;
 
 fn check(robot: &str, base: BaseKind, seed: u64) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("robots/{robot}.urdf"));

@@ -3,7 +3,7 @@
 //! Pinocchio in `pinocchio.rs`): two independent computations of the same vector.
 
 use nalgebra::DVector;
-use poise_wbc::*;
+use poise_rbd::*;
 
 #[test]
 fn angular_momentum_matches_the_centroidal_map() {

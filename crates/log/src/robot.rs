@@ -17,16 +17,16 @@
 //!   the non-foot-contact flag.
 //!
 //! ```no_run
-//! # use poise_sim::log::{RobotLogConfig, RobotLogger};
+//! # use poise_log::{RobotLogConfig, RobotLogger};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! # let urdf = String::new();
-//! let model = poise_wbc::Model::from_urdf_str(&urdf, poise_wbc::BaseKind::Floating)?;
-//! let mut data = poise_wbc::Data::new(&model);
+//! let model = poise_rbd::Model::from_urdf_str(&urdf, poise_rbd::BaseKind::Floating)?;
+//! let mut data = poise_rbd::Data::new(&model);
 //! let config = RobotLogConfig::new(&urdf, vec!["l_foot_0".into()], vec!["left".into()]);
 //! let mut log = RobotLogger::create("sim.mcap", &model, config)?; // allocates, once
-//! let q = poise_wbc::neutral(&model);
-//! poise_wbc::forward_kinematics(&model, &mut data, &q)?;
-//! poise_wbc::frame_placements(&model, &mut data);
+//! let q = poise_rbd::neutral(&model);
+//! poise_rbd::forward_kinematics(&model, &mut data, &q)?;
+//! poise_rbd::frame_placements(&model, &mut data);
 //! let layout = log.layout().clone();
 //! log.record_with(|s| {
 //!     s.t = 0.0; // never blocks, never allocates
@@ -42,7 +42,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
-use poise_wbc::{Data, FrameKind, JointKind, Model, Se3};
+use poise_rbd::{Data, FrameKind, JointKind, Model, Se3};
 use serde_json::{json, Value};
 
 use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WriteCount};

@@ -1,9 +1,8 @@
 //! Logging a closed-loop run: every [`LogSink`] observes the runner's ticks.
 
-use crate::runner::{AxisTick, TickObserver};
+use poise_log::{LogSample, LogSink, LoggerConfig};
 
-use super::{LogSample, LogSink, LoggerConfig};
-use crate::runner::AXIS_NAMES;
+use crate::runner::{AxisTick, TickObserver, AXIS_NAMES};
 
 /// The logger settings for a run with `axis_count` axes (named x, y) and horizon `n`.
 pub fn run_logger_config(n: usize, axis_count: usize) -> LoggerConfig {

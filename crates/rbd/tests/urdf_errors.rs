@@ -1,6 +1,6 @@
 //! Malformed or unsupported URDF gives a typed error naming the element.
 
-use poise_wbc::{BaseKind, Model, UrdfError};
+use poise_rbd::{BaseKind, Model, UrdfError};
 
 const LINK: &str =
     r#"<inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>"#;
@@ -123,12 +123,12 @@ fn other_structural_errors() {
 fn wrong_sizes_are_typed_errors_and_data_stays_usable() {
     use nalgebra::DVector;
     let m = robot(&(link("a") + &link("b") + &joint("j1", "revolute", "a", "b"))).unwrap();
-    let mut d = poise_wbc::Data::new(&m);
-    let q = poise_wbc::neutral(&m);
+    let mut d = poise_rbd::Data::new(&m);
+    let q = poise_rbd::neutral(&m);
     let v = DVector::zeros(m.nv);
-    assert!(poise_wbc::rnea(&m, &mut d, &q, &v, &DVector::zeros(3)).is_err());
+    assert!(poise_rbd::rnea(&m, &mut d, &q, &v, &DVector::zeros(3)).is_err());
     let mut nan = v.clone();
     nan[0] = f64::NAN;
-    assert!(poise_wbc::aba(&m, &mut d, &q, &nan, &v).is_err());
-    assert!(poise_wbc::rnea(&m, &mut d, &q, &v, &v).is_ok());
+    assert!(poise_rbd::aba(&m, &mut d, &q, &nan, &v).is_err());
+    assert!(poise_rbd::rnea(&m, &mut d, &q, &v, &v).is_ok());
 }

@@ -4,7 +4,7 @@
 //! `unittest/crba.cpp`). Step 1e-6, tolerance 1e-6 (central differences).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
-use poise_wbc::*;
+use poise_rbd::*;
 
 const H: f64 = 1e-6;
 

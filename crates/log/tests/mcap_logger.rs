@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use poise_sim::log::{
+use poise_log::{
     install_interrupt_flag, read_log, Column, LogData, LogSample, LogSink, LoggerConfig, McapLogger, NoLog, GROUPS,
 };
 
@@ -127,7 +127,7 @@ fn round_trip_is_exact() {
         let ns: Vec<u64> = t.iter().map(|t| (t * 1e9).round() as u64).collect();
         assert_eq!(channel.log_time_ns, ns, "{topic} log times");
     }
-    type Field = fn(&poise_sim::log::AxisSample) -> f64;
+    type Field = fn(&poise_log::AxisSample) -> f64;
     let fields: [(&str, &str, Field); 17] = [
         ("/state", "x", |a| a.x),
         ("/state", "xd", |a| a.xd),
@@ -154,7 +154,7 @@ fn round_trip_is_exact() {
         }
         let solver = data.channel("/solver").unwrap();
         for (name, get) in [
-            ("status", (|a| a.status) as fn(&poise_sim::log::AxisSample) -> &str),
+            ("status", (|a| a.status) as fn(&poise_log::AxisSample) -> &str),
             ("source", |a| a.source),
         ] {
             let got = solver.columns[&format!("{axis}.{name}")].texts().unwrap();

@@ -6,11 +6,11 @@
 use std::collections::HashMap;
 
 use nalgebra::{Translation3, Unit, UnitQuaternion, Vector3};
-use poise_sim::log::{ContactSample, FootSample, RobotLogConfig, RobotLogger};
-use poise_wbc::{BaseKind, Data, Model};
+use poise_log::{ContactSample, FootSample, RobotLogConfig, RobotLogger};
+use poise_rbd::{BaseKind, Data, Model};
 use serde_json::Value;
 
-const G1: &str = include_str!("../../wbc/robots/g1_29dof_rev_1_0.urdf");
+const G1: &str = include_str!("../../rbd/robots/g1_29dof_rev_1_0.urdf");
 
 type Iso = nalgebra::Isometry3<f64>;
 
@@ -69,10 +69,10 @@ fn g1_log_has_what_foxglove_needs_and_the_transforms_follow_the_urdf() {
     let layout = log.layout().clone();
     let mut qs = Vec::new();
     for k in 0..5u64 {
-        let mut q = poise_wbc::neutral(&model);
-        poise_wbc::random_configuration(&model, 7 + k, &mut q).unwrap();
-        poise_wbc::forward_kinematics(&model, &mut data, &q).unwrap();
-        poise_wbc::frame_placements(&model, &mut data);
+        let mut q = poise_rbd::neutral(&model);
+        poise_rbd::random_configuration(&model, 7 + k, &mut q).unwrap();
+        poise_rbd::forward_kinematics(&model, &mut data, &q).unwrap();
+        poise_rbd::frame_placements(&model, &mut data);
         let tau = nalgebra::DVector::from_fn(model.nv, |i, _| i as f64);
         assert!(log.record_with(|s| {
             s.t = 0.01 * k as f64;

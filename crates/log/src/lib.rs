@@ -1,3 +1,5 @@
+//! # poise-log
+//!
 //! MCAP logging of closed-loop runs (DESIGN §8), kept off the control path (§9).
 //!
 //! The control loop fills a [`LogSample`] per MPC tick and hands it to a [`LogSink`].
@@ -13,11 +15,17 @@
 //! [`read_log`] reads such files back into columns, finalised or not.
 //! [`NoLog`] is the sink that keeps nothing, so runners can be generic over logging.
 //!
+//! [`RobotLogger`] writes a multibody robot for Foxglove's 3D panel the same way: a
+//! [`RobotLayout`] read from the rigid-body model once, then per-step samples of the
+//! link poses, contacts and feet ([`display_urdf`] draws the robot from its URDF).
+//! Turning a simulator's state or a runner's ticks into samples is the caller's
+//! business (`poise-sim` does it for its plants and runners).
+//!
 //! ```no_run
-//! use poise_sim::log::{install_interrupt_flag, read_log, LogSink, LoggerConfig, McapLogger};
+//! use poise_log::{install_interrupt_flag, read_log, LogSink, LoggerConfig, McapLogger};
 //! use std::sync::atomic::Ordering;
 //!
-//! # fn main() -> Result<(), poise_sim::log::LogError> {
+//! # fn main() -> Result<(), poise_log::LogError> {
 //! let stop = install_interrupt_flag()?; // Ctrl-C ends the run cleanly
 //! let mut log = McapLogger::create("run.mcap", LoggerConfig::new(250))?; // allocates
 //! for k in 0..1000 {
@@ -39,7 +47,6 @@
 //! ```
 
 mod interrupt;
-mod observer;
 mod pool;
 mod reader;
 mod robot;
@@ -49,7 +56,6 @@ mod schema;
 mod writer;
 
 pub use interrupt::install_interrupt_flag;
-pub use observer::{fill_sample, run_logger_config, LogObserver};
 pub use reader::{read_log, ChannelData, Column, LogData};
 pub use robot::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotLogger, RobotSample};
 pub use robot_display::{display_urdf, LinkEdge, LinkTree};

@@ -1,11 +1,9 @@
 //! The counting global allocator of every allocation test (DESIGN §9: after
-//! construction a tick allocates nothing). One file, included by each test crate
-//! that needs it:
+//! construction a tick allocates nothing). A test binary installs it with
 //!
 //! ```ignore
-//! #[path = "../../../tests/support/counting_allocator.rs"]
-//! mod counting_allocator;
-//! use counting_allocator::allocations_in;
+//! #[global_allocator]
+//! static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
 //! ```
 //!
 //! It counts allocations, zeroed allocations and reallocations made *on the thread
@@ -19,7 +17,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-struct Counting;
+/// The counting allocator; it forwards every call to [`System`].
+pub struct CountingAllocator;
 
 thread_local! {
     /// Allocations counted on this thread while armed; `None` while not counting.
@@ -42,7 +41,7 @@ fn note() {
     }
 }
 
-unsafe impl GlobalAlloc for Counting {
+unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         note();
         unsafe { System.alloc(layout) }
@@ -60,9 +59,6 @@ unsafe impl GlobalAlloc for Counting {
     }
 }
 
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 /// Runs `f` and returns its result with the number of allocations it made on this
 /// thread. Nested calls count into the innermost one only.
 pub fn allocations_in<R>(f: impl FnOnce() -> R) -> (R, usize) {
@@ -76,7 +72,6 @@ pub fn allocations_in<R>(f: impl FnOnce() -> R) -> (R, usize) {
 /// *every* thread, for code that hands work to threads of its own (`TwoAxisMpc`'s
 /// worker). Anything else running in the process counts too, so a binary that uses
 /// this runs one measurement at a time (`harness = false`).
-#[allow(dead_code)]
 pub fn allocations_on_every_thread_in<R>(f: impl FnOnce() -> R) -> (R, usize) {
     EVERY_THREAD.store(0, Ordering::SeqCst);
     EVERY_THREAD_ARMED.store(true, Ordering::SeqCst);
@@ -85,9 +80,9 @@ pub fn allocations_on_every_thread_in<R>(f: impl FnOnce() -> R) -> (R, usize) {
     (result, EVERY_THREAD.load(Ordering::SeqCst))
 }
 
-/// The counter counts: a test binary calls this once so that a broken allocator
-/// cannot make every "0 allocations" pass vacuously.
-#[allow(dead_code)]
+/// The counter counts: a test binary calls this once so that a broken or missing
+/// allocator (no `#[global_allocator]` in the binary) cannot make every
+/// "0 allocations" pass vacuously.
 pub fn assert_the_counter_counts() {
     let ((), n) = allocations_in(|| drop(std::hint::black_box(vec![1u8; 64])));
     assert!(n >= 1, "the counting allocator saw {n} allocations of a Vec");

@@ -1,0 +1,10 @@
+//! Helpers shared by the workspace's test suites; a dev-dependency only.
+//!
+//! - [`counting_allocator`]: the counting global allocator of every allocation test
+//!   (DESIGN §9: after construction a tick allocates nothing).
+
+pub mod counting_allocator;
+
+pub use counting_allocator::{
+    allocations_in, allocations_on_every_thread_in, assert_the_counter_counts, CountingAllocator,
+};
