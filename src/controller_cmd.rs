@@ -14,9 +14,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::Args;
+use poise::humanoid::LipmController;
 use poise::ipc::{ControllerEndpoint, Incoming, Namespace, Peer, COMMAND_FAILED, DEFAULT_NAMESPACE, STATE_END};
 use poise::sim::runner::Percentiles;
-use poise::sim::{LipmController, RunConfig, Scenario};
+use poise::sim::{RunConfig, Scenario};
 
 use crate::run_cmd::{setup_config, setup_scenario, ControllerArgs, ScenarioArgs};
 
@@ -73,7 +74,7 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
         config.scheme,
         config.objective.label().to_uppercase()
     );
-    let mut controller = LipmController::new(&scenario, &config)?;
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
     let mut stats = Stats {
         ticks: 0,
         failed: 0,
@@ -110,7 +111,7 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
                 if state.run_id != run_id {
                     if run_id != 0 {
                         // A new plant run: start from fresh MPCs (allocates; once per run).
-                        controller = LipmController::new(&scenario, &config)?;
+                        controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
                     }
                     run_id = state.run_id;
                     first_of_run = true;

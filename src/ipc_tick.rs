@@ -3,9 +3,9 @@
 
 use std::time::Instant;
 
+use poise_humanoid::LipmController;
 use poise_ipc::{qp_status_code, source_code, AxisCommand, ControllerCommand, PlantState, COMMAND_FAILED, COMMAND_OK};
 use poise_mpc_core::Measurement;
-use poise_sim::LipmController;
 
 /// One control tick: every axis's MPC on the state's measurement, answered with
 /// the state's run id and seq. Allocation-free.

@@ -10,6 +10,9 @@
 /// Models, discretisation, prediction matrices, QP assembly and the numerical study.
 pub use poise_mpc_core as mpc;
 
+/// The walking controller: gait, swing, the per-axis LIPM MPC, the MPC + WBC stack.
+pub use poise_humanoid as humanoid;
+
 /// Plants and closed-loop machinery: the exact LIPM plant and the multibody plant.
 pub use poise_sim as sim;
 

@@ -9,10 +9,9 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
+use poise::humanoid::HumanoidStack;
 use poise::mpc::Output;
-use poise::sim::humanoid::{
-    run_walk, HumanoidScenario, HumanoidStack, PelvisPush, WalkConfig, WalkObserver, WalkResult,
-};
+use poise::sim::humanoid::{run_walk, HumanoidScenario, PelvisPush, WalkConfig, WalkObserver, WalkResult};
 use poise::sim::multibody::{MultibodyPlant, Robot};
 use poise::sim::Scheme;
 

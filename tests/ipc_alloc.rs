@@ -6,8 +6,9 @@
 
 use std::time::{Duration, Instant};
 
+use poise::humanoid::LipmController;
 use poise::ipc::{ControllerEndpoint, Incoming, Namespace, PlantEndpoint, PlantState, COMMAND_OK, STATE_RUNNING};
-use poise::sim::{LipmController, LipmWorld, RunConfig, Scenario};
+use poise::sim::{LipmWorld, RunConfig, Scenario};
 
 #[global_allocator]
 static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
@@ -20,7 +21,7 @@ fn controller_tick_does_not_allocate_but_a_published_sample_does() {
     let mut ctrl = ControllerEndpoint::open(&ns, Duration::from_secs(5)).unwrap();
     let scenario = Scenario::walk_10s();
     let config = RunConfig::default();
-    let mut controller = LipmController::new(&scenario, &config).unwrap();
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller()).unwrap();
     let world = LipmWorld::new(&scenario, &[], &config).unwrap();
 
     let mut counted = 0;

@@ -441,7 +441,8 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
     let mut scenario = Scenario::walk_10s();
     scenario.duration = 3.0;
     let config = RunConfig::default();
-    let mut controller = poise::sim::LipmController::new(&scenario, &config).unwrap();
+    let mut controller =
+        poise::humanoid::LipmController::new(&scenario.axes, scenario.duration, &config.controller()).unwrap();
     let mut sent_bad = 0;
     let start = Instant::now();
     loop {

@@ -8,7 +8,8 @@
 //! SCENARIO defaults to g1-walk; the second argument is the stack's MPC iterations per
 //! WBC tick (default 3).
 
-use poise_sim::humanoid::{run_walk, HumanoidScenario, HumanoidStack, WalkConfig, WalkObserver};
+use poise_humanoid::HumanoidStack;
+use poise_sim::humanoid::{run_walk, HumanoidScenario, WalkConfig, WalkObserver};
 use poise_sim::multibody::MultibodyPlant;
 
 /// Collects every finished QP of each axis as (iterations, solve time µs).

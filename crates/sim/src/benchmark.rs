@@ -10,7 +10,7 @@ use poise_mpc_core::Output;
 use crate::disturbance::Disturbance;
 use crate::runner::{run, NoObserver, RunConfig, RunError};
 use crate::scenario::Scenario;
-use crate::scheme::{ConstraintMode, QpForm, Scheme};
+use poise_humanoid::{ConstraintMode, QpForm, Scheme};
 
 /// The magnitude search: grid, then bisection, over [0, max].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

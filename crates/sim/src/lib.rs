@@ -7,21 +7,18 @@
 pub mod benchmark;
 pub mod disturbance;
 pub mod humanoid;
-pub mod lipm_controller;
 pub mod lipm_plant;
 pub mod lipm_world;
 pub mod log_observer;
 pub mod multibody;
 pub mod runner;
 pub mod scenario;
-pub mod scheme;
 
 pub use disturbance::Disturbance;
-pub use lipm_controller::{AxisCommand, LipmController};
 pub use lipm_plant::LipmPlant;
 pub use lipm_world::LipmWorld;
 pub use log_observer::{fill_sample, run_logger_config, LogObserver};
 pub use multibody::{ContactGeometry, MultibodyPlant, PlantConfig, PlantError, Terrain};
+pub use poise_humanoid::{ConstraintMode, QpForm, Scheme};
 pub use runner::{run, FailReason, Failure, NoObserver, Outcome, RunConfig, RunError, RunResult, TickObserver};
-pub use scenario::{Scenario, StepTiming};
-pub use scheme::{ConstraintMode, QpForm, Scheme};
+pub use scenario::Scenario;

@@ -17,10 +17,9 @@ use std::time::Instant;
 use poise_mpc_core::{BackendKind, CommandSource, Measurement, MpcConfig, MpcSetupError, Output, Params, QpStatus};
 
 use crate::disturbance::{Disturbance, DisturbanceError};
-use crate::lipm_controller::{AxisCommand, LipmController};
 use crate::lipm_world::LipmWorld;
 use crate::scenario::{Scenario, ScenarioError};
-use crate::scheme::{ConstraintMode, Scheme};
+use poise_humanoid::{AxisCommand, ConstraintMode, LipmConfig, LipmController, LipmError, Scheme};
 
 /// Axis names, in `Scenario::axes` order.
 pub const AXIS_NAMES: [&str; 2] = ["x", "y"];
@@ -61,36 +60,54 @@ pub struct RunConfig {
 }
 
 impl Default for RunConfig {
-    /// DESIGN §5: D tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s,
-    /// hard constraints, Tsim = 1 ms.
+    /// DESIGN §5: the controller's defaults ([`LipmConfig::default`]: D tracking the
+    /// COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s, hard constraints), Tsim = 1 ms.
     fn default() -> Self {
-        Self {
-            scheme: Scheme::Formulation(poise_mpc_core::Formulation::D),
-            objective: Output::Cop,
-            params: Params::default(),
-            pd_max: 2.0,
-            constraints: ConstraintMode::Hard,
-            backend: BackendKind::default(),
-            fast_path: true,
-            substeps: 10,
-            rules: FailureRules::default(),
-        }
+        Self::with_controller(LipmConfig::default())
     }
 }
 
 impl RunConfig {
-    /// The MPC of one axis. Under the hard protocol an infeasible QP is a failure,
-    /// so there is no soft fallback.
+    /// A run of `controller` with DESIGN §5's plant rate and failure rules.
+    pub fn with_controller(controller: LipmConfig) -> Self {
+        let LipmConfig {
+            scheme,
+            objective,
+            params,
+            pd_max,
+            constraints,
+            backend,
+            fast_path,
+        } = controller;
+        Self {
+            scheme,
+            objective,
+            params,
+            pd_max,
+            constraints,
+            backend,
+            fast_path,
+            substeps: 10,
+            rules: FailureRules::default(),
+        }
+    }
+
+    /// The controller's part of the run.
+    pub fn controller(&self) -> LipmConfig {
+        LipmConfig {
+            scheme: self.scheme,
+            objective: self.objective,
+            params: self.params,
+            pd_max: self.pd_max,
+            constraints: self.constraints,
+            backend: self.backend,
+            fast_path: self.fast_path,
+        }
+    }
+
+    /// The MPC of one axis ([`LipmConfig::mpc_config`]).
     pub fn mpc_config(&self) -> MpcConfig {
-        MpcConfig::default()
-            .formulation(self.scheme.formulation())
-            .objective(self.objective)
-            .params(self.params)
-            .pd_max(self.pd_max)
-            .constraints(self.scheme.constraint_set(self.constraints))
-            .backend(self.backend)
-            .fast_path(self.fast_path)
-            .fallback_soft_weight(None)
+        self.controller().mpc_config()
     }
 }
 
@@ -99,6 +116,8 @@ impl RunConfig {
 pub enum RunError {
     #[error(transparent)]
     Mpc(#[from] MpcSetupError),
+    #[error(transparent)]
+    Controller(#[from] LipmError),
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
     #[error(transparent)]
@@ -357,8 +376,9 @@ pub fn run(
     observer: &mut dyn TickObserver,
     stop: Option<&AtomicBool>,
 ) -> Result<RunResult, RunError> {
+    scenario.validate()?;
     let mut world = LipmWorld::new(scenario, pushes, config)?;
-    let mut controller = LipmController::new(scenario, config)?;
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
     let ticks = controller.ticks();
     let axis_count = world.axis_count();
     let omega = config.params.omega();

@@ -2,7 +2,8 @@
 //! controller of both axes and the plant world, over a 2-D walk with pushes, hard and
 //! soft, condensed and sparse.
 
-use poise_sim::{ConstraintMode, Disturbance, LipmController, LipmWorld, RunConfig, Scenario, Scheme};
+use poise_humanoid::LipmController;
+use poise_sim::{ConstraintMode, Disturbance, LipmWorld, RunConfig, Scenario, Scheme};
 
 #[global_allocator]
 static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
@@ -13,7 +14,7 @@ fn allocations_over_a_run(config: &RunConfig) -> usize {
     let scenario = Scenario::walk_10s_2d();
     let pushes = [Disturbance::impulse(2.4, 1.5), Disturbance::constant(0.1)];
     let mut world = LipmWorld::new(&scenario, &pushes, config).unwrap();
-    let mut controller = LipmController::new(&scenario, config).unwrap();
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller()).unwrap();
     let mut applied = [0.0; 2];
     let mut solver_ticks = 0;
     let ((), n) = allocations_in(|| {

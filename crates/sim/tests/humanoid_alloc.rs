@@ -1,11 +1,11 @@
 //! The whole humanoid stack allocates nothing per tick after construction (DESIGN
-//! §9, issue 8): a counting global allocator around every controller tick (gait,
+//! §9): a counting global allocator around every controller tick (gait,
 //! MPC of both axes, references, WBC) and every plant step of G1 walking with a
 //! pelvis push in single support.
 
+use poise_humanoid::{sole_centers, HumanoidStack};
 use poise_sim::humanoid::{
-    gait_for, robot_state, settled_g1, sole_centers, sole_positions, HumanoidScenario, HumanoidStack, PelvisPush,
-    WalkConfig,
+    gait_for, robot_state, settled_g1, sole_positions, HumanoidScenario, PelvisPush, WalkConfig,
 };
 
 #[global_allocator]

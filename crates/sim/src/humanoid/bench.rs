@@ -13,7 +13,7 @@ use poise_mpc_core::Output;
 use super::scenario::{HumanoidScenario, PelvisPush};
 use super::walk::{run_walk, FallReason, NoWalkObserver, WalkConfig, WalkError, WalkOutcome};
 use crate::benchmark::{max_rejectable, SearchSettings};
-use crate::scheme::Scheme;
+use poise_humanoid::Scheme;
 
 /// Standing or walking.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]

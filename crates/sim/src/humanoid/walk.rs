@@ -15,15 +15,14 @@ use nalgebra::{DVector, Vector3};
 use poise_mpc_core::Output;
 use poise_wbc::WbcStatus;
 
-use super::gait::{GaitPlan, Side};
+use poise_humanoid::{sole_centers, GaitPlan, HumanoidStack, RobotState, Side, StackConfig, StackError, StepTiming};
+
 use super::scenario::HumanoidScenario;
-use super::stack::{sole_centers, HumanoidStack, RobotState, StackConfig, StackError};
 use crate::multibody::{
     standing_on, ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, PlantError, Robot, Terrain,
 };
 use crate::runner::Percentiles;
-use crate::scenario::StepTiming;
-use crate::scheme::Scheme;
+use poise_humanoid::Scheme;
 
 /// Settings of one walk.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -1,7 +1,7 @@
 //! The gait schedule of a biped walk (DESIGN §11): which feet are in contact, which
 //! one swings, from where to where, and the per-axis COP references of the same walk
-//! for the MPC (through [`Scenario::from_footsteps`], so the LIPM benchmark and the
-//! humanoid walk share one timeline).
+//! for the MPC (through [`axis_plans`], so the LIPM benchmark and the humanoid walk
+//! share one timeline).
 //!
 //! Timeline, as in walk-10s (DESIGN §5): double support on the initial feet for
 //! `initial_double_support`; then for each step j = 1..M a single support of
@@ -9,9 +9,10 @@
 //! and a double support of `double_support` that shifts the weight onto it. Feet
 //! alternate, starting with the foot that is not `first_stance`.
 
-use crate::scenario::{Scenario, ScenarioError, StepTiming};
+use poise_mpc_core::{ConfigError, FootstepPlan};
 
-use super::swing::SwingTrajectory;
+use crate::footsteps::{axis_plans, StepTiming};
+use crate::swing::SwingTrajectory;
 
 /// A foot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -231,12 +232,10 @@ impl GaitPlan {
     }
 
     /// The same walk as per-axis COP references and support polygons for the MPC.
-    pub fn scenario(&self, name: &str, duration: f64) -> Result<Scenario, ScenarioError> {
+    pub fn axis_plans(&self) -> Result<Vec<FootstepPlan>, ConfigError> {
         let first = self.first_stance;
         let initial = [self.initial[first.index()], self.initial[first.other().index()]];
-        let mut s = Scenario::from_footsteps(initial, &self.steps, self.timing, self.foot_half_size, duration)?;
-        s.name = name.to_owned();
-        Ok(s)
+        axis_plans(initial, &self.steps, self.timing, self.foot_half_size)
     }
 }
 
@@ -285,7 +284,7 @@ mod tests {
     #[test]
     fn the_mpc_support_polygon_is_the_stance_foot_in_single_support() {
         let g = walk();
-        let s = g.scenario("g1-walk", 12.0).unwrap();
+        let axes = g.axis_plans().unwrap();
         for j in 1..=g.steps.len() {
             let t = 1.0 + (j - 1) as f64 * 0.8 + 0.3;
             let Phase::Single { stance, .. } = g.phase_at(t) else {
@@ -293,7 +292,7 @@ mod tests {
             };
             let foot = g.foot_target(stance, t);
             for (axis, (&c, &h)) in foot.iter().zip(&g.foot_half_size).enumerate() {
-                let sp = s.axes[axis].support_at(t);
+                let sp = axes[axis].support_at(t);
                 assert!((sp.pmin - (c - h)).abs() < 1e-12, "step {j} axis {axis}");
                 assert!((sp.pmax - (c + h)).abs() < 1e-12, "step {j} axis {axis}");
             }

@@ -1,14 +1,75 @@
-//! The controller side of DESIGN §5's closed loop: one [`Mpc`] per axis, the
-//! scenario's references sampled on the MPC grid, and the formulation's command
-//! rule (for E clip: the CTM's COP clipped into SP(t_{k+1})). Allocation-free per
-//! tick. The in-process runner and the controller process of the IPC split both
-//! use it.
+//! The LIPM controller of DESIGN §5 and §11: one [`Mpc`] per horizontal axis, each
+//! axis's references (a [`FootstepPlan`]) sampled on the MPC grid, and the
+//! formulation's command rule (for E clip: the CTM's COP clipped into SP(t_{k+1})).
+//! Allocation-free per tick. The LIPM closed loop, the controller process of the
+//! IPC split and the humanoid stack all use it.
 
-use poise_mpc_core::{CommandSource, Measurement, Mpc, Output, Preview, QpStatus, StepError, TickProgress, Timeline};
+use poise_mpc_core::{
+    BackendKind, CommandSource, ConfigError, FootstepPlan, Formulation, Measurement, Mpc, MpcConfig, MpcSetupError,
+    Output, Params, Preview, QpStatus, StepError, TickProgress, Timeline,
+};
 
-use crate::runner::{RunConfig, RunError};
-use crate::scenario::Scenario;
-use crate::scheme::Scheme;
+use crate::scheme::{ConstraintMode, Scheme};
+
+/// The controller's settings: which formulation and command rule, what it tracks,
+/// the MPC's parameters and how its QP is posed and solved.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LipmConfig {
+    pub scheme: Scheme,
+    pub objective: Output,
+    /// zc, g, T, N, Q, R of the MPC.
+    pub params: Params,
+    /// COP-rate limit of the QP, m/s.
+    pub pd_max: f64,
+    pub constraints: ConstraintMode,
+    pub backend: BackendKind,
+    pub fast_path: bool,
+}
+
+impl Default for LipmConfig {
+    /// DESIGN §5: D tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s,
+    /// hard constraints.
+    fn default() -> Self {
+        Self {
+            scheme: Scheme::Formulation(Formulation::D),
+            objective: Output::Cop,
+            params: Params::default(),
+            pd_max: 2.0,
+            constraints: ConstraintMode::Hard,
+            backend: BackendKind::default(),
+            fast_path: true,
+        }
+    }
+}
+
+impl LipmConfig {
+    /// The MPC of one axis. Under the hard protocol an infeasible QP is a failure,
+    /// so there is no soft fallback.
+    pub fn mpc_config(&self) -> MpcConfig {
+        MpcConfig::default()
+            .formulation(self.scheme.formulation())
+            .objective(self.objective)
+            .params(self.params)
+            .pd_max(self.pd_max)
+            .constraints(self.scheme.constraint_set(self.constraints))
+            .backend(self.backend)
+            .fast_path(self.fast_path)
+            .fallback_soft_weight(None)
+    }
+}
+
+/// Why a [`LipmController`] could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LipmError {
+    #[error(transparent)]
+    Mpc(#[from] MpcSetupError),
+    #[error(transparent)]
+    Plan(#[from] ConfigError),
+    #[error("the references must run for a finite duration > 0 s, got {0}")]
+    BadDuration(f64),
+    #[error("a LIPM controller has one or two axes, got {0}")]
+    AxisCount(usize),
+}
 
 /// What one axis's controller answered at one tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -44,13 +105,21 @@ pub struct LipmController {
 }
 
 impl LipmController {
-    /// Builds every axis's MPC and samples its references for `scenario.duration`.
-    pub fn new(scenario: &Scenario, config: &RunConfig) -> Result<Self, RunError> {
-        scenario.validate()?;
+    /// Builds one MPC per axis plan (x, then y if present) and samples its
+    /// references for `duration` seconds (plus one horizon).
+    pub fn new(axes: &[FootstepPlan], duration: f64, config: &LipmConfig) -> Result<Self, LipmError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(LipmError::BadDuration(duration));
+        }
+        if !(1..=2).contains(&axes.len()) {
+            return Err(LipmError::AxisCount(axes.len()));
+        }
+        for plan in axes {
+            plan.validate()?;
+        }
         let p = config.params;
-        let ticks = (scenario.duration / p.dt).round() as usize;
-        let axes = scenario
-            .axes
+        let ticks = (duration / p.dt).round() as usize;
+        let axes = axes
             .iter()
             .map(|plan| {
                 Ok(ControllerAxis {
@@ -60,7 +129,7 @@ impl LipmController {
                     measurement: Measurement::default(),
                 })
             })
-            .collect::<Result<Vec<_>, RunError>>()?;
+            .collect::<Result<Vec<_>, LipmError>>()?;
         Ok(Self {
             axes,
             scheme: config.scheme,

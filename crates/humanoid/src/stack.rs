@@ -43,9 +43,9 @@ use poise_rbd::spatial::join;
 use poise_rbd::{Data, Model, Se3};
 use poise_wbc::{ContactSet, FootReference, WbcConfig, WbcError, WbcReference, WholeBodyController};
 
-use super::gait::{GaitPlan, Phase, Side};
-use crate::lipm_controller::{AxisCommand, LipmController};
-use crate::runner::{RunConfig, RunError};
+use crate::gait::{GaitError, GaitPlan, Phase, Side};
+use crate::lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
+use crate::scheme::ConstraintMode;
 
 /// The COP the MPC's state p is set to at each tick (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -63,7 +63,7 @@ pub enum CopState {
 pub struct StackConfig {
     /// The MPC: scheme, objective, T, N, Q, R, pd_max, constraints (zc is set from
     /// the robot).
-    pub mpc: RunConfig,
+    pub mpc: LipmConfig,
     pub wbc: WbcConfig,
     pub gait: GaitPlan,
     /// How long the MPC's references run, s.
@@ -119,9 +119,9 @@ impl StackConfig {
         wbc.weights.angular_momentum = 10.0;
         wbc.per_foot_min_normal_force = true;
         Self {
-            mpc: RunConfig {
-                constraints: crate::ConstraintMode::Soft,
-                ..RunConfig::default()
+            mpc: LipmConfig {
+                constraints: ConstraintMode::Soft,
+                ..LipmConfig::default()
             },
             wbc,
             gait,
@@ -144,11 +144,11 @@ pub enum StackError {
     #[error(transparent)]
     Wbc(#[from] WbcError),
     #[error(transparent)]
-    Run(#[from] RunError),
+    Mpc(#[from] LipmError),
     #[error(transparent)]
-    Gait(#[from] super::gait::GaitError),
+    Gait(#[from] GaitError),
     #[error("MPC step: {0}")]
-    Mpc(#[from] poise_mpc_core::StepError),
+    MpcStep(#[from] poise_mpc_core::StepError),
     #[error("the MPC period must be a whole number of WBC periods (T = {t}, wbc_dt = {wbc_dt})")]
     Periods { t: f64, wbc_dt: f64 },
     #[error("bad stack setting `{name}` = {value} (must be finite and >= 0)")]
@@ -279,11 +279,8 @@ impl HumanoidStack {
             .sum::<f64>();
         let com_height = com.z - sole_z;
         config.mpc.params.zc = com_height;
-        let scenario = config
-            .gait
-            .scenario("humanoid", config.duration)
-            .map_err(RunError::from)?;
-        let mpc = LipmController::new(&scenario, &config.mpc)?;
+        let axes = config.gait.axis_plans().map_err(LipmError::from)?;
+        let mpc = LipmController::new(&axes, config.duration, &config.mpc)?;
         let t = config.mpc.params.dt;
         let ratio = t / config.wbc_dt;
         if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {

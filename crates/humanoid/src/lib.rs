@@ -1,0 +1,30 @@
+//! # poise-humanoid
+//!
+//! The walking controller of DESIGN §11: what a user embeds in a controller process.
+//! It never sees a plant or the terrain; it reads the robot's state and answers joint
+//! torques, and it depends on the MPC (`poise-mpc-core`), the whole-body QP
+//! (`poise-wbc`) and the rigid-body model (`poise-rbd`) only.
+//!
+//! - [`footsteps`]: a walk's [`StepTiming`] and its per-axis MPC references from a
+//!   footstep list ([`axis_plans`]).
+//! - [`gait`]: the biped gait schedule ([`GaitPlan`]): contacts, swings, phases.
+//! - [`swing`]: swing-foot trajectories.
+//! - [`scheme`]: the controller variants (formulation and command rule, [`Scheme`]) and
+//!   how their QPs are posed ([`ConstraintMode`], [`QpForm`]).
+//! - [`lipm`]: the LIPM controller, one MPC per horizontal axis ([`LipmController`]).
+//! - [`stack`]: gait → MPC (100 Hz) → whole-body QP (1 kHz) → joint torques
+//!   ([`HumanoidStack`]).
+
+pub mod footsteps;
+pub mod gait;
+pub mod lipm;
+pub mod scheme;
+pub mod stack;
+pub mod swing;
+
+pub use footsteps::{axis_plans, StepTiming};
+pub use gait::{GaitError, GaitPlan, Phase, Side};
+pub use lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
+pub use scheme::{ConstraintMode, QpForm, Scheme};
+pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};
+pub use swing::{SwingSample, SwingTrajectory};
