@@ -1,4 +1,4 @@
-//! Criterion benchmarks of one MPC tick (issue 3): every formulation at N = 100,
+//! Criterion benchmarks of one MPC tick: every formulation at N = 100,
 //! 250 and 500 for each backend, on an unconstrained-feasible tick (the fast path)
 //! and on a tick with active constraints (the state just after a 0.5 m/s² push in
 //! walk-10s, where the fast path is rejected); and the 100 s plan.

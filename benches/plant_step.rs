@@ -1,4 +1,4 @@
-//! Criterion benchmark of one multibody-plant step (issue 7, DESIGN §10): the Unitree
+//! Criterion benchmark of one multibody-plant step (DESIGN §10): the Unitree
 //! G1 (29 DoF, floating base) standing on flat ground on its 8 sole-corner contact
 //! points, dt = 0.5 ms, under the PD standing posture (the PD torque, ~30 multiply-
 //! adds, is computed inside the timed loop so the robot keeps standing however many

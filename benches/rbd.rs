@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the rigid-body algorithms of poise-wbc (issue 5), one
+//! Criterion benchmarks of the rigid-body algorithms of poise-rbd, one
 //! call each on the Unitree G1 (29 DoF) with a floating base (nq = 36, nv = 35) at
 //! a fixed random configuration, velocity, acceleration and torque. The Pinocchio
 //! peer numbers come from `benches/rbd_peers.py` (`scripts/bench_rbd.sh`).

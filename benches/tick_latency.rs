@@ -1,4 +1,4 @@
-//! Per-tick latency over recorded closed-loop sequences (issue 3 targets).
+//! Per-tick latency over recorded closed-loop sequences.
 //!
 //! Records walk-10s closed loops (exact LIPM plant at 1 kHz, D/COP MPC at 100 Hz)
 //! under pushes, then replays the recorded measurements through fresh controllers

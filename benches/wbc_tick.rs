@@ -1,4 +1,4 @@
-//! One whole-body QP tick on the Unitree G1 standing on both feet (issue 5 target:
+//! One whole-body QP tick on the Unitree G1 standing on both feet (target:
 //! p99 ≤ 0.5 ms), for every backend (our dense IPM, Clarabel), split into its
 //! three stages so the report says what the time is made of: `prepare`
 //! (dynamics, Jacobians, the elimination of q̈, filling the QP in place), the

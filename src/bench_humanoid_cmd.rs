@@ -1,5 +1,5 @@
 //! `poise bench-humanoid`: the largest pelvis push G1 survives standing and
-//! walking, per scheme × objective (issue 8; the Table III analog on the full
+//! walking, per scheme × objective (the Table III analog on the full
 //! robot). Grid then bisection on the impulse, cells on all cores.
 
 use std::path::PathBuf;

@@ -9,7 +9,7 @@
 //! it arrives; an answer missing at the next control tick is a deadline miss and
 //! the last command is held.
 //!
-//! Faults (DESIGN §8, issue 6): a controller that dies (its iceoryx2 node reads
+//! Faults (DESIGN §8): a controller that dies (its iceoryx2 node reads
 //! dead: checked after 2 ms of silence, then every 2 ms) is detected within one
 //! control period. The fallback is to hold the COP still: the COP-rate command
 //! is replaced by zero for the tick (the last feasible command, set to zero), the

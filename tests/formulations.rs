@@ -1,4 +1,4 @@
-//! Cross-formulation checks (issue 2 acceptance): C, D' and D describe the same
+//! Cross-formulation checks (DESIGN §2): C, D' and D describe the same
 //! physical LIPM, so for the same undisturbed motion they predict the same COP and
 //! capture point; E agrees with D on consistent states.
 

@@ -1,4 +1,4 @@
-//! The controller process's tick is allocation-free (DESIGN §9, issue 6): take
+//! The controller process's tick is allocation-free (DESIGN §9): take
 //! the pending state from the subscriber, step every axis's MPC, write the answer
 //! to the command blackboard and notify. A counting global allocator around the
 //! tick; the plant's publish (which allocates in iceoryx2 0.10: an Arc per

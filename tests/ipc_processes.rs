@@ -1,4 +1,4 @@
-//! Plant and controller as separate processes (issue 6 acceptance): lockstep
+//! Plant and controller as separate processes (DESIGN §8): lockstep
 //! traces equal the in-process runner's bit for bit; a controller killed with
 //! SIGKILL mid-run is detected within 2 control periods, the fallback applied,
 //! a restarted controller resumes; a killed plant leaves the controller idling;

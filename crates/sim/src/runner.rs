@@ -117,8 +117,6 @@ pub enum RunError {
     #[error(transparent)]
     Mpc(#[from] MpcSetupError),
     #[error(transparent)]
-    Controller(#[from] LipmError),
-    #[error(transparent)]
     Scenario(#[from] ScenarioError),
     #[error(transparent)]
     Disturbance(#[from] DisturbanceError),
@@ -126,6 +124,19 @@ pub enum RunError {
     PushCount { got: usize, axes: usize },
     #[error("substeps must be >= 1")]
     NoSubsteps,
+}
+
+impl From<LipmError> for RunError {
+    /// The controller's setup errors, under the run's names for them (its MPC, its
+    /// scenario's plans and duration).
+    fn from(e: LipmError) -> Self {
+        match e {
+            LipmError::Mpc(e) => RunError::Mpc(e),
+            LipmError::Plan(e) => RunError::Scenario(ScenarioError::Plan(e)),
+            LipmError::BadDuration(d) => RunError::Scenario(ScenarioError::BadDuration(d)),
+            LipmError::AxisCount(n) => RunError::Scenario(ScenarioError::AxisCount(n)),
+        }
+    }
 }
 
 /// Why a run failed.
@@ -376,7 +387,6 @@ pub fn run(
     observer: &mut dyn TickObserver,
     stop: Option<&AtomicBool>,
 ) -> Result<RunResult, RunError> {
-    scenario.validate()?;
     let mut world = LipmWorld::new(scenario, pushes, config)?;
     let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
     let ticks = controller.ticks();

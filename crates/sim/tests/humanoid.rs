@@ -1,4 +1,4 @@
-//! Issue 8's acceptance on G1 (DESIGN §11), through the same closed loop as
+//! The acceptance of DESIGN §11 on G1, through the same closed loop as
 //! `poise walk` ([`run_walk`]): formulation D tracking the COP walks the 10 steps of
 //! each walking scenario to the end, every foot landing within 3 cm of its planned
 //! place; `g1-stand` survives an 8 N·s sagittal pelvis push; a push far beyond the

@@ -1,4 +1,4 @@
-//! Acceptance tests of the multibody plant (DESIGN §10, issue 7), each against a
+//! Acceptance tests of the multibody plant (DESIGN §10), each against a
 //! closed form or an independent reference (`poise_wbc`'s CRBA and centroidal map
 //! on a separate Data).
 

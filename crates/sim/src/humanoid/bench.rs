@@ -1,4 +1,4 @@
-//! The humanoid disturbance benchmark (issue 8, beyond the paper): the largest
+//! The humanoid disturbance benchmark (beyond the paper): the largest
 //! pelvis push, force × 0.1 s in N·s, that G1 survives while standing (`g1-stand`,
 //! pushed 1 s in) and while walking (`g1-walk`, pushed at 2.6 s, in the single
 //! support of step 3 with the right foot in stance), sagittally (+x) and laterally
