@@ -1,249 +1,16 @@
-//! The small dense second-order cone program the whole-body QP reduces to
-//! (DESIGN §7, paper eqs 22–25), and the backends that solve it.
-//!
-//! ```text
-//! minimise   ½ xᵀ P x + qᵀ x
-//! subject to E x = e,
-//!            G x + s = h,  s ∈ K = R₊^nonneg × SOC(3)^soc,
-//! ```
-//!
-//! rows of G ordered as K: the `nonneg` orthant rows first, then three rows per
-//! cone, `(s₀, s₁, s₂)` with `‖(s₁, s₂)‖ ≤ s₀`. One trait, [`SocpBackend`]
-//! (update, solve, solution — the HPIPM/Clarabel split of problem data and solver
-//! state), and two backends built once per structure:
-//!
-//! * [`DenseIpm`], ours and the default: a primal-dual interior-point method with
-//!   Mehrotra's predictor-corrector and Nesterov–Todd scaling of the cones (the
-//!   CVXOPT `coneqp` iteration without its embedding), on dense preallocated
-//!   nalgebra buffers. It exploits the structure the whole-body QP has: every
-//!   cone's rows of G touch only a few columns (a torque bound one, a corner force
-//!   three), so the scaled Gram matrix `Gᵀ W⁻² G` is a sum of tiny blocks; the
-//!   few equalities (the stance feet) are eliminated by a Schur complement
-//!   `E H⁻¹ Eᵀ = VᵀV`, `V = L⁻¹ Eᵀ`. Per iteration: one n × n Cholesky, p
-//!   triangular solves, a p × p Cholesky, and two right-hand sides (predictor and
-//!   corrector). Allocation-free after [`DenseIpm::new`].
-//! * [`ClarabelSocp`], the reference: Clarabel 0.11 on the same data, its
-//!   sparsity fixed at setup (presolve and zero dropping off), values updated in
-//!   place. Its `solve()` allocates (timers); tests compare the two backends.
+//! [`DenseIpm`], our primal-dual interior-point method for [`SocpProblem`]:
+//! Mehrotra's predictor-corrector with Nesterov–Todd scaling (module docs of
+//! [`crate::socp`]), on dense buffers sized once in [`DenseIpm::new`].
 
 use std::time::Instant;
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
+use super::cones::{jordan, jordan_div, set3, soc_step, v3, ConePattern, SocScaling};
+use super::problem::{SocpBackend, SocpDims, SocpInfo, SocpProblem, WbcStatus};
+use super::settings::SocpSettings;
 use crate::dense;
 use crate::error::WbcError;
-
-/// Solver outcome of a whole-body QP tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WbcStatus {
-    Solved,
-    /// Clarabel's reduced tolerances; the solution is used.
-    AlmostSolved,
-    MaxIterations,
-    PrimalInfeasible,
-    DualInfeasible,
-    /// Non-finite iterates, a failed factorisation or an iterate that left its cone.
-    NumericalError,
-    NotSolved,
-}
-
-impl WbcStatus {
-    /// Whether the QP solution is used (`Solved` or `AlmostSolved`).
-    pub fn usable(self) -> bool {
-        matches!(self, WbcStatus::Solved | WbcStatus::AlmostSolved)
-    }
-    /// The snake_case name (logs, Python).
-    pub fn label(self) -> &'static str {
-        match self {
-            WbcStatus::Solved => "solved",
-            WbcStatus::AlmostSolved => "almost_solved",
-            WbcStatus::MaxIterations => "max_iterations",
-            WbcStatus::PrimalInfeasible => "primal_infeasible",
-            WbcStatus::DualInfeasible => "dual_infeasible",
-            WbcStatus::NumericalError => "numerical_error",
-            WbcStatus::NotSolved => "not_solved",
-        }
-    }
-    fn of_clarabel(s: SolverStatus) -> WbcStatus {
-        match s {
-            SolverStatus::Solved => WbcStatus::Solved,
-            SolverStatus::AlmostSolved => WbcStatus::AlmostSolved,
-            SolverStatus::MaxIterations | SolverStatus::MaxTime => WbcStatus::MaxIterations,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => WbcStatus::PrimalInfeasible,
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => WbcStatus::DualInfeasible,
-            SolverStatus::NumericalError | SolverStatus::InsufficientProgress | SolverStatus::CallbackTerminated => {
-                WbcStatus::NumericalError
-            }
-            SolverStatus::Unsolved => WbcStatus::NotSolved,
-        }
-    }
-}
-
-/// Sizes of a [`SocpProblem`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SocpDims {
-    /// Variables.
-    pub n: usize,
-    /// Equality rows.
-    pub p: usize,
-    /// Nonnegative-orthant rows of G.
-    pub nonneg: usize,
-    /// Three-dimensional second-order cones (three rows of G each).
-    pub soc: usize,
-}
-
-impl SocpDims {
-    /// Rows of G.
-    pub fn m(&self) -> usize {
-        self.nonneg + 3 * self.soc
-    }
-}
-
-/// Problem data, dense, with the structural pattern of G fixed at construction.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SocpProblem {
-    pub dims: SocpDims,
-    /// Symmetric (both triangles filled).
-    pub p: DMatrix<f64>,
-    pub q: DVector<f64>,
-    pub e: DMatrix<f64>,
-    pub e_rhs: DVector<f64>,
-    pub g: DMatrix<f64>,
-    pub h: DVector<f64>,
-    /// Structural nonzeros of G; entries outside it must stay zero. P and E are
-    /// treated as dense.
-    pub g_mask: DMatrix<bool>,
-}
-
-impl SocpProblem {
-    /// Zero data of the given sizes and G pattern (allocates; construction only).
-    pub fn new(dims: SocpDims, g_mask: DMatrix<bool>) -> Result<Self, WbcError> {
-        if g_mask.shape() != (dims.m(), dims.n) {
-            return Err(WbcError::Solver(format!(
-                "G pattern is {}x{}, expected {}x{}",
-                g_mask.nrows(),
-                g_mask.ncols(),
-                dims.m(),
-                dims.n
-            )));
-        }
-        Ok(SocpProblem {
-            dims,
-            p: DMatrix::zeros(dims.n, dims.n),
-            q: DVector::zeros(dims.n),
-            e: DMatrix::zeros(dims.p, dims.n),
-            e_rhs: DVector::zeros(dims.p),
-            g: DMatrix::zeros(dims.m(), dims.n),
-            h: DVector::zeros(dims.m()),
-            g_mask,
-        })
-    }
-}
-
-/// Settings shared by the backends (Clarabel style: defaults per field).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SocpSettings {
-    /// Iteration limit (default 100).
-    pub max_iter: u32,
-    /// Relative primal/dual feasibility and gap tolerance (default 1e-10).
-    pub tolerance: f64,
-    /// Iterative-refinement steps per reduced KKT solve of [`DenseIpm`] (default
-    /// 0: once ds comes from the primal linearisation no test case needed it, the
-    /// infeasible command included, and one step costs 12 % of the tick's
-    /// instructions). Clarabel ignores it.
-    pub refinement_steps: u32,
-}
-
-impl Default for SocpSettings {
-    fn default() -> Self {
-        SocpSettings {
-            max_iter: 100,
-            tolerance: 1e-10,
-            refinement_steps: 0,
-        }
-    }
-}
-
-/// What a solve reports.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SocpInfo {
-    pub status: WbcStatus,
-    pub iterations: u32,
-    /// Wall time of the solve, s.
-    pub solve_time: f64,
-}
-
-/// The whole-body QP's solver backend: built for one structure, then per tick
-/// `update` (copy values in place) and `solve`.
-pub trait SocpBackend: Send + Sync {
-    /// Short name ("ipm", "clarabel").
-    fn name(&self) -> &'static str;
-    /// Takes the values of `problem` (same dims and G pattern as at construction).
-    fn update(&mut self, problem: &SocpProblem) -> Result<(), WbcError>;
-    /// Solves the last updated problem.
-    fn solve(&mut self) -> SocpInfo;
-    /// Primal solution x of the last solve (meaningful when the status is usable).
-    fn solution(&self) -> &[f64];
-}
-
-// ---------------------------------------------------------------------------
-// Our interior-point method.
-
-/// Nesterov–Todd scaling of one 3-D cone: `W = η W̄`, with W̄ the hyperbolic
-/// reflection of the unit-determinant vector w̄ (CVXOPT/Clarabel's NT point); W,
-/// W⁻¹ and W⁻² stored explicitly (3 × 3 each, cheap).
-#[derive(Debug, Clone, Copy)]
-struct SocScaling {
-    w: Matrix3<f64>,
-    w_inv: Matrix3<f64>,
-    w_inv2: Matrix3<f64>,
-}
-
-/// Columns touched by each cone's rows of G: cone k's list is
-/// `cols[ptr[k]..ptr[k + 1]]` (orthant rows are cones of size 1, listed first).
-struct ConePattern {
-    dims: SocpDims,
-    cols: Vec<usize>,
-    ptr: Vec<usize>,
-}
-
-impl ConePattern {
-    fn cone_cols(&self, k: usize) -> &[usize] {
-        &self.cols[self.ptr[k]..self.ptr[k + 1]]
-    }
-
-    /// `out += Gᵀ t` over the structural columns.
-    fn add_gt(&self, g: &DMatrix<f64>, t: &DVector<f64>, out: &mut DVector<f64>) {
-        let d = self.dims;
-        for r in 0..d.nonneg {
-            for &j in self.cone_cols(r) {
-                out[j] += g[(r, j)] * t[r];
-            }
-        }
-        for k in 0..d.soc {
-            let r = d.nonneg + 3 * k;
-            for &j in self.cone_cols(d.nonneg + k) {
-                out[j] += g[(r, j)] * t[r] + g[(r + 1, j)] * t[r + 1] + g[(r + 2, j)] * t[r + 2];
-            }
-        }
-    }
-
-    /// `out = G x` over the structural columns.
-    fn g_times(&self, g: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64>) {
-        let d = self.dims;
-        for r in 0..d.nonneg {
-            out[r] = self.cone_cols(r).iter().map(|&j| g[(r, j)] * x[j]).sum();
-        }
-        for k in 0..d.soc {
-            let r = d.nonneg + 3 * k;
-            for i in r..r + 3 {
-                out[i] = self.cone_cols(d.nonneg + k).iter().map(|&j| g[(i, j)] * x[j]).sum();
-            }
-        }
-    }
-}
 
 /// Our dense Mehrotra predictor-corrector interior-point solver (module docs).
 pub struct DenseIpm {
@@ -308,11 +75,6 @@ impl DenseIpm {
             let r = d.nonneg + 3 * k;
             push_cone(r..r + 3);
         }
-        let id = SocScaling {
-            w: Matrix3::identity(),
-            w_inv: Matrix3::identity(),
-            w_inv2: Matrix3::identity(),
-        };
         let z = |k| DVector::zeros(k);
         Ok(DenseIpm {
             dims: d,
@@ -325,7 +87,7 @@ impl DenseIpm {
             s: z(m),
             lam: z(m),
             w_orth: z(d.nonneg),
-            w_soc: vec![id; d.soc],
+            w_soc: vec![SocScaling::IDENTITY; d.soc],
             hmat: DMatrix::zeros(n, n),
             l: DMatrix::zeros(n, n),
             v: DMatrix::zeros(n, p),
@@ -514,23 +276,8 @@ impl DenseIpm {
         for k in 0..d.soc {
             let r = d.nonneg + 3 * k;
             let (s, z) = (v3(&self.s, r), v3(&self.z, r));
-            let (ds, dz) = (soc_det(&s), soc_det(&z));
-            if !(ds > 0.0 && dz > 0.0 && s.x > 0.0 && z.x > 0.0) {
+            let Some(sc) = SocScaling::nesterov_todd(&s, &z) else {
                 return false;
-            }
-            let (ds, dz) = (ds.sqrt(), dz.sqrt());
-            let (sb, zb) = (s / ds, z / dz);
-            let gamma = ((1.0 + sb.dot(&zb)) / 2.0).sqrt();
-            let wb = Vector3::new(sb.x + zb.x, sb.y - zb.y, sb.z - zb.z) / (2.0 * gamma);
-            let eta = (ds / dz).sqrt();
-            let wbar = reflection(&wb);
-            let jw = Vector3::new(wb.x, -wb.y, -wb.z);
-            let wbar_inv = reflection(&jw);
-            let j = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
-            let sc = SocScaling {
-                w: wbar * eta,
-                w_inv: wbar_inv / eta,
-                w_inv2: (2.0 * jw * jw.transpose() - j) / (eta * eta),
             };
             set3(&mut self.lam, r, &(sc.w * z));
             self.w_soc[k] = sc;
@@ -578,11 +325,7 @@ impl DenseIpm {
             *w = 1.0;
         }
         for sc in self.w_soc.iter_mut() {
-            *sc = SocScaling {
-                w: Matrix3::identity(),
-                w_inv: Matrix3::identity(),
-                w_inv2: Matrix3::identity(),
-            };
+            *sc = SocScaling::IDENTITY;
         }
         if !self.factor() {
             return false;
@@ -752,263 +495,12 @@ impl SocpBackend for DenseIpm {
     }
 }
 
-fn v3(x: &DVector<f64>, r: usize) -> Vector3<f64> {
-    Vector3::new(x[r], x[r + 1], x[r + 2])
-}
-
-fn set3(x: &mut DVector<f64>, r: usize, v: &Vector3<f64>) {
-    x[r] = v.x;
-    x[r + 1] = v.y;
-    x[r + 2] = v.z;
-}
-
-/// `x₀² − ‖x₁‖²`.
-fn soc_det(x: &Vector3<f64>) -> f64 {
-    x.x * x.x - x.y * x.y - x.z * x.z
-}
-
-/// The hyperbolic reflection of a unit-determinant w: `[w₀ w₁ᵀ; w₁ I + w₁w₁ᵀ/(1+w₀)]`.
-fn reflection(w: &Vector3<f64>) -> Matrix3<f64> {
-    let w1 = Vector3::new(0.0, w.y, w.z);
-    let c = 1.0 / (1.0 + w.x);
-    let mut m = Matrix3::identity() + w1 * w1.transpose() * c;
-    m[(0, 0)] = w.x;
-    m[(0, 1)] = w.y;
-    m[(0, 2)] = w.z;
-    m[(1, 0)] = w.y;
-    m[(2, 0)] = w.z;
-    m
-}
-
-/// Jordan product of the second-order cone: `(xᵀy, x₀y₁ + y₀x₁)`.
-fn jordan(x: &Vector3<f64>, y: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(x.dot(y), x.x * y.y + y.x * x.y, x.x * y.z + y.x * x.z)
-}
-
-/// Solves `λ ∘ u = d` for u (λ in the interior of the cone).
-fn jordan_div(l: &Vector3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
-    let u0 = (l.x * d.x - l.y * d.y - l.z * d.z) / soc_det(l);
-    Vector3::new(u0, (d.y - u0 * l.y) / l.x, (d.z - u0 * l.z) / l.x)
-}
-
-/// Largest α in (0, cap] with `x + α d` in the cone (x interior): the first
-/// positive root of `det(x + α d) = 0`.
-fn soc_step(x: &Vector3<f64>, d: &Vector3<f64>, cap: f64) -> f64 {
-    let a = soc_det(d);
-    let b = 2.0 * (x.x * d.x - x.y * d.y - x.z * d.z);
-    let c = soc_det(x).max(0.0);
-    let scale = a.abs().max(b.abs()).max(c);
-    if scale == 0.0 {
-        return cap;
-    }
-    if a.abs() <= 1e-14 * scale {
-        return if b < 0.0 { (-c / b).min(cap) } else { cap };
-    }
-    let disc = b * b - 4.0 * a * c;
-    if disc < 0.0 {
-        return cap;
-    }
-    // Stable roots: q = −(b + sign(b)√disc)/2, roots q/a and c/q.
-    let sq = disc.sqrt();
-    let qv = -0.5 * (b + b.signum() * sq);
-    let mut best = cap;
-    for root in [qv / a, if qv != 0.0 { c / qv } else { f64::INFINITY }] {
-        if root > 0.0 && root < best {
-            best = root;
-        }
-    }
-    best
-}
-
-// ---------------------------------------------------------------------------
-// Clarabel, the reference backend.
-
-/// Clarabel 0.11 on a [`SocpProblem`]: P's upper triangle dense, A = [E; G] with
-/// E dense and G's pattern, cones Zero(p), Nonnegative(nonneg), SOC(3)^soc.
-pub struct ClarabelSocp {
-    dims: SocpDims,
-    solver: DefaultSolver<f64>,
-    p_nz: Vec<(usize, usize)>,
-    a_nz: Vec<(usize, usize)>,
-    p_val: Vec<f64>,
-    a_val: Vec<f64>,
-    q: Vec<f64>,
-    b: Vec<f64>,
-}
-
-impl ClarabelSocp {
-    /// Sets up Clarabel with the fixed structure (presolve and zero dropping off, so
-    /// `update_*` keep the pattern).
-    pub fn new(problem: &SocpProblem, settings: SocpSettings) -> Result<Self, WbcError> {
-        let d = problem.dims;
-        let (n, p, m) = (d.n, d.p, d.m());
-        let pm = DMatrix::from_fn(n, n, |i, j| i <= j);
-        let am = DMatrix::from_fn(p + m, n, |i, j| i < p || problem.g_mask[(i - p, j)]);
-        let (p_csc, p_nz) = pattern(&pm, |i, j| if i == j { 1.0 } else { 0.0 });
-        let (a_csc, a_nz) = pattern(&am, |_, _| 0.0);
-        let mut cones = vec![SupportedConeT::ZeroConeT(p), SupportedConeT::NonnegativeConeT(d.nonneg)];
-        for _ in 0..d.soc {
-            cones.push(SupportedConeT::SecondOrderConeT(3));
-        }
-        let mut b = vec![0.0; p + m];
-        for r in 0..d.nonneg {
-            b[p + r] = 1.0;
-        }
-        for k in 0..d.soc {
-            b[p + d.nonneg + 3 * k] = 1.0;
-        }
-        let q = vec![0.0; n];
-        let cs = DefaultSettingsBuilder::default()
-            .max_iter(settings.max_iter)
-            .verbose(false)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .tol_gap_abs(settings.tolerance)
-            .tol_gap_rel(settings.tolerance)
-            .tol_feas(settings.tolerance)
-            .build()
-            .map_err(|e| WbcError::Solver(e.to_string()))?;
-        let solver =
-            DefaultSolver::new(&p_csc, &q, &a_csc, &b, &cones, cs).map_err(|e| WbcError::Solver(e.to_string()))?;
-        let (np, na) = (p_nz.len(), a_nz.len());
-        Ok(ClarabelSocp {
-            dims: d,
-            solver,
-            p_nz,
-            a_nz,
-            p_val: vec![0.0; np],
-            a_val: vec![0.0; na],
-            q,
-            b,
-        })
-    }
-}
-
-impl SocpBackend for ClarabelSocp {
-    fn name(&self) -> &'static str {
-        "clarabel"
-    }
-    fn update(&mut self, pr: &SocpProblem) -> Result<(), WbcError> {
-        if pr.dims != self.dims {
-            return Err(WbcError::Update);
-        }
-        let p = self.dims.p;
-        for (k, &(i, j)) in self.p_nz.iter().enumerate() {
-            self.p_val[k] = pr.p[(i, j)];
-        }
-        for (k, &(i, j)) in self.a_nz.iter().enumerate() {
-            self.a_val[k] = if i < p { pr.e[(i, j)] } else { pr.g[(i - p, j)] };
-        }
-        self.q.copy_from_slice(pr.q.as_slice());
-        self.b[..p].copy_from_slice(pr.e_rhs.as_slice());
-        self.b[p..].copy_from_slice(pr.h.as_slice());
-        let ok = self.solver.update_P(&self.p_val).is_ok()
-            && self.solver.update_A(&self.a_val).is_ok()
-            && self.solver.update_q(&self.q).is_ok()
-            && self.solver.update_b(&self.b).is_ok();
-        if ok {
-            Ok(())
-        } else {
-            Err(WbcError::Update)
-        }
-    }
-    /// **Allocates** (Clarabel 0.11's timers keep a `HashMap` of named sections).
-    fn solve(&mut self) -> SocpInfo {
-        self.solver.solve();
-        let sol = &self.solver.solution;
-        let mut status = WbcStatus::of_clarabel(sol.status);
-        if status.usable() && !sol.x.iter().all(|v| v.is_finite()) {
-            status = WbcStatus::NumericalError;
-        }
-        SocpInfo {
-            status,
-            iterations: sol.iterations,
-            solve_time: sol.solve_time,
-        }
-    }
-    fn solution(&self) -> &[f64] {
-        &self.solver.solution.x
-    }
-}
-
-/// CSC pattern of a boolean mask (column-major), initial values from `init`, and
-/// the (row, col) of every stored entry.
-fn pattern(mask: &DMatrix<bool>, init: impl Fn(usize, usize) -> f64) -> (CscMatrix<f64>, Vec<(usize, usize)>) {
-    let (m, n) = mask.shape();
-    let mut colptr = Vec::with_capacity(n + 1);
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    let mut nz = Vec::new();
-    colptr.push(0);
-    for j in 0..n {
-        for i in 0..m {
-            if mask[(i, j)] {
-                rowval.push(i);
-                nzval.push(init(i, j));
-                nz.push((i, j));
-            }
-        }
-        colptr.push(rowval.len());
-    }
-    (CscMatrix::new(m, n, colptr, rowval, nzval), nz)
-}
-
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use nalgebra::Matrix3;
 
-    /// A generic feasible SOCP (dense G, so every cone touches every column):
-    /// our IPM, with and without iterative refinement, against Clarabel.
-    #[test]
-    fn dense_ipm_matches_clarabel_on_a_generic_socp() {
-        let dims = SocpDims {
-            n: 6,
-            p: 2,
-            nonneg: 4,
-            soc: 2,
-        };
-        let f = |i: usize, j: usize, a: f64| ((i * 13 + j * 7) as f64 * a).sin();
-        let mut pr = SocpProblem::new(dims, DMatrix::from_element(dims.m(), dims.n, true)).unwrap();
-        let a = DMatrix::from_fn(6, 6, |i, j| f(i, j, 0.37));
-        pr.p = a.transpose() * &a + DMatrix::identity(6, 6) * 0.1;
-        pr.q = DVector::from_fn(6, |i, _| 3.0 * f(i, 1, 0.91));
-        pr.e = DMatrix::from_fn(2, 6, |i, j| f(i, j, 1.3));
-        pr.g = DMatrix::from_fn(dims.m(), 6, |i, j| f(i, j, 0.53));
-        // Feasible by construction: x0 with a slack inside K.
-        let x0 = DVector::from_fn(6, |i, _| 0.1 * i as f64);
-        pr.e_rhs = &pr.e * &x0;
-        let mut s0 = DVector::from_element(dims.m(), 0.5);
-        s0[4] = 2.0;
-        s0[7] = 2.0;
-        pr.h = &pr.g * &x0 + s0;
-        let mut sols = vec![];
-        for refinement_steps in [0, 2] {
-            let settings = SocpSettings {
-                refinement_steps,
-                ..SocpSettings::default()
-            };
-            let mut ipm = DenseIpm::new(&pr, settings).unwrap();
-            ipm.update(&pr).unwrap();
-            let info = ipm.solve();
-            assert_eq!(info.status, WbcStatus::Solved, "refinement {refinement_steps}");
-            sols.push(DVector::from_column_slice(ipm.solution()));
-        }
-        let mut cl = ClarabelSocp::new(&pr, SocpSettings::default()).unwrap();
-        cl.update(&pr).unwrap();
-        assert!(cl.solve().status.usable());
-        let xc = DVector::from_column_slice(cl.solution());
-        for x in &sols {
-            assert!((x - &xc).amax() < 1e-7, "{x} vs {xc}");
-        }
-        // Some cone is active, or the test would be an unconstrained QP.
-        let slack = &pr.h - &pr.g * &xc;
-        let active = (0..4).any(|r| slack[r] < 1e-6)
-            || (0..2).any(|k| {
-                let r = 4 + 3 * k;
-                slack[r] - (slack[r + 1].powi(2) + slack[r + 2].powi(2)).sqrt() < 1e-6
-            });
-        assert!(active, "no active constraint: {slack}");
-    }
+    use super::*;
+    use crate::socp::cones::soc_det;
 
     #[test]
     fn nt_scaling_maps_z_and_s_to_the_same_point() {
