@@ -102,7 +102,8 @@ impl IntoPyErr for WbcError {
             e @ (WbcError::BadSetting { .. }
             | WbcError::UnknownFrame(_)
             | WbcError::NotFloating
-            | WbcError::UnknownSolver(_)) => Python::attach(|py| raise(py, &CONFIG_ERROR, e.to_string())),
+            | WbcError::UnknownSolver(_)
+            | WbcError::SetupFieldChanged(_)) => Python::attach(|py| raise(py, &CONFIG_ERROR, e.to_string())),
             e @ WbcError::NonFiniteReference => Python::attach(|py| raise(py, &MODEL_ERROR, e.to_string())),
             e @ (WbcError::Solver(_) | WbcError::Update | WbcError::MassMatrix(_)) => {
                 PyRuntimeError::new_err(e.to_string())

@@ -154,7 +154,7 @@ impl PyWholeBodyController {
             }
             let right = fc.pop().expect("two feet");
             let left = fc.pop().expect("two feet");
-            cfg = cfg.feet(left, right);
+            cfg = cfg.feet([left, right]);
         }
         if let Some(x) = friction {
             cfg = cfg.friction(x);

@@ -28,6 +28,36 @@ pub enum WbcError {
     UnknownSolver(String),
     #[error("the mass matrix is not positive definite (pivot {0})")]
     MassMatrix(usize),
+    /// [`crate::WholeBodyController::update_config`] was given a change to a
+    /// field the QPs were built with.
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),
+}
+
+/// `value` finite and ≥ 0, else [`WbcError::BadSetting`] naming it.
+pub(crate) fn nonnegative(name: &'static str, value: f64) -> Result<(), WbcError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(WbcError::BadSetting {
+            name,
+            value,
+            reason: "must be finite and >= 0",
+        })
+    }
+}
+
+/// `value` finite and > 0, else [`WbcError::BadSetting`] naming it.
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), WbcError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(WbcError::BadSetting {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        })
+    }
 }

@@ -4,7 +4,7 @@
 //! every contact set, on the solved and on the safe-output path. With our IPM
 //! backend the whole tick allocates nothing; with Clarabel, `solve_qp` (Clarabel
 //! 0.11's `solve`, which allocates in its timers) is measured and reported, not
-//! asserted.
+//! asserted. A live config update (`update_config`) allocates nothing either.
 
 use nalgebra::{DVector, Vector3};
 use poise_rbd::*;
@@ -50,6 +50,11 @@ fn tick_is_allocation_free() {
                 "finish allocated {n} times ({set:?}, {solver:?}, max_iter {max_iter})"
             );
             assert_eq!(ctl.output().fallback, max_iter == 1, "{solver:?} {set:?}");
+            // The same values (the ticks above stay what they were), through the
+            // whole update path: check, dof weights, replacement.
+            let same = ctl.config().clone();
+            let n = count(|| ctl.update_config(same).unwrap());
+            assert_eq!(n, 0, "update_config allocated {n} times ({set:?})");
             match solver {
                 WbcSolver::Ipm => assert_eq!(s, 0, "IPM solve allocated {s} times ({set:?}, max_iter {max_iter})"),
                 WbcSolver::Clarabel => {

@@ -344,6 +344,61 @@ fn bad_reference_is_an_error_and_controller_stays_usable() {
     assert_eq!("clarabel".parse::<WbcSolver>().unwrap(), WbcSolver::Clarabel);
 }
 
+/// Weights and gains change on a built controller (`update_config`, DESIGN §7):
+/// the next tick equals that of a controller built with the new config, while a
+/// change to a field the QPs were built with, or an invalid value, is refused
+/// with a typed error and leaves the config as it was.
+#[test]
+fn update_config_applies_live_weights_and_refuses_setup_fields() {
+    let (mut ctl, mut data, q, v, mut r) = setup(WbcSolver::Ipm);
+    r.com_acc = Vector3::new(0.1, 0.05, 0.0);
+    let before = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    let weights = WbcWeights::default().posture(2.0).angular_momentum(1.0).com(3e2);
+    let tuned = ctl
+        .config()
+        .clone()
+        .weights(weights)
+        .com_gains(30.0, 11.0)
+        .friction(0.5);
+    ctl.update_config(tuned.clone()).unwrap();
+    assert_eq!(ctl.config(), &tuned);
+    let after = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+    assert!(after.status.usable());
+    assert!((&after.tau - &before.tau).amax() > 1e-6, "the update changed nothing");
+    let (mut fresh, mut fresh_data, ..) = setup_with(tuned.clone());
+    let expected = fresh.step(&mut fresh_data, &q, &v, &r).unwrap();
+    assert_eq!(
+        (&after.qdd, &after.tau, &after.forces),
+        (&expected.qdd, &expected.tau, &expected.forces)
+    );
+
+    for (changed, field) in [
+        (tuned.clone().solver(WbcSolver::Clarabel), "solver"),
+        (tuned.clone().min_normal_force(5.0), "min_normal_force"),
+        (tuned.clone().torque_limit_scale(0.5), "torque_limit_scale"),
+        (tuned.clone().max_iter(10), "max_iter"),
+        (
+            tuned.clone().feet([FootConfig::g1(false), FootConfig::g1(true)]),
+            "feet",
+        ),
+    ] {
+        assert_eq!(
+            ctl.update_config(changed).unwrap_err(),
+            WbcError::SetupFieldChanged(poise_settings::SetupFieldChanged { field })
+        );
+        assert_eq!(ctl.config(), &tuned);
+    }
+    assert!(matches!(
+        ctl.update_config(tuned.clone().weights(weights.swing(-1.0))),
+        Err(WbcError::BadSetting {
+            name: "weights.swing",
+            ..
+        })
+    ));
+    assert_eq!(ctl.config(), &tuned);
+    assert!(ctl.step(&mut data, &q, &v, &r).unwrap().status.usable());
+}
+
 /// Largest difference between two outputs relative to the size of the quantity:
 /// (q̈, τ, forces).
 fn difference(a: &WbcOutput, b: &WbcOutput) -> (f64, f64, f64) {

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::WbcError;
+use crate::error::{nonnegative, positive, WbcError};
 
 /// Which feet are in rigid contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,85 +61,110 @@ impl FootConfig {
     }
 }
 
-/// Task weights of the cost (eq. 22).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WbcWeights {
-    pub com: f64,
-    pub swing: f64,
-    pub cop: f64,
-    pub posture: f64,
-    /// Base (pelvis) orientation: the free-flyer's angular acceleration toward the
-    /// orientation of the posture reference q* (DESIGN §11). Without it the base is
-    /// free to rotate inside the COM task's null space, and a robot standing on
-    /// compliant ground tips over within a second.
-    pub base_orientation: f64,
-    /// Centroidal angular momentum: the contact forces' moment about the COM,
-    /// Σ (p_c − c) × f_c = k̇, toward k̇* = −K k (K = `angular_momentum_damping`).
-    /// With the COM task fixing Σ f, this fixes the overall COP at the cart-table
-    /// point c − (zc/g) c̈ the MPC planned with; without it the WBC is free to
-    /// realise the COM acceleration by spinning the upper body (hip strategy),
-    /// and the COP drifts away from the MPC's.
-    pub angular_momentum: f64,
-    pub qdd_reg: f64,
-    pub tau_reg: f64,
-    pub force_reg: f64,
-}
-
-impl Default for WbcWeights {
-    fn default() -> Self {
-        Self {
-            com: 1e3,
-            swing: 1e2,
-            cop: 1e-3,
-            posture: 1e-1,
-            base_orientation: 10.0,
-            angular_momentum: 0.0,
-            qdd_reg: 1e-6,
-            tau_reg: 1e-6,
-            force_reg: 1e-7,
-        }
+poise_settings::settings! {
+    /// Task weights of the cost (eq. 22). None is fixed at setup: the weights are
+    /// tuned live through [`crate::WholeBodyController::update_config`].
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct WbcWeights => WbcError {
+        /// COM acceleration task.
+        pub com: f64 = 1e3,
+        /// Swing-foot acceleration task (feet not in the contact set).
+        pub swing: f64 = 1e2,
+        /// Per-foot COP task.
+        pub cop: f64 = 1e-3,
+        /// Posture task on the one-dof joints.
+        pub posture: f64 = 1e-1,
+        /// Base (pelvis) orientation: the free-flyer's angular acceleration toward the
+        /// orientation of the posture reference q* (DESIGN §11). Without it the base is
+        /// free to rotate inside the COM task's null space, and a robot standing on
+        /// compliant ground tips over within a second.
+        pub base_orientation: f64 = 10.0,
+        /// Centroidal angular momentum: the contact forces' moment about the COM,
+        /// Σ (p_c − c) × f_c = k̇, toward k̇* = −K k (K = `angular_momentum_damping`).
+        /// With the COM task fixing Σ f, this fixes the overall COP at the cart-table
+        /// point c − (zc/g) c̈ the MPC planned with; without it the WBC is free to
+        /// realise the COM acceleration by spinning the upper body (hip strategy),
+        /// and the COP drifts away from the MPC's.
+        pub angular_momentum: f64 = 0.0,
+        /// Regularisation of q̈.
+        pub qdd_reg: f64 = 1e-6,
+        /// Regularisation of τ.
+        pub tau_reg: f64 = 1e-6,
+        /// Regularisation of the corner forces.
+        pub force_reg: f64 = 1e-7,
     }
 }
 
-/// Settings of the whole-body QP; `Default` holds the G1 values. Builder methods
-/// per field (Clarabel style), checked by [`WbcConfig::validate`] in `new`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WbcConfig {
-    /// Left foot, right foot.
-    pub feet: [FootConfig; 2],
-    /// Friction coefficient μ (default 0.7).
-    pub friction: f64,
-    /// Minimum normal force per corner, N (default 0).
-    pub min_normal_force: f64,
-    /// Whether the reference may raise the minimum normal force of one foot
-    /// ([`WbcReference::min_normal_force`], e.g. to press a landing foot flat onto
-    /// the ground); builds the unilateral rows (default false).
-    pub per_foot_min_normal_force: bool,
-    /// Multiplies the URDF effort limits (default 1).
-    pub torque_limit_scale: f64,
-    pub weights: WbcWeights,
-    /// COM PD gains (default 50, 2√50).
-    pub com_kp: f64,
-    pub com_kd: f64,
-    /// Swing-foot placement PD gains (default 400, 40).
-    pub swing_kp: f64,
-    pub swing_kd: f64,
-    /// Posture PD gains, also those of the base orientation (default 20, 2√20).
-    pub posture_kp: f64,
-    pub posture_kd: f64,
-    /// Velocity damping of the stance contacts, 1/s (default 20): the stance rows
-    /// ask J q̈ + J̇v = −k J v instead of 0. Rigid contact (eq. 24) is k = 0; on real
-    /// or compliant ground a stance foot moves a little and the undamped constraint
-    /// lets that velocity persist, so the feet drift until the robot falls.
-    pub contact_damping: f64,
-    /// Damping K of the centroidal angular momentum task, 1/s (default 10).
-    pub angular_momentum_damping: f64,
-    /// Interior-point iteration limit (default 100).
-    pub max_iter: u32,
-    /// Relative gap and feasibility tolerance of the solver (default 1e-10).
-    pub tolerance: f64,
-    /// Which backend solves the QP (default [`WbcSolver::Ipm`]).
-    pub solver: WbcSolver,
+impl WbcWeights {
+    /// Every weight finite and ≥ 0.
+    pub fn validate(&self) -> Result<(), WbcError> {
+        for (name, value) in [
+            ("weights.com", self.com),
+            ("weights.swing", self.swing),
+            ("weights.cop", self.cop),
+            ("weights.posture", self.posture),
+            ("weights.base_orientation", self.base_orientation),
+            ("weights.angular_momentum", self.angular_momentum),
+            ("weights.qdd_reg", self.qdd_reg),
+            ("weights.tau_reg", self.tau_reg),
+            ("weights.force_reg", self.force_reg),
+        ] {
+            nonnegative(name, value)?;
+        }
+        Ok(())
+    }
+}
+
+poise_settings::settings! {
+    /// Settings of the whole-body QP; `Default` holds the G1 values, one by-value
+    /// setter per field, checked by [`WbcConfig::validate`] in
+    /// [`crate::WholeBodyController::new`]. The `[setup]` fields shape the QPs
+    /// built there (frames, rows, bounds, the backends and their settings);
+    /// [`crate::WholeBodyController::update_config`] refuses a change to them.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct WbcConfig => WbcError {
+        /// Left foot, right foot.
+        [setup] pub feet: [FootConfig; 2] = [FootConfig::g1(true), FootConfig::g1(false)],
+        /// Friction coefficient μ.
+        pub friction: f64 = 0.7,
+        /// Minimum normal force per corner, N. Whether it is positive decides
+        /// whether the unilateral rows exist, hence fixed at setup.
+        [setup] pub min_normal_force: f64 = 0.0,
+        /// Whether the reference may raise the minimum normal force of one foot
+        /// ([`crate::WbcReference::min_normal_force`], e.g. to press a landing foot flat onto
+        /// the ground); builds the unilateral rows.
+        [setup] pub per_foot_min_normal_force: bool = false,
+        /// Multiplies the URDF effort limits (the torque rows' bounds, set at setup).
+        [setup] pub torque_limit_scale: f64 = 1.0,
+        /// Task weights.
+        pub weights: WbcWeights = WbcWeights::default(),
+        /// COM PD proportional gain.
+        pub com_kp: f64 = 50.0,
+        /// COM PD derivative gain (critical damping of `com_kp`).
+        pub com_kd: f64 = 2.0 * 50f64.sqrt(),
+        /// Swing-foot placement PD proportional gain.
+        pub swing_kp: f64 = 400.0,
+        /// Swing-foot placement PD derivative gain.
+        pub swing_kd: f64 = 40.0,
+        /// Posture PD proportional gain, also that of the base orientation.
+        pub posture_kp: f64 = 20.0,
+        /// Posture PD derivative gain (critical damping of `posture_kp`).
+        pub posture_kd: f64 = 2.0 * 20f64.sqrt(),
+        /// Velocity damping of the stance contacts, 1/s: the stance rows
+        /// ask J q̈ + J̇v = −k J v instead of 0. Rigid contact (eq. 24) is k = 0; on real
+        /// or compliant ground a stance foot moves a little and the undamped constraint
+        /// lets that velocity persist, so the feet drift until the robot falls.
+        pub contact_damping: f64 = 20.0,
+        /// Damping K of the centroidal angular momentum task, 1/s.
+        pub angular_momentum_damping: f64 = 10.0,
+        /// Interior-point iteration limit (the backends are built with it).
+        [setup] pub max_iter: u32 = 100,
+        /// Relative gap and feasibility tolerance of the solver (the backends are
+        /// built with it).
+        [setup] pub tolerance: f64 = 1e-10,
+        /// Which backend solves the QP.
+        [setup] pub solver: WbcSolver = WbcSolver::Ipm,
+    }
 }
 
 /// The backend of the whole-body QP ([`crate::socp`]).
@@ -173,102 +198,32 @@ impl std::str::FromStr for WbcSolver {
     }
 }
 
-impl Default for WbcConfig {
-    fn default() -> Self {
-        Self {
-            feet: [FootConfig::g1(true), FootConfig::g1(false)],
-            friction: 0.7,
-            min_normal_force: 0.0,
-            per_foot_min_normal_force: false,
-            torque_limit_scale: 1.0,
-            weights: WbcWeights::default(),
-            com_kp: 50.0,
-            com_kd: 2.0 * 50f64.sqrt(),
-            swing_kp: 400.0,
-            swing_kd: 40.0,
-            posture_kp: 20.0,
-            posture_kd: 2.0 * 20f64.sqrt(),
-            contact_damping: 20.0,
-            angular_momentum_damping: 10.0,
-            max_iter: 100,
-            tolerance: 1e-10,
-            solver: WbcSolver::Ipm,
-        }
-    }
-}
-
 impl WbcConfig {
-    pub fn feet(mut self, left: FootConfig, right: FootConfig) -> Self {
-        self.feet = [left, right];
-        self
-    }
-    pub fn friction(mut self, mu: f64) -> Self {
-        self.friction = mu;
-        self
-    }
-    pub fn min_normal_force(mut self, f: f64) -> Self {
-        self.min_normal_force = f;
-        self
-    }
-    pub fn torque_limit_scale(mut self, s: f64) -> Self {
-        self.torque_limit_scale = s;
-        self
-    }
-    pub fn weights(mut self, w: WbcWeights) -> Self {
-        self.weights = w;
-        self
-    }
+    /// Sets both COM PD gains.
     pub fn com_gains(mut self, kp: f64, kd: f64) -> Self {
         self.com_kp = kp;
         self.com_kd = kd;
         self
     }
+    /// Sets both swing-foot PD gains.
     pub fn swing_gains(mut self, kp: f64, kd: f64) -> Self {
         self.swing_kp = kp;
         self.swing_kd = kd;
         self
     }
-    pub fn contact_damping(mut self, k: f64) -> Self {
-        self.contact_damping = k;
-        self
-    }
-    pub fn angular_momentum_damping(mut self, k: f64) -> Self {
-        self.angular_momentum_damping = k;
-        self
-    }
+    /// Sets both posture PD gains.
     pub fn posture_gains(mut self, kp: f64, kd: f64) -> Self {
         self.posture_kp = kp;
         self.posture_kd = kd;
-        self
-    }
-    pub fn max_iter(mut self, n: u32) -> Self {
-        self.max_iter = n;
-        self
-    }
-    pub fn tolerance(mut self, t: f64) -> Self {
-        self.tolerance = t;
-        self
-    }
-    pub fn solver(mut self, s: WbcSolver) -> Self {
-        self.solver = s;
         self
     }
 
     /// Every number finite; μ, tolerance, limit scale > 0; weights, gains,
     /// min normal force ≥ 0; max_iter ≥ 1.
     pub fn validate(&self) -> Result<(), WbcError> {
-        let w = &self.weights;
-        let nonneg = [
-            ("min_normal_force", self.min_normal_force),
-            ("weights.com", w.com),
-            ("weights.swing", w.swing),
-            ("weights.cop", w.cop),
-            ("weights.posture", w.posture),
-            ("weights.base_orientation", w.base_orientation),
-            ("weights.angular_momentum", w.angular_momentum),
-            ("weights.qdd_reg", w.qdd_reg),
-            ("weights.tau_reg", w.tau_reg),
-            ("weights.force_reg", w.force_reg),
+        nonnegative("min_normal_force", self.min_normal_force)?;
+        self.weights.validate()?;
+        for (name, value) in [
             ("com_kp", self.com_kp),
             ("com_kd", self.com_kd),
             ("swing_kp", self.swing_kp),
@@ -277,28 +232,15 @@ impl WbcConfig {
             ("posture_kd", self.posture_kd),
             ("contact_damping", self.contact_damping),
             ("angular_momentum_damping", self.angular_momentum_damping),
-        ];
-        for (name, value) in nonneg {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(WbcError::BadSetting {
-                    name,
-                    value,
-                    reason: "must be finite and >= 0",
-                });
-            }
+        ] {
+            nonnegative(name, value)?;
         }
         for (name, value) in [
             ("friction", self.friction),
             ("tolerance", self.tolerance),
             ("torque_limit_scale", self.torque_limit_scale),
         ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(WbcError::BadSetting {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                });
-            }
+            positive(name, value)?;
         }
         if self.max_iter == 0 {
             return Err(WbcError::BadSetting {

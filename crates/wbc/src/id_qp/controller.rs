@@ -148,6 +148,8 @@ impl WholeBodyController {
             iterations: 0,
             solve_time: 0.0,
         };
+        let mut dof_weight = vec![0.0; nv];
+        fill_dof_weights(&model, &config.weights, &mut dof_weight);
         Ok(WholeBodyController {
             foot_frames,
             actuated,
@@ -170,7 +172,7 @@ impl WholeBodyController {
             tau_full: DVector::zeros(nv),
             l_mass: DMatrix::zeros(nv, nv),
             dof_parent: dense::dof_parents(&model),
-            dof_weight: dof_weights(&model, &config.weights),
+            dof_weight,
             sqrt_d: DVector::zeros(nv),
             g0: DVector::zeros(nv),
             tmp_v: DVector::zeros(nv),
@@ -185,6 +187,19 @@ impl WholeBodyController {
     }
     pub fn config(&self) -> &WbcConfig {
         &self.config
+    }
+    /// Replaces the configuration of the built controller from the next
+    /// `prepare` on: weights, gains, friction and damping take effect; a change
+    /// to a `[setup]` field ([`WbcConfig::SETUP_FIELDS`]: feet, minimum normal
+    /// force, torque limit scale, solver and its settings) is refused with
+    /// [`WbcError::SetupFieldChanged`], and an invalid config with
+    /// [`WbcError::BadSetting`]; either way the controller keeps its config.
+    /// Takes `config` by value and does not allocate.
+    pub fn update_config(&mut self, config: WbcConfig) -> Result<(), WbcError> {
+        config.validate_as_update(&self.config)?;
+        fill_dof_weights(&self.model, &config.weights, &mut self.dof_weight);
+        self.config = config;
+        Ok(())
     }
     /// Frame indices of the left and right sole frames.
     pub fn foot_frames(&self) -> [usize; 2] {
@@ -360,9 +375,9 @@ impl WholeBodyController {
     }
 }
 
-/// The PD-target weight of every dof (see `WholeBodyController::dof_weight`).
-fn dof_weights(model: &Model, w: &WbcWeights) -> Vec<f64> {
-    let mut weight = vec![0.0; model.nv];
+/// Writes the PD-target weight of every dof into `weight` (nv; see
+/// `WholeBodyController::dof_weight`); entries of other dofs are left as they are.
+fn fill_dof_weights(model: &Model, w: &WbcWeights, weight: &mut [f64]) {
     for j in model.joints.iter().skip(1) {
         if j.nq() == 1 && j.nv() == 1 {
             weight[j.idx_v] = w.posture;
@@ -370,5 +385,4 @@ fn dof_weights(model: &Model, w: &WbcWeights) -> Vec<f64> {
             weight[j.idx_v + 3..j.idx_v + 6].fill(w.base_orientation);
         }
     }
-    weight
 }

@@ -23,9 +23,11 @@ pub struct ClarabelSocp {
 }
 
 impl ClarabelSocp {
-    /// Sets up Clarabel with the fixed structure (presolve and zero dropping off, so
+    /// Checks `settings` and sets up Clarabel with the fixed structure (presolve
+    /// and zero dropping off, so
     /// `update_*` keep the pattern).
     pub fn new(problem: &SocpProblem, settings: SocpSettings) -> Result<Self, WbcError> {
+        settings.validate()?;
         let d = problem.dims;
         let (n, p, m) = (d.n, d.p, d.m());
         let pm = DMatrix::from_fn(n, n, |i, j| i <= j);

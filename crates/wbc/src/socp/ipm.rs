@@ -54,8 +54,10 @@ pub struct DenseIpm {
 }
 
 impl DenseIpm {
-    /// Sizes every buffer from `problem` (the only allocating call).
+    /// Checks `settings` and sizes every buffer from `problem` (the only
+    /// allocating call).
     pub fn new(problem: &SocpProblem, settings: SocpSettings) -> Result<Self, WbcError> {
+        settings.validate()?;
         let d = problem.dims;
         let (n, p, m) = (d.n, d.p, d.m());
         let mut cols = Vec::new();
