@@ -162,26 +162,26 @@ fn check(robot: &str, base: BaseKind) {
 }
 
 #[test]
-fn g1_floating() {
+fn g1_floating_matches_pinocchio() {
     check("g1_29dof_rev_1_0", BaseKind::Floating);
 }
 #[test]
-fn g1_fixed() {
+fn g1_fixed_matches_pinocchio() {
     check("g1_29dof_rev_1_0", BaseKind::Fixed);
 }
 #[test]
-fn simple_humanoid_floating() {
+fn simple_humanoid_floating_matches_pinocchio() {
     check("simple_humanoid", BaseKind::Floating);
 }
 #[test]
-fn simple_humanoid_fixed() {
+fn simple_humanoid_fixed_matches_pinocchio() {
     check("simple_humanoid", BaseKind::Fixed);
 }
 #[test]
-fn solo12_floating() {
+fn solo12_floating_matches_pinocchio() {
     check("solo12", BaseKind::Floating);
 }
 #[test]
-fn solo12_fixed() {
+fn solo12_fixed_matches_pinocchio() {
     check("solo12", BaseKind::Fixed);
 }

@@ -47,7 +47,7 @@ fn planar_and_floating_joints_are_unsupported() {
 }
 
 #[test]
-fn missing_parent_and_child() {
+fn missing_parent_or_child_link_is_refused() {
     let e = robot(&(link("a") + &joint("j1", "revolute", "nope", "a"))).unwrap_err();
     assert_eq!(
         e,
@@ -91,7 +91,7 @@ fn non_finite_inertia_is_refused() {
 }
 
 #[test]
-fn other_structural_errors() {
+fn duplicate_links_roots_parents_zero_axes_and_unparsable_files_are_refused() {
     assert!(matches!(
         robot(&(link("a") + &link("a"))).unwrap_err(),
         UrdfError::DuplicateLink(_)

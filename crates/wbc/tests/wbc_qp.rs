@@ -147,13 +147,13 @@ fn com_drift_matches_finite_difference() {
 }
 
 #[test]
-fn standing_two_feet() {
+fn standing_on_both_feet_meets_dynamics_contacts_limits_and_com_task() {
     for solver in WbcSolver::ALL {
-        standing_two_feet_with(solver);
+        standing_on_both_feet_with(solver);
     }
 }
 
-fn standing_two_feet_with(solver: WbcSolver) {
+fn standing_on_both_feet_with(solver: WbcSolver) {
     // Rigid stance rows (eq. 24): the feet of `state` move, and with the default
     // velocity damping their deceleration would take part of the COM command.
     let (mut ctl, mut data, q, v, mut r) = setup_with(WbcConfig::default().solver(solver).contact_damping(0.0));
@@ -295,13 +295,13 @@ fn failed_solve_with(solver: WbcSolver) {
 }
 
 #[test]
-fn single_foot_contact() {
+fn single_foot_stance_is_rigid_and_leaves_the_other_foot_unloaded() {
     for solver in WbcSolver::ALL {
-        single_foot_with(solver);
+        single_foot_stance_with(solver);
     }
 }
 
-fn single_foot_with(solver: WbcSolver) {
+fn single_foot_stance_with(solver: WbcSolver) {
     let (mut ctl, mut data, q, v, mut r) = setup(solver);
     for (set, stance) in [(ContactSet::Left, 0), (ContactSet::Right, 1)] {
         r.contacts = set;
@@ -531,7 +531,7 @@ fn backends_reach_the_same_objective() {
 /// scaled up to 10× the standing ones. Every tick solves (no safe output) and
 /// every 25th is checked against the physics.
 #[test]
-fn ipm_solves_a_varied_sequence() {
+fn ipm_solves_every_tick_of_a_varied_sequence() {
     let (mut ctl, mut data, q, v0, mut r) = setup(WbcSolver::Ipm);
     let sets = [ContactSet::Both, ContactSet::Left, ContactSet::Both, ContactSet::Right];
     let (mut max_it, mut total_it) = (0, 0);

@@ -239,7 +239,7 @@ impl WholeBodyController {
     }
 
     /// Stage 2: the backend's solve on the active contact set. Allocation-free
-    /// with [`WbcSolver::Ipm`]; **allocates** with [`WbcSolver::Clarabel`]
+    /// with [`crate::WbcSolver::Ipm`]; **allocates** with [`crate::WbcSolver::Clarabel`]
     /// (Clarabel 0.11's timers).
     pub fn solve_qp(&mut self) {
         let qp = &mut self.qps[self.active];

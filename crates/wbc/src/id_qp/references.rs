@@ -36,8 +36,8 @@ pub struct WbcReference {
     /// Posture reference q* (nq; only the one-dof joints are used).
     pub posture: DVector<f64>,
     /// Minimum normal force per corner of each foot in contact, N, on top of
-    /// [`WbcConfig::min_normal_force`] (the larger applies). Used only with
-    /// [`WbcConfig::per_foot_min_normal_force`].
+    /// [`crate::WbcConfig::min_normal_force`] (the larger applies). Used only with
+    /// [`crate::WbcConfig::per_foot_min_normal_force`].
     pub min_normal_force: [f64; 2],
 }
 
