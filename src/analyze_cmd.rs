@@ -8,7 +8,7 @@ use anyhow::Context as _;
 use clap::Args;
 use poise::mpc::{self, Formulation, Output, Params, StudyCell, INV_EPS, STUDY_ROWS};
 
-use crate::svg_plot::{Figure, HLine, LineStyle, Panel, Series};
+use crate::plot::{Figure, HLine, LineStyle, Panel, Series};
 
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {

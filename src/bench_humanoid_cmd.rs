@@ -10,7 +10,7 @@ use poise::mpc::Output;
 use poise::sim::humanoid::{bench_humanoid, BenchColumn, HumanoidBenchConfig, HumanoidCell};
 use poise::sim::Scheme;
 
-use crate::svg_plot::{Figure, Panel, Series};
+use crate::plot::{Figure, Panel, Series};
 
 #[derive(Args, Debug)]
 pub struct BenchHumanoidArgs {
@@ -189,4 +189,42 @@ fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
         fig = fig.with_panel(panel);
     }
     fig
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The figure path without the long bench: one panel per column, one line per
+    /// objective, a cell that falls unpushed drawn at 0.
+    #[test]
+    fn figure_has_a_panel_per_column_and_a_line_per_objective() {
+        let config = HumanoidBenchConfig::default();
+        let mut cells = Vec::new();
+        for (i, &scheme) in config.schemes.iter().enumerate() {
+            for &objective in &config.objectives {
+                for &column in &config.columns {
+                    cells.push(HumanoidCell {
+                        scheme,
+                        objective,
+                        column,
+                        max_impulse: (i > 0).then_some(2.0 * i as f64),
+                        first_failure: None,
+                        runs: 1,
+                    });
+                }
+            }
+        }
+        let fig = figure(&config, &cells);
+        assert_eq!(fig.panels.len(), config.columns.len());
+        assert!(fig.panels.iter().all(|p| p.series.len() == config.objectives.len()));
+        let svg = match fig.to_svg() {
+            Ok(svg) => svg,
+            Err(e) => panic!("figure not drawn: {e:?}"),
+        };
+        for col in &config.columns {
+            assert!(svg.contains(&format!("{}\n</text>", col.label())), "no panel {}", col.label());
+        }
+        assert!(svg.contains("COP tracking\n</text>") && svg.contains("CP tracking\n</text>"));
+    }
 }

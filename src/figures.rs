@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use poise::sim::runner::{AxisTrace, AXIS_NAMES};
 use poise::sim::RunResult;
 
-use crate::svg_plot::{Figure, LineStyle, Panel, Series};
+use crate::plot::{Figure, LineStyle, Panel, Series};
 
 fn series(label: &str, t: &[f64], v: &[f64]) -> Series {
     Series::new(label, t.iter().copied().zip(v.iter().copied()).collect())

@@ -12,9 +12,9 @@ mod figures;
 mod plan_cmd;
 mod plant_cmd;
 mod plant_log;
+mod plot;
 mod run_cmd;
 mod sim_cmd;
-mod svg_plot;
 mod walk_cmd;
 
 use clap::{Parser, Subcommand};

@@ -6,7 +6,7 @@ use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use poise::mpc::{self, BackendKind, FootstepPlan, Formulation, Output, Params, Plan, PlannerConfig};
 
-use crate::svg_plot::{Figure, LineStyle, Panel, Series};
+use crate::plot::{Figure, LineStyle, Panel, Series};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum QpForm {

@@ -13,7 +13,7 @@ use clap::Args;
 use poise::sim::multibody::{MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
 
 use crate::plant_log::PlantLog;
-use crate::svg_plot::{Figure, HLine, Panel, Series};
+use crate::plot::{Figure, HLine, Panel, Series};
 
 #[derive(Args, Debug, Clone)]
 pub struct SimArgs {

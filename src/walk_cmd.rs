@@ -17,7 +17,7 @@ use poise::sim::multibody::{MultibodyPlant, Robot};
 use poise::sim::Scheme;
 
 use crate::plant_log::PlantLog;
-use crate::svg_plot::{Figure, Panel, Series};
+use crate::plot::{Figure, Panel, Series};
 
 #[derive(Args, Debug, Clone)]
 pub struct WalkArgs {
