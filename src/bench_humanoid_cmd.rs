@@ -223,7 +223,11 @@ mod tests {
             Err(e) => panic!("figure not drawn: {e:?}"),
         };
         for col in &config.columns {
-            assert!(svg.contains(&format!("{}\n</text>", col.label())), "no panel {}", col.label());
+            assert!(
+                svg.contains(&format!("{}\n</text>", col.label())),
+                "no panel {}",
+                col.label()
+            );
         }
         assert!(svg.contains("COP tracking\n</text>") && svg.contains("CP tracking\n</text>"));
     }

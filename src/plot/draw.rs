@@ -1,16 +1,17 @@
 //! Drawing a [`Figure`] with plotters: the figure title on top, the panels split evenly
-//! below it, each a plotters chart on two [`Axis`](super::ticks::Axis) coordinates with the legend in its own
-//! area to the right, so many series never hide the data.
+//! below it, each a plotters chart on two [`Axis`] coordinates with the legend in its
+//! own area to the right, so many series never hide the data.
 
 use plotters::coord::Shift;
 use plotters::element::{DashedPathElement, DottedPathElement};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::ticks::{linear_axis, log_axis, segments, transform};
+use super::ticks::{linear_axis, log_axis, segments, transform, Axis};
 use super::{Figure, LineStyle, Panel, PlotError, Series, MIN_PANEL_HEIGHT, MIN_WIDTH, PALETTE};
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<Axis, Axis>>;
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
 
 /// plotters' SVG backend writes `font-size` as the requested size / 1.24, so this gives
@@ -99,6 +100,8 @@ fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
 
     const CAPTION_H: u32 = 30;
     const X_LABELS_H: u32 = 44;
+    const MARGIN_LEFT: u32 = 6;
+    const MARGIN_RIGHT: u32 = 16;
     let plot_h = height.saturating_sub(CAPTION_H + X_LABELS_H + 4);
     let y_target = (plot_h as usize / 45).clamp(2, 10);
     let y_axis = if panel.log_y {
@@ -113,9 +116,11 @@ fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
     };
     let y_tick_w = y_axis.major.iter().map(|(_, l)| l.chars().count()).max().unwrap_or(1) as u32 * CHAR_W;
     let y_area_w = (y_tick_w + if panel.y_label.is_empty() { 20 } else { 38 }).max(48);
+    let margins = y_area_w + MARGIN_LEFT + MARGIN_RIGHT;
     // Keep at least 60 px of plot, whatever the legend wants.
-    let chart_w = width.saturating_sub(legend_w).max(y_area_w + 76).min(width);
-    let x_target = ((chart_w.saturating_sub(y_area_w + 16)) as usize / 90).clamp(2, 12);
+    let chart_w = width.saturating_sub(legend_w).max(margins + 60).min(width);
+    // About one labelled x tick per 80 px of plot width.
+    let x_target = (chart_w.saturating_sub(margins) as usize / 80).clamp(2, 12);
     let x_axis = linear_axis(xmin, xmax, x_target);
 
     let (chart_area, legend_area) = area.split_horizontally(chart_w);
@@ -125,8 +130,8 @@ fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
             ("sans-serif", 17).into_font().style(FontStyle::Bold),
         )
         .margin_top(4)
-        .margin_left(6)
-        .margin_right(16)
+        .margin_left(MARGIN_LEFT)
+        .margin_right(MARGIN_RIGHT)
         .x_label_area_size(X_LABELS_H)
         .y_label_area_size(y_area_w)
         .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
@@ -151,33 +156,7 @@ fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
             REFERENCE.stroke_width(1),
         )))?;
     }
-    for (i, (series, segs)) in panel.series.iter().zip(&segs).enumerate() {
-        let color = color(i);
-        for seg in segs {
-            let pts = seg.clone();
-            // A lone point, or a run of one point repeated, has no extent as a line and
-            // would be invisible: it gets one circle, as the marker style does.
-            let degenerate = pts.iter().all(|p| *p == pts[0]);
-            if series.style == LineStyle::Markers || degenerate {
-                let dots = if degenerate { &pts[..1] } else { &pts[..] };
-                chart.draw_series(dots.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
-                continue;
-            }
-            let line = color.stroke_width(2);
-            match series.style {
-                LineStyle::Dashed => {
-                    chart.draw_series(std::iter::once(DashedPathElement::new(pts, 8, 5, line)))?;
-                }
-                LineStyle::Dotted => {
-                    let dot = move |c: (i32, i32)| Circle::new(c, 1, color.filled());
-                    chart.draw_series(std::iter::once(DottedPathElement::new(pts, 0, 5, dot)))?;
-                }
-                _ => {
-                    chart.draw_series(LineSeries::new(pts, line))?;
-                }
-            }
-        }
-    }
+    draw_lines(&mut chart, &panel.series, &segs)?;
     let plot_px = chart.plotting_area().dim_in_pixel().1 as i32;
     for &(y, ref label) in hlines.iter().filter(|h| !h.1.is_empty()) {
         // Just above the line, or below it when the line is near the top of the frame.
@@ -199,6 +178,37 @@ fn draw_panel(area: &Area, panel: &Panel) -> DrawResult {
         TEXT.stroke_width(1),
     ))?;
     draw_legend(&legend_area, &panel.series, &legend, CAPTION_H as i32 + 4, plot_px)
+}
+
+/// Each series' drawable runs in its colour and style.
+fn draw_lines(chart: &mut Chart, series: &[Series], segs: &[Vec<Vec<(f64, f64)>>]) -> DrawResult {
+    for (i, (series, segs)) in series.iter().zip(segs).enumerate() {
+        let color = color(i);
+        for seg in segs {
+            // A lone point, or a run of one point repeated, has no extent as a line and
+            // would be invisible: it gets one circle, as the marker style does.
+            let degenerate = seg.iter().all(|p| *p == seg[0]);
+            if series.style == LineStyle::Markers || degenerate {
+                let dots = if degenerate { &seg[..1] } else { &seg[..] };
+                chart.draw_series(dots.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+                continue;
+            }
+            let (pts, line) = (seg.iter().copied(), color.stroke_width(2));
+            match series.style {
+                LineStyle::Solid | LineStyle::Markers => {
+                    chart.draw_series(LineSeries::new(pts, line))?;
+                }
+                LineStyle::Dashed => {
+                    chart.draw_series(std::iter::once(DashedPathElement::new(pts, 8, 5, line)))?;
+                }
+                LineStyle::Dotted => {
+                    let dot = move |c: (i32, i32)| Circle::new(c, 1, color.filled());
+                    chart.draw_series(std::iter::once(DottedPathElement::new(pts, 0, 5, dot)))?;
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The legend right of the plot, one row per series; rows that do not fit the plot
