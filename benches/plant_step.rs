@@ -14,7 +14,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use poise_sim::multibody::{ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
+use poise_humanoid::PdPosture;
+use poise_sim::multibody::{ContactGeometry, MultibodyPlant, PlantConfig, Robot, Terrain};
 
 /// G1 dropped from 2 cm and settled for 1 s, with its posture controller.
 fn standing_g1() -> (MultibodyPlant, PdPosture, Vec<f64>) {

@@ -10,7 +10,8 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::sim::multibody::{standing_on, ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, Robot, Terrain};
+use poise::humanoid::PdPosture;
+use poise::sim::multibody::{standing_on, ContactGeometry, MultibodyPlant, PlantConfig, Robot, Terrain};
 
 use crate::plant_log::PlantLog;
 use crate::plot::{Figure, HLine, Panel, Series};

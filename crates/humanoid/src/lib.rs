@@ -12,12 +12,14 @@
 //! - [`scheme`]: the controller variants (formulation and command rule, [`Scheme`]) and
 //!   how their QPs are posed ([`ConstraintMode`], [`QpForm`]).
 //! - [`lipm`]: the LIPM controller, one MPC per horizontal axis ([`LipmController`]).
+//! - [`posture`]: a joint-space PD posture ([`PdPosture`]).
 //! - [`stack`]: gait → MPC (100 Hz) → whole-body QP (1 kHz) → joint torques
 //!   ([`HumanoidStack`]).
 
 pub mod footsteps;
 pub mod gait;
 pub mod lipm;
+pub mod posture;
 pub mod scheme;
 pub mod stack;
 pub mod swing;
@@ -25,6 +27,7 @@ pub mod swing;
 pub use footsteps::{axis_plans, StepTiming};
 pub use gait::{GaitError, GaitPlan, Phase, Side};
 pub use lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
+pub use posture::PdPosture;
 pub use scheme::{ConstraintMode, QpForm, Scheme};
 pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};
 pub use swing::{SwingSample, SwingTrajectory};

@@ -44,3 +44,17 @@ pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>) -> Result<&
     }
     Ok(&data.mass_matrix)
 }
+
+/// The inertia each dof sees when every other dof is free, `1 / (M⁻¹)_ii` at q:
+/// the smallest inertia an explicit joint spring or damper acts on (smaller than
+/// `M_ii`, which locks the other joints), so gains sized on it stay stable.
+/// Allocates (a Cholesky factor and M⁻¹): for setting gains, not for a tick.
+pub fn effective_joint_inertia(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+) -> Result<DVector<f64>, DynamicsError> {
+    let m = crba(model, data, q)?.clone();
+    let inv = m.cholesky().ok_or(DynamicsError::Singular(0))?.inverse();
+    Ok(inv.diagonal().map(|d| if d > 0.0 { 1.0 / d } else { f64::INFINITY }))
+}

@@ -33,7 +33,7 @@ pub mod urdf;
 
 pub use aba::{aba, aba_with_forces};
 pub use com::{center_of_mass, centroidal_angular_momentum, centroidal_map, jacobian_center_of_mass};
-pub use crba::crba;
+pub use crba::{crba, effective_joint_inertia};
 pub use data::Data;
 pub use error::{check_len, check_vec, DynamicsError, UrdfError};
 pub use jacobian::{compute_joint_jacobians, frame_jacobian};

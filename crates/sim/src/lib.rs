@@ -1,8 +1,19 @@
 //! # poise-sim
 //!
-//! Plants and closed-loop machinery (DESIGN §5): the exact LIPM plant, walking
-//! scenarios, pushes, the closed-loop runner and the disturbance-rejection
-//! benchmark; and the multibody plant of §10 ([`multibody`]).
+//! The plants the controllers are tested on, and the experiments run on them:
+//!
+//! - the exact LIPM plant of DESIGN §5 ([`LipmPlant`], [`LipmWorld`]), walking
+//!   [`scenario`]s, pushes ([`Disturbance`]), the closed-loop [`runner`] with its
+//!   failure rules and the disturbance-rejection [`benchmark`] (paper Table III);
+//! - the multibody plant of §10 ([`multibody`]: contact, terrain, sensors);
+//! - the humanoid closed loop of §11 ([`humanoid`]): `poise_humanoid`'s walking
+//!   controller on the multibody plant, its scenarios and the push benchmark;
+//! - [`log_observer`]: a run's ticks as `poise_log` samples.
+//!
+//! The controllers themselves live in `poise-mpc-core`, `poise-wbc` and
+//! `poise-humanoid`; this crate only drives them. [`Scheme`], [`ConstraintMode`] and
+//! [`QpForm`] are re-exported from `poise-humanoid` because the benchmarks are
+//! parameterised by them.
 
 pub mod benchmark;
 pub mod disturbance;

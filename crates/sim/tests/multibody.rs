@@ -3,6 +3,7 @@
 //! on a separate Data).
 
 use nalgebra::{DVector, Vector2, Vector3};
+use poise_humanoid::PdPosture;
 use poise_rbd::{centroidal_map, crba, frame_velocity, BaseKind, Data, Model, ReferenceFrame};
 use poise_sim::multibody::*;
 

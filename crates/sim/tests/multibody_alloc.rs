@@ -2,6 +2,7 @@
 //! after construction (DESIGN §9, §10): a counting global allocator around them.
 
 use nalgebra::Vector3;
+use poise_humanoid::PdPosture;
 use poise_sim::multibody::*;
 
 #[global_allocator]

@@ -15,12 +15,12 @@ use nalgebra::{DVector, Vector3};
 use poise_mpc_core::Output;
 use poise_wbc::WbcStatus;
 
-use poise_humanoid::{sole_centers, GaitPlan, HumanoidStack, RobotState, Side, StackConfig, StackError, StepTiming};
+use poise_humanoid::{
+    sole_centers, GaitPlan, HumanoidStack, PdPosture, RobotState, Side, StackConfig, StackError, StepTiming,
+};
 
 use super::scenario::HumanoidScenario;
-use crate::multibody::{
-    standing_on, ContactGeometry, MultibodyPlant, PdPosture, PlantConfig, PlantError, Robot, Terrain,
-};
+use crate::multibody::{standing_on, ContactGeometry, MultibodyPlant, PlantConfig, PlantError, Robot, Terrain};
 use crate::runner::Percentiles;
 use poise_humanoid::Scheme;
 

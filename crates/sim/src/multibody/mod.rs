@@ -8,8 +8,7 @@
 //!   contact points of a robot's feet.
 //! - [`terrain`]: planes with height, pitch and roll; presets flat, pitch5, roll10.
 //! - [`sensors`]: encoder, IMU and foot force/torque readings with seeded noise.
-//! - [`standing`]: a vendored robot's standing posture on the terrain and the PD
-//!   posture it is dropped with.
+//! - [`standing`]: a vendored robot's standing posture on the terrain.
 
 pub mod contact;
 pub mod error;
@@ -24,5 +23,5 @@ pub use error::PlantError;
 pub use plant::{Foot, MultibodyPlant, PlantConfig, Push, MAX_PUSHES};
 pub use poise_rbd::Robot;
 pub use sensors::{Measurement, SensorNoise, Sensors};
-pub use standing::{standing_on, PdPosture};
+pub use standing::standing_on;
 pub use terrain::{Plane, Terrain, TerrainPoint};

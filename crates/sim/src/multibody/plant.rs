@@ -53,7 +53,7 @@ pub struct PlantConfig {
     /// Joint viscous friction (N m s/rad), on every actuated dof; 0.
     pub joint_damping: f64,
     /// Natural frequency of the joint-limit springs on each joint's effective
-    /// inertia ([`effective_joint_inertia`] at the neutral posture)
+    /// inertia ([`poise_rbd::effective_joint_inertia`] at the neutral posture)
     /// (rad/s); 500 (ω dt = 0.25 at 0.5 ms). 0 disables the limits.
     pub limit_frequency: f64,
     /// Link carrying the IMU for [`super::Sensors`]; `None` uses the base joint's body.
@@ -275,7 +275,7 @@ impl MultibodyPlant {
             }
         };
         params.validate()?;
-        let diag = effective_joint_inertia(&model, &mut data, &q)?;
+        let diag = poise_rbd::effective_joint_inertia(&model, &mut data, &q)?;
         let w = config.limit_frequency;
         let limits = model
             .joints
@@ -779,18 +779,6 @@ impl MultibodyPlant {
     pub fn imu_specific_force(&self) -> Vector3<f64> {
         self.imu_specific_force
     }
-}
-
-/// The inertia each dof sees when every other dof is free, `1 / (M⁻¹)_ii` at q:
-/// the smallest inertia an explicit joint spring or damper acts on (smaller than
-/// `M_ii`, which locks the other joints), so gains sized on it stay stable.
-pub fn effective_joint_inertia(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<DVector<f64>, PlantError> {
-    let m = crba(model, data, q)?.clone();
-    let inv = m
-        .cholesky()
-        .ok_or(PlantError::Dynamics(poise_rbd::DynamicsError::Singular(0)))?
-        .inverse();
-    Ok(inv.diagonal().map(|d| if d > 0.0 { 1.0 / d } else { f64::INFINITY }))
 }
 
 /// Largest eigenvalue of `J M⁻¹ Jᵀ` over all contact points (3 rows each) at q:
