@@ -15,12 +15,12 @@ use faer::linalg::solvers::Solve;
 use nalgebra::{DMatrix, RowDVector};
 use rayon::prelude::*;
 
-use crate::config::Params;
-use crate::discretize::LipmModel;
+use crate::condense::tracking::CondensedQp;
 use crate::error::ModelError;
-use crate::model::{Formulation, Output, STUDY_ROWS};
-use crate::prediction::PredictionMatrices;
-use crate::qp::CondensedQp;
+use crate::problem::discretize::LipmModel;
+use crate::problem::model::{Formulation, Output, STUDY_ROWS};
+use crate::problem::params::Params;
+use crate::problem::prediction::PredictionMatrices;
 
 /// 1/ε of f64: a condition number past this leaves no correct digit in a solve.
 pub const INV_EPS: f64 = 1.0 / f64::EPSILON;

@@ -1,7 +1,7 @@
 //! Typed errors of the model stage. One enum per stage (Clarabel's pattern),
 //! so callers can match on what went wrong instead of parsing strings.
 
-use crate::model::{Formulation, Output};
+use crate::problem::model::{Formulation, Output};
 
 /// A parameter set that cannot describe a physical LIPM or a usable horizon.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,43 +1,62 @@
 //! # poise-mpc-core
 //!
-//! Linear-inverted-pendulum models for walking MPC (DESIGN §2), their discretisation,
-//! prediction matrices and condensed QP (§3), and the numerical study of how each
-//! formulation behaves as the horizon grows (§4).
+//! Walking MPC on the linear inverted pendulum (LIPM), from the model to the real-time
+//! controller, laid out by role as HPIPM separates `ocp_qp/`, `dense_qp/` and `cond/`:
 //!
-//! Everything here is built once from a [`Params`] and then read; the per-tick paths
-//! (`CondensedQp::linear_term_into`) write into caller-owned buffers.
+//! * **problem**: the LIPM formulations A–E and their [`Params`] (DESIGN §2), their
+//!   discretisation ([`LipmModel`]), the output prediction matrices
+//!   ([`PredictionMatrices`], §3) and the stage-wise QP every backend solves ([`OcpQp`]),
+//!   with the MPC's instance of it ([`MpcStructure`]: ZMP and COP-rate rows, a
+//!   [`ConstraintSet`]).
+//! * **condense**: the states eliminated through the dynamics: [`CondensedOcp`] (H, G
+//!   and their state sensitivities, built once) and the single-output tracking form
+//!   [`CondensedQp`] of the numerical study.
+//! * **solvers**: one small trait, [`QpBackend`], and its implementations: the
+//!   Riccati interior-point method [`RiccatiIpm`] (allocation-free, O(N) per iteration,
+//!   the real-time default), the dual active-set method [`DualActiveSet`] on the
+//!   condensed form, and Clarabel on the sparse ([`ClarabelSparse`]) and condensed
+//!   ([`ClarabelCondensed`]) forms as the reference. [`BackendKind`] picks one.
+//! * **control**: [`Mpc`], built once from an [`MpcConfig`] and stepped every tick
+//!   without allocating, and [`TwoAxisMpc`], the two axes of a biped on two threads.
+//! * **plan**: footstep plans ([`FootstepPlan`], [`Timeline`]) and the offline
+//!   long-horizon planner ([`plan`]).
+//! * **analysis**: the study of DESIGN §4 (paper Table II): condition number of H and
+//!   closed-loop spectral radius per formulation and horizon ([`analyze`]).
+//!
+//! Every settings struct follows one pattern ([`poise_settings::settings!`]): defaults
+//! are the specification's values, `validate()` runs at setup, and `update_settings`
+//! refuses a change to a field that sized buffers (`validate_as_update`).
+//!
+//! The modules are private; everything public is re-exported here.
 
-pub mod analysis;
-pub mod backend;
-pub mod condensed;
-pub mod config;
-pub mod controller;
-pub mod discretize;
-pub mod dual_active_set;
-pub mod error;
-pub mod footsteps;
-pub mod model;
-pub mod mpc_qp;
-pub mod ocp;
-pub mod planner;
-pub mod prediction;
-pub mod qp;
-pub mod two_axis;
+mod analysis;
+mod condense;
+mod control;
+mod error;
+mod plan;
+mod problem;
+mod solvers;
 
-pub use analysis::{analyze, study_cell, StudyCell, DEFAULT_HORIZONS, INV_EPS};
-pub use backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveInfo, SolveProgress, UnknownBackend};
-pub use config::{Params, GRAVITY};
-pub use controller::{
-    Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress,
+pub use analysis::{
+    analyze, condition_number_symmetric, feedback_gain, spectral_radius, study_cell, StudyCell, DEFAULT_HORIZONS,
+    INV_EPS,
 };
-pub use discretize::LipmModel;
-pub use dual_active_set::{DasSettings, DualActiveSet, WarmStart};
+pub use condense::{CondensedOcp, CondensedQp, ConstraintSide};
+pub use control::{
+    AxisError, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress,
+    TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError,
+};
 pub use error::{ConfigError, ModelError};
-pub use footsteps::{FootstepPlan, Stance, Support, Timeline};
-pub use model::{Formulation, Output, ParseError, STUDY_ROWS};
-pub use mpc_qp::ConstraintSet;
-pub use ocp::{OcpDims, OcpQp};
-pub use planner::{plan, Plan, PlannerConfig, PlannerError};
-pub use prediction::PredictionMatrices;
-pub use qp::CondensedQp;
-pub use two_axis::{AxisError, TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError};
+pub use plan::{
+    capture_point_reference, plan, FootstepPlan, Plan, PlannerConfig, PlannerError, Stance, Support, Timeline,
+    MAX_CONDENSED_STEPS,
+};
+pub use problem::{
+    euler, max_violation, objective, per_tick_data_ok, validate_setup, zoh, ConstraintSet, Formulation, LipmModel,
+    MpcStructure, OcpDims, OcpQp, OcpSetupError, Output, Params, ParseError, PredictionMatrices, GRAVITY, RATE_ROW,
+    STUDY_ROWS, ZMP_ROW,
+};
+pub use solvers::{
+    BackendKind, BackendSetupError, ClarabelCondensed, ClarabelSettings, ClarabelSparse, DasSettings, DualActiveSet,
+    IpmSettings, QpBackend, QpStatus, RiccatiIpm, SolveInfo, SolvePath, SolveProgress, UnknownBackend, WarmStart,
+};

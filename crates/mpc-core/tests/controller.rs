@@ -423,7 +423,7 @@ fn a_tick_in_slices_equals_one_step() {
 /// against 5–30 IPM iterations).
 #[test]
 fn riccati_warm_active_set_equals_cold_in_closed_loop() {
-    use poise_mpc_core::ocp::{IpmSettings, RiccatiIpm};
+    use poise_mpc_core::{IpmSettings, RiccatiIpm};
     let params = Params::default();
     let tl = walk_timeline(&params, 10.0);
     for constraints in [ConstraintSet::ZmpAndRate, ConstraintSet::soft()] {
@@ -445,7 +445,7 @@ fn riccati_warm_active_set_equals_cold_in_closed_loop() {
                 let qp = mpc.last_qp();
                 let u = nalgebra::DMatrix::from_row_slice(1, inputs.len(), &inputs);
                 let mut x = nalgebra::DMatrix::zeros(qp.dims.nx, qp.dims.n + 1);
-                poise_mpc_core::condensed::CondensedOcp::rollout(qp, &u, &mut x);
+                poise_mpc_core::CondensedOcp::rollout(qp, &u, &mut x);
                 let objective = qp.objective(&x, &u);
                 let info = cold.solve(qp);
                 assert_eq!(info.status, status, "{constraints:?} tick {k}");

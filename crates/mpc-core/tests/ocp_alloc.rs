@@ -10,8 +10,8 @@
 mod ocp_support;
 
 use ocp_support::*;
-use poise_mpc_core::ocp::{IpmSettings, OcpQp, RiccatiIpm};
 use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
+use poise_mpc_core::{IpmSettings, OcpQp, RiccatiIpm};
 
 #[path = "../../../tests/support/counting_allocator.rs"]
 mod counting_allocator;

@@ -11,7 +11,7 @@ mod ocp_support;
 
 use nalgebra::DMatrix;
 use ocp_support::*;
-use poise_mpc_core::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm, SolvePath};
+use poise_mpc_core::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm, SolvePath};
 use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
 
 /// ‖a − b‖ ≤ 1e-6 ‖b‖ + 1e-9 (the acceptance criterion for inputs).

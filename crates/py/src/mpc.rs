@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector};
 use numpy::PyReadonlyArray1;
 use poise_mpc_core as core;
-use poise_mpc_core::condensed::CondensedOcp;
+use poise_mpc_core::CondensedOcp;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

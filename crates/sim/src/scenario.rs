@@ -4,8 +4,8 @@
 //! sway of the same walk (feet at y = ±0.1 m, half-width 0.05 m), so that both
 //! axes run. [`Scenario::from_footsteps`] builds either from a footstep list.
 
-use poise_mpc_core::footsteps::{FootstepPlan, Stance};
 use poise_mpc_core::ConfigError;
+use poise_mpc_core::{FootstepPlan, Stance};
 
 /// Timing of a walk; the same for every step.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

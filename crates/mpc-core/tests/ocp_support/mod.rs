@@ -3,8 +3,8 @@
 #![allow(dead_code, clippy::needless_range_loop)]
 
 use nalgebra::{DMatrix, DVector};
-use poise_mpc_core::ocp::{OcpDims, OcpQp};
 use poise_mpc_core::{Formulation, LipmModel, Output, Params};
+use poise_mpc_core::{OcpDims, OcpQp};
 
 /// SplitMix64: small deterministic generator (no rand dependency in this crate).
 pub struct Rng(u64);
@@ -499,8 +499,8 @@ pub fn dense_active_set(
 /// The optimal state trajectory of the (soft) phase-0 plan from a nominal state, per
 /// variant: computed once per test binary.
 fn nominal_plan(variant: Variant) -> DMatrix<f64> {
-    use poise_mpc_core::ocp::{IpmSettings, RiccatiIpm};
     use poise_mpc_core::QpBackend;
+    use poise_mpc_core::{IpmSettings, RiccatiIpm};
     use std::sync::{Mutex, OnceLock};
     type PlanCache = Mutex<Vec<(Variant, DMatrix<f64>)>>;
     static PLANS: OnceLock<PlanCache> = OnceLock::new();

@@ -8,9 +8,9 @@
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
-use crate::discretize::LipmModel;
 use crate::error::ModelError;
-use crate::model::Output;
+use crate::problem::discretize::LipmModel;
+use crate::problem::model::Output;
 
 /// At (N × nx) and Bt (N × N) for one output of one model.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,8 +65,8 @@ impl PredictionMatrices {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Params;
-    use crate::model::{Formulation, STUDY_ROWS};
+    use crate::problem::model::{Formulation, STUDY_ROWS};
+    use crate::problem::params::Params;
 
     /// At/Bt equal a step-by-step simulation of the discrete system (acceptance, issue 2).
     #[test]

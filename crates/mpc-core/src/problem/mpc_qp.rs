@@ -16,11 +16,11 @@
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
-use crate::config::Params;
-use crate::discretize::LipmModel;
 use crate::error::ModelError;
-use crate::model::{Formulation, Output};
-use crate::ocp::{OcpDims, OcpQp};
+use crate::problem::discretize::LipmModel;
+use crate::problem::model::{Formulation, Output};
+use crate::problem::params::Params;
+use crate::problem::{OcpDims, OcpQp};
 
 /// Row index of the ZMP constraint.
 pub const ZMP_ROW: usize = 0;

@@ -40,13 +40,14 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveProgress};
-use crate::condensed::CondensedOcp;
-use crate::config::Params;
+use crate::condense::CondensedOcp;
 use crate::error::ModelError;
-use crate::model::{Formulation, Output};
-use crate::mpc_qp::{ConstraintSet, MpcStructure};
-use crate::ocp::{IpmSettings, OcpDims, OcpQp, RiccatiIpm};
+use crate::problem::model::{Formulation, Output};
+use crate::problem::mpc_qp::{ConstraintSet, MpcStructure};
+use crate::problem::params::Params;
+use crate::problem::{OcpDims, OcpQp};
+use crate::solvers::backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveProgress};
+use crate::solvers::{IpmSettings, RiccatiIpm};
 
 /// Everything an [`Mpc`] is built from. Defaults are DESIGN's values with the
 /// proposed formulation D tracking the COP.

@@ -34,7 +34,7 @@ use std::sync::Arc;
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
-use crate::controller::{Command, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
+use crate::control::mpc::{Command, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
 
 /// How the two threads wait for each other. Plain struct, defaults from [`Default`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -356,7 +356,7 @@ fn work(shared: &Shared, spin: Duration) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::footsteps::FootstepPlan;
+    use crate::plan::footsteps::FootstepPlan;
 
     #[test]
     fn a_lost_worker_leaves_x_working() {

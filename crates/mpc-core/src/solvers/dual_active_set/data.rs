@@ -11,9 +11,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::backend::BackendSetupError;
-use crate::condensed::CondensedOcp;
-use crate::ocp::{OcpDims, OcpQp};
+use crate::condense::CondensedOcp;
+use crate::problem::{OcpDims, OcpQp};
+use crate::solvers::backend::BackendSetupError;
 
 use super::factor::dot;
 

@@ -96,9 +96,9 @@
 
 use nalgebra::DMatrix;
 
-use super::common::{self, OcpSetupError};
-use super::qp::{OcpDims, OcpQp};
-use crate::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
+use crate::problem::checks::{self as common, OcpSetupError};
+use crate::problem::ocp_qp::{OcpDims, OcpQp};
+use crate::solvers::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
 
 mod active_set;
 mod dual_start;

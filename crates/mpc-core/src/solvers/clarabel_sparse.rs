@@ -41,9 +41,9 @@ use clarabel::solver::{
 };
 use nalgebra::DMatrix;
 
-use super::common::{self, OcpSetupError};
-use super::qp::{OcpDims, OcpQp};
-use crate::backend::{QpBackend, QpStatus, SolveInfo};
+use crate::problem::checks::{self as common, OcpSetupError};
+use crate::problem::ocp_qp::{OcpDims, OcpQp};
+use crate::solvers::backend::{QpBackend, QpStatus, SolveInfo};
 
 /// Tuned Clarabel settings for [`ClarabelSparse`]. Presolve, zero dropping, chordal
 /// decomposition and printing are always off (data updates need a fixed structure).

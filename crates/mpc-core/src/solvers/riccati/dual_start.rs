@@ -54,7 +54,7 @@ use super::{
     add_primal_step, dot, feedforward, gemv_add, gemv_t_add, init_primal, satisfies_rows, solve_step, start_terms,
     unconstrained_step, Model, Sz, Work, LO, LOC, SOFT, UP,
 };
-use crate::ocp::qp::OcpQp;
+use crate::problem::ocp_qp::OcpQp;
 
 /// Largest active set the dual start builds before it gives the QP to the IPM. A step
 /// costs ~3 µs plus |A| row passes at N = 250, so 16 steps (~100 µs) are still well

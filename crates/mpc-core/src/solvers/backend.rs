@@ -8,9 +8,10 @@
 
 use nalgebra::DMatrix;
 
-use crate::condensed::ClarabelCondensed;
-use crate::dual_active_set::{DasSettings, DualActiveSet};
-use crate::ocp::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm};
+use crate::problem::{OcpQp, OcpSetupError};
+use crate::solvers::clarabel_condensed::ClarabelCondensed;
+use crate::solvers::dual_active_set::{DasSettings, DualActiveSet};
+use crate::solvers::{ClarabelSettings, ClarabelSparse, IpmSettings, RiccatiIpm};
 
 /// Outcome of one QP solve (HPIPM's status set, plus the fast path).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]

@@ -11,7 +11,7 @@
 
 use nalgebra::DMatrix;
 
-use super::qp::{OcpDims, OcpQp};
+use crate::problem::ocp_qp::{OcpDims, OcpQp};
 
 /// Why a backend refuses an [`OcpQp`] at construction.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -8,12 +8,12 @@
 
 use std::time::{Duration, Instant};
 
-use crate::backend::{BackendKind, QpStatus};
-use crate::config::Params;
 use crate::error::{ConfigError, ModelError};
-use crate::footsteps::{FootstepPlan, Timeline};
-use crate::model::{Formulation, Output};
-use crate::mpc_qp::{ConstraintSet, MpcStructure};
+use crate::plan::footsteps::{FootstepPlan, Timeline};
+use crate::problem::model::{Formulation, Output};
+use crate::problem::mpc_qp::{ConstraintSet, MpcStructure};
+use crate::problem::params::Params;
+use crate::solvers::backend::{BackendKind, QpStatus};
 
 /// What to plan and how.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -52,7 +52,7 @@ pub enum PlannerError {
     #[error(transparent)]
     Model(#[from] ModelError),
     #[error(transparent)]
-    Backend(#[from] crate::backend::BackendSetupError),
+    Backend(#[from] crate::solvers::backend::BackendSetupError),
     #[error("the condensed form is dense in N and limited to {max} steps (asked {n}); use the sparse form")]
     CondensedTooLong { n: usize, max: usize },
 }

@@ -6,9 +6,9 @@
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
-use crate::config::Params;
 use crate::error::ModelError;
-use crate::model::{Formulation, Output};
+use crate::problem::model::{Formulation, Output};
+use crate::problem::params::Params;
 
 /// Exact ZOH discretisation of x' = A x + B u at period `dt`.
 pub fn zoh(a: &DMatrix<f64>, b: &DVector<f64>, dt: f64) -> (DMatrix<f64>, DVector<f64>) {

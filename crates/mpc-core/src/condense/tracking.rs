@@ -7,9 +7,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::config::Params;
 use crate::error::ModelError;
-use crate::prediction::PredictionMatrices;
+use crate::problem::params::Params;
+use crate::problem::prediction::PredictionMatrices;
 
 /// Hessian and the constant parts of the gradient of the condensed QP.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,8 +85,8 @@ pub(crate) fn check_len(name: &'static str, expected: usize, got: usize) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::discretize::LipmModel;
-    use crate::model::{Formulation, Output};
+    use crate::problem::discretize::LipmModel;
+    use crate::problem::model::{Formulation, Output};
 
     /// The condensed QP's objective equals the cost J / (2Q) of DESIGN §3, up to the
     /// constant ½|At x − Zref|², evaluated by direct prediction.

@@ -10,8 +10,8 @@ use std::str::FromStr;
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
-use crate::config::Params;
 use crate::error::ModelError;
+use crate::problem::params::Params;
 
 /// A state-space formulation of the LIPM (DESIGN §2 table).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

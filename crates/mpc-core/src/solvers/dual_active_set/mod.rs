@@ -27,9 +27,9 @@ pub use settings::{DasSettings, WarmStart};
 
 use nalgebra::DMatrix;
 
-use crate::backend::{BackendSetupError, QpBackend, QpStatus, SolveInfo};
-use crate::condensed::CondensedOcp;
-use crate::ocp::{max_violation, objective, per_tick_data_ok, validate_setup, OcpDims, OcpQp};
+use crate::condense::CondensedOcp;
+use crate::problem::{max_violation, objective, per_tick_data_ok, validate_setup, OcpDims, OcpQp};
+use crate::solvers::backend::{BackendSetupError, QpBackend, QpStatus, SolveInfo};
 
 use data::{Sides, Tick};
 use iterate::{Iterate, Outcome, SideState};

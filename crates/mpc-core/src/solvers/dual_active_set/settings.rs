@@ -1,7 +1,7 @@
 //! Settings of the dual active-set backend: one plain struct with per-field defaults and
 //! builder methods (Clarabel's style, STYLE.md), validated once at construction.
 
-use crate::ocp::OcpSetupError;
+use crate::problem::OcpSetupError;
 
 /// Which previous active set seeds a solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

@@ -38,7 +38,7 @@
 
 use nalgebra::{DMatrix, DVector, DVectorViewMut};
 
-use crate::ocp::OcpQp;
+use crate::problem::OcpQp;
 
 use super::data::{m_dot, side_values, Sides, Tick};
 use super::factor::ActiveQr;
@@ -88,7 +88,7 @@ pub(super) struct Iterate {
 impl Iterate {
     pub fn new(sides: &Sides) -> Self {
         let (nv, ns) = (sides.nv, sides.len());
-        let crate::ocp::OcpDims { nx, nu, n, .. } = sides.dims;
+        let crate::problem::OcpDims { nx, nu, n, .. } = sides.dims;
         Self {
             qr: ActiveQr::new(nv),
             state: vec![SideState::Free; ns],

@@ -1,0 +1,8 @@
+//! Planning: footstep plans and their support polygons, and the offline planner that
+//! solves one long horizon.
+
+pub(crate) mod footsteps;
+pub(crate) mod planner;
+
+pub use footsteps::{capture_point_reference, FootstepPlan, Stance, Support, Timeline};
+pub use planner::{plan, Plan, PlannerConfig, PlannerError, MAX_CONDENSED_STEPS};
