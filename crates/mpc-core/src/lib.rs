@@ -33,6 +33,7 @@ mod analysis;
 mod condense;
 mod control;
 mod error;
+mod linalg;
 mod plan;
 mod problem;
 mod solvers;

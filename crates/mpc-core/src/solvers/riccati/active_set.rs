@@ -37,7 +37,10 @@
 //! bounded number of times; after that the IPM runs as if nothing had been tried. OSQP's
 //! solution polishing is the same idea on an ADMM iterate.
 
-use super::{add_primal_step, factor, solve_step, Model, Sz, Work, LO, SOFT, UP};
+use super::factor::factor;
+use super::size::Sz;
+use super::steps::{add_primal_step, solve_step};
+use super::work::{Model, Work, LO, SOFT, UP};
 
 /// Row states of a guessed active set.
 pub(super) const FREE: u8 = 0;

@@ -50,10 +50,12 @@
 //!   the unconstrained optimum and the IPM runs.
 
 use super::active_set::{AT_LO, AT_UP, FREE};
-use super::{
-    add_primal_step, dot, feedforward, gemv_add, gemv_t_add, init_primal, satisfies_rows, solve_step, start_terms,
-    unconstrained_step, Model, Sz, Work, LO, LOC, SOFT, UP,
-};
+use super::ipm::{init_primal, satisfies_rows, unconstrained_step};
+use super::residuals::start_terms;
+use super::size::Sz;
+use super::steps::{add_primal_step, feedforward, solve_step};
+use super::work::{Model, Work, LO, LOC, SOFT, UP};
+use crate::linalg::{dot, gemv_add, gemv_t_add};
 use crate::problem::ocp_qp::OcpQp;
 
 /// Largest active set the dual start builds before it gives the QP to the IPM. A step
