@@ -82,16 +82,16 @@ pub(super) fn classify(w: &Work, out: &mut [u8]) {
         let f = w.flag[r];
         let g = w.g[r];
         *state = if f & SOFT != 0 && w.v[r] > w.lv[r] {
-            if f & LO != 0 && g < w.lo[r] {
+            if f & LO != 0 && g < w.bound[0][r] {
                 OVER_LO
-            } else if f & UP != 0 && g > w.up[r] {
+            } else if f & UP != 0 && g > w.bound[1][r] {
                 OVER_UP
             } else {
                 FREE
             }
-        } else if f & LO != 0 && w.ll[r] > w.tl[r] {
+        } else if f & LO != 0 && w.lam[0][r] > w.t[0][r] {
             AT_LO
-        } else if f & UP != 0 && w.lu[r] > w.tu[r] {
+        } else if f & UP != 0 && w.lam[1][r] > w.t[1][r] {
             AT_UP
         } else {
             FREE
@@ -170,12 +170,12 @@ fn set_row_terms(m: &Model, w: &mut Work, rho: f64) {
     for r in 0..w.flag.len() {
         let (wr, cr) = match w.act[r] {
             AT_LO => {
-                w.target[r] = w.lo[r];
-                (rho, rho * (w.g[r] - w.lo[r]))
+                w.target[r] = w.bound[0][r];
+                (rho, rho * (w.g[r] - w.bound[0][r]))
             }
             AT_UP => {
-                w.target[r] = w.up[r];
-                (rho, rho * (w.g[r] - w.up[r]))
+                w.target[r] = w.bound[1][r];
+                (rho, rho * (w.g[r] - w.bound[1][r]))
             }
             // d/dg of ρ_s (lo − g) and of ρ_s (g − up).
             OVER_LO => (0.0, -m.rho[r]),
@@ -220,10 +220,10 @@ fn correct_guess(m: &Model, w: &mut Work, rho: f64, tol: Tolerances) -> bool {
                     AT_UP
                 }
             }
-            OVER_LO if g > w.lo[r] + p => AT_LO,
-            OVER_UP if g < w.up[r] - p => AT_UP,
-            FREE if f & LO != 0 && g < w.lo[r] - p => AT_LO,
-            FREE if f & UP != 0 && g > w.up[r] + p => AT_UP,
+            OVER_LO if g > w.bound[0][r] + p => AT_LO,
+            OVER_UP if g < w.bound[1][r] - p => AT_UP,
+            FREE if f & LO != 0 && g < w.bound[0][r] - p => AT_LO,
+            FREE if f & UP != 0 && g > w.bound[1][r] + p => AT_UP,
             state => state,
         };
         changed |= next != w.act[r];
@@ -241,8 +241,8 @@ fn solve_with_updates<S: Sz>(sz: S, m: &Model, w: &mut Work, rho: f64, tol: Tole
         let mut worst: f64 = 0.0;
         for r in 0..w.flag.len() {
             let bound = match w.act[r] {
-                AT_LO => w.lo[r],
-                AT_UP => w.up[r],
+                AT_LO => w.bound[0][r],
+                AT_UP => w.bound[1][r],
                 _ => continue,
             };
             let off = bound - (w.g[r] + w.dg[r]);
@@ -271,20 +271,20 @@ fn kkt_holds(m: &Model, w: &Work, rho: f64, tol: Tolerances) -> bool {
         if !g.is_finite() {
             return false;
         }
-        let below = f & LO != 0 && g < w.lo[r] - p;
-        let above = f & UP != 0 && g > w.up[r] + p;
+        let below = f & LO != 0 && g < w.bound[0][r] - p;
+        let above = f & UP != 0 && g > w.bound[1][r] + p;
         let soft = f & SOFT != 0;
         let ok = match w.act[r] {
             AT_LO => {
                 let lambda = rho * (w.target[r] - g);
-                (w.lo[r] - g).abs() <= p && lambda >= -d && (!soft || lambda <= m.rho[r] + d)
+                (w.bound[0][r] - g).abs() <= p && lambda >= -d && (!soft || lambda <= m.rho[r] + d)
             }
             AT_UP => {
                 let lambda = rho * (g - w.target[r]);
-                (g - w.up[r]).abs() <= p && lambda >= -d && (!soft || lambda <= m.rho[r] + d)
+                (g - w.bound[1][r]).abs() <= p && lambda >= -d && (!soft || lambda <= m.rho[r] + d)
             }
-            OVER_LO => g <= w.lo[r] + p,
-            OVER_UP => g >= w.up[r] - p,
+            OVER_LO => g <= w.bound[0][r] + p,
+            OVER_UP => g >= w.bound[1][r] - p,
             // Free: inside the bounds (a soft row too: outside, its L1 term would act).
             _ => !below && !above,
         };

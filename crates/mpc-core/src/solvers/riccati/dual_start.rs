@@ -206,7 +206,7 @@ fn find_active_set<S: Sz>(sz: S, m: &Model, w: &mut Work, tol_primal: f64) -> Op
             }
         }
         // s g ≤ b with b = upper (s = +1) or −lower (s = −1).
-        let bound = if sp > 0.0 { w.up[rp] } else { -w.lo[rp] };
+        let bound = if sp > 0.0 { w.bound[1][rp] } else { -w.bound[0][rp] };
         let violation = sp * d.g[rp] - bound;
         let t_full = if sigma > DEPENDENT * m_pp.abs() && sigma.is_finite() {
             violation.max(0.0) / sigma
@@ -277,8 +277,16 @@ fn violations(w: &Work, pick: f64) -> (usize, Option<(usize, f64)>) {
         }
         let f = w.flag[r];
         let g = d.g[r];
-        let below = if f & LO != 0 { w.lo[r] - g } else { f64::NEG_INFINITY };
-        let above = if f & UP != 0 { g - w.up[r] } else { f64::NEG_INFINITY };
+        let below = if f & LO != 0 {
+            w.bound[0][r] - g
+        } else {
+            f64::NEG_INFINITY
+        };
+        let above = if f & UP != 0 {
+            g - w.bound[1][r]
+        } else {
+            f64::NEG_INFINITY
+        };
         if below > pick || above > pick {
             count += 1;
         }
@@ -419,12 +427,12 @@ fn final_point<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, na: usize, tol
         let f = w.flag[r];
         let g = w.g[r];
         let ok = match w.act[r] {
-            AT_LO => (g - w.lo[r]).abs() <= tol_primal,
-            AT_UP => (g - w.up[r]).abs() <= tol_primal,
+            AT_LO => (g - w.bound[0][r]).abs() <= tol_primal,
+            AT_UP => (g - w.bound[1][r]).abs() <= tol_primal,
             // NaN-safe: a NaN row value fails both tests.
             _ => {
-                let below = f & LO != 0 && (g.is_nan() || g < w.lo[r] - tol_primal);
-                let above = f & UP != 0 && (g.is_nan() || g > w.up[r] + tol_primal);
+                let below = f & LO != 0 && (g.is_nan() || g < w.bound[0][r] - tol_primal);
+                let above = f & UP != 0 && (g.is_nan() || g > w.bound[1][r] + tol_primal);
                 !(below || above)
             }
         };

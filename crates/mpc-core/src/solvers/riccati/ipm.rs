@@ -9,7 +9,7 @@ use super::residuals::{residuals, start_terms};
 use super::settings::IpmSettings;
 use super::size::Sz;
 use super::steps::{add_primal_step, init_rows, row_deltas, row_rhs_corrector, solve_step, take_step};
-use super::work::{Model, Residuals, Work, LO, SOFT, UP};
+use super::work::{Model, Residuals, Work, LO, SIDE, SOFT, UP};
 use super::{active_set, dual_start, RiccatiIpm, SolvePath};
 use crate::linalg::dot;
 
@@ -291,23 +291,21 @@ pub(super) fn load(m: &Model, w: &mut Work, qp: &OcpQp) -> (f64, f64) {
     let (n, ng, ngt) = (m.n, m.ng, m.ngt);
     let lo = qp.lower.as_slice();
     let up = qp.upper.as_slice();
-    w.lo[..n * ng].copy_from_slice(lo);
-    w.up[..n * ng].copy_from_slice(up);
-    w.lo[n * ng..].copy_from_slice(qp.lower_terminal.as_slice());
-    w.up[n * ng..].copy_from_slice(qp.upper_terminal.as_slice());
+    w.bound[0][..n * ng].copy_from_slice(lo);
+    w.bound[1][..n * ng].copy_from_slice(up);
+    w.bound[0][n * ng..].copy_from_slice(qp.lower_terminal.as_slice());
+    w.bound[1][n * ng..].copy_from_slice(qp.upper_terminal.as_slice());
     let mut pscale = qp.x0.amax();
     let mut count = 0;
     for r in 0..n * ng + ngt {
         let mut f = 0;
-        if w.lo[r].is_finite() {
-            f |= LO;
-            pscale = pscale.max(w.lo[r].abs());
-            count += 1;
-        }
-        if w.up[r].is_finite() {
-            f |= UP;
-            pscale = pscale.max(w.up[r].abs());
-            count += 1;
+        for s in 0..2 {
+            let b = w.bound[s][r];
+            if b.is_finite() {
+                f |= SIDE[s];
+                pscale = pscale.max(b.abs());
+                count += 1;
+            }
         }
         if f != 0 && m.rho[r] > 0.0 {
             f |= SOFT;
@@ -325,7 +323,7 @@ pub(super) fn load(m: &Model, w: &mut Work, qp: &OcpQp) -> (f64, f64) {
 pub(super) fn trivially_infeasible(m: &Model, w: &Work, qp: &OcpQp) -> bool {
     let (nx, nu, ng) = (m.nx, m.nu, m.ng);
     for r in 0..w.flag.len() {
-        if m.rho[r] == 0.0 && w.flag[r] & (LO | UP) == (LO | UP) && w.lo[r] > w.up[r] {
+        if m.rho[r] == 0.0 && w.flag[r] & (LO | UP) == (LO | UP) && w.bound[0][r] > w.bound[1][r] {
             return true;
         }
     }
@@ -335,7 +333,7 @@ pub(super) fn trivially_infeasible(m: &Model, w: &Work, qp: &OcpQp) -> bool {
             continue;
         }
         let g = dot(&m.drow[i * nx..(i + 1) * nx], x0);
-        if (w.flag[i] & LO != 0 && g < w.lo[i]) || (w.flag[i] & UP != 0 && g > w.up[i]) {
+        if (w.flag[i] & LO != 0 && g < w.bound[0][i]) || (w.flag[i] & UP != 0 && g > w.bound[1][i]) {
             return true;
         }
     }
@@ -420,8 +418,8 @@ pub(super) fn satisfies_rows(w: &mut Work) -> bool {
         w.g[r] = g;
         let f = w.flag[r];
         // NaN-safe: a NaN row value fails both tests.
-        let below = g.is_nan() || g < w.lo[r];
-        let above = g.is_nan() || g > w.up[r];
+        let below = g.is_nan() || g < w.bound[0][r];
+        let above = g.is_nan() || g > w.bound[1][r];
         if (f & LO != 0 && below) || (f & UP != 0 && above) {
             ok = false;
         }

@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::size::Sz;
-use super::work::{Model, Residuals, Work, LO, LOC, SOFT, UP};
+use super::work::{Model, Residuals, Work, LOC, SIDE, SIGN, SOFT};
 use crate::linalg::{amax, dot, fmax, gemv_add, gemv_t_add};
 
 use crate::problem::OcpQp;
@@ -92,7 +92,7 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
         for i in 0..ng {
             if m.has_e[i] {
                 let r = k * ng + i;
-                let net = w.ll[r] - w.lu[r];
+                let net = w.lam[0][r] - w.lam[1][r];
                 let e = &m.erow[i * nu..(i + 1) * nu];
                 for j in 0..nu {
                     hu[j] -= e[j] * net;
@@ -117,7 +117,7 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
             gemv_t_add(&m.a, nx, nx, pik1, hx);
             for i in 0..ng {
                 let r = k * ng + i;
-                let net = w.ll[r] - w.lu[r];
+                let net = w.lam[0][r] - w.lam[1][r];
                 let d = &m.drow[i * nx..(i + 1) * nx];
                 for j in 0..nx {
                     hx[j] -= d[j] * net;
@@ -148,7 +148,7 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
         }
         for i in 0..ngt {
             let r = n * ng + i;
-            let net = w.ll[r] - w.lu[r];
+            let net = w.lam[0][r] - w.lam[1][r];
             let d = &m.dnrow[i * nx..(i + 1) * nx];
             for j in 0..nx {
                 hx[j] -= d[j] * net;
@@ -163,44 +163,35 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
     for r in 0..w.flag.len() {
         let f = w.flag[r];
         let v = w.v[r];
-        let (mut wl, mut wu, mut el, mut eu) = (0.0, 0.0, 0.0, 0.0);
-        if f & LO != 0 {
-            let (t, l) = (w.tl[r], w.ll[r]);
-            let h = w.g[r] - w.lo[r] + v;
-            let rpl = h - t;
-            w.rpl[r] = rpl;
-            rp = amax(rp, rpl);
-            comp += t * l;
-            lam_h += l * h;
-            lam_max = fmax(lam_max, l);
-            let it = 1.0 / t;
-            w.itl[r] = it;
-            wl = l * it;
-            el = -wl * rpl;
+        // Per side: its weight W = λ / t and predictor term ℓ = −W rp (0 when infinite).
+        let (mut ws, mut e) = ([0.0; 2], [0.0; 2]);
+        for s in 0..2 {
+            if f & SIDE[s] != 0 {
+                let (t, l) = (w.t[s][r], w.lam[s][r]);
+                let h = SIGN[s] * (w.g[r] - w.bound[s][r]) + v;
+                let rps = h - t;
+                w.rp[s][r] = rps;
+                rp = amax(rp, rps);
+                comp += t * l;
+                lam_h += l * h;
+                lam_max = fmax(lam_max, l);
+                let it = 1.0 / t;
+                w.it[s][r] = it;
+                ws[s] = l * it;
+                e[s] = -ws[s] * rps;
+            }
         }
-        if f & UP != 0 {
-            let (t, l) = (w.tu[r], w.lu[r]);
-            let h = w.up[r] - w.g[r] + v;
-            let rpu = h - t;
-            w.rpu[r] = rpu;
-            rp = amax(rp, rpu);
-            comp += t * l;
-            lam_h += l * h;
-            lam_max = fmax(lam_max, l);
-            let it = 1.0 / t;
-            w.itu[r] = it;
-            wu = l * it;
-            eu = -wu * rpu;
-        }
-        w.wl[r] = wl;
-        w.wu[r] = wu;
+        let [wl, wu] = ws;
+        let [el, eu] = e;
+        w.weight[0][r] = wl;
+        w.weight[1][r] = wu;
         if f & SOFT != 0 {
             let lv = w.lv[r];
             comp += v * lv;
             lam_h += lv * v;
             lam_max = fmax(lam_max, lv);
             // Stationarity in v: ρ − λ_l − λ_u − λ_v (homogeneous part without ρ).
-            let sum = w.ll[r] + w.lu[r] + lv;
+            let sum = w.lam[0][r] + w.lam[1][r] + lv;
             rd = amax(rd, m.rho[r] - sum);
             homog = fmax(homog, sum);
             let iv = 1.0 / v;

@@ -7,7 +7,7 @@
 use super::residuals::row_values;
 use super::settings::IpmSettings;
 use super::size::Sz;
-use super::work::{Model, Work, LO, LOC, SOFT, UP};
+use super::work::{Model, Work, LOC, SIDE, SIGN, SOFT};
 use crate::linalg::{dot, gemv_add, gemv_t_add, unit_lower_solve, unit_upper_solve};
 
 /// k = −Q_uu⁻¹ q_u with stage k's LDLᵀ factors of Q_uu (`l`, and `dinv` = 1 / D): the
@@ -54,21 +54,15 @@ pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings)
     for r in 0..w.flag.len() {
         let f = w.flag[r];
         let g = w.g[r];
-        if f & LO != 0 {
-            let h = g - w.lo[r];
-            w.tl[r] = h.max(thr);
-            w.ll[r] = mu0 / w.tl[r];
-        } else {
-            w.tl[r] = 1.0;
-            w.ll[r] = 0.0;
-        }
-        if f & UP != 0 {
-            let h = w.up[r] - g;
-            w.tu[r] = h.max(thr);
-            w.lu[r] = mu0 / w.tu[r];
-        } else {
-            w.tu[r] = 1.0;
-            w.lu[r] = 0.0;
+        for s in 0..2 {
+            if f & SIDE[s] != 0 {
+                let h = SIGN[s] * (g - w.bound[s][r]);
+                w.t[s][r] = h.max(thr);
+                w.lam[s][r] = mu0 / w.t[s][r];
+            } else {
+                w.t[s][r] = 1.0;
+                w.lam[s][r] = 0.0;
+            }
         }
         if f & SOFT != 0 {
             // Dual feasibility in v from the start: λ_l + λ_u + λ_v = ρ with λ_v ≥ ρ/2.
@@ -76,13 +70,13 @@ pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings)
             // barrier makes v too stiff to grow where the row must end up violated
             // (50+ iterations instead of ~20 on pushed plans that are infeasible as hard).
             let rho = m.rho[r];
-            let sum = w.ll[r] + w.lu[r];
+            let sum = w.lam[0][r] + w.lam[1][r];
             if sum > 0.5 * rho {
                 let scale = 0.5 * rho / sum;
-                w.ll[r] *= scale;
-                w.lu[r] *= scale;
+                w.lam[0][r] *= scale;
+                w.lam[1][r] *= scale;
             }
-            w.lv[r] = rho - w.ll[r] - w.lu[r];
+            w.lv[r] = rho - w.lam[0][r] - w.lam[1][r];
             w.v[r] = (mu0 / w.lv[r]).max(thr);
         } else {
             w.lv[r] = 0.0;
@@ -97,23 +91,19 @@ pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings)
 pub(super) fn row_rhs_corrector(m: &Model, w: &mut Work, smu: f64) {
     for r in 0..w.flag.len() {
         let f = w.flag[r];
-        let el = if f & LO != 0 {
-            (smu - w.dtl[r] * w.dll[r]) * w.itl[r] - w.wl[r] * w.rpl[r]
-        } else {
-            0.0
-        };
-        let eu = if f & UP != 0 {
-            (smu - w.dtu[r] * w.dlu[r]) * w.itu[r] - w.wu[r] * w.rpu[r]
-        } else {
-            0.0
-        };
+        let mut e = [0.0; 2];
+        for s in 0..2 {
+            if f & SIDE[s] != 0 {
+                e[s] = (smu - w.dt[s][r] * w.dlam[s][r]) * w.it[s][r] - w.weight[s][r] * w.rp[s][r];
+            }
+        }
         if f & SOFT != 0 {
             let ev = (smu - w.dv[r] * w.dlv[r]) * w.iv[r];
-            let delta = el + eu + ev - m.rho[r];
+            let delta = e[0] + e[1] + ev - m.rho[r];
             w.delta[r] = delta;
-            w.cagg[r] = -el + eu + (w.wl[r] - w.wu[r]) * delta * w.sinv[r];
+            w.cagg[r] = -e[0] + e[1] + (w.weight[0][r] - w.weight[1][r]) * delta * w.sinv[r];
         } else {
-            w.cagg[r] = -el + eu;
+            w.cagg[r] = -e[0] + e[1];
         }
     }
 }
@@ -133,49 +123,36 @@ pub(super) struct StepScan {
 /// deltas for the second-order term before overwriting them).
 pub(super) fn row_deltas(w: &mut Work, smu: Option<f64>, cap: f64) -> StepScan {
     let corr = smu.is_some();
-    let s = smu.unwrap_or(0.0);
+    let sm = smu.unwrap_or(0.0);
     let (mut a, mut s1, mut s2) = (cap, 0.0, 0.0);
     for r in 0..w.flag.len() {
         let f = w.flag[r];
         let dg = w.dg[r];
         let dv = if f & SOFT != 0 {
-            (w.delta[r] - (w.wl[r] - w.wu[r]) * dg) * w.sinv[r]
+            (w.delta[r] - (w.weight[0][r] - w.weight[1][r]) * dg) * w.sinv[r]
         } else {
             0.0
         };
-        if f & LO != 0 {
-            let (t, l) = (w.tl[r], w.ll[r]);
-            let dt = dg + dv + w.rpl[r];
-            let target = if corr {
-                (s - w.dtl[r] * w.dll[r]) * w.itl[r]
-            } else {
-                0.0
-            };
-            let dl = target - l - w.wl[r] * dt;
-            w.dtl[r] = dt;
-            w.dll[r] = dl;
-            a = ratio(ratio(a, t, dt), l, dl);
-            s1 += t * dl + l * dt;
-            s2 += dt * dl;
-        }
-        if f & UP != 0 {
-            let (t, l) = (w.tu[r], w.lu[r]);
-            let dt = -dg + dv + w.rpu[r];
-            let target = if corr {
-                (s - w.dtu[r] * w.dlu[r]) * w.itu[r]
-            } else {
-                0.0
-            };
-            let dl = target - l - w.wu[r] * dt;
-            w.dtu[r] = dt;
-            w.dlu[r] = dl;
-            a = ratio(ratio(a, t, dt), l, dl);
-            s1 += t * dl + l * dt;
-            s2 += dt * dl;
+        for s in 0..2 {
+            if f & SIDE[s] != 0 {
+                let (t, l) = (w.t[s][r], w.lam[s][r]);
+                let dt = SIGN[s] * dg + dv + w.rp[s][r];
+                let target = if corr {
+                    (sm - w.dt[s][r] * w.dlam[s][r]) * w.it[s][r]
+                } else {
+                    0.0
+                };
+                let dl = target - l - w.weight[s][r] * dt;
+                w.dt[s][r] = dt;
+                w.dlam[s][r] = dl;
+                a = ratio(ratio(a, t, dt), l, dl);
+                s1 += t * dl + l * dt;
+                s2 += dt * dl;
+            }
         }
         if f & SOFT != 0 {
             let (v, l) = (w.v[r], w.lv[r]);
-            let target = if corr { (s - w.dv[r] * w.dlv[r]) * w.iv[r] } else { 0.0 };
+            let target = if corr { (sm - w.dv[r] * w.dlv[r]) * w.iv[r] } else { 0.0 };
             let dl = target - l - w.wv[r] * dv;
             w.dv[r] = dv;
             w.dlv[r] = dl;
@@ -199,13 +176,11 @@ pub(super) fn take_step(w: &mut Work, a: f64) {
     }
     for r in 0..w.flag.len() {
         let f = w.flag[r];
-        if f & LO != 0 {
-            w.tl[r] += a * w.dtl[r];
-            w.ll[r] += a * w.dll[r];
-        }
-        if f & UP != 0 {
-            w.tu[r] += a * w.dtu[r];
-            w.lu[r] += a * w.dlu[r];
+        for s in 0..2 {
+            if f & SIDE[s] != 0 {
+                w.t[s][r] += a * w.dt[s][r];
+                w.lam[s][r] += a * w.dlam[s][r];
+            }
         }
         if f & SOFT != 0 {
             w.v[r] += a * w.dv[r];

@@ -149,10 +149,10 @@ fn start_terms_equal_the_residual_pass_at_the_initial_point() {
     init_primal(&s.model, &mut pass, &qp, false);
     closed.clone_from(&pass);
     // Neutral rows (t = 1, λ = 0), as the unconstrained start and the warm guess have.
-    for v in [&mut pass.tl, &mut pass.tu, &mut pass.v] {
+    for v in pass.t.iter_mut().chain([&mut pass.v]) {
         v.fill(1.0);
     }
-    for v in [&mut pass.ll, &mut pass.lu, &mut pass.lv] {
+    for v in pass.lam.iter_mut().chain([&mut pass.lv]) {
         v.fill(0.0);
     }
     let want = residuals(sz, &s.model, &mut pass, &qp);
@@ -246,8 +246,8 @@ fn solution_satisfies_the_kkt_conditions() {
     // Stationarity, feasibility and complementarity of the final iterate, as computed
     // by the solver's own residuals (primal ≤ tol, multipliers ≥ 0).
     let w = &s.work;
-    assert!(w.ll.iter().chain(&w.lu).chain(&w.lv).all(|&l| l >= 0.0));
-    assert!(w.tl.iter().chain(&w.tu).chain(&w.v).all(|&t| t >= 0.0));
+    assert!(w.lam.iter().flatten().chain(&w.lv).all(|&l| l >= 0.0));
+    assert!(w.t.iter().flatten().chain(&w.v).all(|&t| t >= 0.0));
     assert!(info.primal_residual < 1e-9, "{info:?}");
     let j = qp.objective(s.states(), s.inputs());
     assert!((j - info.objective).abs() < 1e-12 * (1.0 + j.abs()));

@@ -12,6 +12,11 @@ pub(super) const LOC: usize = 8;
 pub(super) const LO: u8 = 1;
 /// Upper side finite.
 pub(super) const UP: u8 = 2;
+/// The flag of each side, indexed as the `[_; 2]` side arrays of [`Work`]: 0 lower, 1 upper.
+pub(super) const SIDE: [u8; 2] = [LO, UP];
+/// The sign that turns a side into h ≥ 0: h = SIGN (g − bound) (+ v), so g − lower for
+/// the lower side and upper − g for the upper one (exact: multiplying by ±1 rounds nothing).
+pub(super) const SIGN: [f64; 2] = [1.0, -1.0];
 /// Soft row with at least one finite side: has a violation variable v.
 pub(super) const SOFT: u8 = 4;
 
@@ -99,35 +104,27 @@ pub(super) struct Work {
     pub(super) qx: Vec<f64>,
     pub(super) qu: Vec<f64>,
     // Rows (stage rows k·ng + i, then terminal rows N·ng + i).
-    pub(super) lo: Vec<f64>,
-    pub(super) up: Vec<f64>,
+    pub(super) bound: [Vec<f64>; 2],
     pub(super) flag: Vec<u8>,
     pub(super) g: Vec<f64>,
     pub(super) dg: Vec<f64>,
-    pub(super) tl: Vec<f64>,
-    pub(super) tu: Vec<f64>,
-    pub(super) ll: Vec<f64>,
-    pub(super) lu: Vec<f64>,
+    pub(super) t: [Vec<f64>; 2],
+    pub(super) lam: [Vec<f64>; 2],
     pub(super) v: Vec<f64>,
     pub(super) lv: Vec<f64>,
-    pub(super) rpl: Vec<f64>,
-    pub(super) rpu: Vec<f64>,
-    pub(super) wl: Vec<f64>,
-    pub(super) wu: Vec<f64>,
+    pub(super) rp: [Vec<f64>; 2],
+    pub(super) weight: [Vec<f64>; 2],
     pub(super) wv: Vec<f64>,
-    /// 1 / t_l, 1 / t_u, 1 / v of the current iterate.
-    pub(super) itl: Vec<f64>,
-    pub(super) itu: Vec<f64>,
+    /// 1 / t of each side and 1 / v of the current iterate.
+    pub(super) it: [Vec<f64>; 2],
     pub(super) iv: Vec<f64>,
     /// 1 / (W_l + W_u + W_v) of soft rows.
     pub(super) sinv: Vec<f64>,
     pub(super) wagg: Vec<f64>,
     pub(super) cagg: Vec<f64>,
     pub(super) delta: Vec<f64>,
-    pub(super) dtl: Vec<f64>,
-    pub(super) dtu: Vec<f64>,
-    pub(super) dll: Vec<f64>,
-    pub(super) dlu: Vec<f64>,
+    pub(super) dt: [Vec<f64>; 2],
+    pub(super) dlam: [Vec<f64>; 2],
     pub(super) dv: Vec<f64>,
     pub(super) dlv: Vec<f64>,
     // The guessed active set (module `active_set`) and the rows' targets.
@@ -189,33 +186,25 @@ impl Work {
             y: zeros(nx),
             qx: zeros(nx),
             qu: zeros(nu),
-            lo: zeros(nr),
-            up: zeros(nr),
+            bound: [zeros(nr), zeros(nr)],
             flag: vec![0; nr],
             g: zeros(nr),
             dg: zeros(nr),
-            tl: zeros(nr),
-            tu: zeros(nr),
-            ll: zeros(nr),
-            lu: zeros(nr),
+            t: [zeros(nr), zeros(nr)],
+            lam: [zeros(nr), zeros(nr)],
             v: zeros(nr),
             lv: zeros(nr),
-            rpl: zeros(nr),
-            rpu: zeros(nr),
-            wl: zeros(nr),
-            wu: zeros(nr),
+            rp: [zeros(nr), zeros(nr)],
+            weight: [zeros(nr), zeros(nr)],
             wv: zeros(nr),
-            itl: zeros(nr),
-            itu: zeros(nr),
+            it: [zeros(nr), zeros(nr)],
             iv: zeros(nr),
             sinv: zeros(nr),
             wagg: zeros(nr),
             cagg: zeros(nr),
             delta: zeros(nr),
-            dtl: zeros(nr),
-            dtu: zeros(nr),
-            dll: zeros(nr),
-            dlu: zeros(nr),
+            dt: [zeros(nr), zeros(nr)],
+            dlam: [zeros(nr), zeros(nr)],
             dv: zeros(nr),
             dlv: zeros(nr),
             act: vec![active_set::FREE; nr],
