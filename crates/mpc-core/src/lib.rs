@@ -42,7 +42,7 @@ pub use analysis::{
     analyze, condition_number_symmetric, feedback_gain, spectral_radius, study_cell, StudyCell, DEFAULT_HORIZONS,
     INV_EPS,
 };
-pub use condense::{CondensedOcp, CondensedQp, ConstraintSide};
+pub use condense::{CondensedOcp, CondensedQp, Condensing, ConstraintSide};
 pub use control::{
     AxisError, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress,
     TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError,

@@ -3,11 +3,12 @@
 //!
 //!   min ½ Uᵀ H U + fᵀ U   s.t.   G U ≤ b,
 //!
-//! with H, G (and the state sensitivities of f and b) built once, f and b per tick.
+//! with H, G (and the state sensitivities of f and b) built once on the state prediction
+//! [`Condensing`], f and b per tick.
 
 use nalgebra::{DMatrix, DVector, DVectorView};
 
-use crate::problem::mpc_qp::Condensing;
+use super::states::Condensing;
 use crate::problem::{OcpDims, OcpQp};
 
 /// One side (lower or upper) of a constraint row at one stage, as a row of G U ≤ b.

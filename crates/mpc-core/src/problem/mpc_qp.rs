@@ -14,7 +14,7 @@
 //! Cost: Σ_{i=1..N} ½ (c x_i − zref_i)² + ½ (R/Q) Σ u_i², the condensed objective
 //! ½ Uᵀ H U + fᵀ U of DESIGN §3 plus a constant.
 
-use nalgebra::{DMatrix, DVector, RowDVector};
+use nalgebra::{DVector, RowDVector};
 
 use crate::error::ModelError;
 use crate::problem::discretize::LipmModel;
@@ -208,35 +208,5 @@ impl MpcStructure {
             g += qp.d[(RATE_ROW, j)] * xj;
         }
         g
-    }
-}
-
-/// Dense prediction of a stage-state trajectory: row i of `phi` and `gamma` give
-/// x_i = Φ_i x0 + Γ_i U stacked (nx (N+1) rows). Used by condensed backends and the
-/// exact fast path.
-#[derive(Debug, Clone)]
-pub struct Condensing {
-    /// nx (N+1) × nx.
-    pub phi: DMatrix<f64>,
-    /// nx (N+1) × nu N.
-    pub gamma: DMatrix<f64>,
-}
-
-impl Condensing {
-    pub fn new(qp: &OcpQp) -> Self {
-        let OcpDims { nx, nu, n, .. } = qp.dims;
-        let mut phi = DMatrix::zeros(nx * (n + 1), nx);
-        let mut gamma = DMatrix::zeros(nx * (n + 1), nu * n);
-        phi.view_mut((0, 0), (nx, nx)).fill_with_identity();
-        for k in 0..n {
-            let prev = phi.view((k * nx, 0), (nx, nx)).into_owned();
-            phi.view_mut(((k + 1) * nx, 0), (nx, nx)).copy_from(&(&qp.a * prev));
-            // Γ_{k+1} = A Γ_k + [0 .. B (col k) .. 0]
-            let prev_g = gamma.view((k * nx, 0), (nx, nu * n)).into_owned();
-            let mut next = &qp.a * prev_g;
-            next.view_mut((0, k * nu), (nx, nu)).copy_from(&qp.b);
-            gamma.view_mut(((k + 1) * nx, 0), (nx, nu * n)).copy_from(&next);
-        }
-        Self { phi, gamma }
     }
 }
