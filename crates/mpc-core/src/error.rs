@@ -21,6 +21,9 @@ pub enum ConfigError {
     /// A stance whose reference lies outside its support, or non-finite.
     #[error("`{name}` must be finite with pmin <= pref <= pmax")]
     BadStance { name: &'static str },
+    /// An update changed a parameter fixed at construction (`Params::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// A request the chosen model cannot answer.

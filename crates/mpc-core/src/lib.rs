@@ -52,12 +52,14 @@ pub use plan::{
     capture_point_reference, plan, FootstepPlan, Plan, PlannerConfig, PlannerError, Stance, Support, Timeline,
     MAX_CONDENSED_STEPS,
 };
+pub use poise_settings::SetupFieldChanged;
 pub use problem::{
     euler, max_violation, objective, per_tick_data_ok, validate_setup, zoh, ConstraintSet, Formulation, LipmModel,
     MpcStructure, OcpDims, OcpQp, OcpSetupError, Output, Params, ParseError, PredictionMatrices, GRAVITY, RATE_ROW,
     STUDY_ROWS, ZMP_ROW,
 };
 pub use solvers::{
-    BackendKind, BackendSetupError, ClarabelCondensed, ClarabelSettings, ClarabelSparse, DasSettings, DualActiveSet,
-    IpmSettings, QpBackend, QpStatus, RiccatiIpm, SolveInfo, SolvePath, SolveProgress, UnknownBackend, WarmStart,
+    BackendKind, BackendSettings, BackendSetupError, ClarabelCondensed, ClarabelSettings, ClarabelSparse, DasSettings,
+    DualActiveSet, IpmSettings, QpBackend, QpStatus, RiccatiIpm, SolveInfo, SolvePath, SolveProgress, UnknownBackend,
+    WarmStart,
 };

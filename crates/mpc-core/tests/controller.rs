@@ -6,8 +6,9 @@ mod common;
 
 use common::{preview_at, rel_close, walk_timeline, Plant};
 use poise_mpc_core::{
-    BackendKind, BackendSetupError, CommandSource, ConstraintSet, DasSettings, DualActiveSet, Formulation, Measurement,
-    Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpBackend, QpStatus, StepError, TickProgress, WarmStart,
+    BackendKind, BackendSetupError, ClarabelSettings, CommandSource, ConstraintSet, DasSettings, DualActiveSet,
+    Formulation, IpmSettings, Measurement, Mpc, MpcConfig, MpcSetupError, Output, Params, Preview, QpBackend, QpStatus,
+    SetupFieldChanged, StepError, TickProgress, WarmStart,
 };
 
 fn objectives(f: Formulation) -> &'static [Output] {
@@ -190,6 +191,82 @@ fn bad_configs_are_rejected() {
     assert!(Mpc::new(MpcConfig::default().params(Params::default().dt(-1.0))).is_err());
     assert!(Mpc::new(MpcConfig::default().constraints(ConstraintSet::SoftZmp { weight: f64::NAN })).is_err());
     assert!(Mpc::new(MpcConfig::default().formulation(Formulation::A).objective(Output::Cop)).is_ok());
+}
+
+/// What shapes the QP is fixed once an `Mpc` is built; the backends' settings are not.
+#[test]
+fn config_updates_refuse_setup_fields() {
+    let config = MpcConfig::default();
+    assert_eq!(
+        config
+            .ipm(IpmSettings::default().max_iter(9))
+            .validate_as_update(&config),
+        Ok(())
+    );
+    for (field, update) in [
+        ("formulation", config.formulation(Formulation::E)),
+        ("params", config.horizon(300)),
+        ("backend", config.backend(BackendKind::DualActiveSet)),
+        ("constraints", config.constraints(ConstraintSet::RateOnly)),
+    ] {
+        assert_eq!(
+            update.validate_as_update(&config),
+            Err(MpcSetupError::SetupFieldChanged(SetupFieldChanged { field }))
+        );
+    }
+    assert_eq!(
+        config.pd_max(-1.0).validate_as_update(&config.pd_max(-1.0)),
+        Err(MpcSetupError::BadPdMax(-1.0))
+    );
+}
+
+/// `MpcConfig` carries each backend's settings to the backend it builds: an iteration
+/// limit of one stops a constrained tick's solve after one iteration, where the
+/// defaults solve it in several.
+#[test]
+fn backend_settings_reach_the_backend() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 3.0);
+    let preview = preview_at(&tl, Output::Cop, 0, params.n);
+    let pushed = Measurement {
+        xd: 0.6,
+        ..Measurement::default()
+    };
+    let ipm = IpmSettings::default().dual_start(false).warm_active_set(false);
+    let base = MpcConfig::default().fast_path(false).fallback_soft_weight(None);
+    let cases = [
+        (base.ipm(ipm), base.ipm(ipm.max_iter(1).reduced_tol_factor(1.0))),
+        (
+            base.backend(BackendKind::DualActiveSet),
+            base.backend(BackendKind::DualActiveSet)
+                .dual_active_set(DasSettings::default().max_iter(1).warm_start(WarmStart::Off)),
+        ),
+        (
+            base.backend(BackendKind::ClarabelSparse),
+            base.backend(BackendKind::ClarabelSparse)
+                .clarabel(ClarabelSettings::default().max_iter(1)),
+        ),
+    ];
+    for (default, capped) in cases {
+        let kind = default.backend;
+        let mut reference = Mpc::new(default).unwrap();
+        let full = reference.step(&pushed, &preview).unwrap();
+        assert_eq!(
+            (full.status, full.source),
+            (QpStatus::Solved, CommandSource::Solver),
+            "{kind:?}"
+        );
+        assert!(full.iterations > 1, "{kind:?}: {} iterations", full.iterations);
+        let mut mpc = Mpc::new(capped).unwrap();
+        assert_eq!(mpc.config().backend_settings, capped.backend_settings);
+        let cut = mpc.step(&pushed, &preview).unwrap();
+        assert_eq!((cut.status, cut.iterations), (QpStatus::MaxIterations, 1), "{kind:?}");
+    }
+    // Invalid backend settings are refused at construction, as the backend would.
+    assert!(matches!(
+        Mpc::new(base.ipm(IpmSettings::default().step_fraction(1.5))),
+        Err(MpcSetupError::Backend(BackendSetupError::Ocp(_)))
+    ));
 }
 
 /// A measured COP 0.18 m beyond the support polygon (say, the preview moved the SP

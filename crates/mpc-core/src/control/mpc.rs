@@ -46,80 +46,82 @@ use crate::problem::model::{Formulation, Output};
 use crate::problem::mpc_qp::{ConstraintSet, MpcStructure};
 use crate::problem::params::Params;
 use crate::problem::{OcpDims, OcpQp};
-use crate::solvers::backend::{BackendKind, BackendSetupError, QpBackend, QpStatus, SolveProgress};
-use crate::solvers::{IpmSettings, RiccatiIpm};
+use crate::solvers::backend::{BackendKind, BackendSettings, BackendSetupError, QpBackend, QpStatus, SolveProgress};
+use crate::solvers::{ClarabelSettings, DasSettings, IpmSettings, RiccatiIpm};
 
-/// Everything an [`Mpc`] is built from. Defaults are DESIGN's values with the
-/// proposed formulation D tracking the COP.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct MpcConfig {
-    pub formulation: Formulation,
-    /// Tracking objective: `Output::Cop` or `Output::Cp`.
-    pub objective: Output,
-    /// zc, g, T, N, Q, R.
-    pub params: Params,
-    /// COP-rate limit, m/s (DESIGN default 2).
-    pub pd_max: f64,
-    pub constraints: ConstraintSet,
-    pub backend: BackendKind,
-    /// Try the exact unconstrained fast path before the solver.
-    pub fast_path: bool,
-    /// With hard ZMP constraints, re-solve an infeasible QP with soft ZMP rows of
-    /// this L1 weight (the fallback); `None` falls back to the shifted plan directly.
-    pub fallback_soft_weight: Option<f64>,
-}
-
-impl Default for MpcConfig {
-    fn default() -> Self {
-        Self {
-            formulation: Formulation::D,
-            objective: Output::Cop,
-            params: Params::default(),
-            pd_max: 2.0,
-            constraints: ConstraintSet::ZmpAndRate,
-            backend: BackendKind::Riccati,
-            fast_path: true,
-            fallback_soft_weight: Some(ConstraintSet::DEFAULT_SOFT_WEIGHT),
-        }
+poise_settings::settings! {
+    /// Everything an [`Mpc`] is built from. Defaults are DESIGN's values with the
+    /// proposed formulation D tracking the COP. The fields marked setup shape the QP's
+    /// matrices or size the controller's buffers at [`Mpc::new`].
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    pub struct MpcConfig => MpcSetupError {
+        [setup] pub formulation: Formulation = Formulation::D,
+        /// Tracking objective: `Output::Cop` or `Output::Cp`.
+        [setup] pub objective: Output = Output::Cop,
+        /// zc, g, T, N, Q, R.
+        [setup] pub params: Params = Params::default(),
+        /// COP-rate limit, m/s (DESIGN default 2).
+        [setup] pub pd_max: f64 = 2.0,
+        [setup] pub constraints: ConstraintSet = ConstraintSet::ZmpAndRate,
+        [setup] pub backend: BackendKind = BackendKind::Riccati,
+        /// Try the exact unconstrained fast path before the solver.
+        [setup] pub fast_path: bool = true,
+        /// With hard ZMP constraints, re-solve an infeasible QP with soft ZMP rows of
+        /// this L1 weight (the fallback); `None` falls back to the shifted plan directly.
+        [setup] pub fallback_soft_weight: Option<f64> = Some(ConstraintSet::DEFAULT_SOFT_WEIGHT),
+        /// The backends' own settings; `backend` picks the one in use (and the soft
+        /// fallback's).
+        #[serde(default)]
+        pub backend_settings: BackendSettings = BackendSettings::default(),
     }
 }
 
 impl MpcConfig {
-    pub fn formulation(mut self, f: Formulation) -> Self {
-        self.formulation = f;
-        self
-    }
-    pub fn objective(mut self, o: Output) -> Self {
-        self.objective = o;
-        self
-    }
-    pub fn params(mut self, p: Params) -> Self {
-        self.params = p;
-        self
-    }
+    /// Sets the horizon N (`params.n`).
     pub fn horizon(mut self, n: usize) -> Self {
         self.params.n = n;
         self
     }
-    pub fn pd_max(mut self, v: f64) -> Self {
-        self.pd_max = v;
+
+    /// Sets the Riccati IPM's settings (`backend_settings.ipm`).
+    pub fn ipm(mut self, settings: IpmSettings) -> Self {
+        self.backend_settings.ipm = settings;
         self
     }
-    pub fn constraints(mut self, c: ConstraintSet) -> Self {
-        self.constraints = c;
+
+    /// Sets the dual active-set method's settings (`backend_settings.dual_active_set`).
+    pub fn dual_active_set(mut self, settings: DasSettings) -> Self {
+        self.backend_settings.dual_active_set = settings;
         self
     }
-    pub fn backend(mut self, b: BackendKind) -> Self {
-        self.backend = b;
+
+    /// Sets the Clarabel backends' settings (`backend_settings.clarabel`).
+    pub fn clarabel(mut self, settings: ClarabelSettings) -> Self {
+        self.backend_settings.clarabel = settings;
         self
     }
-    pub fn fast_path(mut self, on: bool) -> Self {
-        self.fast_path = on;
-        self
-    }
-    pub fn fallback_soft_weight(mut self, w: Option<f64>) -> Self {
-        self.fallback_soft_weight = w;
-        self
+
+    /// Checks what [`Mpc::new`] needs before it builds anything: a COP or CP objective,
+    /// a finite positive `pd_max` and soft weights, valid parameters and backend settings.
+    pub fn validate(&self) -> Result<(), MpcSetupError> {
+        if !matches!(self.objective, Output::Cop | Output::Cp) {
+            return Err(MpcSetupError::BadObjective(self.objective));
+        }
+        if !(self.pd_max.is_finite() && self.pd_max > 0.0) {
+            return Err(MpcSetupError::BadPdMax(self.pd_max));
+        }
+        let soft_weight = match self.constraints {
+            ConstraintSet::SoftZmp { weight } => Some(weight),
+            _ => None,
+        };
+        for w in soft_weight.into_iter().chain(self.fallback_soft_weight) {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(MpcSetupError::BadSoftWeight(w));
+            }
+        }
+        self.params.validate().map_err(ModelError::from)?;
+        self.backend_settings.validate().map_err(BackendSetupError::from)?;
+        Ok(())
     }
 }
 
@@ -136,6 +138,9 @@ pub enum MpcSetupError {
     BadSoftWeight(f64),
     #[error(transparent)]
     Backend(#[from] BackendSetupError),
+    /// An update changed a field fixed at [`Mpc::new`] (`MpcConfig::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// Per-tick input errors. The controller is unchanged by them and the next valid
@@ -334,21 +339,7 @@ impl Mpc {
     /// Validates the config and builds everything: model, At/Bt-equivalent
     /// structure, backends, fast-path gains and all per-tick buffers.
     pub fn new(config: MpcConfig) -> Result<Self, MpcSetupError> {
-        if !matches!(config.objective, Output::Cop | Output::Cp) {
-            return Err(MpcSetupError::BadObjective(config.objective));
-        }
-        if !(config.pd_max.is_finite() && config.pd_max > 0.0) {
-            return Err(MpcSetupError::BadPdMax(config.pd_max));
-        }
-        let soft_weights = match config.constraints {
-            ConstraintSet::SoftZmp { weight } => Some(weight),
-            _ => None,
-        };
-        for w in soft_weights.into_iter().chain(config.fallback_soft_weight) {
-            if !(w.is_finite() && w > 0.0) {
-                return Err(MpcSetupError::BadSoftWeight(w));
-            }
-        }
+        config.validate()?;
         let p = &config.params;
         let structure = MpcStructure::new(
             config.formulation,
@@ -358,7 +349,7 @@ impl Mpc {
             config.constraints,
         )?;
         let qp = structure.template.clone();
-        let backend = config.backend.build(&qp)?;
+        let backend = config.backend.build_with(&qp, &config.backend_settings)?;
         let soft = match (config.constraints.has_hard_zmp(), config.fallback_soft_weight) {
             (true, Some(weight)) => {
                 let s = MpcStructure::new(
@@ -369,7 +360,7 @@ impl Mpc {
                     ConstraintSet::SoftZmp { weight },
                 )?;
                 let sqp = s.template.clone();
-                let backend = config.backend.build(&sqp)?;
+                let backend = config.backend.build_with(&sqp, &config.backend_settings)?;
                 Some(SoftFallback {
                     structure: s,
                     qp: sqp,

@@ -36,35 +36,25 @@ use std::time::{Duration, Instant};
 
 use crate::control::mpc::{Command, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError};
 
-/// How the two threads wait for each other. Plain struct, defaults from [`Default`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TwoAxisSettings {
-    /// How long the idle worker spins for the next job before it parks (default 1 ms).
-    /// A tick that starts within it finds the worker awake; a longer spin buys a
-    /// faster start at 100 Hz for a busier core.
-    pub worker_spin: Duration,
-    /// How long the caller, done with x, spins for y before it yields its core between
-    /// checks (default 5 ms: y takes at most about as long as x).
-    pub caller_spin: Duration,
-}
-
-impl Default for TwoAxisSettings {
-    fn default() -> Self {
-        Self {
-            worker_spin: Duration::from_millis(1),
-            caller_spin: Duration::from_millis(5),
-        }
+poise_settings::settings! {
+    /// How the two threads wait for each other. `worker_spin` is handed to the worker
+    /// thread when it is spawned, so it is fixed at setup.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct TwoAxisSettings => TwoAxisSetupError {
+        /// How long the idle worker spins for the next job before it parks (default 1 ms).
+        /// A tick that starts within it finds the worker awake; a longer spin buys a
+        /// faster start at 100 Hz for a busier core.
+        [setup] pub worker_spin: Duration = Duration::from_millis(1),
+        /// How long the caller, done with x, spins for y before it yields its core between
+        /// checks (default 5 ms: y takes at most about as long as x).
+        pub caller_spin: Duration = Duration::from_millis(5),
     }
 }
 
 impl TwoAxisSettings {
-    pub fn worker_spin(mut self, v: Duration) -> Self {
-        self.worker_spin = v;
-        self
-    }
-    pub fn caller_spin(mut self, v: Duration) -> Self {
-        self.caller_spin = v;
-        self
+    /// Every pair of spins is valid: a zero spin parks or yields at once.
+    pub fn validate(&self) -> Result<(), TwoAxisSetupError> {
+        Ok(())
     }
 }
 
@@ -77,6 +67,9 @@ pub enum TwoAxisSetupError {
     Y(MpcSetupError),
     #[error("could not spawn the y axis's worker thread: {0}")]
     Spawn(std::io::Error),
+    /// A settings update changed `worker_spin`, fixed when the worker was spawned.
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// Why an axis of a [`TwoAxisMpc`] tick has no command.

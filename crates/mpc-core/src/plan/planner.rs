@@ -15,30 +15,43 @@ use crate::problem::mpc_qp::{ConstraintSet, MpcStructure};
 use crate::problem::params::Params;
 use crate::solvers::backend::{BackendKind, QpStatus};
 
-/// What to plan and how.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct PlannerConfig {
-    pub formulation: Formulation,
-    /// Tracked output: the ZMP (COP) reference or the CP reference.
-    pub objective: Output,
-    /// dt, zc, q, r (n is set from the duration).
-    pub params: Params,
-    pub pd_max: f64,
-    pub backend: BackendKind,
-    /// Plan duration, s.
-    pub duration: f64,
+poise_settings::settings! {
+    /// What to plan and how. A plan is computed once from it, so no field is marked
+    /// setup-only: there is nothing to update.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+    pub struct PlannerConfig => PlannerError {
+        pub formulation: Formulation = Formulation::D,
+        /// Tracked output: the ZMP (COP) reference or the CP reference.
+        pub objective: Output = Output::Cop,
+        /// dt, zc, q, r (n is set from the duration).
+        pub params: Params = Params::default(),
+        pub pd_max: f64 = 2.0,
+        pub backend: BackendKind = BackendKind::Riccati,
+        /// Plan duration, s.
+        pub duration: f64 = 100.0,
+    }
 }
 
-impl Default for PlannerConfig {
-    fn default() -> Self {
-        Self {
-            formulation: Formulation::D,
-            objective: Output::Cop,
-            params: Params::default(),
-            pd_max: 2.0,
-            backend: BackendKind::Riccati,
-            duration: 100.0,
+impl PlannerConfig {
+    /// `params` with the horizon n of `duration`, checked.
+    fn horizon_params(&self) -> Result<Params, PlannerError> {
+        let mut params = self.params;
+        params.n = params.steps_for(self.duration)?;
+        params.validate()?;
+        if self.backend.is_condensed() && params.n > MAX_CONDENSED_STEPS {
+            return Err(PlannerError::CondensedTooLong {
+                n: params.n,
+                max: MAX_CONDENSED_STEPS,
+            });
         }
+        Ok(params)
+    }
+
+    /// Checks the duration against dt, the parameters with the horizon it gives and the
+    /// condensed form's limit: the errors [`plan`] returns before it builds anything
+    /// (besides the footstep plan's own).
+    pub fn validate(&self) -> Result<(), PlannerError> {
+        self.horizon_params().map(|_| ())
     }
 }
 
@@ -55,6 +68,8 @@ pub enum PlannerError {
     Backend(#[from] crate::solvers::backend::BackendSetupError),
     #[error("the condensed form is dense in N and limited to {max} steps (asked {n}); use the sparse form")]
     CondensedTooLong { n: usize, max: usize },
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// The planned trajectory and its quality figures.
@@ -90,16 +105,8 @@ pub struct Plan {
 /// Plans `footsteps` with `config` (see the module documentation).
 pub fn plan(footsteps: &FootstepPlan, config: &PlannerConfig) -> Result<Plan, PlannerError> {
     footsteps.validate()?;
-    let mut params = config.params;
-    params.n = params.steps_for(config.duration)?;
-    params.validate()?;
+    let params = config.horizon_params()?;
     let n = params.n;
-    if config.backend.is_condensed() && n > MAX_CONDENSED_STEPS {
-        return Err(PlannerError::CondensedTooLong {
-            n,
-            max: MAX_CONDENSED_STEPS,
-        });
-    }
     let started = Instant::now();
     let timeline: Timeline = footsteps.sample(params.dt, n + 1, params.omega());
     let structure = MpcStructure::new(

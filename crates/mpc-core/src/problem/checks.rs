@@ -48,6 +48,9 @@ pub enum OcpSetupError {
     /// The Clarabel backend's own setup failed.
     #[error("clarabel setup failed: {0}")]
     Clarabel(String),
+    /// A settings update changed a field fixed at construction (`validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 fn all_finite(m: &DMatrix<f64>) -> bool {

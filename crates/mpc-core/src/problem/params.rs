@@ -1,70 +1,36 @@
 //! The one parameter struct of DESIGN §2–3: plant (zc, g), sampling (dt), horizon (n)
 //! and cost weights (q, r). Defaults are the specification's values.
 //!
-//! Following Clarabel's settings pattern, `Params` is a plain struct with public
-//! fields, a `Default` with the spec values, a by-value builder and `validate()`.
+//! Declared with the workspace's one settings pattern (`poise_settings::settings!`):
+//! public fields, a `Default` with the spec values, by-value setters, `validate()`, and
+//! `validate_as_update`, which refuses a change to the fields that shape the model's
+//! matrices and size the buffers (zc, g, dt, n); the weights q and r are free.
 
 use crate::error::ConfigError;
 
 /// Gravity of DESIGN §2, m/s².
 pub const GRAVITY: f64 = 9.81;
 
-/// Model, horizon and cost parameters shared by every formulation.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Params {
-    /// COM height above the ground, m (DESIGN default 1.05).
-    pub zc: f64,
-    /// Gravity, m/s² (9.81).
-    pub g: f64,
-    /// Sampling period T, s (0.01).
-    pub dt: f64,
-    /// Prediction horizon N in steps (250 = 2.5 s, the benchmark horizon of DESIGN §5).
-    pub n: usize,
-    /// Tracking weight Q (1).
-    pub q: f64,
-    /// Input weight R (1e-6). Only the ratio R/Q enters H.
-    pub r: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Self {
-            zc: 1.05,
-            g: GRAVITY,
-            dt: 0.01,
-            n: 250,
-            q: 1.0,
-            r: 1e-6,
-        }
+poise_settings::settings! {
+    /// Model, horizon and cost parameters shared by every formulation.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    pub struct Params => ConfigError {
+        /// COM height above the ground, m (DESIGN default 1.05).
+        [setup] pub zc: f64 = 1.05,
+        /// Gravity, m/s² (9.81).
+        [setup] pub g: f64 = GRAVITY,
+        /// Sampling period T, s (0.01).
+        [setup] pub dt: f64 = 0.01,
+        /// Prediction horizon N in steps (250 = 2.5 s, the benchmark horizon of DESIGN §5).
+        [setup] pub n: usize = 250,
+        /// Tracking weight Q (1).
+        pub q: f64 = 1.0,
+        /// Input weight R (1e-6). Only the ratio R/Q enters H.
+        pub r: f64 = 1e-6,
     }
 }
 
 impl Params {
-    pub fn zc(mut self, zc: f64) -> Self {
-        self.zc = zc;
-        self
-    }
-    pub fn g(mut self, g: f64) -> Self {
-        self.g = g;
-        self
-    }
-    pub fn dt(mut self, dt: f64) -> Self {
-        self.dt = dt;
-        self
-    }
-    pub fn n(mut self, n: usize) -> Self {
-        self.n = n;
-        self
-    }
-    pub fn q(mut self, q: f64) -> Self {
-        self.q = q;
-        self
-    }
-    pub fn r(mut self, r: f64) -> Self {
-        self.r = r;
-        self
-    }
-
     /// Checks every field; call before building anything from the parameters.
     pub fn validate(&self) -> Result<(), ConfigError> {
         for (name, value) in [("zc", self.zc), ("g", self.g), ("dt", self.dt), ("q", self.q)] {
@@ -134,6 +100,22 @@ mod tests {
         assert!(Params::default().zc(f64::NAN).validate().is_err());
         assert!(Params::default().r(-1.0).validate().is_err());
         assert_eq!(Params::default().n(0).validate(), Err(ConfigError::EmptyHorizon(0)));
+    }
+
+    #[test]
+    fn an_update_may_change_the_weights_but_not_the_model_or_the_horizon() {
+        let p = Params::default();
+        assert_eq!(p.q(2.0).r(1e-4).validate_as_update(&p), Ok(()));
+        for (field, update) in [("zc", p.zc(0.9)), ("g", p.g(9.8)), ("dt", p.dt(0.005)), ("n", p.n(300))] {
+            assert_eq!(
+                update.validate_as_update(&p),
+                Err(ConfigError::SetupFieldChanged(poise_settings::SetupFieldChanged {
+                    field
+                }))
+            );
+        }
+        assert!(p.r(-1.0).validate_as_update(&p).is_err());
+        assert_eq!(Params::SETUP_FIELDS, &["zc", "g", "dt", "n"]);
     }
 
     #[test]

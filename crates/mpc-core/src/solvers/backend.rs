@@ -151,19 +151,53 @@ impl BackendKind {
     }
 
     /// Builds this backend for `qp` (whose matrices it captures), with the tuned
-    /// default settings of each solver. The one place a backend is chosen.
+    /// default settings of each solver.
     pub fn build(self, qp: &OcpQp) -> Result<Box<dyn QpBackend + Send>, BackendSetupError> {
+        self.build_with(qp, &BackendSettings::default())
+    }
+
+    /// Builds this backend for `qp` with its own entry of `settings`. The one place a
+    /// backend is chosen.
+    pub fn build_with(
+        self,
+        qp: &OcpQp,
+        settings: &BackendSettings,
+    ) -> Result<Box<dyn QpBackend + Send>, BackendSetupError> {
         Ok(match self {
-            BackendKind::Riccati => Box::new(RiccatiIpm::new(qp, IpmSettings::default())?),
-            BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(qp, ClarabelSettings::default())?),
-            BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(qp, ClarabelSettings::default())?),
-            BackendKind::DualActiveSet => Box::new(DualActiveSet::new(qp, DasSettings::default())?),
+            BackendKind::Riccati => Box::new(RiccatiIpm::new(qp, settings.ipm)?),
+            BackendKind::ClarabelSparse => Box::new(ClarabelSparse::new(qp, settings.clarabel)?),
+            BackendKind::ClarabelCondensed => Box::new(ClarabelCondensed::new(qp, settings.clarabel)?),
+            BackendKind::DualActiveSet => Box::new(DualActiveSet::new(qp, settings.dual_active_set)?),
         })
     }
 
     /// Whether the QP is posed condensed (variables U only).
     pub fn is_condensed(self) -> bool {
         matches!(self, BackendKind::ClarabelCondensed | BackendKind::DualActiveSet)
+    }
+}
+
+poise_settings::settings! {
+    /// The settings of every backend, so that a configuration carries them whichever
+    /// [`BackendKind`] it picks; [`BackendKind::build_with`] hands the chosen backend its
+    /// own.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    pub struct BackendSettings => OcpSetupError {
+        /// For [`BackendKind::Riccati`].
+        pub ipm: IpmSettings = IpmSettings::default(),
+        /// For [`BackendKind::DualActiveSet`].
+        pub dual_active_set: DasSettings = DasSettings::default(),
+        /// For [`BackendKind::ClarabelSparse`] and [`BackendKind::ClarabelCondensed`].
+        pub clarabel: ClarabelSettings = ClarabelSettings::default(),
+    }
+}
+
+impl BackendSettings {
+    /// Checks each backend's settings.
+    pub fn validate(&self) -> Result<(), OcpSetupError> {
+        self.ipm.validate()?;
+        self.dual_active_set.validate()?;
+        self.clarabel.validate()
     }
 }
 

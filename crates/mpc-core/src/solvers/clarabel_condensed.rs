@@ -7,7 +7,8 @@ use nalgebra::{DMatrix, DVector};
 use crate::condense::CondensedOcp;
 use crate::problem::{OcpDims, OcpQp};
 use crate::solvers::backend::{BackendSetupError, QpBackend, QpStatus, SolveInfo};
-use crate::solvers::clarabel_sparse::{csc_from_triplets, ClarabelSettings};
+use crate::solvers::clarabel_settings::ClarabelSettings;
+use crate::solvers::clarabel_sparse::csc_from_triplets;
 
 /// The condensed QP solved by Clarabel, built once and updated in place per tick.
 ///

@@ -1,5 +1,5 @@
-//! Settings of the dual active-set backend: one plain struct with per-field defaults and
-//! builder methods (Clarabel's style, STYLE.md), validated once at construction.
+//! Settings of the dual active-set backend, declared with `poise_settings::settings!`
+//! and validated at construction; `pd_tol` judges H at setup and is fixed after.
 
 use crate::problem::OcpSetupError;
 
@@ -21,62 +21,31 @@ pub enum WarmStart {
     Unshifted,
 }
 
-/// Settings of [`super::DualActiveSet`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct DasSettings {
-    /// Iterations (one constraint added, dropped or saturated each) before stopping with
-    /// `MaxIterations` (default 2000; hard LIPM ticks at N = 250 take tens to a few hundred).
-    pub max_iter: u32,
-    /// A side counts as violated when G U − b exceeds this, in the rows' units (m for
-    /// the COP, m/s for the rate; default 1e-9, the controller's fast-path tolerance).
-    pub primal_tol: f64,
-    /// An entering normal whose part orthogonal to the active span (in the transformed
-    /// space) is below this fraction of its norm is treated as dependent: the step is
-    /// then purely dual, and if no multiplier limits it the problem is infeasible
-    /// (Goldfarb–Idnani's test; default 1e-10).
-    pub dependency_tol: f64,
-    /// H is refused as not numerically positive definite when its Cholesky factor has
-    /// a pivot L_ii² below this fraction of max H_ii (a cheap bound on cond(H); default
-    /// 1e-14). Formulations A and B at long horizons fail it (DESIGN §4).
-    pub pd_tol: f64,
-    /// Seed each solve with the previous optimal active set (default `Unshifted`).
-    pub warm_start: WarmStart,
-}
-
-impl Default for DasSettings {
-    fn default() -> Self {
-        Self {
-            max_iter: 2000,
-            primal_tol: 1e-9,
-            dependency_tol: 1e-10,
-            pd_tol: 1e-14,
-            warm_start: WarmStart::Unshifted,
-        }
+poise_settings::settings! {
+    /// Settings of [`super::DualActiveSet`].
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    pub struct DasSettings => OcpSetupError {
+        /// Iterations (one constraint added, dropped or saturated each) before stopping with
+        /// `MaxIterations` (default 2000; hard LIPM ticks at N = 250 take tens to a few hundred).
+        pub max_iter: u32 = 2000,
+        /// A side counts as violated when G U − b exceeds this, in the rows' units (m for
+        /// the COP, m/s for the rate; default 1e-9, the controller's fast-path tolerance).
+        pub primal_tol: f64 = 1e-9,
+        /// An entering normal whose part orthogonal to the active span (in the transformed
+        /// space) is below this fraction of its norm is treated as dependent: the step is
+        /// then purely dual, and if no multiplier limits it the problem is infeasible
+        /// (Goldfarb–Idnani's test; default 1e-10).
+        pub dependency_tol: f64 = 1e-10,
+        /// H is refused as not numerically positive definite when its Cholesky factor has
+        /// a pivot L_ii² below this fraction of max H_ii (a cheap bound on cond(H); default
+        /// 1e-14). Formulations A and B at long horizons fail it (DESIGN §4).
+        [setup] pub pd_tol: f64 = 1e-14,
+        /// Seed each solve with the previous optimal active set (default `Unshifted`).
+        pub warm_start: WarmStart = WarmStart::Unshifted,
     }
 }
 
 impl DasSettings {
-    pub fn max_iter(mut self, v: u32) -> Self {
-        self.max_iter = v;
-        self
-    }
-    pub fn primal_tol(mut self, v: f64) -> Self {
-        self.primal_tol = v;
-        self
-    }
-    pub fn dependency_tol(mut self, v: f64) -> Self {
-        self.dependency_tol = v;
-        self
-    }
-    pub fn pd_tol(mut self, v: f64) -> Self {
-        self.pd_tol = v;
-        self
-    }
-    pub fn warm_start(mut self, w: WarmStart) -> Self {
-        self.warm_start = w;
-        self
-    }
-
     /// Checks every field (setup only).
     pub fn validate(&self) -> Result<(), OcpSetupError> {
         if self.max_iter == 0 {

@@ -232,9 +232,10 @@ impl RiccatiIpm {
         &self.settings
     }
 
-    /// Replaces the settings (all fields may change between solves).
+    /// Replaces the settings (no field of [`IpmSettings`] is fixed at setup, so any may
+    /// change between solves; `validate_as_update` checks them).
     pub fn update_settings(&mut self, settings: IpmSettings) -> Result<(), OcpSetupError> {
-        settings.validate()?;
+        settings.validate_as_update(&self.settings)?;
         self.settings = settings;
         Ok(())
     }

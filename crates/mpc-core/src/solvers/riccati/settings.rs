@@ -2,158 +2,84 @@
 
 use crate::problem::OcpSetupError;
 
-/// Settings of [`RiccatiIpm`]. Plain struct, defaults from [`Default`], by-value builders.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IpmSettings {
-    /// Newton iterations before stopping with `MaxIterations` (default 50; the LIPM
-    /// instances converge in 6–20).
-    pub max_iter: u32,
-    /// Primal tolerance: largest dynamics or inequality residual (∞-norm), relative to
-    /// 1 + max(|x0|, |finite bounds|, |x|, |D x + E u|) (default 1e-10).
-    pub tol_primal: f64,
-    /// Dual tolerance: largest stationarity residual (∞-norm), relative to
-    /// 1 + max(|q_lin|, |r_lin|, ρ, |∇J(z)|, |λ|, |π|) (default 1e-10).
-    pub tol_dual: f64,
-    /// Complementarity tolerance: the mean μ = Σ t_j λ_j / m must be at most
-    /// `tol_comp` · (1 + primal scale) · (1 + dual scale), the scales being those of
-    /// `tol_primal` and `tol_dual` taken from the data (default 1e-16, i.e. ~1e-15 for the
-    /// LIPM at N = 250 and ~1e-11 for a 100 s plan whose positions reach 75 m).
-    ///
-    /// Much tighter than the residual tolerances on purpose. With R/Q = 1e-6 the objective
-    /// is very flat along some input directions, and a weakly active constraint (the end
-    /// of an active arc, λ and t both small) converges like √μ, so a duality gap m μ of
-    /// 1e-10 still leaves ~1e-4 relative error in u. This default costs one or two more
-    /// iterations than 1e-12 would and brings u within ~1e-8 of the exact active-set
-    /// solution on the LIPM instances of the tests.
-    pub tol_comp: f64,
-    /// Smallest initial slack t_j (HPIPM's `thr0`), in the units of the rows (default 0.1:
-    /// COP bounds are ~0.1 m from their reference).
-    pub init_slack: f64,
-    /// Initial duals λ_j = `init_mu` / t_j (HPIPM's `mu0`; default 0.1, which with the
-    /// unconstrained start gave the fewest iterations on the LIPM instances: 1.0 costs
-    /// about one more iteration, 0.01 is faster on average but slower in the worst case).
-    pub init_mu: f64,
-    /// Fraction of the step to the boundary that is taken, τ in (0, 1) (default 0.995).
-    pub step_fraction: f64,
-    /// Infeasibility tolerance (default 1e-8). The iterate is a certificate of primal
-    /// infeasibility when, normalised by Λ = max(|λ|∞, |π|∞) ≥ `infeas_min_dual`, its
-    /// multipliers annihilate the constraint matrix (|Gᵀλ − Mᵀπ|∞ / Λ ≤ `tol_infeas`) and
-    /// separate the bounds (the Farkas value  πᵀ(dynamics residual) − Σ λ_j h_j(z), over Λ,
-    /// exceeds `tol_infeas` · (1 + primal scale)). For a feasible problem that value is ≤ 0
-    /// up to the homogeneous residual, so this only fires when the duals diverge along a
-    /// ray that no feasible point can satisfy.
-    pub tol_infeas: f64,
-    /// Smallest Λ for the certificate test, relative to 1 + dual scale (default 1e6).
-    pub infeas_min_dual: f64,
-    /// When the iteration cannot continue (a failed factorisation or a vanishing step once
-    /// the Riccati recursion runs out of precision at very small μ, no progress for 5
-    /// iterations, or the iteration limit), the best iterate is returned; it counts as
-    /// `Solved` if it meets every tolerance multiplied by this factor (default 1e3;
-    /// Clarabel's `AlmostSolved` plays the same role). Set it to 1 for strict reports.
-    pub reduced_tol_factor: f64,
-    /// Start from the unconstrained optimum (the dynamics-only QP, one extra Riccati
-    /// factorisation and solve) instead of zero (default true). When that optimum already
-    /// satisfies every row it is the solution, and the solve returns `FastPath` after 0
-    /// iterations. Ignored when a warm start applies.
-    pub unconstrained_start: bool,
-    /// Start from the previous solve's primal solution (states and inputs) when that solve
-    /// ended Solved, FastPath or MaxIterations; slacks and duals are re-initialised from it
-    /// as in a cold start (default false). Only useful when consecutive problems are close.
-    pub warm_start: bool,
-    /// Before iterating, try the last solved QP's active set shifted one stage on per
-    /// tick since (module `active_set`; default true). Consecutive MPC ticks share most of their active
-    /// set, so a constrained tick after a constrained tick is usually solved by one or
-    /// two equality-constrained Riccati solves instead of ~10 IPM iterations.
-    pub warm_active_set: bool,
-    /// When the unconstrained optimum violates rows and no warm guess applies (or it
-    /// failed), first try the dual active-set start (module `dual_start`; default true):
-    /// with few active rows, as after a moderate push, it solves the QP in that many
-    /// Riccati vector passes instead of ~10 IPM iterations. QPs with soft rows, or whose
-    /// active set grows past 16 sides, go to the IPM.
-    pub dual_start: bool,
-}
-
-impl Default for IpmSettings {
-    fn default() -> Self {
-        Self {
-            max_iter: 50,
-            tol_primal: 1e-10,
-            tol_dual: 1e-10,
-            tol_comp: 1e-16,
-            init_slack: 0.1,
-            init_mu: 0.1,
-            step_fraction: 0.995,
-            tol_infeas: 1e-8,
-            infeas_min_dual: 1e6,
-            reduced_tol_factor: 1e3,
-            unconstrained_start: true,
-            warm_start: false,
-            warm_active_set: true,
-            dual_start: true,
-        }
+poise_settings::settings! {
+    /// Settings of [`super::RiccatiIpm`]. Every field may change between solves
+    /// (`RiccatiIpm::update_settings`): none sizes a buffer.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+    pub struct IpmSettings => OcpSetupError {
+        /// Newton iterations before stopping with `MaxIterations` (default 50; the LIPM
+        /// instances converge in 6–20).
+        pub max_iter: u32 = 50,
+        /// Primal tolerance: largest dynamics or inequality residual (∞-norm), relative to
+        /// 1 + max(|x0|, |finite bounds|, |x|, |D x + E u|) (default 1e-10).
+        pub tol_primal: f64 = 1e-10,
+        /// Dual tolerance: largest stationarity residual (∞-norm), relative to
+        /// 1 + max(|q_lin|, |r_lin|, ρ, |∇J(z)|, |λ|, |π|) (default 1e-10).
+        pub tol_dual: f64 = 1e-10,
+        /// Complementarity tolerance: the mean μ = Σ t_j λ_j / m must be at most
+        /// `tol_comp` · (1 + primal scale) · (1 + dual scale), the scales being those of
+        /// `tol_primal` and `tol_dual` taken from the data (default 1e-16, i.e. ~1e-15 for the
+        /// LIPM at N = 250 and ~1e-11 for a 100 s plan whose positions reach 75 m).
+        ///
+        /// Much tighter than the residual tolerances on purpose. With R/Q = 1e-6 the objective
+        /// is very flat along some input directions, and a weakly active constraint (the end
+        /// of an active arc, λ and t both small) converges like √μ, so a duality gap m μ of
+        /// 1e-10 still leaves ~1e-4 relative error in u. This default costs one or two more
+        /// iterations than 1e-12 would and brings u within ~1e-8 of the exact active-set
+        /// solution on the LIPM instances of the tests.
+        pub tol_comp: f64 = 1e-16,
+        /// Smallest initial slack t_j (HPIPM's `thr0`), in the units of the rows (default 0.1:
+        /// COP bounds are ~0.1 m from their reference).
+        pub init_slack: f64 = 0.1,
+        /// Initial duals λ_j = `init_mu` / t_j (HPIPM's `mu0`; default 0.1, which with the
+        /// unconstrained start gave the fewest iterations on the LIPM instances: 1.0 costs
+        /// about one more iteration, 0.01 is faster on average but slower in the worst case).
+        pub init_mu: f64 = 0.1,
+        /// Fraction of the step to the boundary that is taken, τ in (0, 1) (default 0.995).
+        pub step_fraction: f64 = 0.995,
+        /// Infeasibility tolerance (default 1e-8). The iterate is a certificate of primal
+        /// infeasibility when, normalised by Λ = max(|λ|∞, |π|∞) ≥ `infeas_min_dual`, its
+        /// multipliers annihilate the constraint matrix (|Gᵀλ − Mᵀπ|∞ / Λ ≤ `tol_infeas`) and
+        /// separate the bounds (the Farkas value  πᵀ(dynamics residual) − Σ λ_j h_j(z), over Λ,
+        /// exceeds `tol_infeas` · (1 + primal scale)). For a feasible problem that value is ≤ 0
+        /// up to the homogeneous residual, so this only fires when the duals diverge along a
+        /// ray that no feasible point can satisfy.
+        pub tol_infeas: f64 = 1e-8,
+        /// Smallest Λ for the certificate test, relative to 1 + dual scale (default 1e6).
+        pub infeas_min_dual: f64 = 1e6,
+        /// When the iteration cannot continue (a failed factorisation or a vanishing step once
+        /// the Riccati recursion runs out of precision at very small μ, no progress for 5
+        /// iterations, or the iteration limit), the best iterate is returned; it counts as
+        /// `Solved` if it meets every tolerance multiplied by this factor (default 1e3;
+        /// Clarabel's `AlmostSolved` plays the same role). Set it to 1 for strict reports.
+        pub reduced_tol_factor: f64 = 1e3,
+        /// Start from the unconstrained optimum (the dynamics-only QP, one extra Riccati
+        /// factorisation and solve) instead of zero (default true). When that optimum already
+        /// satisfies every row it is the solution, and the solve returns `FastPath` after 0
+        /// iterations. Ignored when a warm start applies.
+        pub unconstrained_start: bool = true,
+        /// Start from the previous solve's primal solution (states and inputs) when that solve
+        /// ended Solved, FastPath or MaxIterations; slacks and duals are re-initialised from it
+        /// as in a cold start (default false). Only useful when consecutive problems are close.
+        pub warm_start: bool = false,
+        /// Before iterating, try the last solved QP's active set shifted one stage on per
+        /// tick since (module `active_set`; default true). Consecutive MPC ticks share most of their active
+        /// set, so a constrained tick after a constrained tick is usually solved by one or
+        /// two equality-constrained Riccati solves instead of ~10 IPM iterations.
+        pub warm_active_set: bool = true,
+        /// When the unconstrained optimum violates rows and no warm guess applies (or it
+        /// failed), first try the dual active-set start (module `dual_start`; default true):
+        /// with few active rows, as after a moderate push, it solves the QP in that many
+        /// Riccati vector passes instead of ~10 IPM iterations. QPs with soft rows, or whose
+        /// active set grows past 16 sides, go to the IPM.
+        pub dual_start: bool = true,
     }
 }
 
 impl IpmSettings {
-    pub fn max_iter(mut self, v: u32) -> Self {
-        self.max_iter = v;
-        self
-    }
-    pub fn tol_primal(mut self, v: f64) -> Self {
-        self.tol_primal = v;
-        self
-    }
-    pub fn tol_dual(mut self, v: f64) -> Self {
-        self.tol_dual = v;
-        self
-    }
-    pub fn tol_comp(mut self, v: f64) -> Self {
-        self.tol_comp = v;
-        self
-    }
     /// Sets `tol_primal` and `tol_dual` at once (`tol_comp` is separate, see its docs).
     pub fn tolerance(self, v: f64) -> Self {
         self.tol_primal(v).tol_dual(v)
-    }
-    pub fn init_slack(mut self, v: f64) -> Self {
-        self.init_slack = v;
-        self
-    }
-    pub fn init_mu(mut self, v: f64) -> Self {
-        self.init_mu = v;
-        self
-    }
-    pub fn step_fraction(mut self, v: f64) -> Self {
-        self.step_fraction = v;
-        self
-    }
-    pub fn tol_infeas(mut self, v: f64) -> Self {
-        self.tol_infeas = v;
-        self
-    }
-    pub fn infeas_min_dual(mut self, v: f64) -> Self {
-        self.infeas_min_dual = v;
-        self
-    }
-    pub fn reduced_tol_factor(mut self, v: f64) -> Self {
-        self.reduced_tol_factor = v;
-        self
-    }
-    pub fn unconstrained_start(mut self, v: bool) -> Self {
-        self.unconstrained_start = v;
-        self
-    }
-    pub fn warm_start(mut self, v: bool) -> Self {
-        self.warm_start = v;
-        self
-    }
-    pub fn warm_active_set(mut self, v: bool) -> Self {
-        self.warm_active_set = v;
-        self
-    }
-    pub fn dual_start(mut self, v: bool) -> Self {
-        self.dual_start = v;
-        self
     }
 
     /// Checks ranges: tolerances, `init_slack`, `init_mu`, `infeas_min_dual` finite and > 0,

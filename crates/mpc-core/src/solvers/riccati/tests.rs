@@ -262,3 +262,15 @@ fn default_settings_are_valid() {
         (1e-9, 1e-9, 1e-14, 20)
     );
 }
+
+#[test]
+fn settings_update_between_solves_and_bad_ones_are_refused() {
+    let qp = small_qp(30);
+    let mut s = RiccatiIpm::new(&qp, IpmSettings::default()).unwrap();
+    let strict = IpmSettings::default().reduced_tol_factor(1.0).max_iter(40);
+    assert!(s.update_settings(strict).is_ok());
+    assert_eq!(*s.settings(), strict);
+    assert!(s.update_settings(strict.step_fraction(1.0)).is_err());
+    assert_eq!(*s.settings(), strict, "a refused update changes nothing");
+    assert!(s.solve(&qp).status.is_optimal());
+}
