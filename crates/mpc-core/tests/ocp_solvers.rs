@@ -48,16 +48,16 @@ fn reference(qp: &OcpQp) -> (ClarabelSparse, poise_mpc_core::SolveInfo) {
     (b, info)
 }
 
-/// Solves with both backends; when both are optimal, checks u, the objective and the
-/// reported residual. Returns the two statuses.
-fn compare(qp: &OcpQp, label: &str) -> (QpStatus, QpStatus, usize) {
-    let mut a = ipm(qp);
+/// Solves `qp` with `backend` and with the reference; when both are optimal, checks u,
+/// the states, the objective and the reported residual. Returns both statuses and the
+/// number of sides active at the reference solution.
+fn compare<B: QpBackend>(a: &mut B, qp: &OcpQp, label: &str) -> (QpStatus, QpStatus, usize) {
     let ia = a.solve(qp);
     let (b, ib) = reference(qp);
     let mut active = 0;
     if ia.status.is_optimal() && ib.status.is_optimal() {
-        assert_close(a.inputs(), b.inputs(), &format!("{label}: inputs"));
-        assert_close(a.states(), b.states(), &format!("{label}: states"));
+        assert_close(a.inputs(), b.inputs(), &format!("{label}: {} inputs", a.name()));
+        assert_close(a.states(), b.states(), &format!("{label}: {} states", a.name()));
         let dj = (ia.objective - ib.objective).abs();
         assert!(
             dj <= 1e-8 * (1.0 + ib.objective.abs()),
@@ -69,8 +69,19 @@ fn compare(qp: &OcpQp, label: &str) -> (QpStatus, QpStatus, usize) {
     (ia.status, ib.status, active)
 }
 
-#[test]
-fn matches_clarabel_on_lipm_instances() {
+/// What a backend must say where the reference finds the QP infeasible.
+#[derive(Clone, Copy)]
+enum OnInfeasible {
+    /// Not optimal (the IPM may stop at its iteration limit or numerically).
+    NotOptimal,
+    /// `PrimalInfeasible` itself.
+    Reported,
+}
+
+/// The LIPM sweep against Clarabel, for any backend: every variant at N = 20, 100 and
+/// 250, from walking states with and without pushes. At least 40 instances are feasible
+/// and compared, at least 5 of them with 10 or more active sides.
+fn lipm_sweep_against_clarabel<B: QpBackend>(build: impl Fn(&OcpQp) -> B, on_infeasible: OnInfeasible) {
     let mut rng = Rng::new(11);
     let mut compared = 0;
     let mut heavily_constrained = 0;
@@ -79,13 +90,17 @@ fn matches_clarabel_on_lipm_instances() {
             for (phase, pushed) in [(0, false), (13, true), (26, false), (31, true)] {
                 let mut case = LipmCase::new(variant, n);
                 case.phase = phase;
-                let mut inst = lipm_qp(&case);
-                inst.qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-                let label = format!("{variant:?} N={n} phase {phase} pushed {pushed}");
-                let (a, b, active) = compare(&inst.qp, &label);
+                let mut qp = lipm_qp(&case).qp;
+                qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+                let mut backend = build(&qp);
+                let label = format!("{} {variant:?} N={n} phase {phase} pushed {pushed}", backend.name());
+                let (a, b, active) = compare(&mut backend, &qp, &label);
                 if b == QpStatus::PrimalInfeasible {
                     // A push the plan cannot absorb: both must say so.
-                    assert!(!a.is_optimal(), "{label}: riccati {a:?} but clarabel infeasible");
+                    match on_infeasible {
+                        OnInfeasible::NotOptimal => assert!(!a.is_optimal(), "{label}: {a:?} but clarabel infeasible"),
+                        OnInfeasible::Reported => assert_eq!(a, QpStatus::PrimalInfeasible, "{label}"),
+                    }
                     continue;
                 }
                 assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
@@ -103,13 +118,33 @@ fn matches_clarabel_on_lipm_instances() {
     );
 }
 
+/// The random generic sweep against Clarabel, for any backend: each (nx, nu, ng,
+/// ng_terminal) of `sizes` at N = 15 and 60; every instance is feasible.
+fn random_sweep_against_clarabel<B: QpBackend>(build: impl Fn(&OcpQp) -> B, sizes: &[(usize, usize, usize, usize)]) {
+    let mut rng = Rng::new(5);
+    for &(nx, nu, ng, ngt) in sizes {
+        for n in [15, 60] {
+            let qp = random_qp(&mut rng, nx, nu, n, ng, ngt);
+            let mut backend = build(&qp);
+            let label = format!("{} random nx={nx} nu={nu} ng={ng} ngt={ngt} N={n}", backend.name());
+            let (a, b, _) = compare(&mut backend, &qp, &label);
+            assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
+        }
+    }
+}
+
+#[test]
+fn riccati_matches_clarabel_on_lipm_instances() {
+    lipm_sweep_against_clarabel(ipm, OnInfeasible::NotOptimal);
+}
+
 /// An independent check of the Riccati solution: the equality-constrained QP with the
 /// sides active at it imposed as equalities, solved by a dense KKT factorisation. This is
 /// the exact optimum when the active set is right, and it is where the differences
 /// between the backends come from on degenerate instances: Clarabel (at 1e-14) is then up
 /// to ~1e-6 (relative, in u) away from it, the Riccati IPM ~1e-12–1e-10.
 #[test]
-fn matches_the_exact_active_set_solution() {
+fn riccati_matches_the_exact_active_set_solution() {
     let mut rng = Rng::new(21);
     let mut checked = 0;
     for variant in VARIANTS {
@@ -199,25 +234,20 @@ fn dual_start_equals_the_interior_point_and_the_exact_solution() {
 }
 
 #[test]
-fn matches_clarabel_on_random_generic_instances() {
-    let mut rng = Rng::new(5);
-    // (nx, nu, ng, ng_terminal): compile-time kernels (4, 1), (2, 1); run-time sizes
-    // (3, 2), (7, 1), (5, 3); workspace temporaries (9, 2).
-    for &(nx, nu, ng, ngt) in &[
-        (4, 1, 2, 1),
-        (2, 1, 1, 1),
-        (3, 2, 2, 1),
-        (7, 1, 3, 2),
-        (5, 3, 2, 0),
-        (9, 2, 2, 1),
-    ] {
-        for n in [15, 60] {
-            let qp = random_qp(&mut rng, nx, nu, n, ng, ngt);
-            let label = format!("random nx={nx} nu={nu} ng={ng} ngt={ngt} N={n}");
-            let (a, b, _) = compare(&qp, &label);
-            assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
-        }
-    }
+fn riccati_matches_clarabel_on_random_generic_instances() {
+    // Compile-time kernels (4, 1), (2, 1); run-time sizes (3, 2), (7, 1), (5, 3);
+    // workspace temporaries (9, 2).
+    random_sweep_against_clarabel(
+        ipm,
+        &[
+            (4, 1, 2, 1),
+            (2, 1, 1, 1),
+            (3, 2, 2, 1),
+            (7, 1, 3, 2),
+            (5, 3, 2, 0),
+            (9, 2, 2, 1),
+        ],
+    );
 }
 
 #[test]
@@ -270,7 +300,7 @@ fn soften(mut qp: OcpQp, rho: f64) -> OcpQp {
 }
 
 #[test]
-fn infeasible_hard_instances_are_reported_by_both_backends() {
+fn riccati_and_clarabel_report_infeasible_hard_instances() {
     for variant in [Variant::D, Variant::C] {
         for (name, qp) in [
             ("cop beyond rate limit", cop_beyond_rate_limit(variant)),
@@ -304,7 +334,7 @@ fn soft_rows_make_infeasible_instances_solvable_and_agree() {
         ] {
             let qp = soften(qp, 1e3);
             let label = format!("soft {variant:?} {name}");
-            let (a, b, _) = compare(&qp, &label);
+            let (a, b, _) = compare(&mut ipm(&qp), &qp, &label);
             assert_eq!((a, b), (QpStatus::Solved, QpStatus::Solved), "{label}");
             // The penalty is really paid: the objective exceeds the hard-free optimum.
             let mut s = ipm(&qp);
@@ -326,7 +356,7 @@ fn soft_rows_make_infeasible_instances_solvable_and_agree() {
 }
 
 #[test]
-fn solvers_recover_after_bad_and_infeasible_input() {
+fn riccati_and_clarabel_recover_after_bad_and_infeasible_input() {
     let mut rng = Rng::new(8);
     let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
     good.x0 = walking_state(Variant::D, 10, &mut rng, true);
@@ -450,7 +480,7 @@ fn reported_objective_and_residual_follow_ocpqp() {
 }
 
 #[test]
-fn setup_rejects_bad_problems_and_settings() {
+fn riccati_and_clarabel_setups_reject_bad_problems_and_settings() {
     let good = lipm_qp(&LipmCase::new(Variant::D, 10)).qp;
     let check = |qp: &OcpQp, want: &dyn Fn(&OcpSetupError) -> bool, what: &str| {
         let e = RiccatiIpm::new(qp, IpmSettings::default()).expect_err(what);
@@ -508,7 +538,7 @@ fn setup_rejects_bad_problems_and_settings() {
 }
 
 #[test]
-fn long_horizon_of_ten_thousand_steps() {
+fn riccati_solves_a_ten_thousand_step_horizon() {
     // A 100 s plan: the unstable LIPM mode grows 1.03 per step, e^300 over the horizon.
     let mut rng = Rng::new(1);
     let mut case = LipmCase::new(Variant::D, 10_000);
@@ -538,7 +568,7 @@ fn long_horizon_of_ten_thousand_steps() {
 }
 
 #[test]
-fn warm_start_reaches_the_cold_solution() {
+fn riccati_warm_start_reaches_the_cold_solution() {
     let mut rng = Rng::new(14);
     let mut qp = lipm_qp(&LipmCase::new(Variant::D, 150)).qp;
     qp.x0 = walking_state(Variant::D, 30, &mut rng, true);
@@ -553,10 +583,10 @@ fn warm_start_reaches_the_cold_solution() {
 }
 
 /// Manual timing run (release):
-/// `cargo test --release -p poise-mpc-core --test ocp_solvers timing_report -- --ignored --nocapture`.
+/// `cargo test --release -p poise-mpc-core --test ocp_solvers riccati_timing_report -- --ignored --nocapture`.
 #[test]
 #[ignore]
-fn timing_report() {
+fn riccati_timing_report() {
     use std::time::Instant;
     let mut rng = Rng::new(3);
     let time = |s: &mut RiccatiIpm, qp: &OcpQp, reps: usize| {
@@ -635,67 +665,15 @@ fn timing_report() {
     }
 }
 
-// ---------------------------------------------------------------------------------------
-// DualActiveSet (condensed, Goldfarb–Idnani) against the same references
-// ---------------------------------------------------------------------------------------
+// The dual active-set backend (condensed, Goldfarb–Idnani) against the same references.
 
 fn das(qp: &OcpQp) -> DualActiveSet {
     DualActiveSet::new(qp, DasSettings::default().warm_start(WarmStart::Off)).expect("dual active-set setup")
 }
 
-/// Solves with the dual active-set backend and the reference; when both are optimal,
-/// checks u, states, the objective and the residual. Returns both statuses and the
-/// active count at the reference solution.
-fn compare_das(qp: &OcpQp, label: &str) -> (QpStatus, QpStatus, usize) {
-    let mut a = das(qp);
-    let ia = a.solve(qp);
-    let (b, ib) = reference(qp);
-    let mut active = 0;
-    if ia.status.is_optimal() && ib.status.is_optimal() {
-        assert_close(a.inputs(), b.inputs(), &format!("{label}: das inputs"));
-        assert_close(a.states(), b.states(), &format!("{label}: das states"));
-        let dj = (ia.objective - ib.objective).abs();
-        assert!(
-            dj <= 1e-8 * (1.0 + ib.objective.abs()),
-            "{label}: objectives {ia:?} vs {ib:?}"
-        );
-        assert!(ia.primal_residual <= 1e-8, "{label}: residual {ia:?}");
-        active = active_sides(qp, b.states(), b.inputs(), 1e-7);
-    }
-    (ia.status, ib.status, active)
-}
-
 #[test]
 fn dual_active_set_matches_clarabel_on_lipm_instances() {
-    let mut rng = Rng::new(11);
-    let mut compared = 0;
-    let mut heavily_constrained = 0;
-    for variant in VARIANTS {
-        for n in [20, 100, 250] {
-            for (phase, pushed) in [(0, false), (13, true), (26, false), (31, true)] {
-                let mut case = LipmCase::new(variant, n);
-                case.phase = phase;
-                let mut qp = lipm_qp(&case).qp;
-                qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-                let label = format!("das {variant:?} N={n} phase {phase} pushed {pushed}");
-                let (a, b, active) = compare_das(&qp, &label);
-                if b == QpStatus::PrimalInfeasible {
-                    assert_eq!(a, QpStatus::PrimalInfeasible, "{label}");
-                    continue;
-                }
-                assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
-                compared += 1;
-                if active >= 10 {
-                    heavily_constrained += 1;
-                }
-            }
-        }
-    }
-    assert!(compared >= 40, "only {compared} feasible instances");
-    assert!(
-        heavily_constrained >= 5,
-        "only {heavily_constrained} heavily constrained"
-    );
+    lipm_sweep_against_clarabel(das, OnInfeasible::Reported);
 }
 
 /// The dual active-set answer is the exact optimum on its active set (the dense KKT solve
@@ -730,15 +708,10 @@ fn dual_active_set_matches_the_exact_active_set_solution() {
 
 #[test]
 fn dual_active_set_matches_clarabel_on_random_generic_instances() {
-    let mut rng = Rng::new(5);
-    for &(nx, nu, ng, ngt) in &[(4, 1, 2, 1), (2, 1, 1, 1), (3, 2, 2, 1), (7, 1, 3, 2), (5, 3, 2, 0)] {
-        for n in [15, 60] {
-            let qp = random_qp(&mut rng, nx, nu, n, ng, ngt);
-            let label = format!("das random nx={nx} nu={nu} ng={ng} ngt={ngt} N={n}");
-            let (a, b, _) = compare_das(&qp, &label);
-            assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
-        }
-    }
+    random_sweep_against_clarabel(
+        das,
+        &[(4, 1, 2, 1), (2, 1, 1, 1), (3, 2, 2, 1), (7, 1, 3, 2), (5, 3, 2, 0)],
+    );
 }
 
 #[test]
@@ -768,7 +741,7 @@ fn dual_active_set_soft_rows_are_exact() {
             for rho in [1e3, 5.0] {
                 let qp = soften(qp.clone(), rho);
                 let label = format!("das soft {rho} {variant:?} {name}");
-                let (a, b, _) = compare_das(&qp, &label);
+                let (a, b, _) = compare(&mut das(&qp), &qp, &label);
                 assert_eq!((a, b), (QpStatus::Solved, QpStatus::Solved), "{label}");
                 let mut s = das(&qp);
                 s.solve(&qp);
@@ -793,7 +766,7 @@ fn dual_active_set_soft_rows_are_exact() {
         let mut qp = lipm_qp(&case).qp;
         qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
         let label = format!("das soft walking phase {phase} rho {rho}");
-        let (a, b, _) = compare_das(&qp, &label);
+        let (a, b, _) = compare(&mut das(&qp), &qp, &label);
         assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
     }
 }
@@ -884,10 +857,10 @@ fn dual_active_set_warm_start_reaches_the_cold_solution() {
 
 /// Manual timing of the dual active-set backend against the Riccati IPM on hard ticks
 /// (cold and warm from the same tick's active set):
-/// `cargo test -p poise-mpc-core --test ocp_solvers das_timing_report -- --ignored --nocapture`.
+/// `cargo test -p poise-mpc-core --test ocp_solvers dual_active_set_timing_report -- --ignored --nocapture`.
 #[test]
 #[ignore]
-fn das_timing_report() {
+fn dual_active_set_timing_report() {
     use std::time::Instant;
     let mut rng = Rng::new(3);
     for (phase, pushed) in [(13, true), (21, true), (29, false), (35, true)] {

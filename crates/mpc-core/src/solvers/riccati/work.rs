@@ -20,10 +20,6 @@ pub(super) const SIGN: [f64; 2] = [1.0, -1.0];
 /// Soft row with at least one finite side: has a violation variable v.
 pub(super) const SOFT: u8 = 4;
 
-// ---------------------------------------------------------------------------------------
-// Constant data and workspace
-// ---------------------------------------------------------------------------------------
-
 /// The constant matrices, copied at `new` (column-major; constraint rows row-major).
 #[derive(Debug, Clone)]
 pub(super) struct Model {
