@@ -1,4 +1,4 @@
-//! The real-time `Mpc` (issue 3 acceptance): backends agree with each other and with
+//! The real-time `Mpc`: backends agree with each other and with
 //! the exact fast path; every error path returns a typed error and the next tick
 //! recovers; infeasible QPs get the documented fallback.
 

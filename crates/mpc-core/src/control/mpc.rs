@@ -249,9 +249,9 @@ pub struct Command<'a> {
 /// The exact unconstrained optimum: one Riccati pass over the stage-wise QP with the
 /// factorisation computed at construction ([`RiccatiIpm::unconstrained_optimum`]), O(N)
 /// whatever the backend, in its own buffers so that a rejected candidate never
-/// overwrites the last plan. (Until session 6 it was the dense U* = K_r zref − K_x x0 of
-/// the condensed QP: O(N²), and unavailable where the condensed H is too ill-conditioned
-/// for a Cholesky factorisation, A and B at long horizons.)
+/// overwrites the last plan. It is not the dense U* = K_r zref − K_x x0 of the condensed
+/// QP: that costs O(N²) and needs a Cholesky factorisation of H, which the
+/// ill-conditioned formulations (A and B at long horizons) do not have.
 struct FastPath {
     lqr: RiccatiIpm,
 }

@@ -80,7 +80,7 @@ impl FootstepPlan {
     }
 
     /// The walk-10s pattern continued to fill `duration` seconds, keeping its final
-    /// 2.6 s of standing (the 100 s plan of issue 3 uses this).
+    /// 2.6 s of standing (the 100 s plan of DESIGN §6 uses this).
     pub fn walking_for(duration: f64) -> Self {
         let base = Self::walk_10s();
         let cycle = base.single_support + base.double_support;

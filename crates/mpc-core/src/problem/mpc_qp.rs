@@ -27,7 +27,7 @@ pub const ZMP_ROW: usize = 0;
 /// Row index of the COP-rate constraint.
 pub const RATE_ROW: usize = 1;
 
-/// Which constraints the MPC QP carries (issue 3, DESIGN §3 and §5).
+/// Which constraints the MPC QP carries (DESIGN §3 and §5).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ConstraintSet {

@@ -68,7 +68,7 @@ mod tests {
     use crate::problem::model::{Formulation, STUDY_ROWS};
     use crate::problem::params::Params;
 
-    /// At/Bt equal a step-by-step simulation of the discrete system (acceptance, issue 2).
+    /// At/Bt equal a step-by-step simulation of the discrete system.
     #[test]
     fn prediction_equals_direct_simulation() {
         let params = Params::default();

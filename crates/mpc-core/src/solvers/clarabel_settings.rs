@@ -19,11 +19,11 @@ poise_settings::settings! {
         /// The gap and feasibility defaults are far below Clarabel's 1e-8 because the LIPM
         /// QP is very flat in the inputs (R/Q = 1e-6, so a gap of 1e-10 leaves ~1e-4 relative
         /// error in u) and often degenerate (weakly active constraints at the ends of active
-        /// arcs). Measured against the exact active-set solution on ~270 random LIPM instances
+        /// arcs). Against the exact active-set solution on ~270 random LIPM instances
         /// (N = 20, 100, 250): at 1e-10 Clarabel's inputs are off by up to ~1e-5 relative, at
         /// 1e-13 by up to ~1e-6, at 1e-14 by ≤ 1.2e-7 on all but one (1.1e-6), for 2–4 more
         /// iterations than at 1e-8. At 1e-15 it often stops at `AlmostSolved`. Turning
-        /// equilibration off or lowering the static regularisation made it worse.
+        /// equilibration off or lowering the static regularisation makes it worse.
         pub tol_gap_abs: f64 = 1e-14,
         /// Relative duality gap (default 1e-14).
         pub tol_gap_rel: f64 = 1e-14,

@@ -4,18 +4,14 @@
 //! The guess (`IpmSettings::warm_active_set`, on by default) is the last solved QP's
 //! active set one stage on per tick since (ticks the controller's fast path took count:
 //! what that solve planned for stage k + s is this tick's stage k, s ticks later), up to
-//! `MAX_GUESS_AGE` fast-path ticks old: an older one belongs to an earlier push. Reset
-//! instead on fast-path ticks, the G1 stack's lateral QPs, which alternate with fast-path
-//! ticks, lost their guesses and ran the IPM twice as often (session 6). Consecutive MPC
-//! ticks share most of their active sets, so inside a
-//! constrained stretch one to three solves replace ~10 IPM iterations. (Guessing from an
-//! IPM iterate instead, λ > t, as a polish of the IPM's last iterations, was measured in
-//! session 5: it saved 0–2 of 10–17 iterations and its rejected attempts cost more, so it
-//! was dropped; [`classify`] is that reading of an iterate, used at convergence only.
-//! Session 7 tried it again, once the primal and dual residuals met their tolerances:
-//! on the strong-push first ticks that is 1–4 iterations before the end, yet the guess
-//! was rejected where most would be saved, weakly active rows still misread at μ ~ 1e8
-//! times its tolerance.)
+//! `MAX_GUESS_AGE` fast-path ticks old: an older one belongs to an earlier push. The
+//! guess ages rather than being dropped on fast-path ticks because the humanoid stack's
+//! lateral QPs alternate with fast-path ticks and would otherwise never have one.
+//! Consecutive MPC ticks share most of their active sets, so inside a constrained
+//! stretch one to three solves replace ~10 IPM iterations. The guess is not read from an
+//! IPM iterate (λ > t) to polish the IPM's last iterations: before convergence weakly
+//! active rows are misread, so such guesses are rejected where they would save most;
+//! [`classify`] is that reading, used at convergence only.
 //!
 //! The equality-constrained QP of the guess is solved directly: one Riccati
 //! factorisation in which each guessed-active row carries a quadratic penalty ρ (g − τ)²
@@ -55,8 +51,8 @@ const AL_UPDATES: usize = 5;
 
 /// Penalty weight of an active row relative to the cost's Hessian scale. Each multiplier
 /// update shrinks a row's distance to its bound by roughly this factor, and the Riccati
-/// factors lose about as many digits. On the LIPM's pushed ticks (N = 250): 1e4 needed
-/// 3–4 updates and matched the cold IPM to 5e-9 in u; 1e5 needs 2 and matches to 2e-8;
+/// factors lose about as many digits. On the LIPM's pushed ticks (N = 250): 1e4 needs
+/// 3–4 updates and matches the cold IPM to 5e-9 in u; 1e5 needs 2 and matches to 2e-8;
 /// 1e6 to 2e-7 and 1e8 to 4e-5 (roundoff).
 const PENALTY: f64 = 1e5;
 

@@ -7,7 +7,7 @@
 //! # Why
 //!
 //! The first constrained tick after a push has no previous active set to guess from, so
-//! without this it runs the IPM: 7–12 iterations of ~45 µs at N = 250. On a 0.5 m/s²
+//! without this it runs the IPM: 7–12 iterations, each a factorisation. On a 0.5 m/s²
 //! push only 1–9 rows end up active, and a dual method that adds them one at a time
 //! needs about that many steps, each a Riccati vector pass (no factorisation) plus
 //! O(|A| · rows) bookkeeping. DAQP does the same on the condensed form with dense
@@ -34,7 +34,7 @@
 //! # Safeguards
 //!
 //! * Only hard rows (a soft row's multiplier is also bounded above, which this method
-//!   does not handle): with any soft row the IPM runs as before.
+//!   does not handle): with any soft row the IPM runs.
 //! * At most [`MAX_ACTIVE`] active sides and [`MAX_STEPS`] steps. The attempt stops as
 //!   soon as the active sides plus the rows still violated exceed the cap, or the
 //!   violated rows alone exceed half of it: a strong push (70–90 active rows at the
@@ -59,15 +59,16 @@ use crate::linalg::{dot, gemv_add, gemv_t_add};
 use crate::problem::ocp_qp::OcpQp;
 
 /// Largest active set the dual start builds before it gives the QP to the IPM. A step
-/// costs ~3 µs plus |A| row passes at N = 250, so 16 steps (~100 µs) are still well
-/// under the ~10 IPM iterations they replace, and an attempt that fails wastes at most
-/// that. With 32, formulation E's first constrained tick after the 0.5 m/s² push built
-/// 24–28 sides before giving up and the tick took 0.83 ms instead of the IPM's 0.40
-/// (best of 200 solves of the tick of `tick/riccati/E/constrained/250`).
+/// costs a Riccati vector pass plus |A| row passes, so 16 steps stay well under the ~10
+/// IPM iterations they replace, and an attempt that fails wastes at most that. A larger
+/// cap lets a push whose solution has more active sides (formulation E's first
+/// constrained tick after the 0.5 m/s² push builds 24–28) spend longer in the attempt
+/// than the IPM would take for the whole tick (BENCHMARKS.md).
 pub(super) const MAX_ACTIVE: usize = 16;
 
-/// Steps (adds and drops) before it gives up: bounds the attempt's cost (~3–8 µs a step
-/// at N = 250) in a tick that may be sliced (`QpBackend::start` with a budget).
+/// Steps (adds and drops) before it gives up: bounds the attempt's cost (each step a
+/// vector pass and the active set's bookkeeping) in a tick that may be sliced
+/// (`QpBackend::start` with a budget).
 const MAX_STEPS: usize = MAX_ACTIVE + 16;
 
 /// σ below this fraction of M_pp: p's row is (numerically) a combination of the active

@@ -25,9 +25,10 @@ pub(super) const WARM_CORRECTIONS: usize = 3;
 
 /// Ticks of the controller's fast path after which the last active set is no longer
 /// tried as a guess (`QpBackend::skip_tick`). A constrained tick after a quiet stretch is
-/// a new push, whose active set the old one rarely is: on the strong-push replay the
-/// guesses 11 and 15 ticks old were rejected after four solves (~170 µs) every time. The
-/// humanoid's lateral QPs, which alternate with fast-path ticks, keep theirs (1–2 old).
+/// a new push, whose active set the old one rarely is: such a guess is rejected after
+/// all four solves (the first and every correction), which cost more than the IPM
+/// saves. The humanoid's lateral QPs, which alternate with fast-path ticks, keep theirs
+/// (1–2 old).
 pub(super) const MAX_GUESS_AGE: usize = 4;
 
 /// The path of a solve that ended in `cold_start`.

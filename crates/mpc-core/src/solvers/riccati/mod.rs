@@ -90,6 +90,15 @@
 //! (`restore_unconstrained`), bit for bit the same: the unconstrained start then costs
 //! no factorisation, and a warm active set whose rows sit in the first stages (a push's)
 //! factorises only those stages.
+//!
+//! # Layout
+//!
+//! `settings` ([`IpmSettings`]), `size` (the compile-time and run-time sizes and
+//! `with_size!`), `work` (the constant data, the factors and every buffer; the two bound
+//! sides of a row as `[_; 2]` arrays), `ipm` (start and iteration), `residuals`, `steps`
+//! (slacks and duals, the vector pass and rollout, the step), `factor`, `active_set`
+//! (the warm guess), `dual_start` and `tests`; the small dense kernels are the crate's
+//! `linalg`.
 
 // Small dense kernels read best as index loops over the math's subscripts.
 #![allow(clippy::needless_range_loop)]

@@ -32,7 +32,7 @@ poise_settings::settings! {
         /// COP bounds are ~0.1 m from their reference).
         pub init_slack: f64 = 0.1,
         /// Initial duals λ_j = `init_mu` / t_j (HPIPM's `mu0`; default 0.1, which with the
-        /// unconstrained start gave the fewest iterations on the LIPM instances: 1.0 costs
+        /// unconstrained start gives the fewest iterations on the LIPM instances: 1.0 costs
         /// about one more iteration, 0.01 is faster on average but slower in the worst case).
         pub init_mu: f64 = 0.1,
         /// Fraction of the step to the boundary that is taken, τ in (0, 1) (default 0.995).
