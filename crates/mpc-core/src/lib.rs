@@ -45,7 +45,7 @@ pub use analysis::{
 pub use condense::{CondensedOcp, CondensedQp, Condensing, ConstraintSide};
 pub use control::{
     AxisError, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress,
-    TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError,
+    TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError, FAST_PATH_TOL,
 };
 pub use error::{ConfigError, ModelError};
 pub use plan::{

@@ -4,5 +4,7 @@
 pub(crate) mod mpc;
 pub(crate) mod two_axis;
 
-pub use mpc::{Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress};
+pub use mpc::{
+    Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress, FAST_PATH_TOL,
+};
 pub use two_axis::{AxisError, TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError};
