@@ -11,6 +11,8 @@
 
 use nalgebra::DMatrix;
 
+use crate::linalg::{gemv, gemv_add};
+
 use crate::problem::ocp_qp::{OcpDims, OcpQp};
 
 /// Why a backend refuses an [`OcpQp`] at construction.
@@ -183,18 +185,6 @@ pub fn per_tick_data_ok(qp: &OcpQp, dims: &OcpDims) -> bool {
         && not_nan(qp.upper_terminal.as_slice())
 }
 
-/// y = M x for a column-major `rows × cols` matrix, into `out[..rows]`.
-#[inline(always)]
-fn matvec(m: &[f64], rows: usize, x: &[f64], out: &mut [f64]) {
-    out[..rows].fill(0.0);
-    for (j, &xj) in x.iter().enumerate() {
-        let col = &m[j * rows..(j + 1) * rows];
-        for i in 0..rows {
-            out[i] += col[i] * xj;
-        }
-    }
-}
-
 /// Row i of a column-major `rows × cols` matrix times x.
 #[inline(always)]
 fn row_dot(m: &[f64], rows: usize, i: usize, x: &[f64]) -> f64 {
@@ -303,12 +293,8 @@ fn max_violation_sized(qp: &OcpQp, states: &[f64], inputs: &[f64], scratch: &mut
     for k in 0..n {
         let x = &states[k * nx..(k + 1) * nx];
         let u = &inputs[k * nu..(k + 1) * nu];
-        matvec(a, nx, x, next);
-        for (j, &uj) in u.iter().enumerate() {
-            for i in 0..nx {
-                next[i] += b[i + j * nx] * uj;
-            }
-        }
+        gemv(a, nx, nx, x, next);
+        gemv_add(b, nx, nu, u, next);
         for i in 0..nx {
             worst = worst.max((next[i] - states[(k + 1) * nx + i]).abs());
         }
