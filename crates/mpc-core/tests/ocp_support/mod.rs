@@ -6,6 +6,8 @@ use nalgebra::{DMatrix, DVector};
 use poise_mpc_core::{Formulation, LipmModel, Output, Params};
 use poise_mpc_core::{OcpDims, OcpQp};
 
+pub mod against_clarabel;
+
 /// SplitMix64: small deterministic generator (no rand dependency in this crate).
 pub struct Rng(u64);
 

@@ -1,5 +1,5 @@
-//! `RiccatiIpm` and `DualActiveSet` against `ClarabelSparse` (the reference), against
-//! dense KKT solves, and on infeasible, soft, bad and changing inputs.
+//! `RiccatiIpm` against `ClarabelSparse` (the reference) and dense KKT solves, and both
+//! on infeasible, soft, bad and changing inputs.
 //!
 //! The instances are the stage-wise LIPM tracking QPs of DESIGN §3 (formulations D, C, E
 //! and a 5-state augmented D) along a walking-like COP staircase, started from states met
@@ -10,127 +10,13 @@
 mod ocp_support;
 
 use nalgebra::DMatrix;
+use ocp_support::against_clarabel::*;
 use ocp_support::*;
 use poise_mpc_core::{ClarabelSettings, ClarabelSparse, IpmSettings, OcpQp, OcpSetupError, RiccatiIpm, SolvePath};
-use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
-
-/// ‖a − b‖ ≤ 1e-6 ‖b‖ + 1e-9 (the acceptance criterion for inputs).
-fn assert_close(a: &DMatrix<f64>, b: &DMatrix<f64>, what: &str) {
-    let d = (a - b).norm();
-    assert!(
-        d <= 1e-6 * b.norm() + 1e-9,
-        "{what}: |Δ| = {d:.3e}, |ref| = {:.3e} (relative {:.3e})",
-        b.norm(),
-        d / b.norm().max(1e-300)
-    );
-}
+use poise_mpc_core::{QpBackend, QpStatus};
 
 fn ipm(qp: &OcpQp) -> RiccatiIpm {
     RiccatiIpm::new(qp, IpmSettings::default()).expect("riccati setup")
-}
-
-fn clarabel(qp: &OcpQp) -> ClarabelSparse {
-    ClarabelSparse::new(qp, ClarabelSettings::default()).expect("clarabel setup")
-}
-
-/// The reference solve: Clarabel at 1e-15 when it reaches that (status `Solved`), else at
-/// its 1e-14 default. On degenerate LIPM instances (weakly active constraints at the ends
-/// of active arcs) 1e-14 can leave ~1e-6 relative error in u, measured against the exact
-/// active-set KKT solution; 1e-15 removes it where Clarabel gets there.
-fn reference(qp: &OcpQp) -> (ClarabelSparse, poise_mpc_core::SolveInfo) {
-    let mut b = ClarabelSparse::new(qp, ClarabelSettings::default().tolerance(1e-15)).expect("clarabel setup");
-    let info = b.solve(qp);
-    if format!("{:?}", b.clarabel_status()) == "Solved" {
-        return (b, info);
-    }
-    let mut b = clarabel(qp);
-    let info = b.solve(qp);
-    (b, info)
-}
-
-/// Solves `qp` with `backend` and with the reference; when both are optimal, checks u,
-/// the states, the objective and the reported residual. Returns both statuses and the
-/// number of sides active at the reference solution.
-fn compare<B: QpBackend>(a: &mut B, qp: &OcpQp, label: &str) -> (QpStatus, QpStatus, usize) {
-    let ia = a.solve(qp);
-    let (b, ib) = reference(qp);
-    let mut active = 0;
-    if ia.status.is_optimal() && ib.status.is_optimal() {
-        assert_close(a.inputs(), b.inputs(), &format!("{label}: {} inputs", a.name()));
-        assert_close(a.states(), b.states(), &format!("{label}: {} states", a.name()));
-        let dj = (ia.objective - ib.objective).abs();
-        assert!(
-            dj <= 1e-8 * (1.0 + ib.objective.abs()),
-            "{label}: objectives {ia:?} vs {ib:?}"
-        );
-        assert!(ia.primal_residual <= 1e-8, "{label}: residual {ia:?}");
-        active = active_sides(qp, b.states(), b.inputs(), 1e-7);
-    }
-    (ia.status, ib.status, active)
-}
-
-/// What a backend must say where the reference finds the QP infeasible.
-#[derive(Clone, Copy)]
-enum OnInfeasible {
-    /// Not optimal (the IPM may stop at its iteration limit or numerically).
-    NotOptimal,
-    /// `PrimalInfeasible` itself.
-    Reported,
-}
-
-/// The LIPM sweep against Clarabel, for any backend: every variant at N = 20, 100 and
-/// 250, from walking states with and without pushes. At least 40 instances are feasible
-/// and compared, at least 5 of them with 10 or more active sides.
-fn lipm_sweep_against_clarabel<B: QpBackend>(build: impl Fn(&OcpQp) -> B, on_infeasible: OnInfeasible) {
-    let mut rng = Rng::new(11);
-    let mut compared = 0;
-    let mut heavily_constrained = 0;
-    for variant in VARIANTS {
-        for n in [20, 100, 250] {
-            for (phase, pushed) in [(0, false), (13, true), (26, false), (31, true)] {
-                let mut case = LipmCase::new(variant, n);
-                case.phase = phase;
-                let mut qp = lipm_qp(&case).qp;
-                qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-                let mut backend = build(&qp);
-                let label = format!("{} {variant:?} N={n} phase {phase} pushed {pushed}", backend.name());
-                let (a, b, active) = compare(&mut backend, &qp, &label);
-                if b == QpStatus::PrimalInfeasible {
-                    // A push the plan cannot absorb: both must say so.
-                    match on_infeasible {
-                        OnInfeasible::NotOptimal => assert!(!a.is_optimal(), "{label}: {a:?} but clarabel infeasible"),
-                        OnInfeasible::Reported => assert_eq!(a, QpStatus::PrimalInfeasible, "{label}"),
-                    }
-                    continue;
-                }
-                assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
-                compared += 1;
-                if active >= 10 {
-                    heavily_constrained += 1;
-                }
-            }
-        }
-    }
-    assert!(compared >= 40, "only {compared} feasible instances");
-    assert!(
-        heavily_constrained >= 5,
-        "only {heavily_constrained} instances with >= 10 active sides"
-    );
-}
-
-/// The random generic sweep against Clarabel, for any backend: each (nx, nu, ng,
-/// ng_terminal) of `sizes` at N = 15 and 60; every instance is feasible.
-fn random_sweep_against_clarabel<B: QpBackend>(build: impl Fn(&OcpQp) -> B, sizes: &[(usize, usize, usize, usize)]) {
-    let mut rng = Rng::new(5);
-    for &(nx, nu, ng, ngt) in sizes {
-        for n in [15, 60] {
-            let qp = random_qp(&mut rng, nx, nu, n, ng, ngt);
-            let mut backend = build(&qp);
-            let label = format!("{} random nx={nx} nu={nu} ng={ng} ngt={ngt} N={n}", backend.name());
-            let (a, b, _) = compare(&mut backend, &qp, &label);
-            assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
-        }
-    }
 }
 
 #[test]
@@ -274,29 +160,6 @@ fn unconstrained_instances_equal_the_dense_kkt_solution() {
         assert_eq!(b.solve(&qp).status, QpStatus::Solved);
         assert_close(b.inputs(), &u_ref, "clarabel vs dense KKT");
     }
-}
-
-/// The LIPM instance with the COP 0.3 m outside its first bounds: the rate limit (2 m/s,
-/// 0.02 m per step) cannot bring it back in one step.
-fn cop_beyond_rate_limit(variant: Variant) -> OcpQp {
-    let mut inst = lipm_qp(&LipmCase::new(variant, 60));
-    inst.qp.x0 = lipm_state(variant, 0.3, 0.0, 0.0, 0.0);
-    inst.qp
-}
-
-/// The LIPM instance with upper < lower on the COP row at stage 20.
-fn crossed_bounds(variant: Variant) -> OcpQp {
-    let mut inst = lipm_qp(&LipmCase::new(variant, 60));
-    inst.qp.x0 = lipm_state(variant, 0.0, 0.0, 0.2, 0.0);
-    inst.qp.lower[(0, 20)] = 0.05;
-    inst.qp.upper[(0, 20)] = -0.05;
-    inst.qp
-}
-
-fn soften(mut qp: OcpQp, rho: f64) -> OcpQp {
-    qp.soft_weight.fill(rho);
-    qp.soft_weight_terminal.fill(rho);
-    qp
 }
 
 #[test]
@@ -583,7 +446,7 @@ fn riccati_warm_start_reaches_the_cold_solution() {
 }
 
 /// Manual timing run (release):
-/// `cargo test --release -p poise-mpc-core --test ocp_solvers riccati_timing_report -- --ignored --nocapture`.
+/// `cargo test --release -p poise-mpc-core --test riccati_ipm riccati_timing_report -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn riccati_timing_report() {
@@ -662,230 +525,5 @@ fn riccati_timing_report() {
                 info.status, info.iterations
             );
         }
-    }
-}
-
-// The dual active-set backend (condensed, Goldfarb–Idnani) against the same references.
-
-fn das(qp: &OcpQp) -> DualActiveSet {
-    DualActiveSet::new(qp, DasSettings::default().warm_start(WarmStart::Off)).expect("dual active-set setup")
-}
-
-#[test]
-fn dual_active_set_matches_clarabel_on_lipm_instances() {
-    lipm_sweep_against_clarabel(das, OnInfeasible::Reported);
-}
-
-/// The dual active-set answer is the exact optimum on its active set (the dense KKT solve
-/// with those sides as equalities), to ~1e-10: tighter than the Clarabel comparison.
-#[test]
-fn dual_active_set_matches_the_exact_active_set_solution() {
-    let mut rng = Rng::new(21);
-    let mut checked = 0;
-    for variant in VARIANTS {
-        for (phase, pushed) in [(13, true), (29, false)] {
-            let mut case = LipmCase::new(variant, 100);
-            case.phase = phase;
-            let mut qp = lipm_qp(&case).qp;
-            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-            let mut a = das(&qp);
-            let info = a.solve(&qp);
-            if info.status == QpStatus::PrimalInfeasible {
-                continue;
-            }
-            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
-            let (u, _) = dense_active_set(&qp, a.states(), a.inputs(), 1e-9);
-            let d = (a.inputs() - &u).norm() / u.norm();
-            assert!(
-                d < 1e-8,
-                "{variant:?} phase {phase}: {d:.2e} from the active-set solution"
-            );
-            checked += 1;
-        }
-    }
-    assert!(checked >= 6);
-}
-
-#[test]
-fn dual_active_set_matches_clarabel_on_random_generic_instances() {
-    random_sweep_against_clarabel(
-        das,
-        &[(4, 1, 2, 1), (2, 1, 1, 1), (3, 2, 2, 1), (7, 1, 3, 2), (5, 3, 2, 0)],
-    );
-}
-
-#[test]
-fn dual_active_set_reports_infeasibility_early() {
-    for variant in [Variant::D, Variant::C, Variant::E] {
-        for (name, qp) in [
-            ("cop beyond rate limit", cop_beyond_rate_limit(variant)),
-            ("crossed bounds", crossed_bounds(variant)),
-        ] {
-            let info = das(&qp).solve(&qp);
-            assert_eq!(info.status, QpStatus::PrimalInfeasible, "{variant:?} {name}: {info:?}");
-            assert!(info.iterations < 200, "{variant:?} {name}: {info:?}");
-        }
-    }
-}
-
-/// Soft rows (exact L1 penalty as capped multipliers): infeasible-as-hard instances are
-/// solved and agree with the slack formulation Clarabel solves; the slack is really
-/// active (the penalty is paid); and a large weight reproduces the hard solution.
-#[test]
-fn dual_active_set_soft_rows_are_exact() {
-    for variant in [Variant::D, Variant::C, Variant::D5] {
-        for (name, qp) in [
-            ("cop beyond rate limit", cop_beyond_rate_limit(variant)),
-            ("crossed bounds", crossed_bounds(variant)),
-        ] {
-            for rho in [1e3, 5.0] {
-                let qp = soften(qp.clone(), rho);
-                let label = format!("das soft {rho} {variant:?} {name}");
-                let (a, b, _) = compare(&mut das(&qp), &qp, &label);
-                assert_eq!((a, b), (QpStatus::Solved, QpStatus::Solved), "{label}");
-                let mut s = das(&qp);
-                s.solve(&qp);
-                let hard_violation = soft_violation(&qp, s.states(), s.inputs());
-                assert!(hard_violation > 1e-4, "{label}: no slack active ({hard_violation:e})");
-            }
-        }
-    }
-    let mut rng = Rng::new(4);
-    let mut hard = lipm_qp(&LipmCase::new(Variant::D, 100)).qp;
-    hard.x0 = walking_state(Variant::D, 0, &mut rng, false);
-    let soft = soften(hard.clone(), 1e3);
-    let mut a = das(&hard);
-    let mut b = das(&soft);
-    assert!(a.solve(&hard).status.is_optimal() && b.solve(&soft).status.is_optimal());
-    assert_close(b.inputs(), a.inputs(), "exact penalty");
-    // Soft walking instances with pushes (some rows saturate at small weights).
-    for (phase, pushed, rho) in [(13, true, 0.05), (31, true, 1e3), (26, false, 0.01)] {
-        let mut case = LipmCase::new(Variant::D, 150);
-        case.phase = phase;
-        case.soft_cop = rho;
-        let mut qp = lipm_qp(&case).qp;
-        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
-        let label = format!("das soft walking phase {phase} rho {rho}");
-        let (a, b, _) = compare(&mut das(&qp), &qp, &label);
-        assert!(a.is_optimal() && b.is_optimal(), "{label}: {a:?} / {b:?}");
-    }
-}
-
-/// Largest violation of any row, soft ones included (the largest active slack).
-fn soft_violation(qp: &OcpQp, states: &DMatrix<f64>, inputs: &DMatrix<f64>) -> f64 {
-    let mut hard = qp.clone();
-    hard.soft_weight.fill(0.0);
-    hard.soft_weight_terminal.fill(0.0);
-    hard.max_violation(states, inputs)
-}
-
-#[test]
-fn dual_active_set_recovers_after_bad_input_and_rejects_bad_setups() {
-    let mut rng = Rng::new(8);
-    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
-    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
-    let mut nan_x0 = good.clone();
-    nan_x0.x0[2] = f64::NAN;
-    let mut nan_bound = good.clone();
-    nan_bound.upper[(1, 7)] = f64::NAN;
-    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
-    let mut infeasible = good.clone();
-    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
-    let mut fresh = das(&good);
-    let want = fresh.solve(&good);
-    assert!(want.status.is_optimal());
-    let mut a = DualActiveSet::new(&good, DasSettings::default()).unwrap();
-    for bad in [&nan_x0, &nan_bound, &wrong_size] {
-        assert_eq!(a.solve(bad).status, QpStatus::NumericalError);
-        assert!(a.inputs().iter().all(|v| v.is_nan()));
-    }
-    assert_eq!(a.solve(&infeasible).status, QpStatus::PrimalInfeasible);
-    assert!(a.solve(&good).status.is_optimal());
-    assert_close(a.inputs(), fresh.inputs(), "after bad input");
-    // The cap is honoured.
-    let mut capped = DualActiveSet::new(&good, DasSettings::default().max_iter(2)).unwrap();
-    assert_eq!(capped.solve(&good).status, QpStatus::MaxIterations);
-    // Settings and H are validated.
-    for bad in [
-        DasSettings::default().max_iter(0),
-        DasSettings::default().primal_tol(0.0),
-        DasSettings::default().dependency_tol(f64::NAN),
-    ] {
-        assert!(matches!(
-            DualActiveSet::new(&good, bad),
-            Err(poise_mpc_core::BackendSetupError::Ocp(OcpSetupError::BadSetting { .. }))
-        ));
-    }
-    assert!(matches!(
-        DualActiveSet::new(&good, DasSettings::default().pd_tol(0.5)),
-        Err(poise_mpc_core::BackendSetupError::NotPositiveDefinite { .. })
-    ));
-}
-
-/// Warm start changes the work, never the answer: over a sequence of perturbed and
-/// pushed states, each warm solve (shifted and unshifted) equals a cold one.
-#[test]
-fn dual_active_set_warm_start_reaches_the_cold_solution() {
-    let mut rng = Rng::new(14);
-    for mode in [WarmStart::Shifted, WarmStart::Unshifted] {
-        let mut base = lipm_qp(&LipmCase::new(Variant::D, 150)).qp;
-        base.x0 = walking_state(Variant::D, 30, &mut rng, true);
-        let mut warm = DualActiveSet::new(&base, DasSettings::default().warm_start(mode)).unwrap();
-        let mut cold = das(&base);
-        let (mut it_warm, mut it_cold) = (0, 0);
-        for step in 0..12 {
-            let mut case = LipmCase::new(Variant::D, 150);
-            case.phase = 30 + step;
-            let mut qp = lipm_qp(&case).qp;
-            qp.x0 = walking_state(Variant::D, 30 + step, &mut rng, step % 3 == 1);
-            let iw = warm.solve(&qp);
-            let ic = cold.solve(&qp);
-            assert_eq!(iw.status.is_optimal(), ic.status.is_optimal(), "{mode:?} step {step}");
-            if ic.status.is_optimal() {
-                assert_close(
-                    warm.inputs(),
-                    cold.inputs(),
-                    &format!("{mode:?} step {step}: warm vs cold"),
-                );
-                it_warm += iw.iterations;
-                it_cold += ic.iterations;
-            }
-        }
-        println!("{mode:?}: warm {it_warm} iterations, cold {it_cold}");
-    }
-}
-
-/// Manual timing of the dual active-set backend against the Riccati IPM on hard ticks
-/// (cold and warm from the same tick's active set):
-/// `cargo test -p poise-mpc-core --test ocp_solvers dual_active_set_timing_report -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn dual_active_set_timing_report() {
-    use std::time::Instant;
-    let mut rng = Rng::new(3);
-    for (phase, pushed) in [(13, true), (21, true), (29, false), (35, true)] {
-        let mut case = LipmCase::new(Variant::D, 250);
-        case.phase = phase;
-        let mut qp = lipm_qp(&case).qp;
-        qp.x0 = walking_state(Variant::D, phase, &mut rng, pushed);
-        let mut r = ipm(&qp);
-        let mut c = das(&qp);
-        let mut w = DualActiveSet::new(&qp, DasSettings::default()).unwrap();
-        w.solve(&qp);
-        let time = |s: &mut dyn QpBackend| {
-            let t = Instant::now();
-            let mut info = s.solve(&qp);
-            for _ in 0..9 {
-                info = s.solve(&qp);
-            }
-            (info, t.elapsed().as_secs_f64() * 1e2)
-        };
-        let (ir, tr) = time(&mut r);
-        let (ic, tc) = time(&mut c);
-        let (iw, tw) = time(&mut w);
-        println!(
-            "D N=250 phase {phase} pushed {pushed}: riccati {:?} it={} {tr:.2} ms | das cold {:?} it={} active={} {tc:.2} ms | das warm it={} {tw:.2} ms",
-            ir.status, ir.iterations, ic.status, ic.iterations, c.active_count(), iw.iterations
-        );
     }
 }
