@@ -1,7 +1,7 @@
 //! Typed errors of the model stage. One enum per stage (Clarabel's pattern),
 //! so callers can match on what went wrong instead of parsing strings.
 
-use crate::model::{Formulation, Output};
+use crate::problem::model::{Formulation, Output};
 
 /// A parameter set that cannot describe a physical LIPM or a usable horizon.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -21,6 +21,9 @@ pub enum ConfigError {
     /// A stance whose reference lies outside its support, or non-finite.
     #[error("`{name}` must be finite with pmin <= pref <= pmax")]
     BadStance { name: &'static str },
+    /// An update changed a parameter fixed at construction (`Params::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// A request the chosen model cannot answer.

@@ -10,8 +10,8 @@
 mod ocp_support;
 
 use ocp_support::*;
-use poise_mpc_core::ocp::{IpmSettings, OcpQp, RiccatiIpm};
 use poise_mpc_core::{DasSettings, DualActiveSet, QpBackend, QpStatus, WarmStart};
+use poise_mpc_core::{IpmSettings, OcpQp, RiccatiIpm};
 
 #[global_allocator]
 static ALLOCATOR: poise_test_support::CountingAllocator = poise_test_support::CountingAllocator;
