@@ -19,7 +19,7 @@ pub enum JointKind {
     Universe,
     /// 6-dof floating base (URDF root on request).
     FreeFlyer,
-    /// URDF `revolute`: rotation about a unit axis, q = [θ].
+    /// URDF `revolute`: rotation about a unit axis, q = \[θ\].
     Revolute { axis: Vector3<f64> },
     /// URDF `continuous`: q = [cos θ, sin θ].
     RevoluteUnbounded { axis: Vector3<f64> },

@@ -9,8 +9,8 @@
 //! - q = [base position (3), base quaternion xyzw (4), joints]; v = [base linear,
 //!   base angular] in the base frame, then joint rates; spatial vectors are
 //!   `[linear; angular]`; gravity (0, 0, -9.81).
-//! - [`rnea`], [`nonlinear_effects`], [`generalized_gravity`], [`crba`] (full
-//!   symmetric M), [`aba`] and [`aba_with_forces`], [`forward_kinematics`],
+//! - [`rnea()`], [`nonlinear_effects`], [`generalized_gravity`], [`crba()`] (full
+//!   symmetric M), [`aba()`] and [`aba_with_forces`], [`forward_kinematics`],
 //!   [`frame_placements`], [`compute_joint_jacobians`] + [`frame_jacobian`],
 //!   [`frame_acceleration`] (the drift J̇v), [`center_of_mass`],
 //!   [`jacobian_center_of_mass`], [`centroidal_map`] (the centroidal momentum matrix).
