@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Peer comparison (issue 3): poise's per-tick MPC QPs solved by peer QP solvers.
+"""Peer comparison: poise's per-tick MPC QPs solved by peer QP solvers.
 
 Runs the walk-10s closed loop (exact LIPM plant at 1 kHz, poise's D/COP MPC at
 100 Hz, N = 250, one axis) under pushes, exports the QP of every tick on which

@@ -1,4 +1,4 @@
-"""MuJoCo peer of the multibody-plant step (issue 7): the same Unitree G1 URDF
+"""MuJoCo peer of the multibody-plant step: the same Unitree G1 URDF
 (crates/rbd/robots, 29 DoF) loaded by MuJoCo with every visual and collision
 geometry stripped, a free joint on the pelvis, the same 8 sole-corner contact
 points as 5 mm spheres (centres at the URDF's foot collision spheres, so their
@@ -35,7 +35,7 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-URDF = ROOT / "crates" / "wbc" / "robots" / "g1_29dof_rev_1_0.urdf"
+URDF = ROOT / "crates" / "rbd" / "robots" / "g1_29dof_rev_1_0.urdf"
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
 # poise's FootConfig::g1 corners (x, y) at z = -0.035 (sphere bottoms); centres at z = -0.03.
 CORNERS = [(-0.05, 0.025), (-0.05, -0.025), (0.12, 0.03), (0.12, -0.03)]

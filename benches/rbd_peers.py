@@ -1,4 +1,4 @@
-"""Rigid-body dynamics peers (issue 5): Pinocchio's Python calls against poise's
+"""Rigid-body dynamics peers: Pinocchio's Python calls against poise's
 Python-bound ones (poise.Robot), same robot and configurations, one run.
 
 Run through scripts/bench_rbd.sh (a venv with `pin` and the freshly built wheel):
@@ -38,9 +38,9 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-URDF = ROOT / "crates" / "wbc" / "robots" / "g1_29dof_rev_1_0.urdf"
+URDF = ROOT / "crates" / "rbd" / "robots" / "g1_29dof_rev_1_0.urdf"
 FOOT = "left_ankle_roll_link"
-# Pinocchio via Python measured earlier on this VM (issue 5), binding overhead included.
+# Pinocchio through its Python binding on this machine kind (BENCHMARKS.md, rigid-body section), binding overhead included.
 REFERENCE_PIN_US = {"rnea": 7.1, "crba": 5.5, "aba": 11.7}
 
 

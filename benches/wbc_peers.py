@@ -1,4 +1,4 @@
-"""Whole-body QP tick peers (issue 5): placo's DynamicsSolver against poise's
+"""Whole-body QP tick peers: placo's DynamicsSolver against poise's
 WholeBodyController (through the Python binding), same robot, state and tasks,
 one run.
 
@@ -48,7 +48,7 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-URDF = ROOT / "crates" / "wbc" / "robots" / "g1_29dof_rev_1_0.urdf"
+URDF = ROOT / "crates" / "rbd" / "robots" / "g1_29dof_rev_1_0.urdf"
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
 MU = 0.7
 

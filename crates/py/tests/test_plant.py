@@ -1,4 +1,4 @@
-"""poise.MultibodyPlant: the multibody plant of poise-sim through the wheel (issue 7).
+"""poise.MultibodyPlant: the multibody plant of poise-sim through the wheel.
 
 Closed forms and invariants: the settled feet carry the weight, each foot's COP is
 the normal-force-weighted mean of its points, a push in flight changes the momentum

@@ -15,7 +15,7 @@ import pytest
 
 import poise
 
-ROBOTS = pathlib.Path(__file__).resolve().parents[2] / "wbc" / "robots"
+ROBOTS = pathlib.Path(__file__).resolve().parents[2] / "rbd" / "robots"
 URDF = {
     "g1": "g1_29dof_rev_1_0.urdf",
     "simple_humanoid": "simple_humanoid.urdf",

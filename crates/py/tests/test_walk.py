@@ -1,4 +1,4 @@
-"""poise.walk: G1 under the humanoid stack on the multibody plant (issue 8).
+"""poise.walk: G1 under the humanoid stack on the multibody plant.
 
 The same closed loop as `poise walk`; checked for its physics, not just its shape:
 a walk ends where its landings say, each landing near its plan, the COM travels the
