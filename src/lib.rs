@@ -21,5 +21,3 @@ pub use poise_log as log;
 
 /// Plant and controller processes over iceoryx2 shared memory (DESIGN §8).
 pub use poise_ipc as ipc;
-
-pub mod ipc_tick;

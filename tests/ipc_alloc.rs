@@ -50,7 +50,7 @@ fn controller_tick_does_not_allocate_but_a_published_sample_does() {
                 Incoming::State(s) => s,
                 Incoming::Quiet => panic!("no state"),
             };
-            let cmd = poise::ipc_tick::tick(&mut controller, &state, Instant::now());
+            let cmd = poise::ipc::loops::tick(&mut controller, &state, Instant::now());
             ctrl.answer(&cmd).unwrap();
             cmd
         });

@@ -454,7 +454,7 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
         if state.flags & STATE_END != 0 {
             break;
         }
-        let good = poise::ipc_tick::tick(&mut controller, &state, Instant::now());
+        let good = poise::ipc::loops::tick(&mut controller, &state, Instant::now());
         if state.tick % 50 == 7 {
             let mut nan = good;
             nan.axes[0].cop_rate = f64::NAN;

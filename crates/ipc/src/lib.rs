@@ -4,7 +4,8 @@
 //! memory (DESIGN §8): fixed-size `#[repr(C)]` messages ([`messages`], layout in
 //! `crates/ipc/LAYOUT.md`), services under a namespace ([`service`]), the two
 //! endpoints ([`plant`], [`controller`]) and the watchdog ([`watchdog`]:
-//! sequence numbers, rejection counts, peer liveness, waiting that polls at most `DEFAULT_SPIN` and then blocks).
+//! sequence numbers, rejection counts, peer liveness, waiting that polls at most `DEFAULT_SPIN` and then blocks),
+//! and the two process loops on top of them ([`loops`]: [`run_plant`], [`run_controller`]).
 //!
 //! The lockstep protocol: the plant publishes state k (seq s) and notifies; the
 //! controller answers with a command carrying the same run id and seq; the plant
@@ -13,6 +14,7 @@
 
 pub mod controller;
 pub mod error;
+pub mod loops;
 pub mod messages;
 pub mod plant;
 pub mod service;
@@ -20,6 +22,10 @@ pub mod watchdog;
 
 pub use controller::{ControllerEndpoint, Incoming};
 pub use error::IpcError;
+pub use loops::{
+    run_controller, run_plant, ControllerRun, ControllerSettings, Ending, Fault, LoopError, Mode, OnControllerLoss,
+    PlantRun, PlantSettings, PlantSummary,
+};
 pub use messages::*;
 pub use plant::{Answer, PlantEndpoint};
 pub use service::{list_services, Namespace, DEFAULT_NAMESPACE};

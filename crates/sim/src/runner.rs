@@ -296,7 +296,8 @@ pub struct AxisTrace {
 }
 
 impl AxisTrace {
-    fn with_capacity(n: usize) -> Self {
+    /// Empty traces with room for `n` ticks.
+    pub fn with_capacity(n: usize) -> Self {
         let v = || Vec::with_capacity(n);
         Self {
             x: v(),
@@ -319,7 +320,8 @@ impl AxisTrace {
         }
     }
 
-    fn push(&mut self, a: &AxisTick<'_>) {
+    /// Appends one tick's view of this axis.
+    pub fn push(&mut self, a: &AxisTick<'_>) {
         let m = a.measurement;
         self.x.push(m.x);
         self.xd.push(m.xd);

@@ -1,10 +1,13 @@
-//! The controller process's tick (DESIGN §8-9), here so that the counting-allocator
-//! test (`tests/ipc_alloc.rs`) runs exactly the code `poise controller` runs.
+//! The controller process's tick (DESIGN §8-9): the code [`run_controller`](super::run_controller)
+//! runs for every state, public so that the counting-allocator test
+//! (`tests/ipc_alloc.rs`) runs exactly it.
 
 use std::time::Instant;
 
+use crate::messages::{
+    qp_status_code, source_code, AxisCommand, ControllerCommand, PlantState, COMMAND_FAILED, COMMAND_OK,
+};
 use poise_humanoid::LipmController;
-use poise_ipc::{qp_status_code, source_code, AxisCommand, ControllerCommand, PlantState, COMMAND_FAILED, COMMAND_OK};
 use poise_mpc_core::Measurement;
 
 /// One control tick: every axis's MPC on the state's measurement, answered with

@@ -5,27 +5,25 @@
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use poise::ipc::{Answer, ControllerCommand, Peer, STATE_RUNNING};
-use poise::mpc::Measurement;
-use poise::sim::{LipmWorld, TickObserver};
+use poise_mpc_core::Measurement;
+use poise_sim::{LipmWorld, TickObserver};
 
-use super::{apply, state_of, Ending, Plant};
-
-pub(super) struct LoopOptions<'a> {
-    pub ticks: usize,
-    pub end_on_loss: bool,
-    pub connect_timeout: Duration,
-    pub answer_timeout: Duration,
-    pub pace: f64,
-    pub stop: &'a std::sync::atomic::AtomicBool,
-}
+use super::plant::{apply, state_of, Ending, LoopOptions, Plant};
+use super::LoopError;
+use crate::messages::{ControllerCommand, STATE_RUNNING};
+use crate::plant::Answer;
+use crate::watchdog::Peer;
 
 /// Lost controllers are judged after this much silence, then this often.
 pub(super) const LIVENESS_AFTER: Duration = Duration::from_millis(2);
 pub(super) const LIVENESS_EVERY: Duration = Duration::from_millis(2);
 
 impl Plant<'_> {
-    pub(super) fn lockstep(&mut self, opts: &LoopOptions, observer: &mut dyn TickObserver) -> anyhow::Result<Ending> {
+    pub(super) fn lockstep(
+        &mut self,
+        opts: &LoopOptions,
+        observer: &mut dyn TickObserver,
+    ) -> Result<Ending, LoopError> {
         let dt = self.config.params.dt;
         let n = self.axis_count();
         let start = Instant::now();
@@ -84,7 +82,11 @@ impl Plant<'_> {
         Ok(Ending::Survived)
     }
 
-    pub(super) fn realtime(&mut self, opts: &LoopOptions, observer: &mut dyn TickObserver) -> anyhow::Result<Ending> {
+    pub(super) fn realtime(
+        &mut self,
+        opts: &LoopOptions,
+        observer: &mut dyn TickObserver,
+    ) -> Result<Ending, LoopError> {
         // One plant step per 1 ms slot: a world that integrates one Tsim step per advance.
         let substeps = self.config.substeps;
         let h = self.config.params.dt / substeps as f64;
