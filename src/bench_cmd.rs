@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::mpc::{Formulation, Output};
+use poise::mpc::{BackendKind, Formulation, Output};
 use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell, PushShape};
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, QpForm, RunConfig, Scenario, Scheme};
 
@@ -15,20 +15,20 @@ use crate::figures;
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// QP form: condensed (the paper's) or sparse.
-    #[arg(long, default_value = "condensed")]
-    qp: String,
+    #[arg(long, value_parser = crate::choice::closed::<QpForm>(), default_value = "condensed")]
+    qp: QpForm,
     /// ZMP constraints: hard (the paper's protocol: infeasible = failure) or soft.
-    #[arg(long, default_value = "hard")]
-    constraints: String,
+    #[arg(long, value_parser = crate::choice::closed::<ConstraintMode>(), default_value = "hard")]
+    constraints: ConstraintMode,
     /// Backend instead of the QP form's default.
-    #[arg(long)]
-    backend: Option<String>,
-    /// Rows to run (comma-separated): C, D, E, Eclip, D', ...
-    #[arg(long, default_value = "C,D,E,Eclip")]
-    formulations: String,
-    /// Objectives (comma-separated): cop, cp.
-    #[arg(long, default_value = "cop,cp")]
-    objectives: String,
+    #[arg(long, value_parser = crate::choice::closed::<BackendKind>())]
+    backend: Option<BackendKind>,
+    /// Rows to run (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), value_delimiter = ',', default_value = "C,D,E,Eclip")]
+    formulations: Vec<Scheme>,
+    /// Objectives (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
+    objectives: Vec<Output>,
     /// Columns (comma-separated): const, imp2.40, imp2.60, imp2.80 (impN: 50 ms from N s).
     #[arg(long, default_value = "const,imp2.40,imp2.60,imp2.80")]
     pushes: String,
@@ -44,18 +44,9 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let qp: QpForm = args.qp.parse().map_err(anyhow::Error::msg)?;
-    let constraints: ConstraintMode = args.constraints.parse().map_err(anyhow::Error::msg)?;
-    let schemes = args
-        .formulations
-        .split(',')
-        .map(|s| s.parse::<Scheme>())
-        .collect::<Result<Vec<_>, _>>()?;
-    let objectives = args
-        .objectives
-        .split(',')
-        .map(|s| s.parse::<Output>())
-        .collect::<Result<Vec<_>, _>>()?;
+    let (qp, constraints) = (args.qp, args.constraints);
+    let schemes = args.formulations.clone();
+    let objectives = args.objectives.clone();
     let pushes = args
         .pushes
         .split(',')
@@ -69,8 +60,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         pushes,
         ..BenchConfig::default()
     };
-    if let Some(name) = &args.backend {
-        config.base.backend = crate::run_cmd::parse_backend(name)?;
+    if let Some(backend) = args.backend {
+        config.base.backend = backend;
     }
     let total = config.schemes.len() * config.objectives.len() * config.pushes.len();
     let bar = progress_bar(total, args.quiet);

@@ -14,12 +14,12 @@ use crate::svg_plot::{Figure, Panel, Series};
 
 #[derive(Args, Debug)]
 pub struct BenchHumanoidArgs {
-    /// Rows (comma-separated): C, D, E, Eclip, ...
-    #[arg(long, default_value = "C,D,E,Eclip")]
-    formulations: String,
-    /// Objectives (comma-separated): cop, cp.
-    #[arg(long, default_value = "cop,cp")]
-    objectives: String,
+    /// Rows (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), value_delimiter = ',', default_value = "C,D,E,Eclip")]
+    formulations: Vec<Scheme>,
+    /// Objectives (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
+    objectives: Vec<Output>,
     /// Columns (comma-separated): stand-x, stand-y, walk-x, walk-y.
     #[arg(long, default_value = "stand-x,stand-y,walk-x,walk-y")]
     columns: String,
@@ -47,16 +47,8 @@ fn parse_column(s: &str) -> anyhow::Result<BenchColumn> {
 }
 
 pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
-    let schemes = args
-        .formulations
-        .split(',')
-        .map(|s| s.trim().parse::<Scheme>())
-        .collect::<Result<Vec<_>, _>>()?;
-    let objectives = args
-        .objectives
-        .split(',')
-        .map(|s| s.trim().parse::<Output>())
-        .collect::<Result<Vec<_>, _>>()?;
+    let schemes = args.formulations.clone();
+    let objectives = args.objectives.clone();
     let columns = args
         .columns
         .split(',')

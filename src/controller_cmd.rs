@@ -35,7 +35,7 @@ pub struct ControllerCmdArgs {
 
 pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
     let (scenario, _) = setup_scenario(&args.scenario)?;
-    let config = setup_config(&args.controller)?;
+    let config = setup_config(&args.controller);
     let ns = Namespace::new(&args.namespace)?;
     let stop = poise::log::install_interrupt_flag()?;
     let ep = ControllerEndpoint::open(&ns, Duration::from_secs(5))

@@ -7,6 +7,7 @@
 mod analyze_cmd;
 mod bench_cmd;
 mod bench_humanoid_cmd;
+mod choice;
 mod controller_cmd;
 mod figures;
 mod plan_cmd;

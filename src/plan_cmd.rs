@@ -24,13 +24,13 @@ pub struct PlanArgs {
     /// Plan duration, s (the walk-10s pattern is continued to fill it).
     #[arg(long, default_value_t = 100.0)]
     duration: f64,
-    /// Formulation: A, B, C, D', D or E.
-    #[arg(long, default_value = "D")]
-    formulation: String,
+    /// Formulation.
+    #[arg(long, value_parser = crate::choice::closed::<Formulation>(), default_value = "D")]
+    formulation: Formulation,
     /// Tracked output: cp (the plan's capture-point reference, as the paper's planner)
     /// or cop (the ZMP reference).
-    #[arg(long, default_value = "cp")]
-    objective: String,
+    #[arg(long, value_parser = crate::choice::closed::<Output>(), default_value = "cp")]
+    objective: Output,
     /// QP form.
     #[arg(long, value_enum, default_value_t = QpForm::Sparse)]
     qp: QpForm,
@@ -41,8 +41,8 @@ pub struct PlanArgs {
     #[arg(long)]
     clarabel: bool,
     /// Formulation to plan side by side for comparison (default: D unless planning D).
-    #[arg(long)]
-    compare: Option<String>,
+    #[arg(long, value_parser = crate::choice::closed::<Formulation>())]
+    compare: Option<Formulation>,
     /// Write the plan(s) as JSON (summary and trajectories).
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -55,8 +55,7 @@ pub struct PlanArgs {
 }
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
-    let formulation: Formulation = args.formulation.parse()?;
-    let objective: Output = args.objective.parse()?;
+    let (formulation, objective) = (args.formulation, args.objective);
     let backend = match (args.qp, args.clarabel) {
         (QpForm::Condensed, _) => BackendKind::ClarabelCondensed,
         (QpForm::CondensedDas, _) => BackendKind::DualActiveSet,
@@ -73,8 +72,8 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     };
     let footsteps = FootstepPlan::walking_for(args.duration);
     let mut plans = vec![mpc::plan(&footsteps, &config).context("planning failed")?];
-    let compare = match &args.compare {
-        Some(name) => Some(name.parse::<Formulation>()?),
+    let compare = match args.compare {
+        Some(f) => Some(f),
         None if formulation != Formulation::D => Some(Formulation::D),
         None => None,
     };

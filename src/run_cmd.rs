@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::Args;
 use poise::log::{install_interrupt_flag, McapLogger};
-use poise::mpc::{BackendKind, Output};
+use poise::mpc::{BackendKind, Formulation, Output};
 use poise::sim::runner::AXIS_NAMES;
 use poise::sim::{run_logger_config, LogObserver};
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
@@ -35,21 +35,21 @@ pub struct ScenarioArgs {
 /// How the MPC is posed: shared by `poise run` and `poise controller`.
 #[derive(Args, Debug, Clone)]
 pub struct ControllerArgs {
-    /// Controller: C, D, D', E or Eclip (E with clipping instead of ZMP constraints).
-    #[arg(long, default_value = "D")]
-    pub formulation: String,
-    /// Tracked output: cop or cp.
-    #[arg(long, default_value = "cop")]
-    pub objective: String,
+    /// Controller: a formulation, or Eclip (E with clipping instead of ZMP constraints).
+    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), default_value = "D")]
+    pub formulation: Scheme,
+    /// Tracked output.
+    #[arg(long, value_parser = crate::choice::closed::<Output>(), default_value = "cop")]
+    pub objective: Output,
     /// ZMP constraints: hard (the paper's protocol) or soft (exact L1 slack).
-    #[arg(long, default_value = "hard")]
-    pub constraints: String,
-    /// QP form: condensed or sparse.
-    #[arg(long, default_value = "sparse")]
-    pub qp: String,
-    /// Backend instead of the QP form's default: riccati, clarabel-sparse, clarabel-condensed.
-    #[arg(long)]
-    pub backend: Option<String>,
+    #[arg(long, value_parser = crate::choice::closed::<ConstraintMode>(), default_value = "hard")]
+    pub constraints: ConstraintMode,
+    /// QP form.
+    #[arg(long, value_parser = crate::choice::closed::<QpForm>(), default_value = "sparse")]
+    pub qp: QpForm,
+    /// Backend instead of the QP form's default.
+    #[arg(long, value_parser = crate::choice::closed::<BackendKind>())]
+    pub backend: Option<BackendKind>,
 }
 
 impl Default for ScenarioArgs {
@@ -66,10 +66,10 @@ impl Default for ScenarioArgs {
 impl Default for ControllerArgs {
     fn default() -> Self {
         Self {
-            formulation: "D".into(),
-            objective: "cop".into(),
-            constraints: "hard".into(),
-            qp: "sparse".into(),
+            formulation: Scheme::Formulation(Formulation::D),
+            objective: Output::Cop,
+            constraints: ConstraintMode::Hard,
+            qp: QpForm::Sparse,
             backend: None,
         }
     }
@@ -120,33 +120,21 @@ pub fn setup_scenario(args: &ScenarioArgs) -> anyhow::Result<(Scenario, Vec<Dist
     Ok((scenario, pushes))
 }
 
-/// Parses the controller flags into a run config (DESIGN §5 defaults otherwise).
-pub fn setup_config(args: &ControllerArgs) -> anyhow::Result<RunConfig> {
-    let scheme: Scheme = args.formulation.parse()?;
-    let objective: Output = args.objective.parse()?;
-    let constraints: ConstraintMode = args.constraints.parse().map_err(anyhow::Error::msg)?;
-    let qp: QpForm = args.qp.parse().map_err(anyhow::Error::msg)?;
-    let backend = match &args.backend {
-        None => qp.backend(),
-        Some(name) => parse_backend(name)?,
-    };
-    Ok(RunConfig {
-        scheme,
-        objective,
-        constraints,
-        backend,
+/// The controller flags as a run config (DESIGN §5 defaults otherwise).
+pub fn setup_config(args: &ControllerArgs) -> RunConfig {
+    RunConfig {
+        scheme: args.formulation,
+        objective: args.objective,
+        constraints: args.constraints,
+        backend: args.backend.unwrap_or(args.qp.backend()),
         ..RunConfig::default()
-    })
+    }
 }
 
 /// Parses the flags into a scenario, pushes and run config.
 pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunConfig)> {
     let (scenario, pushes) = setup_scenario(&args.scenario)?;
-    Ok((scenario, pushes, setup_config(&args.controller)?))
-}
-
-pub fn parse_backend(name: &str) -> anyhow::Result<BackendKind> {
-    Ok(name.parse()?)
+    Ok((scenario, pushes, setup_config(&args.controller)))
 }
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {

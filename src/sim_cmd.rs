@@ -17,9 +17,9 @@ use crate::svg_plot::{Figure, HLine, Panel, Series};
 
 #[derive(Args, Debug, Clone)]
 pub struct SimArgs {
-    /// Robot: g1, solo12 or simple_humanoid.
-    #[arg(long, default_value = "g1")]
-    pub robot: String,
+    /// Robot.
+    #[arg(long, value_parser = crate::choice::closed::<Robot>(), default_value = "g1")]
+    pub robot: Robot,
     /// Terrain: flat, pitch5 (5° ramp rising along +x) or roll10 (10° side slope).
     #[arg(long, default_value = "flat")]
     pub terrain: String,
@@ -70,7 +70,7 @@ pub fn simulate(
     args: &SimArgs,
     mut each_step: impl FnMut(&MultibodyPlant),
 ) -> anyhow::Result<(MultibodyPlant, SimResult)> {
-    let robot: Robot = args.robot.parse().map_err(anyhow::Error::msg)?;
+    let robot = args.robot;
     let terrain = Terrain::preset(&args.terrain)
         .with_context(|| format!("unknown terrain `{}` (flat, pitch5, roll10)", args.terrain))?;
     if !(args.duration.is_finite() && args.duration > 0.0) {
@@ -142,11 +142,11 @@ pub fn simulate(
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
-    let robot: Robot = args.robot.parse().map_err(anyhow::Error::msg)?;
+    let robot = args.robot;
     let records = (args.duration / args.dt / args.log_every.max(1) as f64).ceil() as usize + 1;
     let metadata = [
         ("command", "poise sim"),
-        ("robot", args.robot.as_str()),
+        ("robot", robot.name()),
         ("terrain", args.terrain.as_str()),
     ]
     .map(|(k, v)| (k.to_string(), v.to_string()))

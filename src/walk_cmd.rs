@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::Args;
 use poise::humanoid::HumanoidStack;
-use poise::mpc::Output;
+use poise::mpc::{BackendKind, Output};
 use poise::sim::humanoid::{run_walk, HumanoidScenario, PelvisPush, WalkConfig, WalkObserver, WalkResult};
 use poise::sim::multibody::{MultibodyPlant, Robot};
 use poise::sim::Scheme;
@@ -21,20 +21,20 @@ use crate::svg_plot::{Figure, Panel, Series};
 #[derive(Args, Debug, Clone)]
 pub struct WalkArgs {
     /// Robot (only `g1` walks).
-    #[arg(long, default_value = "g1")]
-    pub robot: String,
+    #[arg(long, value_parser = crate::choice::closed::<Robot>(), default_value = "g1")]
+    pub robot: Robot,
     /// g1-stand, g1-walk, g1-walk-pitch5 or g1-walk-roll10.
     #[arg(long, default_value = "g1-walk")]
     pub scenario: String,
-    /// MPC formulation: A, B, C, D, E or E-clip.
-    #[arg(long, default_value = "D")]
-    pub formulation: String,
-    /// Tracking objective: cop or cp.
-    #[arg(long, default_value = "cop")]
-    pub objective: String,
-    /// The MPC's QP backend: riccati, dual-active-set, clarabel-sparse, clarabel-condensed.
-    #[arg(long, default_value = "riccati")]
-    pub backend: String,
+    /// MPC formulation.
+    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), default_value = "D")]
+    pub formulation: Scheme,
+    /// Tracking objective.
+    #[arg(long, value_parser = crate::choice::closed::<Output>(), default_value = "cop")]
+    pub objective: Output,
+    /// The MPC's QP backend.
+    #[arg(long, value_parser = crate::choice::closed::<BackendKind>(), default_value = "riccati")]
+    pub backend: BackendKind,
     /// The MPC's horizon N (T = 10 ms steps).
     #[arg(long, default_value_t = 250)]
     pub horizon: usize,
@@ -62,7 +62,7 @@ pub struct WalkArgs {
 impl WalkArgs {
     /// The library config these flags describe.
     pub fn config(&self) -> anyhow::Result<WalkConfig> {
-        if self.robot != "g1" {
+        if self.robot != Robot::G1 {
             anyhow::bail!("only `--robot g1` walks (got `{}`)", self.robot);
         }
         let push = self
@@ -81,9 +81,9 @@ impl WalkArgs {
             })?
             .with_push(push);
         let mut config = WalkConfig::new(scenario);
-        config.scheme = self.formulation.parse::<Scheme>()?;
-        config.objective = self.objective.parse::<Output>()?;
-        config.backend = crate::run_cmd::parse_backend(&self.backend)?;
+        config.scheme = self.formulation;
+        config.objective = self.objective;
+        config.backend = self.backend;
         config.horizon = self.horizon;
         config.mpc_iterations_per_tick = match self.mpc_iterations.as_str() {
             "whole" => None,
@@ -110,7 +110,7 @@ pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
     let metadata = [
         ("command", "poise walk"),
         ("scenario", args.scenario.as_str()),
-        ("formulation", args.formulation.as_str()),
+        ("formulation", args.formulation.label()),
     ]
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .into();

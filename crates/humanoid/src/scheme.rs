@@ -72,6 +72,33 @@ impl FromStr for Scheme {
     }
 }
 
+/// The CLI's choices: every formulation by its label (as [`Formulation`]'s
+/// `FromStr` spells it, with its aliases) and `Eclip` (alias `E-clip`, `E clip`,
+/// `E_clip`). A data-carrying enum, so written out rather than derived.
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for Scheme {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            Scheme::Formulation(Formulation::A),
+            Scheme::Formulation(Formulation::B),
+            Scheme::Formulation(Formulation::C),
+            Scheme::Formulation(Formulation::DPrime),
+            Scheme::Formulation(Formulation::D),
+            Scheme::Formulation(Formulation::E),
+            Scheme::EClip,
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        use clap::builder::PossibleValue;
+        Some(match self {
+            Scheme::Formulation(Formulation::DPrime) => PossibleValue::new("D'").aliases(["DP", "D_PRIME", "DPRIME"]),
+            Scheme::Formulation(f) => PossibleValue::new(f.label()),
+            Scheme::EClip => PossibleValue::new("Eclip").aliases(["E-clip", "E clip", "E_clip"]),
+        })
+    }
+}
+
 impl serde::Serialize for Scheme {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(self.label())
@@ -86,6 +113,7 @@ impl serde::Serialize for ConstraintMode {
 
 /// How the ZMP constraints are posed in a closed loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum ConstraintMode {
     /// The paper's protocol: hard ZMP constraints; an infeasible QP is a failure.
     #[default]
@@ -118,6 +146,7 @@ impl FromStr for ConstraintMode {
 /// How the MPC's QP is posed: condensed (U only, as the paper) or sparse
 /// (stage-wise, banded).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum QpForm {
     #[default]
     Condensed,

@@ -117,6 +117,7 @@ pub trait QpBackend {
 /// Which QP backend (and so which QP form) the controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum BackendKind {
     /// Our Riccati-recursion interior-point method on the sparse (stage-wise) form:
     /// allocation-free, O(N) per iteration. The real-time default.

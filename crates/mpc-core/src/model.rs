@@ -15,18 +15,25 @@ use crate::error::ModelError;
 
 /// A state-space formulation of the LIPM (DESIGN §2 table).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Formulation {
     /// [x, xd], input p, exact ZOH.
+    #[cfg_attr(feature = "clap", value(name = "A"))]
     A,
     /// [x, xd], input p, forward Euler.
+    #[cfg_attr(feature = "clap", value(name = "B"))]
     B,
     /// [x, xd, p], input pd (COP rate).
+    #[cfg_attr(feature = "clap", value(name = "C"))]
     C,
     /// [x, xd, xdd, p], input pd; xdd driven through d/dt xdd = w² (xd − pd).
+    #[cfg_attr(feature = "clap", value(name = "D'", aliases = ["DP", "D_PRIME", "DPRIME"]))]
     DPrime,
     /// [x, xd, xdd, p], input jerk; the proposed formulation, p an independent state.
+    #[cfg_attr(feature = "clap", value(name = "D"))]
     D,
     /// [x, xd, xdd], input jerk: the cart-table model (triple integrator).
+    #[cfg_attr(feature = "clap", value(name = "E"))]
     E,
 }
 
@@ -206,12 +213,16 @@ impl FromStr for Formulation {
 /// A scalar output of the model (DESIGN §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Output {
     /// Centre of pressure (ZMP) p.
+    #[cfg_attr(feature = "clap", value(name = "cop", alias = "zmp"))]
     Cop,
     /// Capture point x + xd / w.
+    #[cfg_attr(feature = "clap", value(name = "cp", alias = "capture_point"))]
     Cp,
     /// COM velocity xd.
+    #[cfg_attr(feature = "clap", value(name = "com_velocity", aliases = ["velocity", "xd"]))]
     ComVelocity,
 }
 

@@ -15,12 +15,16 @@ const SIMPLE_HUMANOID_URDF: &str = include_str!("../../robots/simple_humanoid.ur
 
 /// A vendored robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Robot {
     /// Unitree G1, 29 dof, rev 1.0 (`g1_29dof_rev_1_0.urdf`).
+    #[cfg_attr(feature = "clap", value(name = "g1", alias = "g1_29dof_rev_1_0"))]
     G1,
     /// Solo12 quadruped (example-robot-data).
+    #[cfg_attr(feature = "clap", value(name = "solo12"))]
     Solo12,
     /// simple_humanoid (example-robot-data), no foot geometry of its own.
+    #[cfg_attr(feature = "clap", value(name = "simple_humanoid"))]
     SimpleHumanoid,
 }
 
