@@ -20,9 +20,9 @@ pub struct BenchHumanoidArgs {
     /// Objectives (comma-separated).
     #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
     objectives: Vec<Output>,
-    /// Columns (comma-separated): stand-x, stand-y, walk-x, walk-y.
-    #[arg(long, default_value = "stand-x,stand-y,walk-x,walk-y")]
-    columns: String,
+    /// Columns (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<BenchColumn>(), value_delimiter = ',', default_value = "stand-x,stand-y,walk-x,walk-y")]
+    columns: Vec<BenchColumn>,
     /// Impulse grid step and resolution, N·s.
     #[arg(long, default_value_t = 2.0)]
     grid: f64,
@@ -39,21 +39,10 @@ pub struct BenchHumanoidArgs {
     quiet: bool,
 }
 
-fn parse_column(s: &str) -> anyhow::Result<BenchColumn> {
-    BenchColumn::ALL
-        .into_iter()
-        .find(|c| c.label().replace(' ', "-") == s.trim())
-        .with_context(|| format!("unknown column `{s}` (stand-x, stand-y, walk-x, walk-y)"))
-}
-
 pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
     let schemes = args.formulations.clone();
     let objectives = args.objectives.clone();
-    let columns = args
-        .columns
-        .split(',')
-        .map(parse_column)
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let columns = args.columns.clone();
     if !(args.grid > 0.0 && args.resolution > 0.0 && args.resolution <= args.grid) {
         anyhow::bail!("--grid and --resolution must be > 0, resolution <= grid");
     }

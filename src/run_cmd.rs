@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
+use clap::builder::PossibleValuesParser;
 use clap::Args;
 use poise::log::{install_interrupt_flag, McapLogger};
 use poise::mpc::{BackendKind, Formulation, Output};
@@ -19,7 +20,7 @@ use crate::figures;
 #[derive(Args, Debug, Clone)]
 pub struct ScenarioArgs {
     /// Scenario: walk-10s (sagittal) or walk-10s-2d (with lateral sway).
-    #[arg(long, default_value = "walk-10s")]
+    #[arg(long, value_parser = PossibleValuesParser::new(Scenario::NAMES), default_value = "walk-10s")]
     pub scenario: String,
     /// Push along x: none, const:A, const:A:START:END, imp:START:DURATION:A (m/s², s).
     #[arg(long, default_value = "imp:2.4:0.05:0.5")]

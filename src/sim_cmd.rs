@@ -21,7 +21,7 @@ pub struct SimArgs {
     #[arg(long, value_parser = crate::choice::closed::<Robot>(), default_value = "g1")]
     pub robot: Robot,
     /// Terrain: flat, pitch5 (5° ramp rising along +x) or roll10 (10° side slope).
-    #[arg(long, default_value = "flat")]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Terrain::PRESETS), default_value = "flat")]
     pub terrain: String,
     /// Simulated time, s.
     #[arg(long, default_value_t = 2.0)]

@@ -70,6 +70,16 @@ impl BenchColumn {
         }
     }
 
+    /// "stand-x", "walk-y", ...: the label as one command-line word.
+    pub fn name(&self) -> &'static str {
+        match (self.mode, self.axis) {
+            (BenchMode::Standing, PushAxis::Sagittal) => "stand-x",
+            (BenchMode::Standing, PushAxis::Lateral) => "stand-y",
+            (BenchMode::Walking, PushAxis::Sagittal) => "walk-x",
+            (BenchMode::Walking, PushAxis::Lateral) => "walk-y",
+        }
+    }
+
     /// The scenario with a push of `impulse` N·s.
     pub fn scenario(&self, impulse: f64, duration: f64) -> HumanoidScenario {
         let (name, start) = match self.mode {
@@ -81,6 +91,29 @@ impl BenchColumn {
         HumanoidScenario::preset(name)
             .expect("built-in scenario")
             .with_push(push)
+    }
+}
+
+impl std::str::FromStr for BenchColumn {
+    type Err = String;
+    /// The inverse of [`BenchColumn::name`] (surrounding spaces ignored).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        BenchColumn::ALL
+            .into_iter()
+            .find(|c| c.name() == s.trim())
+            .ok_or_else(|| format!("unknown column `{s}` (stand-x, stand-y, walk-x, walk-y)"))
+    }
+}
+
+/// The CLI's choices: [`BenchColumn::name`]s.
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for BenchColumn {
+    fn value_variants<'a>() -> &'a [Self] {
+        &BenchColumn::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
     }
 }
 

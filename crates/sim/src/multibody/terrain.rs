@@ -125,6 +125,9 @@ impl Terrain {
         Terrain::new(vec![Plane::new(0.0, 0.0, deg.to_radians(), Vector2::zeros())?])
     }
 
+    /// The names [`Terrain::preset`] knows.
+    pub const PRESETS: [&'static str; 3] = ["flat", "pitch5", "roll10"];
+
     /// The named presets of the CLI: `flat`, `pitch5` (5° ramp), `roll10` (10° side slope).
     pub fn preset(name: &str) -> Option<Terrain> {
         match name {
