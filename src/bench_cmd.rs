@@ -30,8 +30,8 @@ pub struct BenchArgs {
     #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
     objectives: Vec<Output>,
     /// Columns (comma-separated): const, imp2.40, imp2.60, imp2.80 (impN: 50 ms from N s).
-    #[arg(long, default_value = "const,imp2.40,imp2.60,imp2.80")]
-    pushes: String,
+    #[arg(long, value_parser = str::parse::<PushShape>, value_delimiter = ',', default_value = "const,imp2.40,imp2.60,imp2.80")]
+    pushes: Vec<PushShape>,
     /// Write the table as JSON.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -47,11 +47,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let (qp, constraints) = (args.qp, args.constraints);
     let schemes = args.formulations.clone();
     let objectives = args.objectives.clone();
-    let pushes = args
-        .pushes
-        .split(',')
-        .map(parse_push_shape)
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let pushes = args.pushes.clone();
     let mut config = BenchConfig {
         qp,
         constraints,
@@ -103,18 +99,6 @@ pub fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
             .progress_chars("=> "),
     );
     bar
-}
-
-fn parse_push_shape(s: &str) -> anyhow::Result<PushShape> {
-    let s = s.trim();
-    if s == "const" {
-        return Ok(PushShape::Constant);
-    }
-    s.strip_prefix("imp")
-        .and_then(|t| t.parse::<f64>().ok())
-        .filter(|t| t.is_finite() && *t >= 0.0)
-        .map(|start| PushShape::Impulse { start })
-        .with_context(|| format!("unknown push column `{s}` (const, imp2.40, ...)"))
 }
 
 fn fmt_accel(a: Option<f64>) -> String {

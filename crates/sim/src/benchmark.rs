@@ -146,6 +146,22 @@ impl PushShape {
     }
 }
 
+impl std::str::FromStr for PushShape {
+    type Err = String;
+    /// The inverse of [`PushShape::label`]: `const`, or `imp` and a start time ≥ 0 s.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let s = s.trim();
+        if s == "const" {
+            return Ok(PushShape::Constant);
+        }
+        s.strip_prefix("imp")
+            .and_then(|t| t.parse::<f64>().ok())
+            .filter(|t| t.is_finite() && *t >= 0.0)
+            .map(|start| PushShape::Impulse { start })
+            .ok_or_else(|| format!("unknown push column `{s}` (const, imp2.40, ...)"))
+    }
+}
+
 /// What the benchmark compares, and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchConfig {

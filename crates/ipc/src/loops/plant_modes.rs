@@ -93,7 +93,7 @@ impl Plant<'_> {
         let mut step_config = self.config;
         step_config.params.dt = h;
         step_config.substeps = 1;
-        let mut world = LipmWorld::new(self.scenario, &self.pushes, &step_config)?;
+        let mut world = LipmWorld::new(self.scenario, self.pushes, &step_config)?;
         let n = self.axis_count();
         let slot = Duration::from_secs_f64(h);
         let mut applied = [0.0; 2];
