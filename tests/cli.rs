@@ -330,3 +330,57 @@ fn walk_rejects_bad_arguments() {
         assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn help_lists_the_closed_choices_and_every_spelling_still_parses() {
+    let help = |cmd: &str| poise(&[cmd, "--help"]);
+    let plant = help("plant");
+    for choice in ["lockstep", "realtime", "wait", "end", "walk-10s-2d"] {
+        assert!(
+            plant.contains(choice),
+            "`poise plant --help` lacks `{choice}`:\n{plant}"
+        );
+    }
+    let run = help("run");
+    for choice in [
+        "D'",
+        "Eclip",
+        "cop",
+        "com_velocity",
+        "hard",
+        "soft",
+        "condensed",
+        "sparse",
+        "riccati",
+        "dual-active-set",
+    ] {
+        assert!(run.contains(choice), "`poise run --help` lacks `{choice}`:\n{run}");
+    }
+    let walk = help("walk");
+    for choice in ["g1", "solo12", "g1-walk-pitch5", "E", "clarabel-condensed"] {
+        assert!(walk.contains(choice), "`poise walk --help` lacks `{choice}`:\n{walk}");
+    }
+    assert!(help("sim").contains("roll10"));
+    assert!(help("bench-humanoid").contains("walk-y"));
+    // The library's spellings (aliases, any case) parse as they always did: a short
+    // run with each is no failure of the arguments.
+    for formulation in ["d", "DP", "d'", "e-clip", "E clip", "eclip"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_poise"))
+            .args([
+                "run",
+                "--formulation",
+                formulation,
+                "--objective",
+                "ZMP",
+                "--duration",
+                "0.05",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "--formulation {formulation}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}

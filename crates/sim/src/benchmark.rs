@@ -351,6 +351,17 @@ pub fn fill_ratios(cells: &mut [Cell]) {
 mod tests {
     use super::*;
 
+    #[test]
+    fn push_shapes_parse_their_labels() {
+        for shape in PushShape::TABLE_III {
+            assert_eq!(shape.label().parse::<PushShape>(), Ok(shape));
+        }
+        assert_eq!(" imp0 ".parse::<PushShape>(), Ok(PushShape::Impulse { start: 0.0 }));
+        for bad in ["imp", "imp-1", "impNaN", "constant", ""] {
+            assert!(bad.parse::<PushShape>().is_err(), "`{bad}` parsed");
+        }
+    }
+
     /// The search finds a known threshold on a synthetic monotone problem, to the
     /// resolution, with grid-plus-bisection run counts.
     #[test]

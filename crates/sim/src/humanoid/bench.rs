@@ -215,3 +215,17 @@ pub fn bench_humanoid(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bench_columns_parse_their_names() {
+        for column in BenchColumn::ALL {
+            assert_eq!(column.name().parse::<BenchColumn>(), Ok(column));
+            assert_eq!(column.name().replace('-', " "), column.label());
+        }
+        assert!("stand-z".parse::<BenchColumn>().is_err());
+    }
+}
