@@ -30,7 +30,12 @@ pub struct BenchArgs {
     #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
     objectives: Vec<Output>,
     /// Columns (comma-separated): const, imp2.40, imp2.60, imp2.80 (impN: 50 ms from N s).
-    #[arg(long, value_parser = str::parse::<PushShape>, value_delimiter = ',', default_value = "const,imp2.40,imp2.60,imp2.80")]
+    #[arg(
+        long,
+        value_parser = str::parse::<PushShape>,
+        value_delimiter = ',',
+        default_value = "const,imp2.40,imp2.60,imp2.80",
+    )]
     pushes: Vec<PushShape>,
     /// Write the table as JSON.
     #[arg(long, value_name = "FILE")]

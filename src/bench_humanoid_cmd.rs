@@ -21,7 +21,12 @@ pub struct BenchHumanoidArgs {
     #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
     objectives: Vec<Output>,
     /// Columns (comma-separated).
-    #[arg(long, value_parser = crate::choice::closed::<BenchColumn>(), value_delimiter = ',', default_value = "stand-x,stand-y,walk-x,walk-y")]
+    #[arg(
+        long,
+        value_parser = crate::choice::closed::<BenchColumn>(),
+        value_delimiter = ',',
+        default_value = "stand-x,stand-y,walk-x,walk-y",
+    )]
     columns: Vec<BenchColumn>,
     /// Impulse grid step and resolution, N·s.
     #[arg(long, default_value_t = 2.0)]

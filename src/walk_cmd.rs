@@ -24,7 +24,11 @@ pub struct WalkArgs {
     #[arg(long, value_parser = crate::choice::closed::<Robot>(), default_value = "g1")]
     pub robot: Robot,
     /// g1-stand, g1-walk, g1-walk-pitch5 or g1-walk-roll10.
-    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(HumanoidScenario::NAMES), default_value = "g1-walk")]
+    #[arg(
+        long,
+        value_parser = clap::builder::PossibleValuesParser::new(HumanoidScenario::NAMES),
+        default_value = "g1-walk",
+    )]
     pub scenario: String,
     /// MPC formulation.
     #[arg(long, value_parser = crate::choice::closed::<Scheme>(), default_value = "D")]
