@@ -9,6 +9,10 @@
 //! what is valid is the struct's own business; the macro makes it impossible to
 //! forget: `validate_as_update` calls it.
 //!
+//! A struct whose defaults depend on what it configures (a robot's URDF, a gait) is
+//! declared with the `no_default` form of [`settings!`] and keeps a hand-written
+//! constructor.
+//!
 //! ```
 //! #[derive(Debug, PartialEq)]
 //! pub enum MyError {
@@ -62,8 +66,72 @@ pub struct SetupFieldChanged {
 /// that cannot change after construction, and after `=>` the error type of the
 /// struct's hand-written `validate(&self) -> Result<(), Error>`, which must implement
 /// `From<SetupFieldChanged>`. See the crate documentation for an example.
+///
+/// A struct whose defaults depend on what it configures (a robot's URDF, a gait) has
+/// no meaningful `Default`: write `=> Error, no_default` and leave out the `= default`
+/// of every field; the struct's hand-written constructor then holds the defaults, and
+/// the setters, `SETUP_FIELDS` and `validate_as_update` are generated as usual.
+///
+/// ```
+/// #[derive(Debug, PartialEq)]
+/// pub struct Fixed(poise_settings::SetupFieldChanged);
+/// impl From<poise_settings::SetupFieldChanged> for Fixed {
+///     fn from(e: poise_settings::SetupFieldChanged) -> Self {
+///         Fixed(e)
+///     }
+/// }
+///
+/// poise_settings::settings! {
+///     /// A robot's log settings: no default robot.
+///     #[derive(Debug, Clone, PartialEq)]
+///     pub struct RobotLog => Fixed, no_default {
+///         /// The robot (sizes the layout).
+///         [setup] pub urdf: String,
+///         /// Arrow length per newton.
+///         pub scale: f64,
+///     }
+/// }
+///
+/// impl RobotLog {
+///     pub fn new(urdf: &str) -> Self {
+///         Self { urdf: urdf.to_owned(), scale: 2e-3 }
+///     }
+///     pub fn validate(&self) -> Result<(), Fixed> {
+///         Ok(())
+///     }
+/// }
+///
+/// let setup = RobotLog::new("<robot/>");
+/// assert!(setup.clone().scale(1e-3).validate_as_update(&setup).is_ok());
+/// assert_eq!(
+///     setup.clone().urdf(String::new()).validate_as_update(&setup),
+///     Err(Fixed(poise_settings::SetupFieldChanged { field: "urdf" }))
+/// );
+/// ```
 #[macro_export]
 macro_rules! settings {
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $name:ident => $error:ty, no_default {
+            $(
+                $(#[$field_meta:meta])*
+                $([$setup:ident])?
+                pub $field:ident : $ty:ty
+            ),* $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        $vis struct $name {
+            $(
+                $(#[$field_meta])*
+                pub $field: $ty,
+            )*
+        }
+
+        $crate::__settings_impl! {
+            $name => $error { $($([$setup])? $field : $ty,)* }
+        }
+    };
     (
         $(#[$meta:meta])*
         $vis:vis struct $name:ident => $error:ty {
@@ -88,6 +156,20 @@ macro_rules! settings {
             }
         }
 
+        $crate::__settings_impl! {
+            $name => $error { $($([$setup])? $field : $ty,)* }
+        }
+    };
+}
+
+/// The setters, `SETUP_FIELDS`, `changed_setup_field` and `validate_as_update` of a
+/// struct declared with [`settings!`].
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __settings_impl {
+    (
+        $name:ident => $error:ty { $($([$setup:ident])? $field:ident : $ty:ty,)* }
+    ) => {
         impl $name {
             /// The fields fixed at construction: `validate_as_update` refuses a change
             /// to any of them.
@@ -179,6 +261,37 @@ mod tests {
         assert_eq!(
             a.clone().name("b".into()).validate_as_update(&a),
             Err(TestError::Fixed(crate::SetupFieldChanged { field: "name" }))
+        );
+        assert_eq!(a.clone().gain(f64::NAN).validate_as_update(&a), Err(TestError::Bad));
+    }
+
+    settings! {
+        #[derive(Debug, Clone, PartialEq)]
+        struct NoDefault => TestError, no_default {
+            [setup] pub size: usize,
+            pub gain: f64,
+        }
+    }
+
+    impl NoDefault {
+        fn validate(&self) -> Result<(), TestError> {
+            if self.gain.is_finite() {
+                Ok(())
+            } else {
+                Err(TestError::Bad)
+            }
+        }
+    }
+
+    #[test]
+    fn no_default_form_generates_setters_and_the_update_check() {
+        let a = NoDefault { size: 2, gain: 1.0 };
+        assert_eq!(NoDefault::SETUP_FIELDS, &["size"]);
+        assert_eq!(a.clone().gain(3.0), NoDefault { size: 2, gain: 3.0 });
+        assert_eq!(a.clone().gain(3.0).validate_as_update(&a), Ok(()));
+        assert_eq!(
+            a.clone().size(5).validate_as_update(&a),
+            Err(TestError::Fixed(crate::SetupFieldChanged { field: "size" }))
         );
         assert_eq!(a.clone().gain(f64::NAN).validate_as_update(&a), Err(TestError::Bad));
     }
