@@ -87,6 +87,10 @@ pub enum LogError {
     /// The writer thread panicked; the file is left as the OS has it.
     #[error("the log writer thread panicked")]
     WriterPanicked,
+    /// An update changed a field fixed when the logger was created
+    /// (`validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// Where a runner puts one [`LogSample`] per tick. Implementations never block.

@@ -51,29 +51,34 @@ use super::schema::time_ns;
 use super::writer::{LogCompression, LogSummary};
 use super::LogError;
 
-/// Settings of a [`RobotLogger`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotLogConfig {
-    /// The robot's URDF text (the one its Model was built from).
-    pub urdf: String,
-    /// Names of the contact points, in the order the plant reports them.
-    pub contact_names: Vec<String>,
-    /// Names of the feet, in the order of [`RobotSample::feet`].
-    pub foot_names: Vec<String>,
-    /// The fixed frame the floating base moves in.
-    pub world_frame: String,
-    /// Arrow length per newton of contact force, m/N.
-    pub force_scale: f64,
-    /// Records in the pool: how many records the writer may lag before drops.
-    pub capacity: usize,
-    /// Target uncompressed chunk size, bytes.
-    pub chunk_size: u64,
-    /// A chunk reaches the OS at least this often.
-    pub flush_interval: Duration,
-    /// Chunk compression.
-    pub compression: LogCompression,
-    /// Free-form run description, written as the file's `poise.run` metadata.
-    pub metadata: BTreeMap<String, String>,
+poise_settings::settings! {
+    /// Settings of a [`RobotLogger`]. No `Default`: the URDF and the contact and foot
+    /// names belong to a robot ([`RobotLogConfig::new`] holds the other defaults).
+    /// Every field shapes the layout, the pool or the file at `create`, so every field
+    /// is fixed at setup.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct RobotLogConfig => LogError, no_default {
+        /// The robot's URDF text (the one its Model was built from).
+        [setup] pub urdf: String,
+        /// Names of the contact points, in the order the plant reports them.
+        [setup] pub contact_names: Vec<String>,
+        /// Names of the feet, in the order of [`RobotSample::feet`].
+        [setup] pub foot_names: Vec<String>,
+        /// The fixed frame the floating base moves in.
+        [setup] pub world_frame: String,
+        /// Arrow length per newton of contact force, m/N.
+        [setup] pub force_scale: f64,
+        /// Records in the pool: how many records the writer may lag before drops.
+        [setup] pub capacity: usize,
+        /// Target uncompressed chunk size, bytes.
+        [setup] pub chunk_size: u64,
+        /// A chunk reaches the OS at least this often.
+        [setup] pub flush_interval: Duration,
+        /// Chunk compression.
+        [setup] pub compression: LogCompression,
+        /// Free-form run description, written as the file's `poise.run` metadata.
+        [setup] pub metadata: BTreeMap<String, String>,
+    }
 }
 
 impl RobotLogConfig {
@@ -93,7 +98,8 @@ impl RobotLogConfig {
         }
     }
 
-    fn validate(&self) -> Result<(), LogError> {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), LogError> {
         let bad = |m: &str| Err(LogError::Config(m.to_owned()));
         if self.capacity == 0 {
             return bad("capacity must be >= 1");

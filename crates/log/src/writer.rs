@@ -20,37 +20,26 @@ pub enum LogCompression {
     Zstd,
 }
 
-/// Settings of an [`McapLogger`]; every buffer is sized from them at `create`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LoggerConfig {
-    /// MPC horizon N: the length of each axis' predicted COP.
-    pub horizon: usize,
-    /// The live axes' names, in sample order (1 or 2, e.g. `["x", "y"]`).
-    pub axis_names: Vec<String>,
-    /// Samples in the pool: how many ticks the writer may lag before ticks are dropped.
-    pub capacity: usize,
-    /// Target uncompressed chunk size, bytes.
-    pub chunk_size: u64,
-    /// A chunk is finished and handed to the OS at least this often while data comes,
-    /// bounding what a killed process loses.
-    pub flush_interval: Duration,
-    /// Chunk compression.
-    pub compression: LogCompression,
-    /// Free-form run description, written as the file's `poise.run` metadata.
-    pub metadata: BTreeMap<String, String>,
-}
-
-impl Default for LoggerConfig {
-    fn default() -> Self {
-        Self {
-            horizon: 250,
-            axis_names: vec!["x".to_owned(), "y".to_owned()],
-            capacity: 1024,
-            chunk_size: 1 << 20,
-            flush_interval: Duration::from_secs(1),
-            compression: LogCompression::Zstd,
-            metadata: BTreeMap::new(),
-        }
+poise_settings::settings! {
+    /// Settings of an [`McapLogger`]; every buffer is sized from them at `create`, and
+    /// the file's layout and metadata follow them, so every field is fixed at setup.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct LoggerConfig => LogError {
+        /// MPC horizon N: the length of each axis' predicted COP.
+        [setup] pub horizon: usize = 250,
+        /// The live axes' names, in sample order (1 or 2, e.g. `["x", "y"]`).
+        [setup] pub axis_names: Vec<String> = vec!["x".to_owned(), "y".to_owned()],
+        /// Samples in the pool: how many ticks the writer may lag before ticks are dropped.
+        [setup] pub capacity: usize = 1024,
+        /// Target uncompressed chunk size, bytes.
+        [setup] pub chunk_size: u64 = 1 << 20,
+        /// A chunk is finished and handed to the OS at least this often while data comes,
+        /// bounding what a killed process loses.
+        [setup] pub flush_interval: Duration = Duration::from_secs(1),
+        /// Chunk compression.
+        [setup] pub compression: LogCompression = LogCompression::Zstd,
+        /// Free-form run description, written as the file's `poise.run` metadata.
+        [setup] pub metadata: BTreeMap<String, String> = BTreeMap::new(),
     }
 }
 
