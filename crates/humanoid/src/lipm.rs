@@ -11,38 +11,33 @@ use poise_mpc_core::{
 
 use crate::scheme::{ConstraintMode, Scheme};
 
-/// The controller's settings: which formulation and command rule, what it tracks,
-/// the MPC's parameters and how its QP is posed and solved.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct LipmConfig {
-    pub scheme: Scheme,
-    pub objective: Output,
-    /// zc, g, T, N, Q, R of the MPC.
-    pub params: Params,
-    /// COP-rate limit of the QP, m/s.
-    pub pd_max: f64,
-    pub constraints: ConstraintMode,
-    pub backend: BackendKind,
-    pub fast_path: bool,
-}
-
-impl Default for LipmConfig {
-    /// DESIGN §5: D tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s,
-    /// hard constraints.
-    fn default() -> Self {
-        Self {
-            scheme: Scheme::Formulation(Formulation::D),
-            objective: Output::Cop,
-            params: Params::default(),
-            pd_max: 2.0,
-            constraints: ConstraintMode::Hard,
-            backend: BackendKind::default(),
-            fast_path: true,
-        }
+poise_settings::settings! {
+    /// The controller's settings: which formulation and command rule, what it tracks,
+    /// the MPC's parameters and how its QP is posed and solved. `Default` is DESIGN
+    /// §5: D tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s, hard
+    /// constraints. Every field shapes the MPCs built by [`LipmController::new`]
+    /// (as every field of [`MpcConfig`] but the backend's settings is), so every
+    /// field is fixed at setup.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+    pub struct LipmConfig => LipmError {
+        [setup] pub scheme: Scheme = Scheme::Formulation(Formulation::D),
+        [setup] pub objective: Output = Output::Cop,
+        /// zc, g, T, N, Q, R of the MPC.
+        [setup] pub params: Params = Params::default(),
+        /// COP-rate limit of the QP, m/s.
+        [setup] pub pd_max: f64 = 2.0,
+        [setup] pub constraints: ConstraintMode = ConstraintMode::Hard,
+        [setup] pub backend: BackendKind = BackendKind::default(),
+        [setup] pub fast_path: bool = true,
     }
 }
 
 impl LipmConfig {
+    /// Checks the settings as the MPC of each axis would ([`MpcConfig::validate`]).
+    pub fn validate(&self) -> Result<(), LipmError> {
+        Ok(self.mpc_config().validate()?)
+    }
+
     /// The MPC of one axis. Under the hard protocol an infeasible QP is a failure,
     /// so there is no soft fallback.
     pub fn mpc_config(&self) -> MpcConfig {
@@ -69,6 +64,10 @@ pub enum LipmError {
     BadDuration(f64),
     #[error("a LIPM controller has one or two axes, got {0}")]
     AxisCount(usize),
+    /// An update changed a field fixed when the controller was built
+    /// (`LipmConfig::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// What one axis's controller answered at one tick.

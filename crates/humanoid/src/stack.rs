@@ -58,53 +58,79 @@ pub enum CopState {
     Measured,
 }
 
-/// Settings of a [`HumanoidStack`].
-#[derive(Debug, Clone)]
-pub struct StackConfig {
-    /// The MPC: scheme, objective, T, N, Q, R, pd_max, constraints (zc is set from
-    /// the robot).
-    pub mpc: LipmConfig,
-    pub wbc: WbcConfig,
-    pub gait: GaitPlan,
-    /// How long the MPC's references run, s.
-    pub duration: f64,
-    /// Swing-foot apex height, m.
-    pub swing_apex: f64,
-    /// WBC period, s (the MPC runs every T / wbc_dt WBC ticks).
-    pub wbc_dt: f64,
-    /// Time constant of the low-pass filter on the unexplained COM acceleration d,
-    /// s. Formulation D keeps the d it is given for its whole horizon, so the raw
-    /// value, which holds the swing leg's and the contacts' transients as well as
-    /// pushes, would turn a 1 ms spike into a 2.5 s push. 0 passes the raw value.
-    pub disturbance_filter: f64,
-    pub cop_state: CopState,
-    /// Normal load above which a foot counts as on the ground, N.
-    pub touchdown_force: f64,
-    /// Descent speed of a foot that has not met the ground at its planned
-    /// touch-down, m/s.
-    pub descent_speed: f64,
-    /// Minimum normal force per sole corner of every foot on the ground during
-    /// the plan's single supports, N (the WBC's per-foot minimum). The WBC's
-    /// stance rows are rigid: a sole it leaves unloaded along one edge is held
-    /// wherever it is, so on the compliant ground it rolls onto its loaded edge
-    /// and stays there. That happens to the stance foot, whose COP the lateral
-    /// MPC swings edge to edge in single support, and to a foot that touched down
-    /// early (the plan still has the robot on the other foot, so the WBC leaves
-    /// it unloaded). On a 10° side slope the stance sole rolls 0.11–0.22 rad
-    /// (slope 0.175) and slips 2 cm downhill per step, and an early-landed foot
-    /// rolls to −0.2 rad, and G1 falls after 5 steps. Loading every corner keeps
-    /// both soles flat on the ground. Not in double support, so that standing
-    /// (and a push) keeps the whole support polygon.
-    pub single_support_min_force: f64,
-    /// The MPC solver iterations a WBC tick may run (module docs); `None` solves each
-    /// axis's QP whole in the tick it starts. Default 3: a tick then carries at most
-    /// ~0.3 ms of MPC, and a 23-iteration QP is ready 9 ms after its measurement. G1
-    /// still walks every terrain with 2 (up to 13 ms late); with 1 the commands come a
-    /// whole period late and it falls on flat ground and on the ramp.
-    pub mpc_iterations_per_tick: Option<u32>,
+poise_settings::settings! {
+    /// Settings of a [`HumanoidStack`]. No `Default`: the gait and its duration are the
+    /// walk's own, and [`StackConfig::new`] holds the defaults for them. The `[setup]`
+    /// fields shape the MPCs, the references and the WBC periods built in
+    /// [`HumanoidStack::new`]; the WBC's own setup fields are those of [`WbcConfig`].
+    #[derive(Debug, Clone)]
+    pub struct StackConfig => StackError, no_default {
+        /// The MPC: scheme, objective, T, N, Q, R, pd_max, constraints (zc is set from
+        /// the robot).
+        [setup] pub mpc: LipmConfig,
+        pub wbc: WbcConfig,
+        [setup] pub gait: GaitPlan,
+        /// How long the MPC's references run, s.
+        [setup] pub duration: f64,
+        /// Swing-foot apex height, m.
+        pub swing_apex: f64,
+        /// WBC period, s (the MPC runs every T / wbc_dt WBC ticks).
+        [setup] pub wbc_dt: f64,
+        /// Time constant of the low-pass filter on the unexplained COM acceleration d,
+        /// s. Formulation D keeps the d it is given for its whole horizon, so the raw
+        /// value, which holds the swing leg's and the contacts' transients as well as
+        /// pushes, would turn a 1 ms spike into a 2.5 s push. 0 passes the raw value.
+        pub disturbance_filter: f64,
+        pub cop_state: CopState,
+        /// Normal load above which a foot counts as on the ground, N.
+        pub touchdown_force: f64,
+        /// Descent speed of a foot that has not met the ground at its planned
+        /// touch-down, m/s.
+        pub descent_speed: f64,
+        /// Minimum normal force per sole corner of every foot on the ground during
+        /// the plan's single supports, N (the WBC's per-foot minimum). The WBC's
+        /// stance rows are rigid: a sole it leaves unloaded along one edge is held
+        /// wherever it is, so on the compliant ground it rolls onto its loaded edge
+        /// and stays there. That happens to the stance foot, whose COP the lateral
+        /// MPC swings edge to edge in single support, and to a foot that touched down
+        /// early (the plan still has the robot on the other foot, so the WBC leaves
+        /// it unloaded). On a 10° side slope the stance sole rolls 0.11–0.22 rad
+        /// (slope 0.175) and slips 2 cm downhill per step, and an early-landed foot
+        /// rolls to −0.2 rad, and G1 falls after 5 steps. Loading every corner keeps
+        /// both soles flat on the ground. Not in double support, so that standing
+        /// (and a push) keeps the whole support polygon.
+        pub single_support_min_force: f64,
+        /// The MPC solver iterations a WBC tick may run (module docs); `None` solves each
+        /// axis's QP whole in the tick it starts. Default 3: a tick then carries at most
+        /// ~0.3 ms of MPC, and a 23-iteration QP is ready 9 ms after its measurement. G1
+        /// still walks every terrain with 2 (up to 13 ms late); with 1 the commands come a
+        /// whole period late and it falls on flat ground and on the ramp.
+        [setup] pub mpc_iterations_per_tick: Option<u32>,
+    }
 }
 
 impl StackConfig {
+    /// Checks the stack's own settings and the gait (the MPC's and the WBC's are
+    /// checked as they are built; the MPC/WBC period ratio once T is known).
+    pub fn validate(&self) -> Result<(), StackError> {
+        for (name, value) in [
+            ("swing_apex", self.swing_apex),
+            ("disturbance_filter", self.disturbance_filter),
+            ("touchdown_force", self.touchdown_force),
+            ("descent_speed", self.descent_speed),
+            ("single_support_min_force", self.single_support_min_force),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(StackError::BadSetting { name, value });
+            }
+        }
+        if self.mpc_iterations_per_tick == Some(0) {
+            return Err(StackError::ZeroMpcIterations);
+        }
+        self.gait.validate()?;
+        Ok(())
+    }
+
     /// See [`StackConfig::mpc_iterations_per_tick`].
     pub const DEFAULT_MPC_ITERATIONS_PER_TICK: Option<u32> = Some(3);
 
@@ -155,6 +181,10 @@ pub enum StackError {
     BadSetting { name: &'static str, value: f64 },
     #[error("mpc_iterations_per_tick must be at least 1 (None solves each QP whole)")]
     ZeroMpcIterations,
+    /// An update changed a field fixed when the stack was built
+    /// (`StackConfig::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// What the stack reads from the robot at one WBC tick.
@@ -252,21 +282,7 @@ impl HumanoidStack {
     /// COM height above the soles at `q_standing`, which is also the posture
     /// reference).
     pub fn new(model: Model, q_standing: &DVector<f64>, mut config: StackConfig) -> Result<Self, StackError> {
-        for (name, value) in [
-            ("swing_apex", config.swing_apex),
-            ("disturbance_filter", config.disturbance_filter),
-            ("touchdown_force", config.touchdown_force),
-            ("descent_speed", config.descent_speed),
-            ("single_support_min_force", config.single_support_min_force),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(StackError::BadSetting { name, value });
-            }
-        }
-        if config.mpc_iterations_per_tick == Some(0) {
-            return Err(StackError::ZeroMpcIterations);
-        }
-        config.gait.validate()?;
+        config.validate()?;
         let mut data = Data::new(&model);
         poise_rbd::forward_kinematics(&model, &mut data, q_standing).map_err(WbcError::from)?;
         poise_rbd::frame_placements(&model, &mut data);
