@@ -12,22 +12,22 @@ use crate::runner::{run, NoObserver, RunConfig, RunError};
 use crate::scenario::Scenario;
 use poise_humanoid::{ConstraintMode, QpForm, Scheme};
 
-/// The magnitude search: grid, then bisection, over [0, max].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct SearchSettings {
-    pub grid_step: f64,
-    pub resolution: f64,
-    pub max: f64,
+poise_settings::settings! {
+    /// The magnitude search: grid, then bisection, over [0, max]. `Default` is DESIGN
+    /// §5: a 0.1 grid, 0.01 resolution, in [0, 10] m/s². Nothing is built from it, so no
+    /// field is fixed at setup.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+    pub struct SearchSettings => RunError {
+        pub grid_step: f64 = 0.1,
+        pub resolution: f64 = 0.01,
+        pub max: f64 = 10.0,
+    }
 }
 
-impl Default for SearchSettings {
-    /// DESIGN §5: a 0.1 grid, 0.01 resolution, in [0, 10] m/s².
-    fn default() -> Self {
-        Self {
-            grid_step: 0.1,
-            resolution: 0.01,
-            max: 10.0,
-        }
+impl SearchSettings {
+    /// Accepts every value: [`max_rejectable`] takes the grid as it is given.
+    pub fn validate(&self) -> Result<(), RunError> {
+        Ok(())
     }
 }
 
@@ -146,34 +146,30 @@ impl PushShape {
     }
 }
 
-/// What the benchmark compares, and how.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BenchConfig {
-    pub scenario: Scenario,
-    /// Params, pd_max, fast path, rules; scheme, objective, constraints and backend
-    /// are set per cell from the fields below.
-    pub base: RunConfig,
-    pub qp: QpForm,
-    pub constraints: ConstraintMode,
-    pub schemes: Vec<Scheme>,
-    pub objectives: Vec<Output>,
-    pub pushes: Vec<PushShape>,
-    pub search: SearchSettings,
+poise_settings::settings! {
+    /// What the benchmark compares, and how. `Default` is Table III: C, D, E, E clip ×
+    /// COP, CP × the four pushes, on walk-10s. Each cell builds its own runs, so no field
+    /// is fixed at setup.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct BenchConfig => RunError {
+        pub scenario: Scenario = Scenario::walk_10s(),
+        /// Params, pd_max, fast path, rules; scheme, objective, constraints and backend
+        /// are set per cell from the fields below.
+        pub base: RunConfig = RunConfig::default(),
+        pub qp: QpForm = QpForm::default(),
+        pub constraints: ConstraintMode = ConstraintMode::Hard,
+        pub schemes: Vec<Scheme> = Scheme::TABLE_III.to_vec(),
+        pub objectives: Vec<Output> = vec![Output::Cop, Output::Cp],
+        pub pushes: Vec<PushShape> = PushShape::TABLE_III.to_vec(),
+        pub search: SearchSettings = SearchSettings::default(),
+    }
 }
 
-impl Default for BenchConfig {
-    /// Table III: C, D, E, E clip × COP, CP × the four pushes, on walk-10s.
-    fn default() -> Self {
-        Self {
-            scenario: Scenario::walk_10s(),
-            base: RunConfig::default(),
-            qp: QpForm::default(),
-            constraints: ConstraintMode::Hard,
-            schemes: Scheme::TABLE_III.to_vec(),
-            objectives: vec![Output::Cop, Output::Cp],
-            pushes: PushShape::TABLE_III.to_vec(),
-            search: SearchSettings::default(),
-        }
+impl BenchConfig {
+    /// The base run's settings ([`RunConfig::validate`]) and the search's.
+    pub fn validate(&self) -> Result<(), RunError> {
+        self.base.validate()?;
+        self.search.validate()
     }
 }
 
@@ -211,20 +207,30 @@ pub struct BenchReport {
     pub elapsed_s: f64,
 }
 
-/// The settings a report records.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct BenchParams {
-    pub scenario: String,
-    pub qp: QpForm,
-    pub backend: &'static str,
-    pub constraints: ConstraintMode,
-    pub n: usize,
-    pub dt: f64,
-    pub q: f64,
-    pub r: f64,
-    pub zc: f64,
-    pub pd_max: f64,
-    pub search: SearchSettings,
+poise_settings::settings! {
+    /// The settings a report records. No `Default`: a report records what a benchmark
+    /// ran with ([`bench_disturbance`] fills it in), and nothing is built from it.
+    #[derive(Debug, Clone, serde::Serialize)]
+    pub struct BenchParams => RunError, no_default {
+        pub scenario: String,
+        pub qp: QpForm,
+        pub backend: &'static str,
+        pub constraints: ConstraintMode,
+        pub n: usize,
+        pub dt: f64,
+        pub q: f64,
+        pub r: f64,
+        pub zc: f64,
+        pub pd_max: f64,
+        pub search: SearchSettings,
+    }
+}
+
+impl BenchParams {
+    /// Accepts every value: a record of settings already run.
+    pub fn validate(&self) -> Result<(), RunError> {
+        Ok(())
+    }
 }
 
 /// Runs the benchmark; `on_cell` is called as each cell finishes (from worker

@@ -43,9 +43,7 @@ impl LipmWorld {
         for p in pushes {
             p.validate()?;
         }
-        if config.substeps == 0 {
-            return Err(RunError::NoSubsteps);
-        }
+        config.validate()?;
         let axes = scenario
             .axes
             .iter()

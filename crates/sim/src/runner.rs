@@ -24,50 +24,58 @@ use poise_humanoid::{AxisCommand, ConstraintMode, LipmConfig, LipmController, Li
 /// Axis names, in `Scenario::axes` order.
 pub const AXIS_NAMES: [&str; 2] = ["x", "y"];
 
-/// When a run counts as failed (DESIGN §5's rules, with its numbers as defaults).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct FailureRules {
-    /// p* may leave the SP by this much, m.
-    pub sp_tolerance: f64,
-    /// |x − pref| beyond this is divergence, m.
-    pub max_tracking_error: f64,
-}
-
-impl Default for FailureRules {
-    fn default() -> Self {
-        Self {
-            sp_tolerance: 1e-3,
-            max_tracking_error: 1.0,
-        }
+poise_settings::settings! {
+    /// When a run counts as failed (DESIGN §5's rules, with its numbers as defaults).
+    /// They are read at every plant step, so none is fixed at setup.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+    pub struct FailureRules => RunError {
+        /// p* may leave the SP by this much, m.
+        pub sp_tolerance: f64 = 1e-3,
+        /// |x − pref| beyond this is divergence, m.
+        pub max_tracking_error: f64 = 1.0,
     }
 }
 
-/// Everything a closed-loop run is built from, except the scenario and the push.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct RunConfig {
-    pub scheme: Scheme,
-    pub objective: Output,
-    /// zc, g, T, N, Q, R of the MPC (the plant uses the same zc and g).
-    pub params: Params,
-    /// COP-rate limit of the actuator and of the QP, m/s.
-    pub pd_max: f64,
-    pub constraints: ConstraintMode,
-    pub backend: BackendKind,
-    pub fast_path: bool,
-    /// Plant steps per MPC tick (T / Tsim).
-    pub substeps: usize,
-    pub rules: FailureRules,
+impl FailureRules {
+    /// Accepts every value (a negative tolerance fails every run, as asked).
+    pub fn validate(&self) -> Result<(), RunError> {
+        Ok(())
+    }
 }
 
-impl Default for RunConfig {
-    /// DESIGN §5: the controller's defaults ([`LipmConfig::default`]: D tracking the
-    /// COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s, hard constraints), Tsim = 1 ms.
-    fn default() -> Self {
-        Self::with_controller(LipmConfig::default())
+poise_settings::settings! {
+    /// Everything a closed-loop run is built from, except the scenario and the push.
+    /// `Default` is DESIGN §5: the controller's defaults ([`LipmConfig::default`]: D
+    /// tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s, hard constraints),
+    /// Tsim = 1 ms. The controller's fields and `substeps` shape the MPCs and the plant
+    /// built for the run; the failure rules do not.
+    #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+    pub struct RunConfig => RunError {
+        [setup] pub scheme: Scheme = LipmConfig::default().scheme,
+        [setup] pub objective: Output = LipmConfig::default().objective,
+        /// zc, g, T, N, Q, R of the MPC (the plant uses the same zc and g).
+        [setup] pub params: Params = LipmConfig::default().params,
+        /// COP-rate limit of the actuator and of the QP, m/s.
+        [setup] pub pd_max: f64 = LipmConfig::default().pd_max,
+        [setup] pub constraints: ConstraintMode = LipmConfig::default().constraints,
+        [setup] pub backend: BackendKind = LipmConfig::default().backend,
+        [setup] pub fast_path: bool = LipmConfig::default().fast_path,
+        /// Plant steps per MPC tick (T / Tsim).
+        [setup] pub substeps: usize = 10,
+        pub rules: FailureRules = FailureRules::default(),
     }
 }
 
 impl RunConfig {
+    /// At least one plant step per MPC tick (the controller's settings are checked as
+    /// its MPCs are built).
+    pub fn validate(&self) -> Result<(), RunError> {
+        if self.substeps == 0 {
+            return Err(RunError::NoSubsteps);
+        }
+        Ok(())
+    }
+
     /// A run of `controller` with DESIGN §5's plant rate and failure rules.
     pub fn with_controller(controller: LipmConfig) -> Self {
         let LipmConfig {
@@ -124,6 +132,10 @@ pub enum RunError {
     PushCount { got: usize, axes: usize },
     #[error("substeps must be >= 1")]
     NoSubsteps,
+    /// An update changed a field fixed when the run was built
+    /// (`RunConfig::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 impl From<LipmError> for RunError {
@@ -135,6 +147,7 @@ impl From<LipmError> for RunError {
             LipmError::Plan(e) => RunError::Scenario(ScenarioError::Plan(e)),
             LipmError::BadDuration(d) => RunError::Scenario(ScenarioError::BadDuration(d)),
             LipmError::AxisCount(n) => RunError::Scenario(ScenarioError::AxisCount(n)),
+            LipmError::SetupFieldChanged(e) => RunError::SetupFieldChanged(e),
         }
     }
 }

@@ -84,38 +84,35 @@ impl BenchColumn {
     }
 }
 
-/// What the benchmark runs.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct HumanoidBenchConfig {
-    pub schemes: Vec<Scheme>,
-    pub objectives: Vec<Output>,
-    pub columns: Vec<BenchColumn>,
-    /// Push duration, s.
-    pub push_duration: f64,
-    /// The impulse search, N·s.
-    pub search: SearchSettings,
+poise_settings::settings! {
+    /// What the benchmark runs. `Default`: C, D, E and E clip, COP and CP, all four
+    /// columns, 0.1 s pushes, a 2 N·s grid bisected to 0.25 N·s, up to 40 N·s. Each cell
+    /// builds its own walks, so no field is fixed at setup.
+    #[derive(Debug, Clone, serde::Serialize)]
+    pub struct HumanoidBenchConfig => WalkError {
+        pub schemes: Vec<Scheme> = vec![
+            Scheme::Formulation(poise_mpc_core::Formulation::C),
+            Scheme::Formulation(poise_mpc_core::Formulation::D),
+            Scheme::Formulation(poise_mpc_core::Formulation::E),
+            Scheme::EClip,
+        ],
+        pub objectives: Vec<Output> = vec![Output::Cop, Output::Cp],
+        pub columns: Vec<BenchColumn> = BenchColumn::ALL.to_vec(),
+        /// Push duration, s.
+        pub push_duration: f64 = 0.1,
+        /// The impulse search, N·s.
+        pub search: SearchSettings = SearchSettings {
+            grid_step: 2.0,
+            resolution: 0.25,
+            max: 40.0,
+        },
+    }
 }
 
-impl Default for HumanoidBenchConfig {
-    /// C, D, E and E clip, COP and CP, all four columns, 0.1 s pushes, a 2 N·s grid
-    /// bisected to 0.25 N·s, up to 40 N·s.
-    fn default() -> Self {
-        Self {
-            schemes: vec![
-                Scheme::Formulation(poise_mpc_core::Formulation::C),
-                Scheme::Formulation(poise_mpc_core::Formulation::D),
-                Scheme::Formulation(poise_mpc_core::Formulation::E),
-                Scheme::EClip,
-            ],
-            objectives: vec![Output::Cop, Output::Cp],
-            columns: BenchColumn::ALL.to_vec(),
-            push_duration: 0.1,
-            search: SearchSettings {
-                grid_step: 2.0,
-                resolution: 0.25,
-                max: 40.0,
-            },
-        }
+impl HumanoidBenchConfig {
+    /// Accepts every value: each walk checks its own settings.
+    pub fn validate(&self) -> Result<(), WalkError> {
+        Ok(())
     }
 }
 

@@ -24,27 +24,47 @@ use crate::multibody::{standing_on, ContactGeometry, MultibodyPlant, PlantConfig
 use crate::runner::Percentiles;
 use poise_humanoid::Scheme;
 
-/// Settings of one walk.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct WalkConfig {
-    pub scenario: HumanoidScenario,
-    pub scheme: Scheme,
-    pub objective: Output,
-    /// The MPC's QP backend.
-    pub backend: poise_mpc_core::BackendKind,
-    /// The MPC's horizon N (steps of T = 10 ms).
-    pub horizon: usize,
-    /// The MPC solver iterations per WBC tick ([`StackConfig::mpc_iterations_per_tick`]).
-    pub mpc_iterations_per_tick: Option<u32>,
-    /// Time the robot stands on its PD posture after the drop, before the
-    /// controller takes over, s.
-    pub settle: f64,
-    /// Plant step, s (the WBC runs every `wbc_dt / plant_dt` steps).
-    pub plant_dt: f64,
-    pub wbc_dt: f64,
+poise_settings::settings! {
+    /// Settings of one walk. No `Default`: the scenario is the walk's own, and
+    /// [`WalkConfig::new`] holds the defaults for it. The `[setup]` fields shape the
+    /// plant and the stack [`run_walk`] builds.
+    #[derive(Debug, Clone, serde::Serialize)]
+    pub struct WalkConfig => WalkError, no_default {
+        [setup] pub scenario: HumanoidScenario,
+        [setup] pub scheme: Scheme,
+        [setup] pub objective: Output,
+        /// The MPC's QP backend.
+        [setup] pub backend: poise_mpc_core::BackendKind,
+        /// The MPC's horizon N (steps of T = 10 ms).
+        [setup] pub horizon: usize,
+        /// The MPC solver iterations per WBC tick ([`StackConfig::mpc_iterations_per_tick`]).
+        [setup] pub mpc_iterations_per_tick: Option<u32>,
+        /// Time the robot stands on its PD posture after the drop, before the
+        /// controller takes over, s.
+        [setup] pub settle: f64,
+        /// Plant step, s (the WBC runs every `wbc_dt / plant_dt` steps).
+        [setup] pub plant_dt: f64,
+        [setup] pub wbc_dt: f64,
+    }
 }
 
 impl WalkConfig {
+    /// The WBC period a whole number of plant steps, and a finite settle time ≥ 0
+    /// (the stack's and the plant's settings are checked as they are built).
+    pub fn validate(&self) -> Result<(), WalkError> {
+        let ratio = self.wbc_dt / self.plant_dt;
+        if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
+            return Err(WalkError::Periods {
+                wbc_dt: self.wbc_dt,
+                plant_dt: self.plant_dt,
+            });
+        }
+        if !(self.settle.is_finite() && self.settle >= 0.0) {
+            return Err(WalkError::Settle(self.settle));
+        }
+        Ok(())
+    }
+
     /// D tracking the COP, 0.5 s settling, plant at 2 kHz, WBC at 1 kHz.
     pub fn new(scenario: HumanoidScenario) -> Self {
         Self {
@@ -88,6 +108,10 @@ pub enum WalkError {
     Periods { wbc_dt: f64, plant_dt: f64 },
     #[error("settle time must be finite and >= 0, got {0}")]
     Settle(f64),
+    /// An update changed a field fixed when the walk was built
+    /// (`WalkConfig::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
 /// Why a walk failed (DESIGN §11's rules).
@@ -327,13 +351,8 @@ const WBC_UNSOLVED_LIMIT: usize = 10;
 
 /// Runs one walk to its end or its first failure.
 pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<WalkResult, WalkError> {
+    config.validate()?;
     let ratio = config.wbc_dt / config.plant_dt;
-    if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
-        return Err(WalkError::Periods {
-            wbc_dt: config.wbc_dt,
-            plant_dt: config.plant_dt,
-        });
-    }
     let wbc_every = ratio.round() as usize;
     let scenario = &config.scenario;
     let (mut plant, _) = settled_g1(&scenario.terrain, config.settle, config.plant_dt)?;

@@ -14,19 +14,23 @@ use poise_rbd::Robot;
 
 use super::error::PlantError;
 
-/// Contact law constants (per point).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ContactParams {
-    /// Normal stiffness k (N/m).
-    pub stiffness: f64,
-    /// Normal damping c (N s/m).
-    pub damping: f64,
-    /// Tangential (stiction) stiffness k_t (N/m).
-    pub tangential_stiffness: f64,
-    /// Tangential damping c_t (N s/m).
-    pub tangential_damping: f64,
-    /// Coulomb friction coefficient μ.
-    pub mu: f64,
+poise_settings::settings! {
+    /// Contact law constants (per point). No `Default`: they follow the robot's mass
+    /// ([`ContactParams::for_mass`]). None is fixed at setup: a built plant takes new
+    /// ones through [`super::MultibodyPlant::set_contact_params`].
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct ContactParams => PlantError, no_default {
+        /// Normal stiffness k (N/m).
+        pub stiffness: f64,
+        /// Normal damping c (N s/m).
+        pub damping: f64,
+        /// Tangential (stiction) stiffness k_t (N/m).
+        pub tangential_stiffness: f64,
+        /// Tangential damping c_t (N s/m).
+        pub tangential_damping: f64,
+        /// Coulomb friction coefficient μ.
+        pub mu: f64,
+    }
 }
 
 impl ContactParams {
@@ -52,7 +56,8 @@ impl ContactParams {
         }
     }
 
-    pub(crate) fn validate(&self) -> Result<(), PlantError> {
+    /// Stiffnesses finite and positive, dampers and μ finite and ≥ 0.
+    pub fn validate(&self) -> Result<(), PlantError> {
         let check = |name, value: f64, positive: bool| {
             if !value.is_finite() || value < 0.0 || (positive && value == 0.0) {
                 Err(PlantError::BadSetting {

@@ -45,6 +45,10 @@ pub enum PlantError {
     /// not advanced.
     #[error("the step produced a non-finite state; state kept at t = {t} s")]
     Diverged { t: f64 },
+    /// New settings changed a field fixed when the plant was built
+    /// (`PlantConfig::validate_as_update`).
+    #[error(transparent)]
+    SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
     /// The rigid-body algorithms refused (e.g. a singular articulated inertia).
     #[error(transparent)]
     Dynamics(#[from] DynamicsError),

@@ -34,50 +34,65 @@ use super::terrain::Terrain;
 /// Maximum number of scheduled pushes (preallocated).
 pub const MAX_PUSHES: usize = 16;
 
-/// Plant settings; [`PlantConfig::default`] holds the DESIGN §10 defaults.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlantConfig {
-    /// Time step (s); 0.5 ms.
-    pub dt: f64,
-    /// Contact law; `None` derives it from the robot's mass
-    /// ([`ContactParams::for_mass`], 1 mm static sinkage over the foot points) and
-    /// caps both dampers at `0.5 / (dt λ_max)`, λ_max the largest eigenvalue of the
-    /// contact points' inverse inertia `J M⁻¹ Jᵀ` at the neutral posture, so the
-    /// explicit damper stays stable on the lightest contact mode. For G1 that mode is
-    /// a foot rocking on its corners (λ_max ≈ 21 /kg, about 50 g): c = 47.5 N s/m
-    /// instead of the near-critical 826, so a landing bounces before it settles. A
-    /// given `ContactParams` is used as it is.
-    pub contact: Option<ContactParams>,
-    /// Static sinkage used when `contact` is `None` (m); 1 mm.
-    pub sinkage: f64,
-    /// Joint viscous friction (N m s/rad), on every actuated dof; 0.
-    pub joint_damping: f64,
-    /// Natural frequency of the joint-limit springs on each joint's effective
-    /// inertia ([`poise_rbd::effective_joint_inertia`] at the neutral posture)
-    /// (rad/s); 500 (ω dt = 0.25 at 0.5 ms). 0 disables the limits.
-    pub limit_frequency: f64,
-    /// Link carrying the IMU for [`super::Sensors`]; `None` uses the base joint's body.
-    pub imu_link: Option<String>,
-    /// Floating base: after each step, correct the base velocity by the rigid
-    /// twist that makes the system's spatial momentum equal its balance
-    /// `h⁺ = h + dt W_ext` (gravity, contacts, pushes). The plain semi-implicit
-    /// step drifts the momentum by O(dt²) per step (≈1e-3 over 2 s for a tumbling
-    /// G1); the correction is of the same order, so accuracy is unchanged, but a
-    /// free-floating robot then keeps its momentum to rounding. On by default.
-    pub conserve_momentum: bool,
+poise_settings::settings! {
+    /// Plant settings; `Default` holds the DESIGN §10 defaults. Every field sizes or
+    /// derives what [`MultibodyPlant::new`] builds (the damping cap from `dt`, the
+    /// contact law, the limit springs, the IMU frame), so every field is fixed at setup;
+    /// [`MultibodyPlant::set_dt`] and [`MultibodyPlant::set_contact_params`] change the
+    /// step and the contact law of a built plant.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct PlantConfig => PlantError {
+        /// Time step (s); 0.5 ms.
+        [setup] pub dt: f64 = 5e-4,
+        /// Contact law; `None` derives it from the robot's mass
+        /// ([`ContactParams::for_mass`], 1 mm static sinkage over the foot points) and
+        /// caps both dampers at `0.5 / (dt λ_max)`, λ_max the largest eigenvalue of the
+        /// contact points' inverse inertia `J M⁻¹ Jᵀ` at the neutral posture, so the
+        /// explicit damper stays stable on the lightest contact mode. For G1 that mode is
+        /// a foot rocking on its corners (λ_max ≈ 21 /kg, about 50 g): c = 47.5 N s/m
+        /// instead of the near-critical 826, so a landing bounces before it settles. A
+        /// given `ContactParams` is used as it is.
+        [setup] pub contact: Option<ContactParams> = None,
+        /// Static sinkage used when `contact` is `None` (m); 1 mm.
+        [setup] pub sinkage: f64 = 1e-3,
+        /// Joint viscous friction (N m s/rad), on every actuated dof; 0.
+        [setup] pub joint_damping: f64 = 0.0,
+        /// Natural frequency of the joint-limit springs on each joint's effective
+        /// inertia ([`poise_rbd::effective_joint_inertia`] at the neutral posture)
+        /// (rad/s); 500 (ω dt = 0.25 at 0.5 ms). 0 disables the limits.
+        [setup] pub limit_frequency: f64 = 500.0,
+        /// Link carrying the IMU for [`super::Sensors`]; `None` uses the base joint's body.
+        [setup] pub imu_link: Option<String> = None,
+        /// Floating base: after each step, correct the base velocity by the rigid
+        /// twist that makes the system's spatial momentum equal its balance
+        /// `h⁺ = h + dt W_ext` (gravity, contacts, pushes). The plain semi-implicit
+        /// step drifts the momentum by O(dt²) per step (≈1e-3 over 2 s for a tumbling
+        /// G1); the correction is of the same order, so accuracy is unchanged, but a
+        /// free-floating robot then keeps its momentum to rounding. On by default.
+        [setup] pub conserve_momentum: bool = true,
+    }
 }
 
-impl Default for PlantConfig {
-    fn default() -> Self {
-        PlantConfig {
-            dt: 5e-4,
-            contact: None,
-            sinkage: 1e-3,
-            joint_damping: 0.0,
-            limit_frequency: 500.0,
-            imu_link: None,
-            conserve_momentum: true,
+impl PlantConfig {
+    /// The step finite and positive, the sinkage positive, the joint damping and the
+    /// limit frequency finite and ≥ 0 (a given contact law is checked once the plant
+    /// knows the robot, with the derived one).
+    pub fn validate(&self) -> Result<(), PlantError> {
+        check_dt(self.dt)?;
+        for (name, value) in [
+            ("sinkage", self.sinkage),
+            ("joint_damping", self.joint_damping),
+            ("limit_frequency", self.limit_frequency),
+        ] {
+            if !value.is_finite() || value < 0.0 || (name == "sinkage" && value == 0.0) {
+                return Err(PlantError::BadSetting {
+                    name,
+                    value,
+                    reason: "must be finite and non-negative (sinkage positive)",
+                });
+            }
         }
+        Ok(())
     }
 }
 
@@ -183,20 +198,7 @@ impl MultibodyPlant {
         terrain: Terrain,
         config: &PlantConfig,
     ) -> Result<MultibodyPlant, PlantError> {
-        check_dt(config.dt)?;
-        for (name, value) in [
-            ("sinkage", config.sinkage),
-            ("joint_damping", config.joint_damping),
-            ("limit_frequency", config.limit_frequency),
-        ] {
-            if !value.is_finite() || value < 0.0 || (name == "sinkage" && value == 0.0) {
-                return Err(PlantError::BadSetting {
-                    name,
-                    value,
-                    reason: "must be finite and non-negative (sinkage positive)",
-                });
-            }
-        }
+        config.validate()?;
         let floating = model.joints.get(1).is_some_and(|j| j.kind == JointKind::FreeFlyer);
         let v0 = if floating { 6 } else { 0 };
         let mass = model.total_mass();
@@ -385,6 +387,16 @@ impl MultibodyPlant {
     pub fn set_dt(&mut self, dt: f64) -> Result<(), PlantError> {
         check_dt(dt)?;
         self.dt = dt;
+        Ok(())
+    }
+
+    /// Retune the contact law of a built plant, e.g. softer or more slippery ground
+    /// (checked with [`ContactParams::validate_as_update`]; the plant keeps its old
+    /// law on error). Allocation-free; the stiction anchors are kept, so a sticking
+    /// point goes on sticking under the new springs.
+    pub fn set_contact_params(&mut self, params: ContactParams) -> Result<(), PlantError> {
+        params.validate_as_update(&self.params)?;
+        self.params = params;
         Ok(())
     }
 
