@@ -128,7 +128,8 @@ impl IntoPyErr for PlantError {
             | PlantError::EmptyTerrain
             | PlantError::UnknownLink(_)
             | PlantError::TooManyPushes(_)
-            | PlantError::BadTimeStep(_) => &CONFIG_ERROR,
+            | PlantError::BadTimeStep(_)
+            | PlantError::SetupFieldChanged(_) => &CONFIG_ERROR,
             _ => &MODEL_ERROR,
         };
         Python::attach(|py| raise(py, cell, self.to_string()))

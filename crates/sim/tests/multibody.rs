@@ -118,6 +118,35 @@ fn box_sticks_on_a_10_degree_slope_with_mu_0_8() {
 }
 
 #[test]
+fn contact_law_retuned_live_lets_a_sticking_box_slide_and_bad_laws_are_refused() {
+    let theta = 20f64.to_radians();
+    let mut plant = box_on_slope(theta, 0.8);
+    let downhill = Vector3::new(-theta.cos(), 0.0, -theta.sin());
+    for _ in 0..1000 {
+        plant.step(&[]).unwrap();
+    }
+    assert!(
+        plant.contacts().iter().all(|c| c.in_contact && !c.sliding),
+        "μ = 0.8 holds on 20°"
+    );
+    let sticking = *plant.contact_params();
+    let bad = sticking.damping(f64::NAN);
+    assert!(matches!(
+        plant.set_contact_params(bad),
+        Err(PlantError::BadSetting { name: "damping", .. })
+    ));
+    assert_eq!(*plant.contact_params(), sticking, "a refused law leaves the old one");
+    plant.set_contact_params(sticking.mu(0.2)).unwrap();
+    assert_eq!(plant.contact_params().mu, 0.2);
+    let c0 = plant.com();
+    for _ in 0..1000 {
+        plant.step(&[]).unwrap();
+    }
+    let slid = (plant.com() - c0).dot(&downhill);
+    assert!(slid > 1e-2, "μ = 0.2 < tan 20°: the box slides, {slid} m in 0.5 s");
+}
+
+#[test]
 fn box_slides_on_a_slope_steeper_than_atan_mu_at_the_coulomb_rate() {
     let (theta, mu) = (20f64.to_radians(), 0.2);
     assert!(theta.tan() > mu);

@@ -51,6 +51,10 @@ fn plant_step_and_sensors_do_not_allocate() {
             assert!(plant.step(&bad).is_err());
             assert!(plant.step(&tau[1..]).is_err());
             assert!(plant.set_dt(0.0).is_err());
+            let params = *plant.contact_params();
+            plant.set_contact_params(params.mu(0.7)).unwrap();
+            assert!(plant.set_contact_params(params.stiffness(-1.0)).is_err());
+            plant.set_contact_params(params).unwrap();
         }
     });
     assert_eq!(n, 0, "200 steps allocated {n} times");
