@@ -424,6 +424,14 @@ impl HumanoidStack {
         &self.wbc
     }
 
+    /// Retunes the WBC live (its weights and PD gains) between ticks; a change to one
+    /// of [`WbcConfig`]'s setup fields is refused and the old settings are kept
+    /// ([`poise_wbc::WholeBodyController::update_config`]). Allocates nothing (the
+    /// caller builds the new settings).
+    pub fn update_wbc_config(&mut self, config: WbcConfig) -> Result<(), StackError> {
+        Ok(self.wbc.update_config(config)?)
+    }
+
     /// One WBC tick: returns the actuated joint torques.
     pub fn step(&mut self, s: &RobotState<'_>) -> Result<&DVector<f64>, StackError> {
         let measured = s.cop.unwrap_or(s.com);
