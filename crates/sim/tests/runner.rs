@@ -233,3 +233,18 @@ fn setup_errors_are_typed() {
     let e = run(&Scenario::walk_10s(), &[], &cfg, &mut NoObserver, None).unwrap_err();
     assert!(matches!(e, RunError::Mpc(_)));
 }
+
+#[test]
+fn run_config_defaults_are_the_controllers_and_setup_fields_are_refused_in_an_update() {
+    let base = RunConfig::default();
+    assert_eq!(base, RunConfig::with_controller(poise_humanoid::LipmConfig::default()));
+    assert_eq!(base.substeps(0).validate(), Err(RunError::NoSubsteps));
+    let looser = base.rules(FailureRules::default().sp_tolerance(2e-3));
+    assert_eq!(looser.validate_as_update(&base), Ok(()));
+    assert_eq!(
+        base.substeps(20).validate_as_update(&base),
+        Err(RunError::SetupFieldChanged(poise_settings::SetupFieldChanged {
+            field: "substeps"
+        }))
+    );
+}
