@@ -6,17 +6,17 @@
 //! As HPIPM splits `cond_lhs` from `cond_rhs`, the matrices are built once and the
 //! vectors per tick without allocating:
 //!
-//! * [`Condensing`] (module `states`): Φ and Γ of an [`OcpQp`](crate::OcpQp), the one
-//!   state prediction everything else here is built on;
+//! * [`Condensing`] (module `states`): Φ and Γ of an [`OcpQp`](crate::OcpQp), from the
+//!   one block-Toeplitz prediction (`states::output_prediction`) that the output
+//!   prediction matrices At, Bt of [`PredictionMatrices`](crate::PredictionMatrices)
+//!   come from too;
 //! * [`CondensedOcp`]: H, the state sensitivity f_x of the gradient, the constraint rows
 //!   G and their state sensitivity g_x, on which the condensed backends (Clarabel's and
 //!   the dual active set) build; f and b per tick;
 //! * [`CondensedQp`]: the same H for one tracked output, H = Btᵀ Bt + (R/Q) I, formed
-//!   from the Toeplitz output prediction Bt = C Γ of
-//!   [`PredictionMatrices`](crate::PredictionMatrices): the form the numerical study of
-//!   DESIGN §4 (paper Table II) reads its condition numbers from. Bt is filled from the
-//!   N Markov parameters C Ad^m Bd (O(N nx²) where Γ costs O(N² nx²)), and Table II's
-//!   numbers are those of this construction, so the study keeps it; a test checks that
+//!   from the output prediction Bt = C Γ: the form the numerical study of DESIGN §4
+//!   (paper Table II) reads its condition numbers and the last row of Bt from. Table
+//!   II's numbers are those of this product, so the study keeps it; a test checks that
 //!   both forms give one H.
 
 pub(crate) mod ocp;

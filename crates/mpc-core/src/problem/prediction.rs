@@ -4,10 +4,13 @@
 //!   Bt[i][j] = Cd Ad^(i−j) Bd for j ≤ i (lower-triangular Toeplitz).
 //!
 //! Bt is Toeplitz, so it is filled from the N Markov parameters h_m = Cd Ad^m Bd,
-//! which costs O(N nx²) plus the O(N²) copy, not O(N² nx²).
+//! which costs O(N nx²) plus the O(N²) copy, not O(N² nx²). The construction is the
+//! one the state prediction of the condensed OCP uses too
+//! ([`output_prediction`](crate::condense::states)).
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
+use crate::condense::states::{output_prediction, Association};
 use crate::error::ModelError;
 use crate::problem::discretize::LipmModel;
 use crate::problem::model::Output;
@@ -32,22 +35,13 @@ impl PredictionMatrices {
         Ok(Self::from_output_row(model, &c, output, n))
     }
 
-    /// Builds At and Bt for an arbitrary output row `c` (labelled `output`).
+    /// Builds At and Bt for an arbitrary output row `c` (labelled `output`), through the
+    /// one prediction the condensed forms share ([`crate::condense::states`]).
     pub fn from_output_row(model: &LipmModel, c: &RowDVector<f64>, output: Output, n: usize) -> Self {
         let nx = model.state_dim();
-        let mut at = DMatrix::zeros(n, nx);
-        // markov[m] = Cd Ad^m Bd; `row` walks Cd Ad^m.
-        let mut markov = DVector::zeros(n);
-        let mut row = c.clone();
-        for i in 0..n {
-            markov[i] = (&row * &model.bd)[0];
-            row = &row * &model.ad;
-            at.row_mut(i).copy_from(&row);
-        }
-        let mut bt = DMatrix::zeros(n, n);
-        for j in 0..n {
-            bt.view_mut((j, j), (n - j, 1)).copy_from(&markov.rows(0, n - j));
-        }
+        let c = DMatrix::from_row_slice(1, nx, c.as_slice());
+        let bd = DMatrix::from_column_slice(nx, 1, model.bd.as_slice());
+        let (at, bt) = output_prediction(&c, &model.ad, &bd, n, Association::OutputFirst);
         Self { output, at, bt }
     }
 
