@@ -29,30 +29,7 @@ fn dual_active_set_matches_clarabel_on_lipm_instances() {
 /// with those sides as equalities), to ~1e-10: tighter than the Clarabel comparison.
 #[test]
 fn dual_active_set_matches_the_exact_active_set_solution() {
-    let mut rng = Rng::new(21);
-    let mut checked = 0;
-    for variant in VARIANTS {
-        for (phase, pushed) in [(13, true), (29, false)] {
-            let mut case = LipmCase::new(variant, 100);
-            case.phase = phase;
-            let mut qp = lipm_qp(&case).qp;
-            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-            let mut a = das(&qp);
-            let info = a.solve(&qp);
-            if info.status == QpStatus::PrimalInfeasible {
-                continue;
-            }
-            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
-            let (u, _) = dense_active_set(&qp, a.states(), a.inputs(), 1e-9);
-            let d = (a.inputs() - &u).norm() / u.norm();
-            assert!(
-                d < 1e-8,
-                "{variant:?} phase {phase}: {d:.2e} from the active-set solution"
-            );
-            checked += 1;
-        }
-    }
-    assert!(checked >= 6);
+    exact_active_set_sweep(das, 1e-9, None);
 }
 
 #[test]

@@ -31,33 +31,9 @@ fn riccati_matches_clarabel_on_lipm_instances() {
 /// to ~1e-6 (relative, in u) away from it, the Riccati IPM ~1e-12–1e-10.
 #[test]
 fn riccati_matches_the_exact_active_set_solution() {
-    let mut rng = Rng::new(21);
-    let mut checked = 0;
-    for variant in VARIANTS {
-        for (phase, pushed) in [(13, true), (29, false)] {
-            let mut case = LipmCase::new(variant, 100);
-            case.phase = phase;
-            let mut qp = lipm_qp(&case).qp;
-            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-            let mut a = ipm(&qp);
-            let info = a.solve(&qp);
-            if info.status == QpStatus::PrimalInfeasible {
-                continue;
-            }
-            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
-            // Sides within 1e-7 count as active: a weakly active side (tiny multiplier) ends
-            // the iteration a few 1e-9 away from its bound, since t = μ / λ.
-            let (u, x) = dense_active_set(&qp, a.states(), a.inputs(), 1e-7);
-            let d = (a.inputs() - &u).norm() / u.norm();
-            assert!(
-                d < 1e-8,
-                "{variant:?} phase {phase}: inputs {d:.2e} from the active-set solution"
-            );
-            assert!((a.states() - &x).norm() <= 1e-8 * x.norm());
-            checked += 1;
-        }
-    }
-    assert!(checked >= 6);
+    // Sides within 1e-7 count as active: a weakly active side (tiny multiplier) ends
+    // the iteration a few 1e-9 away from its bound, since t = μ / λ.
+    exact_active_set_sweep(ipm, 1e-7, Some(1e-8));
 }
 
 /// The dual active-set start against two independent solutions of the same QPs: the

@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use poise_mpc_core::{Formulation, LipmModel, Output, Params};
-use poise_mpc_core::{OcpDims, OcpQp};
+use poise_mpc_core::{OcpDims, OcpQp, QpBackend, QpStatus};
 
 pub mod against_clarabel;
 
@@ -553,4 +553,39 @@ pub fn walking_state(variant: Variant, phase: usize, rng: &mut Rng, pushed: bool
         }
     }
     x
+}
+
+/// The walking instances (every variant, N = 100, phase 13 pushed and phase 29 not)
+/// solved by `build`'s backend, each answer checked against the dense KKT solve of the
+/// sides active at it within `active_tol` ([`dense_active_set`]): inputs within 1e-8
+/// (relative), and the states within `states_tol` (relative) when given. The primal
+/// infeasible instances are skipped; at least six must be checked.
+pub fn exact_active_set_sweep<B: QpBackend>(build: impl Fn(&OcpQp) -> B, active_tol: f64, states_tol: Option<f64>) {
+    let mut rng = Rng::new(21);
+    let mut checked = 0;
+    for variant in VARIANTS {
+        for (phase, pushed) in [(13, true), (29, false)] {
+            let mut case = LipmCase::new(variant, 100);
+            case.phase = phase;
+            let mut qp = lipm_qp(&case).qp;
+            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+            let mut a = build(&qp);
+            let info = a.solve(&qp);
+            if info.status == QpStatus::PrimalInfeasible {
+                continue;
+            }
+            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
+            let (u, x) = dense_active_set(&qp, a.states(), a.inputs(), active_tol);
+            let d = (a.inputs() - &u).norm() / u.norm();
+            assert!(
+                d < 1e-8,
+                "{variant:?} phase {phase}: inputs {d:.2e} from the active-set solution"
+            );
+            if let Some(tol) = states_tol {
+                assert!((a.states() - &x).norm() <= tol * x.norm());
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 6);
 }
