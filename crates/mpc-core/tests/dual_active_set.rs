@@ -107,16 +107,14 @@ fn soft_violation(qp: &OcpQp, states: &DMatrix<f64>, inputs: &DMatrix<f64>) -> f
 
 #[test]
 fn dual_active_set_recovers_after_bad_input_and_rejects_bad_setups() {
-    let mut rng = Rng::new(8);
-    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
-    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
-    let mut nan_x0 = good.clone();
-    nan_x0.x0[2] = f64::NAN;
-    let mut nan_bound = good.clone();
-    nan_bound.upper[(1, 7)] = f64::NAN;
-    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
-    let mut infeasible = good.clone();
-    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    let BadInputs {
+        good,
+        nan_x0,
+        nan_bound,
+        wrong_size,
+        infeasible,
+        ..
+    } = bad_inputs();
     let mut fresh = das(&good);
     let want = fresh.solve(&good);
     assert!(want.status.is_optimal());

@@ -196,21 +196,15 @@ fn soft_rows_make_infeasible_instances_solvable_and_agree() {
 
 #[test]
 fn riccati_and_clarabel_recover_after_bad_and_infeasible_input() {
-    let mut rng = Rng::new(8);
-    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
-    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
-    let mut nan_x0 = good.clone();
-    nan_x0.x0[2] = f64::NAN;
-    let mut nan_bound = good.clone();
-    nan_bound.upper[(1, 7)] = f64::NAN;
-    let mut nan_cost = good.clone();
-    nan_cost.q_lin[(3, 9)] = f64::NAN;
-    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
-    let mut malformed = good.clone();
-    malformed.a = DMatrix::zeros(3, 3);
-    let mut infeasible = good.clone();
-    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
-
+    let BadInputs {
+        good,
+        nan_x0,
+        nan_bound,
+        nan_cost,
+        wrong_size,
+        malformed,
+        infeasible,
+    } = bad_inputs();
     let mut fresh_a = ipm(&good);
     let mut fresh_b = clarabel(&good);
     assert!(fresh_a.solve(&good).status.is_optimal());

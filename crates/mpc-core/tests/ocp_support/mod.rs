@@ -589,3 +589,42 @@ pub fn exact_active_set_sweep<B: QpBackend>(build: impl Fn(&OcpQp) -> B, active_
     }
     assert!(checked >= 6);
 }
+
+/// A walking instance (D, N = 80) and its broken copies for the recovery tests: a NaN
+/// in x0, in a bound and in the cost, the wrong horizon, a malformed A, and a state no
+/// input can bring inside the support (hard rows: infeasible).
+pub struct BadInputs {
+    pub good: OcpQp,
+    pub nan_x0: OcpQp,
+    pub nan_bound: OcpQp,
+    pub nan_cost: OcpQp,
+    pub wrong_size: OcpQp,
+    pub malformed: OcpQp,
+    pub infeasible: OcpQp,
+}
+
+pub fn bad_inputs() -> BadInputs {
+    let mut rng = Rng::new(8);
+    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
+    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
+    let mut nan_x0 = good.clone();
+    nan_x0.x0[2] = f64::NAN;
+    let mut nan_bound = good.clone();
+    nan_bound.upper[(1, 7)] = f64::NAN;
+    let mut nan_cost = good.clone();
+    nan_cost.q_lin[(3, 9)] = f64::NAN;
+    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
+    let mut malformed = good.clone();
+    malformed.a = DMatrix::zeros(3, 3);
+    let mut infeasible = good.clone();
+    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    BadInputs {
+        good,
+        nan_x0,
+        nan_bound,
+        nan_cost,
+        wrong_size,
+        malformed,
+        infeasible,
+    }
+}
