@@ -16,15 +16,8 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// out = M x for M `rows × cols` column-major.
 #[inline(always)]
 pub(crate) fn gemv(m: &[f64], rows: usize, cols: usize, x: &[f64], out: &mut [f64]) {
-    let out = &mut out[..rows];
-    out.fill(0.0);
-    for j in 0..cols {
-        let c = &m[j * rows..(j + 1) * rows];
-        let xj = x[j];
-        for i in 0..rows {
-            out[i] += c[i] * xj;
-        }
-    }
+    out[..rows].fill(0.0);
+    gemv_add(m, rows, cols, x, out);
 }
 
 /// out += M x.

@@ -67,6 +67,19 @@ pub struct SolveInfo {
     pub primal_residual: f64,
 }
 
+impl SolveInfo {
+    /// The report of a solve that returned no usable point (bad data, a failed
+    /// factorisation): `status`, no iterations, NaN objective and residual.
+    pub const fn unsolved(status: QpStatus) -> Self {
+        Self {
+            status,
+            iterations: 0,
+            objective: f64::NAN,
+            primal_residual: f64::NAN,
+        }
+    }
+}
+
 /// Where a solve split into slices stands ([`QpBackend::start`], [`QpBackend::resume`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SolveProgress {

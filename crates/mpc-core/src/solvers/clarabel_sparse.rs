@@ -415,12 +415,7 @@ impl QpBackend for ClarabelSparse {
         if !common::per_tick_data_ok(qp, &self.dims) {
             self.states.fill(f64::NAN);
             self.inputs.fill(f64::NAN);
-            self.info = SolveInfo {
-                status: QpStatus::NumericalError,
-                iterations: 0,
-                objective: f64::NAN,
-                primal_residual: f64::NAN,
-            };
+            self.info = SolveInfo::unsolved(QpStatus::NumericalError);
             return self.info;
         }
         let lay = Layout { nx, nu, n, ng };
@@ -439,12 +434,7 @@ impl QpBackend for ClarabelSparse {
         ok &= self.solver.update_q(&self.q).is_ok();
         ok &= self.solver.update_b(&self.b).is_ok();
         if !ok {
-            self.info = SolveInfo {
-                status: QpStatus::NumericalError,
-                iterations: 0,
-                objective: f64::NAN,
-                primal_residual: f64::NAN,
-            };
+            self.info = SolveInfo::unsolved(QpStatus::NumericalError);
             return self.info;
         }
         self.solver.solve();

@@ -293,12 +293,7 @@ impl RiccatiIpm {
         self.states.fill(f64::NAN);
         self.inputs.fill(f64::NAN);
         self.have_solution = false;
-        self.info = SolveInfo {
-            status,
-            iterations: 0,
-            objective: f64::NAN,
-            primal_residual: f64::NAN,
-        };
+        self.info = SolveInfo::unsolved(status);
         self.info
     }
 
