@@ -31,33 +31,9 @@ fn riccati_matches_clarabel_on_lipm_instances() {
 /// to ~1e-6 (relative, in u) away from it, the Riccati IPM ~1e-12–1e-10.
 #[test]
 fn riccati_matches_the_exact_active_set_solution() {
-    let mut rng = Rng::new(21);
-    let mut checked = 0;
-    for variant in VARIANTS {
-        for (phase, pushed) in [(13, true), (29, false)] {
-            let mut case = LipmCase::new(variant, 100);
-            case.phase = phase;
-            let mut qp = lipm_qp(&case).qp;
-            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
-            let mut a = ipm(&qp);
-            let info = a.solve(&qp);
-            if info.status == QpStatus::PrimalInfeasible {
-                continue;
-            }
-            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
-            // Sides within 1e-7 count as active: a weakly active side (tiny multiplier) ends
-            // the iteration a few 1e-9 away from its bound, since t = μ / λ.
-            let (u, x) = dense_active_set(&qp, a.states(), a.inputs(), 1e-7);
-            let d = (a.inputs() - &u).norm() / u.norm();
-            assert!(
-                d < 1e-8,
-                "{variant:?} phase {phase}: inputs {d:.2e} from the active-set solution"
-            );
-            assert!((a.states() - &x).norm() <= 1e-8 * x.norm());
-            checked += 1;
-        }
-    }
-    assert!(checked >= 6);
+    // Sides within 1e-7 count as active: a weakly active side (tiny multiplier) ends
+    // the iteration a few 1e-9 away from its bound, since t = μ / λ.
+    exact_active_set_sweep(ipm, 1e-7, Some(1e-8));
 }
 
 /// The dual active-set start against two independent solutions of the same QPs: the
@@ -220,21 +196,15 @@ fn soft_rows_make_infeasible_instances_solvable_and_agree() {
 
 #[test]
 fn riccati_and_clarabel_recover_after_bad_and_infeasible_input() {
-    let mut rng = Rng::new(8);
-    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
-    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
-    let mut nan_x0 = good.clone();
-    nan_x0.x0[2] = f64::NAN;
-    let mut nan_bound = good.clone();
-    nan_bound.upper[(1, 7)] = f64::NAN;
-    let mut nan_cost = good.clone();
-    nan_cost.q_lin[(3, 9)] = f64::NAN;
-    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
-    let mut malformed = good.clone();
-    malformed.a = DMatrix::zeros(3, 3);
-    let mut infeasible = good.clone();
-    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
-
+    let BadInputs {
+        good,
+        nan_x0,
+        nan_bound,
+        nan_cost,
+        wrong_size,
+        malformed,
+        infeasible,
+    } = bad_inputs();
     let mut fresh_a = ipm(&good);
     let mut fresh_b = clarabel(&good);
     assert!(fresh_a.solve(&good).status.is_optimal());

@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use poise_mpc_core::{Formulation, LipmModel, Output, Params};
-use poise_mpc_core::{OcpDims, OcpQp};
+use poise_mpc_core::{OcpDims, OcpQp, QpBackend, QpStatus};
 
 pub mod against_clarabel;
 
@@ -553,4 +553,78 @@ pub fn walking_state(variant: Variant, phase: usize, rng: &mut Rng, pushed: bool
         }
     }
     x
+}
+
+/// The walking instances (every variant, N = 100, phase 13 pushed and phase 29 not)
+/// solved by `build`'s backend, each answer checked against the dense KKT solve of the
+/// sides active at it within `active_tol` ([`dense_active_set`]): inputs within 1e-8
+/// (relative), and the states within `states_tol` (relative) when given. The primal
+/// infeasible instances are skipped; at least six must be checked.
+pub fn exact_active_set_sweep<B: QpBackend>(build: impl Fn(&OcpQp) -> B, active_tol: f64, states_tol: Option<f64>) {
+    let mut rng = Rng::new(21);
+    let mut checked = 0;
+    for variant in VARIANTS {
+        for (phase, pushed) in [(13, true), (29, false)] {
+            let mut case = LipmCase::new(variant, 100);
+            case.phase = phase;
+            let mut qp = lipm_qp(&case).qp;
+            qp.x0 = walking_state(variant, phase, &mut rng, pushed);
+            let mut a = build(&qp);
+            let info = a.solve(&qp);
+            if info.status == QpStatus::PrimalInfeasible {
+                continue;
+            }
+            assert!(info.status.is_optimal(), "{variant:?} phase {phase}: {info:?}");
+            let (u, x) = dense_active_set(&qp, a.states(), a.inputs(), active_tol);
+            let d = (a.inputs() - &u).norm() / u.norm();
+            assert!(
+                d < 1e-8,
+                "{variant:?} phase {phase}: inputs {d:.2e} from the active-set solution"
+            );
+            if let Some(tol) = states_tol {
+                assert!((a.states() - &x).norm() <= tol * x.norm());
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 6);
+}
+
+/// A walking instance (D, N = 80) and its broken copies for the recovery tests: a NaN
+/// in x0, in a bound and in the cost, the wrong horizon, a malformed A, and a state no
+/// input can bring inside the support (hard rows: infeasible).
+pub struct BadInputs {
+    pub good: OcpQp,
+    pub nan_x0: OcpQp,
+    pub nan_bound: OcpQp,
+    pub nan_cost: OcpQp,
+    pub wrong_size: OcpQp,
+    pub malformed: OcpQp,
+    pub infeasible: OcpQp,
+}
+
+pub fn bad_inputs() -> BadInputs {
+    let mut rng = Rng::new(8);
+    let mut good = lipm_qp(&LipmCase::new(Variant::D, 80)).qp;
+    good.x0 = walking_state(Variant::D, 10, &mut rng, true);
+    let mut nan_x0 = good.clone();
+    nan_x0.x0[2] = f64::NAN;
+    let mut nan_bound = good.clone();
+    nan_bound.upper[(1, 7)] = f64::NAN;
+    let mut nan_cost = good.clone();
+    nan_cost.q_lin[(3, 9)] = f64::NAN;
+    let wrong_size = lipm_qp(&LipmCase::new(Variant::D, 81)).qp;
+    let mut malformed = good.clone();
+    malformed.a = DMatrix::zeros(3, 3);
+    let mut infeasible = good.clone();
+    infeasible.x0 = lipm_state(Variant::D, 0.3, 0.0, 0.0, 0.0);
+    BadInputs {
+        good,
+        nan_x0,
+        nan_bound,
+        nan_cost,
+        wrong_size,
+        malformed,
+        infeasible,
+    }
 }
