@@ -6,6 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::Context as _;
 use clap::Args;
+use poise::humanoid::LipmConfig;
 use poise::mpc::{BackendKind, Formulation, Output};
 use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell, PushShape};
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, QpForm, RunConfig, Scenario, Scheme};
@@ -62,7 +63,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         ..BenchConfig::default()
     };
     if let Some(backend) = args.backend {
-        config.base.backend = backend;
+        config.base.controller.backend = backend;
     }
     let total = config.schemes.len() * config.objectives.len() * config.pushes.len();
     let bar = progress_bar(total, args.quiet);
@@ -178,10 +179,13 @@ fn write_figures(dir: &Path, bench: &BenchConfig) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let scenario = Scenario::walk_10s();
     let cfg = |scheme: Scheme, objective: Output| RunConfig {
-        scheme,
-        objective,
-        constraints: bench.constraints,
-        backend: bench.qp.backend(),
+        controller: LipmConfig {
+            scheme,
+            objective,
+            constraints: bench.constraints,
+            backend: bench.qp.backend(),
+            ..bench.base.controller
+        },
         ..bench.base
     };
     let f = Scheme::Formulation;

@@ -49,8 +49,8 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
     eprintln!(
         "controller: namespace `{}`, {} tracking the {}, waiting for a plant",
         ns.as_str(),
-        config.scheme,
-        config.objective.label().to_uppercase()
+        config.controller.scheme,
+        config.controller.objective.label().to_uppercase()
     );
     let settings = ControllerSettings {
         plant_check: Duration::from_secs_f64(args.plant_check_ms / 1e3),
@@ -69,8 +69,8 @@ fn print_summary(scenario: &Scenario, config: &RunConfig, s: &ControllerRun) {
     println!(
         "controller: {} | {} tracking the {} | {} ticks answered, {} failed, run {}",
         scenario.name,
-        config.scheme,
-        config.objective.label().to_uppercase(),
+        config.controller.scheme,
+        config.controller.objective.label().to_uppercase(),
         s.ticks,
         s.failed,
         if s.ended { "ended" } else { "not ended" }

@@ -77,7 +77,7 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
     let result = match &args.log {
         None => run_plant(ep, &scenario, &pushes, &config, &settings, &mut NoObserver, &stop)?,
         Some(path) => {
-            let mut log_config = run_logger_config(config.params.n, scenario.axes.len());
+            let mut log_config = run_logger_config(config.controller.params.n, scenario.axes.len());
             log_config.metadata = BTreeMap::from([
                 ("scenario".to_string(), scenario.name.clone()),
                 ("process".to_string(), format!("poise plant ({} mode)", args.mode)),

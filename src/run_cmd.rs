@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::builder::PossibleValuesParser;
 use clap::Args;
+use poise::humanoid::LipmConfig;
 use poise::log::{install_interrupt_flag, McapLogger};
 use poise::mpc::{BackendKind, Formulation, Output};
 use poise::sim::runner::AXIS_NAMES;
@@ -123,13 +124,13 @@ pub fn setup_scenario(args: &ScenarioArgs) -> anyhow::Result<(Scenario, Vec<Dist
 
 /// The controller flags as a run config (DESIGN §5 defaults otherwise).
 pub fn setup_config(args: &ControllerArgs) -> RunConfig {
-    RunConfig {
+    RunConfig::with_controller(LipmConfig {
         scheme: args.formulation,
         objective: args.objective,
         constraints: args.constraints,
         backend: args.backend.unwrap_or(args.qp.backend()),
-        ..RunConfig::default()
-    }
+        ..LipmConfig::default()
+    })
 }
 
 /// Parses the flags into a scenario, pushes and run config.
@@ -145,13 +146,16 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let result = match &args.log {
         None => poise::sim::run(&scenario, &pushes, &config, &mut NoObserver, Some(&stop))?,
         Some(path) => {
-            let mut log_config = run_logger_config(config.params.n, scenario.axes.len());
+            let mut log_config = run_logger_config(config.controller.params.n, scenario.axes.len());
             log_config.metadata = BTreeMap::from([
                 ("scenario".to_string(), scenario.name.clone()),
-                ("formulation".to_string(), config.scheme.label().to_string()),
-                ("objective".to_string(), config.objective.label().to_string()),
-                ("constraints".to_string(), config.constraints.label().to_string()),
-                ("backend".to_string(), config.backend.label().to_string()),
+                ("formulation".to_string(), config.controller.scheme.label().to_string()),
+                ("objective".to_string(), config.controller.objective.label().to_string()),
+                (
+                    "constraints".to_string(),
+                    config.controller.constraints.label().to_string(),
+                ),
+                ("backend".to_string(), config.controller.backend.label().to_string()),
                 (
                     "push".to_string(),
                     pushes.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", "),
@@ -180,11 +184,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let name = format!("{} {}", config.scheme, config.objective.label().to_uppercase());
+        let name = format!(
+            "{} {}",
+            config.controller.scheme,
+            config.controller.objective.label().to_uppercase()
+        );
         figures::write_runs(
             &dir.join("run.svg"),
             &format!("poise run: {} — {name}, push {}", scenario.name, pushes[0]),
-            &[(name, &result, config.objective == Output::Cp)],
+            &[(name, &result, config.controller.objective == Output::Cp)],
         )?;
     }
     Ok(())
@@ -199,10 +207,10 @@ fn print_summary(scenario: &Scenario, pushes: &[Disturbance], config: &RunConfig
     println!(
         "{} | {} tracking the {} | {} constraints | backend {} | push {}",
         scenario.name,
-        config.scheme,
-        config.objective.label().to_uppercase(),
-        config.constraints.label(),
-        config.backend.label(),
+        config.controller.scheme,
+        config.controller.objective.label().to_uppercase(),
+        config.controller.constraints.label(),
+        config.controller.backend.label(),
         pushes.join(", ")
     );
     match r.outcome {

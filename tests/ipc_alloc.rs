@@ -21,16 +21,16 @@ fn controller_tick_does_not_allocate_but_a_published_sample_does() {
     let mut ctrl = ControllerEndpoint::open(&ns, Duration::from_secs(5)).unwrap();
     let scenario = Scenario::walk_10s();
     let config = RunConfig::default();
-    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller()).unwrap();
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller).unwrap();
     let world = LipmWorld::new(&scenario, &[], &config).unwrap();
 
     let mut counted = 0;
     let mut publish_allocs = 0;
     for k in 0..50 {
-        let m = world.measure(0, k as f64 * config.params.dt);
+        let m = world.measure(0, k as f64 * config.controller.params.dt);
         let mut s = PlantState {
             tick: k,
-            t: k as f64 * config.params.dt,
+            t: k as f64 * config.controller.params.dt,
             flags: STATE_RUNNING,
             axis_count: 1,
             ..PlantState::default()

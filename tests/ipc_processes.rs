@@ -442,7 +442,7 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
     scenario.duration = 3.0;
     let config = RunConfig::default();
     let mut controller =
-        poise::humanoid::LipmController::new(&scenario.axes, scenario.duration, &config.controller()).unwrap();
+        poise::humanoid::LipmController::new(&scenario.axes, scenario.duration, &config.controller).unwrap();
     let mut sent_bad = 0;
     let start = Instant::now();
     loop {

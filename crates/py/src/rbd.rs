@@ -130,10 +130,9 @@ impl PyRobot {
     #[staticmethod]
     #[pyo3(signature = (name, floating_base = true))]
     fn builtin(py: Python<'_>, name: &str, floating_base: bool) -> PyResult<Self> {
-        let text = name
-            .parse::<poise_rbd::Robot>()
-            .map(|r| r.urdf())
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let text = name.parse::<poise_rbd::Robot>().map(|r| r.urdf()).map_err(|_| {
+            PyValueError::new_err(format!("unknown builtin robot `{name}` (g1, simple_humanoid, solo12)"))
+        })?;
         Self::from_urdf_string(py, text, floating_base)
     }
 

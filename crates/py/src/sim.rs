@@ -2,6 +2,7 @@
 //! Table III benchmark, with numpy traces out. Both release the GIL while running.
 
 use numpy::PyReadonlyArray1;
+use poise_humanoid::LipmConfig;
 use poise_log::McapLogger;
 use poise_mpc_core as core;
 use poise_sim::benchmark::{bench_disturbance as bench, BenchConfig};
@@ -166,12 +167,15 @@ pub fn run<'py>(
         return Err(PyValueError::new_err("push_y needs a 2-D scenario (walk-10s-2d)"));
     }
     let config = RunConfig {
-        scheme: formulation.parse::<Scheme>().map_err(value_error)?,
-        objective: objective.parse().map_err(value_error)?,
-        params: params_or_default(params),
-        pd_max,
-        constraints: constraints.parse::<ConstraintMode>().map_err(PyValueError::new_err)?,
-        backend: backend_or_form(backend, qp)?,
+        controller: LipmConfig {
+            scheme: formulation.parse::<Scheme>().map_err(value_error)?,
+            objective: objective.parse().map_err(value_error)?,
+            params: params_or_default(params),
+            pd_max,
+            constraints: constraints.parse::<ConstraintMode>().map_err(PyValueError::new_err)?,
+            backend: backend_or_form(backend, qp)?,
+            ..LipmConfig::default()
+        },
         ..RunConfig::default()
     };
     let result = match log {
@@ -179,7 +183,7 @@ pub fn run<'py>(
             .detach(|| poise_sim::run(&scenario, &pushes, &config, &mut NoObserver, None))
             .map_err(value_error)?,
         Some(path) => {
-            let log_config = run_logger_config(config.params.n, scenario.axes.len());
+            let log_config = run_logger_config(config.controller.params.n, scenario.axes.len());
             let logger = McapLogger::create(&path, log_config).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             let mut observer = LogObserver::new(logger);
             let result = py
@@ -230,7 +234,7 @@ pub fn bench_disturbance<'py>(
         ..BenchConfig::default()
     };
     if let Some(name) = backend {
-        config.base.backend = backend_kind(name)?;
+        config.base.controller.backend = backend_kind(name)?;
     }
     let report = py.detach(|| bench(&config, &|_| {})).map_err(value_error)?;
     let text = serde_json::to_string(&report).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

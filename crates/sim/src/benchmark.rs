@@ -10,7 +10,7 @@ use poise_mpc_core::Output;
 use crate::disturbance::Disturbance;
 use crate::runner::{run, NoObserver, RunConfig, RunError};
 use crate::scenario::Scenario;
-use poise_humanoid::{ConstraintMode, QpForm, Scheme};
+use poise_humanoid::{ConstraintMode, LipmConfig, QpForm, Scheme};
 
 poise_settings::settings! {
     /// The magnitude search: grid, then bisection, over [0, max]. `Default` is DESIGN
@@ -302,7 +302,7 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
         })
         .collect::<Result<Vec<_>, RunError>>()?;
     fill_ratios(&mut cells);
-    let p = config.base.params;
+    let p = config.base.controller.params;
     Ok(BenchReport {
         params: BenchParams {
             scenario: config.scenario.name.clone(),
@@ -314,7 +314,7 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
             q: p.q,
             r: p.r,
             zc: p.zc,
-            pd_max: config.base.pd_max,
+            pd_max: config.base.controller.pd_max,
             search: config.search,
         },
         cells,
@@ -328,11 +328,15 @@ fn cell_config(
     objective: Output,
     backend: poise_mpc_core::BackendKind,
 ) -> RunConfig {
-    RunConfig {
+    let controller = LipmConfig {
         scheme,
         objective,
         constraints: config.constraints,
         backend,
+        ..config.base.controller
+    };
+    RunConfig {
+        controller,
         ..config.base
     }
 }

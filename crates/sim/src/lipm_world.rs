@@ -54,7 +54,7 @@ impl LipmWorld {
                     plant: LipmPlant {
                         x: start,
                         p: start,
-                        ..LipmPlant::new(&config.params, config.pd_max)
+                        ..LipmPlant::new(&config.controller.params, config.controller.pd_max)
                     },
                     push: pushes.get(i).cloned().unwrap_or(Disturbance::None),
                     plan: plan.clone(),
@@ -63,7 +63,7 @@ impl LipmWorld {
             .collect();
         Ok(Self {
             axes,
-            dt: config.params.dt,
+            dt: config.controller.params.dt,
             substeps: config.substeps,
             sp_tolerance: config.rules.sp_tolerance,
             max_tracking_error: config.rules.max_tracking_error,

@@ -14,12 +14,12 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use poise_mpc_core::{BackendKind, CommandSource, Measurement, MpcConfig, MpcSetupError, Output, Params, QpStatus};
+use poise_humanoid::{AxisCommand, ConstraintMode, LipmConfig, LipmController, LipmError};
+use poise_mpc_core::{CommandSource, Measurement, MpcConfig, MpcSetupError, QpStatus};
 
 use crate::disturbance::{Disturbance, DisturbanceError};
 use crate::lipm_world::LipmWorld;
 use crate::scenario::{Scenario, ScenarioError};
-use poise_humanoid::{AxisCommand, ConstraintMode, LipmConfig, LipmController, LipmError, Scheme};
 
 /// Axis names, in `Scenario::axes` order.
 pub const AXIS_NAMES: [&str; 2] = ["x", "y"];
@@ -47,19 +47,14 @@ poise_settings::settings! {
     /// Everything a closed-loop run is built from, except the scenario and the push.
     /// `Default` is DESIGN §5: the controller's defaults ([`LipmConfig::default`]: D
     /// tracking the COP, N = 250, Q = 1, R = 1e-6, pd_max = 2 m/s, hard constraints),
-    /// Tsim = 1 ms. The controller's fields and `substeps` shape the MPCs and the plant
-    /// built for the run; the failure rules do not.
+    /// Tsim = 1 ms. The controller and `substeps` shape the MPCs and the plant built for
+    /// the run; the failure rules do not.
     #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
     pub struct RunConfig => RunError {
-        [setup] pub scheme: Scheme = LipmConfig::default().scheme,
-        [setup] pub objective: Output = LipmConfig::default().objective,
-        /// zc, g, T, N, Q, R of the MPC (the plant uses the same zc and g).
-        [setup] pub params: Params = LipmConfig::default().params,
-        /// COP-rate limit of the actuator and of the QP, m/s.
-        [setup] pub pd_max: f64 = LipmConfig::default().pd_max,
-        [setup] pub constraints: ConstraintMode = LipmConfig::default().constraints,
-        [setup] pub backend: BackendKind = LipmConfig::default().backend,
-        [setup] pub fast_path: bool = LipmConfig::default().fast_path,
+        /// The controller of every axis. Its `params` (zc, g) are the plant's too, and its
+        /// `pd_max` is the actuator's COP-rate limit as well as the QP's.
+        #[serde(flatten)]
+        [setup] pub controller: LipmConfig = LipmConfig::default(),
         /// Plant steps per MPC tick (T / Tsim).
         [setup] pub substeps: usize = 10,
         pub rules: FailureRules = FailureRules::default(),
@@ -78,44 +73,15 @@ impl RunConfig {
 
     /// A run of `controller` with DESIGN §5's plant rate and failure rules.
     pub fn with_controller(controller: LipmConfig) -> Self {
-        let LipmConfig {
-            scheme,
-            objective,
-            params,
-            pd_max,
-            constraints,
-            backend,
-            fast_path,
-        } = controller;
         Self {
-            scheme,
-            objective,
-            params,
-            pd_max,
-            constraints,
-            backend,
-            fast_path,
-            substeps: 10,
-            rules: FailureRules::default(),
-        }
-    }
-
-    /// The controller's part of the run.
-    pub fn controller(&self) -> LipmConfig {
-        LipmConfig {
-            scheme: self.scheme,
-            objective: self.objective,
-            params: self.params,
-            pd_max: self.pd_max,
-            constraints: self.constraints,
-            backend: self.backend,
-            fast_path: self.fast_path,
+            controller,
+            ..Self::default()
         }
     }
 
     /// The MPC of one axis ([`LipmConfig::mpc_config`]).
     pub fn mpc_config(&self) -> MpcConfig {
-        self.controller().mpc_config()
+        self.controller.mpc_config()
     }
 }
 
@@ -403,11 +369,11 @@ pub fn run(
     stop: Option<&AtomicBool>,
 ) -> Result<RunResult, RunError> {
     let mut world = LipmWorld::new(scenario, pushes, config)?;
-    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller)?;
     let ticks = controller.ticks();
     let axis_count = world.axis_count();
-    let omega = config.params.omega();
-    let dt = config.params.dt;
+    let omega = config.controller.params.omega();
+    let dt = config.controller.params.dt;
     let mut traces: Vec<AxisTrace> = (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect();
     let mut t_trace = Vec::with_capacity(ticks);
     let mut tick_times = Vec::with_capacity(ticks);
@@ -473,7 +439,7 @@ pub fn run(
         }
 
         for (i, view) in views[..axis_count].iter().enumerate() {
-            if !view.status.is_optimal() && config.constraints == ConstraintMode::Soft {
+            if !view.status.is_optimal() && config.controller.constraints == ConstraintMode::Soft {
                 // A soft QP always has a solution; when the solver still misses it
                 // (far from recoverable, the slacks make it ill-conditioned) the
                 // controller's fallback command is applied and the run goes on,

@@ -2,7 +2,7 @@
 //! controller of both axes and the plant world, over a 2-D walk with pushes, hard and
 //! soft, condensed and sparse.
 
-use poise_humanoid::LipmController;
+use poise_humanoid::{LipmConfig, LipmController};
 use poise_sim::{ConstraintMode, Disturbance, LipmWorld, RunConfig, Scenario, Scheme};
 
 #[global_allocator]
@@ -14,12 +14,12 @@ fn allocations_over_a_run(config: &RunConfig) -> usize {
     let scenario = Scenario::walk_10s_2d();
     let pushes = [Disturbance::impulse(2.4, 1.5), Disturbance::constant(0.1)];
     let mut world = LipmWorld::new(&scenario, &pushes, config).unwrap();
-    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller()).unwrap();
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller).unwrap();
     let mut applied = [0.0; 2];
     let mut solver_ticks = 0;
     let ((), n) = allocations_in(|| {
         for k in 0..controller.ticks() {
-            let t = k as f64 * config.params.dt;
+            let t = k as f64 * config.controller.params.dt;
             for (i, pd) in applied.iter_mut().enumerate() {
                 let m = world.measure(i, t);
                 let cmd = controller.step(i, k, &m).unwrap();
@@ -45,10 +45,13 @@ fn the_closed_loop_tick_allocates_nothing() {
         for constraints in [ConstraintMode::Hard, ConstraintMode::Soft] {
             for scheme in [Scheme::Formulation(poise_mpc_core::Formulation::D), Scheme::EClip] {
                 let config = RunConfig {
-                    scheme,
-                    constraints,
-                    backend,
-                    params: poise_mpc_core::Params::default().n(100),
+                    controller: LipmConfig {
+                        scheme,
+                        constraints,
+                        backend,
+                        params: poise_mpc_core::Params::default().n(100),
+                        ..LipmConfig::default()
+                    },
                     ..RunConfig::default()
                 };
                 let n = allocations_over_a_run(&config);

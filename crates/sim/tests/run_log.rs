@@ -10,7 +10,7 @@ fn a_logged_run_reads_back_equal_to_its_traces() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.mcap");
     let config = RunConfig::default();
-    let mut log_config = LoggerConfig::new(config.params.n);
+    let mut log_config = LoggerConfig::new(config.controller.params.n);
     log_config.axis_names = vec!["x".into(), "y".into()];
     let mut observer = LogObserver::new(McapLogger::create(&path, log_config).unwrap());
     let pushes = [Disturbance::impulse(2.4, 1.0), Disturbance::constant(0.05)];
@@ -58,7 +58,7 @@ fn a_logged_run_reads_back_equal_to_its_traces() {
             .get(&format!("{axis}.predicted_cop"))
         {
             Some(c @ Column::Rows { width, .. }) => {
-                assert_eq!(*width, config.params.n);
+                assert_eq!(*width, config.controller.params.n);
                 for (i, next) in trace.next_cop.iter().enumerate() {
                     assert_eq!(c.row(i).unwrap()[0], *next);
                 }

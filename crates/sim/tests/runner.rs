@@ -3,14 +3,18 @@
 
 use std::sync::atomic::AtomicBool;
 
+use poise_humanoid::LipmConfig;
 use poise_mpc_core::{Formulation, Output};
 use poise_sim::runner::{AxisTick, FailReason, FailureRules, Outcome, RunError, TickObserver};
 use poise_sim::{run, ConstraintMode, Disturbance, NoObserver, RunConfig, RunResult, Scenario, Scheme};
 
 fn config(scheme: Scheme, objective: Output) -> RunConfig {
     RunConfig {
-        scheme,
-        objective,
+        controller: LipmConfig {
+            scheme,
+            objective,
+            ..LipmConfig::default()
+        },
         ..RunConfig::default()
     }
 }
@@ -104,7 +108,10 @@ fn an_infeasible_qp_is_a_failure_under_the_hard_protocol() {
 #[test]
 fn soft_constraints_fail_only_physically() {
     let cfg = RunConfig {
-        constraints: ConstraintMode::Soft,
+        controller: LipmConfig {
+            constraints: ConstraintMode::Soft,
+            ..LipmConfig::default()
+        },
         ..RunConfig::default()
     };
     // The hard QP is infeasible after this impulse; the soft one is not, and D survives.
@@ -227,7 +234,10 @@ fn setup_errors_are_typed() {
     .unwrap_err();
     assert!(matches!(e, RunError::Disturbance(_)));
     let cfg = RunConfig {
-        pd_max: -1.0,
+        controller: LipmConfig {
+            pd_max: -1.0,
+            ..LipmConfig::default()
+        },
         ..RunConfig::default()
     };
     let e = run(&Scenario::walk_10s(), &[], &cfg, &mut NoObserver, None).unwrap_err();

@@ -76,7 +76,7 @@ pub fn run_controller(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<ControllerRun, LoopError> {
-    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
+    let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller)?;
     let mut ticks = 0;
     let mut failed = 0;
     let mut compute_us = Vec::with_capacity(controller.ticks() + 16);
@@ -110,7 +110,7 @@ pub fn run_controller(
                 if state.run_id != run_id {
                     if run_id != 0 {
                         // A new plant run: start from fresh MPCs (allocates; once per run).
-                        controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller())?;
+                        controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller)?;
                     }
                     run_id = state.run_id;
                     first_of_run = true;
@@ -122,7 +122,7 @@ pub fn run_controller(
                 let response = monotonic_ns().saturating_sub(state.sent_ns) as f64 / 1e3;
                 // The first state of a run may have waited for this controller to start.
                 let first = std::mem::replace(&mut first_of_run, false);
-                deadline_misses += usize::from(!first && response > config.params.dt * 1e6);
+                deadline_misses += usize::from(!first && response > config.controller.params.dt * 1e6);
                 if !first && compute_us.len() < compute_us.capacity() {
                     compute_us.push(cmd.compute_ns as f64 / 1e3);
                     response_us.push(response);

@@ -113,8 +113,8 @@ pub fn run_plant(
     observer: &mut dyn TickObserver,
     stop: &AtomicBool,
 ) -> Result<PlantRun, LoopError> {
-    let ticks = (scenario.duration / config.params.dt).round() as usize;
-    let omega = config.params.omega();
+    let ticks = (scenario.duration / config.controller.params.dt).round() as usize;
+    let omega = config.controller.params.omega();
     let axis_count = scenario.axes.len();
     let world = LipmWorld::new(scenario, pushes, config)?;
     let cleaned = ep.cleaned_nodes();
@@ -127,7 +127,13 @@ pub fn run_plant(
         timelines: scenario
             .axes
             .iter()
-            .map(|p| p.sample(config.params.dt, ticks + config.params.n + 1, omega))
+            .map(|p| {
+                p.sample(
+                    config.controller.params.dt,
+                    ticks + config.controller.params.n + 1,
+                    omega,
+                )
+            })
             .collect(),
         axes: (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect(),
         t: Vec::with_capacity(ticks),
@@ -255,7 +261,7 @@ impl Plant<'_> {
         self.rtt_us.push(rtt);
         self.compute_us.push(compute);
         self.overhead_us.push(rtt - compute);
-        if rtt > self.config.params.dt * 1e6 {
+        if rtt > self.config.controller.params.dt * 1e6 {
             self.deadline_misses += 1;
         }
     }
@@ -294,7 +300,7 @@ impl Plant<'_> {
         applied: &[f64; 2],
     ) {
         let n = self.axis_count();
-        let omega = self.config.params.omega();
+        let omega = self.config.controller.params.omega();
         let view = |i: usize| {
             let tl = &self.timelines[i];
             let k = k.min(tl.pref.len() - 1);
@@ -346,7 +352,7 @@ impl Plant<'_> {
         }
         for (i, a) in cmd.axes().iter().enumerate() {
             let status = qp_status_from_code(a.qp_status);
-            if !status.is_optimal() && self.config.constraints == ConstraintMode::Hard {
+            if !status.is_optimal() && self.config.controller.constraints == ConstraintMode::Hard {
                 return Some(Failure {
                     time: t,
                     reason: FailReason::QpNotSolved { axis: i, status },
@@ -384,7 +390,13 @@ impl Plant<'_> {
     /// gathers the result.
     fn finish(mut self, mode: Mode, cleaned: usize, ending: Ending) -> Result<PlantRun, LoopError> {
         let k = self.t.len();
-        let (mut last, _) = state_of(&self.world, k, k as f64 * self.config.params.dt, STATE_END, false);
+        let (mut last, _) = state_of(
+            &self.world,
+            k,
+            k as f64 * self.config.controller.params.dt,
+            STATE_END,
+            false,
+        );
         self.ep.publish(&mut last)?;
         let summary = PlantSummary {
             mode,

@@ -24,7 +24,7 @@ impl Plant<'_> {
         opts: &LoopOptions,
         observer: &mut dyn TickObserver,
     ) -> Result<Ending, LoopError> {
-        let dt = self.config.params.dt;
+        let dt = self.config.controller.params.dt;
         let n = self.axis_count();
         let start = Instant::now();
         for k in 0..opts.ticks {
@@ -89,9 +89,9 @@ impl Plant<'_> {
     ) -> Result<Ending, LoopError> {
         // One plant step per 1 ms slot: a world that integrates one Tsim step per advance.
         let substeps = self.config.substeps;
-        let h = self.config.params.dt / substeps as f64;
+        let h = self.config.controller.params.dt / substeps as f64;
         let mut step_config = self.config;
-        step_config.params.dt = h;
+        step_config.controller.params.dt = h;
         step_config.substeps = 1;
         let mut world = LipmWorld::new(self.scenario, self.pushes, &step_config)?;
         let n = self.axis_count();
