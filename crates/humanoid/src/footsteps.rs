@@ -49,12 +49,40 @@ pub fn axis_plans(
     timing: StepTiming,
     foot_half_size: [f64; 2],
 ) -> Result<Vec<FootstepPlan>, ConfigError> {
-    let stance_feet: Vec<[f64; 2]> = std::iter::once(initial_feet[0]).chain(steps.iter().copied()).collect();
-    let last = stance_feet[stance_feet.len() - 1];
+    let mut plans = [empty_plan(steps.len() + 1), empty_plan(steps.len() + 1)];
+    axis_plans_into(initial_feet, steps, timing, foot_half_size, &mut plans)?;
+    Ok(plans.into())
+}
+
+/// A plan with room for `positions` stance feet, to fill with [`axis_plans_into`].
+pub fn empty_plan(positions: usize) -> FootstepPlan {
+    FootstepPlan {
+        positions: Vec::with_capacity(positions),
+        initial_double_support: 0.0,
+        single_support: 0.0,
+        double_support: 0.0,
+        foot_half_length: 0.0,
+        initial_stance: None,
+        initial_shift: 0.0,
+        final_stance: None,
+    }
+}
+
+/// [`axis_plans`] into `out` (x, then y), reusing each plan's `positions`: no
+/// allocation when they have room for `steps.len() + 1` feet.
+pub fn axis_plans_into(
+    initial_feet: [[f64; 2]; 2],
+    steps: &[[f64; 2]],
+    timing: StepTiming,
+    foot_half_size: [f64; 2],
+    out: &mut [FootstepPlan; 2],
+) -> Result<(), ConfigError> {
+    let stance_foot = |i: usize| if i == 0 { initial_feet[0] } else { steps[i - 1] };
+    let last = stance_foot(steps.len());
     let trailing = if steps.is_empty() {
         initial_feet[1]
     } else {
-        stance_feet[stance_feet.len() - 2]
+        stance_foot(steps.len() - 1)
     };
     // The trailing foot closes beside the last one: same x, its own y.
     let closed = [last[0], trailing[1]];
@@ -67,19 +95,17 @@ pub fn axis_plans(
             pmax: hi + h,
         }
     };
-    (0..2)
-        .map(|axis| {
-            let plan = FootstepPlan {
-                positions: stance_feet.iter().map(|f| f[axis]).collect(),
-                initial_double_support: timing.initial_double_support,
-                single_support: timing.single_support,
-                double_support: timing.double_support,
-                foot_half_length: foot_half_size[axis],
-                initial_stance: Some(hull(initial_feet[0], initial_feet[1], axis)),
-                initial_shift: timing.weight_shift,
-                final_stance: Some(hull(last, closed, axis)),
-            };
-            plan.validate().map(|_| plan)
-        })
-        .collect()
+    for (axis, plan) in out.iter_mut().enumerate() {
+        plan.positions.clear();
+        plan.positions.extend((0..=steps.len()).map(|i| stance_foot(i)[axis]));
+        plan.initial_double_support = timing.initial_double_support;
+        plan.single_support = timing.single_support;
+        plan.double_support = timing.double_support;
+        plan.foot_half_length = foot_half_size[axis];
+        plan.initial_stance = Some(hull(initial_feet[0], initial_feet[1], axis));
+        plan.initial_shift = timing.weight_shift;
+        plan.final_stance = Some(hull(last, closed, axis));
+        plan.validate()?;
+    }
+    Ok(())
 }

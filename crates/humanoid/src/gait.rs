@@ -11,7 +11,7 @@
 
 use poise_mpc_core::{ConfigError, FootstepPlan};
 
-use crate::footsteps::{axis_plans, StepTiming};
+use crate::footsteps::{axis_plans, axis_plans_into, StepTiming};
 use crate::swing::SwingTrajectory;
 
 /// A foot.
@@ -103,6 +103,17 @@ impl GaitPlan {
             timing,
             foot_half_size,
         }
+    }
+
+    /// Becomes a copy of `other`, reusing the step list's buffer (no allocation while
+    /// it has room).
+    pub fn assign(&mut self, other: &GaitPlan) {
+        self.initial = other.initial;
+        self.first_stance = other.first_stance;
+        self.steps.clear();
+        self.steps.extend_from_slice(&other.steps);
+        self.timing = other.timing;
+        self.foot_half_size = other.foot_half_size;
     }
 
     /// Checks positions, timing and sizes.
@@ -236,6 +247,13 @@ impl GaitPlan {
         let first = self.first_stance;
         let initial = [self.initial[first.index()], self.initial[first.other().index()]];
         axis_plans(initial, &self.steps, self.timing, self.foot_half_size)
+    }
+
+    /// [`GaitPlan::axis_plans`] into `out`, reusing its buffers.
+    pub fn axis_plans_into(&self, out: &mut [FootstepPlan; 2]) -> Result<(), ConfigError> {
+        let first = self.first_stance;
+        let initial = [self.initial[first.index()], self.initial[first.other().index()]];
+        axis_plans_into(initial, &self.steps, self.timing, self.foot_half_size, out)
     }
 }
 

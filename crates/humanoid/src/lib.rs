@@ -15,19 +15,26 @@
 //! - [`posture`]: a joint-space PD posture ([`PdPosture`]).
 //! - [`stack`]: gait → MPC (100 Hz) → whole-body QP (1 kHz) → joint torques
 //!   ([`HumanoidStack`]).
+//! - [`robot`]: what the controller knows of a biped ([`RobotDescription`]).
+//! - [`walking`]: the controller a user embeds ([`WalkingController`]): observation
+//!   in, joint command out, stand / walk / footstep commands between ticks.
 
 pub mod footsteps;
 pub mod gait;
 pub mod lipm;
 pub mod posture;
+pub mod robot;
 pub mod scheme;
 pub mod stack;
 pub mod swing;
+pub mod walking;
 
-pub use footsteps::{axis_plans, StepTiming};
+pub use footsteps::{axis_plans, axis_plans_into, empty_plan, StepTiming};
 pub use gait::{GaitError, GaitPlan, Phase, Side};
 pub use lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
 pub use posture::PdPosture;
+pub use robot::{RobotDescription, RobotError};
 pub use scheme::{ConstraintMode, QpForm, Scheme};
 pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};
 pub use swing::{SwingSample, SwingTrajectory};
+pub use walking::{JointCommand, Observation, ObservationError, WalkingConfig, WalkingController, WalkingError};

@@ -64,6 +64,8 @@ pub enum LipmError {
     BadDuration(f64),
     #[error("a LIPM controller has one or two axes, got {0}")]
     AxisCount(usize),
+    #[error("a plan of {ticks} MPC ticks exceeds the {capacity} the controller was built for")]
+    PlanTooLong { ticks: usize, capacity: usize },
     /// An update changed a field fixed when the controller was built
     /// (`LipmConfig::validate_as_update`).
     #[error(transparent)]
@@ -100,15 +102,33 @@ pub struct LipmController {
     objective: Output,
     dt: f64,
     n: usize,
+    omega: f64,
     ticks: usize,
+    /// The longest plan [`LipmController::replan`] takes, in ticks.
+    capacity: usize,
+    /// The tick at which the references' sample 0 applies.
+    origin: usize,
 }
 
 impl LipmController {
     /// Builds one MPC per axis plan (x, then y if present) and samples its
     /// references for `duration` seconds (plus one horizon).
     pub fn new(axes: &[FootstepPlan], duration: f64, config: &LipmConfig) -> Result<Self, LipmError> {
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(LipmError::BadDuration(duration));
+        Self::with_capacity(axes, duration, duration, config)
+    }
+
+    /// [`LipmController::new`], with room for re-planned references of up to
+    /// `capacity` seconds ([`LipmController::replan`] then allocates nothing).
+    pub fn with_capacity(
+        axes: &[FootstepPlan],
+        duration: f64,
+        capacity: f64,
+        config: &LipmConfig,
+    ) -> Result<Self, LipmError> {
+        for d in [duration, capacity] {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(LipmError::BadDuration(d));
+            }
         }
         if !(1..=2).contains(&axes.len()) {
             return Err(LipmError::AxisCount(axes.len()));
@@ -118,12 +138,15 @@ impl LipmController {
         }
         let p = config.params;
         let ticks = (duration / p.dt).round() as usize;
+        let capacity = ticks.max((capacity / p.dt).round() as usize);
         let axes = axes
             .iter()
             .map(|plan| {
+                let mut timeline = Timeline::with_capacity(p.dt, capacity + p.n + 1);
+                plan.sample_into(p.dt, ticks + p.n + 1, p.omega(), &mut timeline);
                 Ok(ControllerAxis {
                     mpc: Mpc::new(config.mpc_config())?,
-                    timeline: plan.sample(p.dt, ticks + p.n + 1, p.omega()),
+                    timeline,
                     k: 0,
                     measurement: Measurement::default(),
                 })
@@ -135,8 +158,45 @@ impl LipmController {
             objective: config.objective,
             dt: p.dt,
             n: p.n,
+            omega: p.omega(),
             ticks,
+            capacity,
+            origin: 0,
         })
+    }
+
+    /// Replaces the references between ticks: `axes` (one plan per axis, as built)
+    /// sampled for `duration` seconds, their time 0 at tick `origin`. Ticks before
+    /// `origin` read the first sample. Allocates nothing within the capacity; a
+    /// longer plan is refused and the old references are kept.
+    pub fn replan(&mut self, axes: &[FootstepPlan], duration: f64, origin: usize) -> Result<(), LipmError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(LipmError::BadDuration(duration));
+        }
+        if axes.len() != self.axes.len() {
+            return Err(LipmError::AxisCount(axes.len()));
+        }
+        let ticks = (duration / self.dt).round() as usize;
+        if ticks > self.capacity {
+            return Err(LipmError::PlanTooLong {
+                ticks,
+                capacity: self.capacity,
+            });
+        }
+        for plan in axes {
+            plan.validate()?;
+        }
+        for (a, plan) in self.axes.iter_mut().zip(axes) {
+            plan.sample_into(self.dt, ticks + self.n + 1, self.omega, &mut a.timeline);
+        }
+        self.ticks = ticks;
+        self.origin = origin;
+        Ok(())
+    }
+
+    /// The tick at which the references' sample 0 applies.
+    pub fn origin(&self) -> usize {
+        self.origin
     }
 
     pub fn axis_count(&self) -> usize {
@@ -148,7 +208,7 @@ impl LipmController {
         self.ticks
     }
 
-    /// The references of `axis` on the MPC grid (t_i = i T).
+    /// The references of `axis` on the MPC grid (sample i at tick origin + i).
     pub fn timeline(&self, axis: usize) -> &Timeline {
         &self.axes[axis].timeline
     }
@@ -185,7 +245,7 @@ impl LipmController {
         let a = &mut self.axes[axis];
         let tl = &a.timeline;
         let last = tl.len().saturating_sub(n + 1);
-        let k = k.min(last);
+        let k = k.saturating_sub(self.origin).min(last);
         let window = k + 1..k + 1 + n;
         let reference = match objective {
             Output::Cp => &tl.cp_ref[window.clone()],

@@ -38,11 +38,12 @@
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector2, Vector3};
-use poise_mpc_core::{Measurement, TickProgress};
+use poise_mpc_core::{FootstepPlan, Measurement, TickProgress};
 use poise_rbd::spatial::join;
 use poise_rbd::{Data, Model, Se3};
 use poise_wbc::{ContactSet, FootReference, WbcConfig, WbcError, WbcReference, WholeBodyController};
 
+use crate::footsteps::empty_plan;
 use crate::gait::{GaitError, GaitPlan, Phase, Side};
 use crate::lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
 use crate::scheme::ConstraintMode;
@@ -106,6 +107,11 @@ poise_settings::settings! {
         /// still walks every terrain with 2 (up to 13 ms late); with 1 the commands come a
         /// whole period late and it falls on flat ground and on the ramp.
         [setup] pub mpc_iterations_per_tick: Option<u32>,
+        /// The most steps a plan given to [`HumanoidStack::replan`] may hold (the
+        /// buffers are sized for it at setup).
+        [setup] pub max_steps: usize,
+        /// The longest references [`HumanoidStack::replan`] may ask for, s.
+        [setup] pub plan_capacity: f64,
     }
 }
 
@@ -127,6 +133,18 @@ impl StackConfig {
         if self.mpc_iterations_per_tick == Some(0) {
             return Err(StackError::ZeroMpcIterations);
         }
+        if !(self.plan_capacity.is_finite() && self.plan_capacity > 0.0) {
+            return Err(StackError::BadSetting {
+                name: "plan_capacity",
+                value: self.plan_capacity,
+            });
+        }
+        if self.gait.steps.len() > self.max_steps {
+            return Err(StackError::TooManySteps {
+                steps: self.gait.steps.len(),
+                max: self.max_steps,
+            });
+        }
         self.gait.validate()?;
         Ok(())
     }
@@ -139,7 +157,7 @@ impl StackConfig {
     /// command), the G1 WBC with its angular-momentum task on (weight 10), 5 cm
     /// swing apex, WBC at 1 kHz, a 0.1 s filter on d, 30 N touch-down load, and a
     /// 0.25 m/s late-landing descent, and 10 N per sole corner on the ground in
-    /// single support.
+    /// single support; room to re-plan walks as long as this one.
     pub fn new(gait: GaitPlan, duration: f64) -> Self {
         let mut wbc = WbcConfig::default();
         wbc.weights.angular_momentum = 10.0;
@@ -150,7 +168,6 @@ impl StackConfig {
                 ..LipmConfig::default()
             },
             wbc,
-            gait,
             duration,
             swing_apex: 0.05,
             wbc_dt: 1e-3,
@@ -160,6 +177,9 @@ impl StackConfig {
             descent_speed: 0.25,
             single_support_min_force: 10.0,
             mpc_iterations_per_tick: Self::DEFAULT_MPC_ITERATIONS_PER_TICK,
+            max_steps: gait.steps.len(),
+            plan_capacity: duration,
+            gait,
         }
     }
 }
@@ -181,6 +201,8 @@ pub enum StackError {
     BadSetting { name: &'static str, value: f64 },
     #[error("mpc_iterations_per_tick must be at least 1 (None solves each QP whole)")]
     ZeroMpcIterations,
+    #[error("a plan of {steps} steps exceeds the {max} the stack was built for")]
+    TooManySteps { steps: usize, max: usize },
     /// An update changed a field fixed when the stack was built
     /// (`StackConfig::validate_as_update`).
     #[error(transparent)]
@@ -220,6 +242,13 @@ pub struct HumanoidStack {
     data: Data,
     mpc: LipmController,
     gait: GaitPlan,
+    /// The gait's per-axis MPC references, kept so that a re-plan reuses them.
+    plans: [FootstepPlan; 2],
+    /// Stack time of the gait's time 0 (an MPC tick), s.
+    plan_t0: f64,
+    /// The gait time of the last tick, s.
+    last_plan_t: f64,
+    max_steps: usize,
     reference: WbcReference,
     omega2: f64,
     com_height: f64,
@@ -295,8 +324,12 @@ impl HumanoidStack {
             .sum::<f64>();
         let com_height = com.z - sole_z;
         config.mpc.params.zc = com_height;
-        let axes = config.gait.axis_plans().map_err(LipmError::from)?;
-        let mpc = LipmController::new(&axes, config.duration, &config.mpc)?;
+        let room = config.max_steps + 2;
+        let mut plans = [empty_plan(room), empty_plan(room)];
+        config.gait.axis_plans_into(&mut plans).map_err(LipmError::from)?;
+        let mpc = LipmController::with_capacity(&plans, config.duration, config.plan_capacity, &config.mpc)?;
+        let mut gait = config.gait;
+        gait.steps.reserve(config.max_steps.saturating_sub(gait.steps.len()));
         let t = config.mpc.params.dt;
         let ratio = t / config.wbc_dt;
         if !(ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
@@ -322,7 +355,11 @@ impl HumanoidStack {
             cop_state: config.cop_state,
             mpc_dt: t,
             mpc_every: ratio.round() as usize,
-            gait: config.gait,
+            gait,
+            plans,
+            plan_t0: 0.0,
+            last_plan_t: 0.0,
+            max_steps: config.max_steps,
             reference,
             tick: 0,
             cop_at_tick: [0.0; 2],
@@ -387,10 +424,15 @@ impl HumanoidStack {
         let mut out = [[0.0; 3]; 2];
         for (axis, o) in out.iter_mut().enumerate() {
             let tl = self.mpc.timeline(axis);
-            let i = k.min(tl.len().saturating_sub(1));
+            let i = k.saturating_sub(self.mpc.origin()).min(tl.len().saturating_sub(1));
             *o = [tl.pmin[i], tl.pmax[i], tl.pref[i]];
         }
         out
+    }
+
+    /// [`HumanoidStack::support_at`] the MPC tick of the last tick.
+    pub fn support_now(&self) -> [[f64; 3]; 2] {
+        self.support_at(self.tick.saturating_sub(1) / self.mpc_every)
     }
 
     /// Wall time of the last tick's MPC part (0 when the MPC did not run) and of
@@ -422,6 +464,53 @@ impl HumanoidStack {
     /// The WBC (its last output, configuration, model).
     pub fn wbc(&self) -> &WholeBodyController {
         &self.wbc
+    }
+
+    /// Replaces the gait between ticks: `gait` in its own time, which starts at the
+    /// next MPC tick, with MPC references for `duration` seconds of it. Meant for a
+    /// robot standing on both feet (the caller checks [`HumanoidStack::is_standing`]):
+    /// the contact logic restarts with both feet in stance. Allocates nothing within
+    /// [`StackConfig::max_steps`] and [`StackConfig::plan_capacity`]; a plan beyond
+    /// them, or one that does not validate, is refused and the old one is kept.
+    pub fn replan(&mut self, gait: &GaitPlan, duration: f64) -> Result<(), StackError> {
+        gait.validate()?;
+        if gait.steps.len() > self.max_steps {
+            return Err(StackError::TooManySteps {
+                steps: gait.steps.len(),
+                max: self.max_steps,
+            });
+        }
+        let origin = self.tick.div_ceil(self.mpc_every);
+        gait.axis_plans_into(&mut self.plans).map_err(LipmError::from)?;
+        self.mpc.replan(&self.plans, duration, origin)?;
+        self.gait.assign(gait);
+        self.plan_t0 = origin as f64 * self.mpc_dt;
+        self.feet = [FootState::Stance; 2];
+        self.landed_early = [0; 2];
+        Ok(())
+    }
+
+    /// Whether the robot stands: both feet in stance at the last tick, and the gait
+    /// before its first step or past its end.
+    pub fn is_standing(&self) -> bool {
+        let t = self.last_plan_t;
+        self.feet == [FootState::Stance; 2]
+            && (t < self.gait.timing.initial_double_support || t >= self.gait.end_of_walk())
+    }
+
+    /// Stack time of the gait's time 0, s.
+    pub fn plan_start(&self) -> f64 {
+        self.plan_t0
+    }
+
+    /// The feet the gait puts on the ground at stack time `t`.
+    pub fn planned_contacts(&self, t: f64) -> [bool; 2] {
+        self.gait.contacts_at(t - self.plan_t0)
+    }
+
+    /// The COM the MPC of `axis` predicts over its horizon at its last tick, m.
+    pub fn predicted_com(&self, axis: usize) -> &[f64] {
+        self.mpc.predicted_com(axis)
     }
 
     /// Retunes the WBC live (its weights and PD gains) between ticks; a change to one
@@ -456,6 +545,8 @@ impl HumanoidStack {
         let started = Instant::now();
         self.tick += 1;
         let ground = self.stance_height();
+        let t_plan = s.t - self.plan_t0;
+        self.last_plan_t = t_plan;
         for axis in 0..2 {
             let since = s.t - self.t_measured[axis];
             let tau = (since / self.mpc_dt).clamp(0.0, 1.0);
@@ -473,7 +564,7 @@ impl HumanoidStack {
         r.com_acc.z = 0.0;
         r.com_vel.z = 0.0;
         r.com_pos.z = self.com_height + ground;
-        self.update_feet(s, ground);
+        self.update_feet(s, t_plan, ground);
         self.share_cop();
         let out = self.wbc.step(&mut self.data, s.q, s.v, &self.reference)?;
         self.last_wbc_us = started.elapsed().as_secs_f64() * 1e6;
@@ -535,9 +626,10 @@ impl HumanoidStack {
         Ok(true)
     }
 
-    /// The contact logic of the module docs, and the swing references.
-    fn update_feet(&mut self, s: &RobotState<'_>, ground: f64) {
-        let phase = self.gait.phase_at(s.t);
+    /// The contact logic of the module docs, and the swing references; `t` is gait
+    /// time.
+    fn update_feet(&mut self, s: &RobotState<'_>, t: f64, ground: f64) {
+        let phase = self.gait.phase_at(t);
         let frames = self.wbc.foot_frames();
         for side in Side::BOTH {
             let k = side.index();
@@ -545,7 +637,7 @@ impl HumanoidStack {
             let sole = self.data.o_m_f[frames[k]].act_point(&self.sole_center[k]);
             // The step this foot swings in, and whether its swing is in its second half.
             let (swinging, late_half) = match phase {
-                Phase::Single { stance, step, t0, t1 } if stance != side => (Some(step), s.t >= 0.5 * (t0 + t1)),
+                Phase::Single { stance, step, t0, t1 } if stance != side => (Some(step), t >= 0.5 * (t0 + t1)),
                 _ => (None, false),
             };
             self.feet[k] = match swinging {
@@ -571,13 +663,13 @@ impl HumanoidStack {
                         let last = &self.reference.feet[k].placement;
                         FootState::Descending {
                             from: last.act_point(&self.sole_center[k]),
-                            t0: s.t,
+                            t0: t,
                         }
                     }
                     state @ FootState::Descending { .. } => state,
                 },
             };
-            if let Some(target) = self.foot_reference(side, s.t, ground) {
+            if let Some(target) = self.foot_reference(side, t, ground) {
                 self.reference.feet[k] = target;
             }
             let single = matches!(phase, Phase::Single { .. });

@@ -23,6 +23,29 @@ pub fn center_of_mass<'d>(
     Ok(&data.com)
 }
 
+/// COM position and velocity (world) from the placements and joint velocities of the
+/// last velocity pass ([`crate::compute_drift_kinematics`],
+/// [`crate::forward_kinematics_acc`], or a dynamics algorithm that runs one): the
+/// mass-weighted sum over the bodies, each body's COM velocity being its spatial
+/// velocity at its lever, rotated into the world. Body 0 (welded to the world) is
+/// left out. Allocation-free.
+pub fn center_of_mass_and_velocity(model: &Model, data: &Data) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut c, mut cv, mut mass) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+    for i in 1..model.njoints() {
+        let b = &model.inertias[i];
+        let m = &data.o_m_i[i];
+        let vl = data.v[i];
+        c += m.act_point(&b.lever) * b.mass;
+        cv += m.rotation * (lin(&vl) + ang(&vl).cross(&b.lever)) * b.mass;
+        mass += b.mass;
+    }
+    if mass > 0.0 {
+        (c / mass, cv / mass)
+    } else {
+        (c, cv)
+    }
+}
+
 fn subtrees(model: &Model, data: &mut Data) {
     for i in 0..model.njoints() {
         data.subtree_mass[i] = 0.0;

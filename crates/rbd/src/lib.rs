@@ -32,7 +32,9 @@ pub mod spatial;
 pub mod urdf;
 
 pub use aba::{aba, aba_with_forces};
-pub use com::{center_of_mass, centroidal_angular_momentum, centroidal_map, jacobian_center_of_mass};
+pub use com::{
+    center_of_mass, center_of_mass_and_velocity, centroidal_angular_momentum, centroidal_map, jacobian_center_of_mass,
+};
 pub use crba::{crba, effective_joint_inertia};
 pub use data::Data;
 pub use error::{check_len, check_vec, DynamicsError, UrdfError};

@@ -98,6 +98,9 @@ pub enum RunError {
     PushCount { got: usize, axes: usize },
     #[error("substeps must be >= 1")]
     NoSubsteps,
+    /// A controller error with no name of the run's (a re-plan beyond its capacity).
+    #[error(transparent)]
+    Controller(LipmError),
     /// An update changed a field fixed when the run was built
     /// (`RunConfig::validate_as_update`).
     #[error(transparent)]
@@ -114,6 +117,7 @@ impl From<LipmError> for RunError {
             LipmError::BadDuration(d) => RunError::Scenario(ScenarioError::BadDuration(d)),
             LipmError::AxisCount(n) => RunError::Scenario(ScenarioError::AxisCount(n)),
             LipmError::SetupFieldChanged(e) => RunError::SetupFieldChanged(e),
+            e @ LipmError::PlanTooLong { .. } => RunError::Controller(e),
         }
     }
 }

@@ -76,24 +76,23 @@ fn the_stack_retunes_its_wbc_live_and_refuses_a_setup_field() {
     let scenario = poise_sim::humanoid::HumanoidScenario::preset("g1-stand").unwrap();
     let config = poise_sim::humanoid::WalkConfig::new(scenario.clone());
     let (plant, _) = poise_sim::humanoid::settled_g1(&scenario.terrain, 0.0, config.plant_dt).unwrap();
-    let soles =
-        poise_sim::humanoid::sole_positions(&plant, &poise_humanoid::sole_centers(&poise_wbc::WbcConfig::default()));
-    let gait = poise_sim::humanoid::gait_for(&scenario, &soles);
-    let q_standing = plant.q().clone();
-    let mut stack =
-        poise_humanoid::HumanoidStack::new(plant.model().clone(), &q_standing, config.stack_config(gait, 2.0)).unwrap();
-    let built = stack.wbc().config().clone();
+    let mut controller = poise_sim::humanoid::walking_controller(&config, &plant).unwrap();
+    let built = controller.stack().wbc().config().clone();
     let retuned = built.clone().com_kp(80.0).weights(built.weights.posture(0.5));
-    stack.update_wbc_config(retuned.clone()).unwrap();
-    assert_eq!(stack.wbc().config(), &retuned);
+    controller.update_wbc_config(retuned.clone()).unwrap();
+    assert_eq!(controller.stack().wbc().config(), &retuned);
     let moved = retuned.clone().min_normal_force(5.0);
     assert!(matches!(
-        stack.update_wbc_config(moved),
-        Err(poise_humanoid::StackError::Wbc(poise_wbc::WbcError::SetupFieldChanged(
-            poise_settings::SetupFieldChanged {
+        controller.update_wbc_config(moved),
+        Err(poise_humanoid::WalkingError::Stack(poise_humanoid::StackError::Wbc(
+            poise_wbc::WbcError::SetupFieldChanged(poise_settings::SetupFieldChanged {
                 field: "min_normal_force"
-            }
+            })
         )))
     ));
-    assert_eq!(stack.wbc().config(), &retuned, "a refused update keeps the settings");
+    assert_eq!(
+        controller.stack().wbc().config(),
+        &retuned,
+        "a refused update keeps the settings"
+    );
 }

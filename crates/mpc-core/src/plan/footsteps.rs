@@ -189,23 +189,25 @@ impl FootstepPlan {
 
     /// Samples the plan at t_i = i dt for i = 0..samples.
     pub fn sample(&self, dt: f64, samples: usize, omega: f64) -> Timeline {
-        let mut pref = Vec::with_capacity(samples);
-        let mut pmin = Vec::with_capacity(samples);
-        let mut pmax = Vec::with_capacity(samples);
+        let mut timeline = Timeline::with_capacity(dt, samples);
+        self.sample_into(dt, samples, omega, &mut timeline);
+        timeline
+    }
+
+    /// [`FootstepPlan::sample`] into `out`, reusing its buffers: no allocation when
+    /// they hold `samples` already (a controller that re-plans between ticks).
+    pub fn sample_into(&self, dt: f64, samples: usize, omega: f64, out: &mut Timeline) {
+        out.dt = dt;
+        out.pref.clear();
+        out.pmin.clear();
+        out.pmax.clear();
         for i in 0..samples {
             let s = self.support_at(i as f64 * dt);
-            pref.push(s.pref);
-            pmin.push(s.pmin);
-            pmax.push(s.pmax);
+            out.pref.push(s.pref);
+            out.pmin.push(s.pmin);
+            out.pmax.push(s.pmax);
         }
-        let cp_ref = capture_point_reference(&pref, dt, omega);
-        Timeline {
-            dt,
-            pref,
-            pmin,
-            pmax,
-            cp_ref,
-        }
+        capture_point_reference_into(&out.pref, dt, omega, &mut out.cp_ref);
     }
 }
 
@@ -213,8 +215,16 @@ impl FootstepPlan {
 /// standstill at the last sample (xi = pref there). Exact for a pref that is linear
 /// between samples: on [t0, t0 + h] with slope m, xi(t0) = a + m/w + (xi(t1) − b − m/w) e^{−w h}.
 pub fn capture_point_reference(pref: &[f64], dt: f64, omega: f64) -> Vec<f64> {
-    let mut xi = vec![0.0; pref.len()];
-    let Some(&last) = pref.last() else { return xi };
+    let mut xi = Vec::with_capacity(pref.len());
+    capture_point_reference_into(pref, dt, omega, &mut xi);
+    xi
+}
+
+/// [`capture_point_reference`] into `xi`, reusing its buffer.
+pub fn capture_point_reference_into(pref: &[f64], dt: f64, omega: f64, xi: &mut Vec<f64>) {
+    xi.clear();
+    xi.resize(pref.len(), 0.0);
+    let Some(&last) = pref.last() else { return };
     let decay = (-omega * dt).exp();
     let n = pref.len();
     xi[n - 1] = last;
@@ -223,7 +233,6 @@ pub fn capture_point_reference(pref: &[f64], dt: f64, omega: f64) -> Vec<f64> {
         let m = (b - a) / dt;
         xi[i] = a + m / omega + (xi[i + 1] - b - m / omega) * decay;
     }
-    xi
 }
 
 /// A plan sampled on the MPC grid: t_i = i dt.
@@ -238,6 +247,17 @@ pub struct Timeline {
 }
 
 impl Timeline {
+    /// An empty timeline with room for `samples` samples.
+    pub fn with_capacity(dt: f64, samples: usize) -> Self {
+        Self {
+            dt,
+            pref: Vec::with_capacity(samples),
+            pmin: Vec::with_capacity(samples),
+            pmax: Vec::with_capacity(samples),
+            cp_ref: Vec::with_capacity(samples),
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.pref.len()
     }

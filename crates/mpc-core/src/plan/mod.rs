@@ -4,5 +4,5 @@
 pub(crate) mod footsteps;
 pub(crate) mod planner;
 
-pub use footsteps::{capture_point_reference, FootstepPlan, Stance, Support, Timeline};
+pub use footsteps::{capture_point_reference, capture_point_reference_into, FootstepPlan, Stance, Support, Timeline};
 pub use planner::{plan, Plan, PlannerConfig, PlannerError, MAX_CONDENSED_STEPS};

@@ -1,5 +1,5 @@
 //! The humanoid closed loop of DESIGN §11: the walking controller
-//! (`poise_humanoid::HumanoidStack`) on the multibody plant, its scenarios
+//! (`poise_humanoid::WalkingController`) on the multibody plant, its scenarios
 //! (terrain, push), its failure rules, and the largest-push benchmark.
 
 pub mod bench;
@@ -9,6 +9,6 @@ pub mod walk;
 pub use bench::{bench_humanoid, BenchColumn, BenchMode, HumanoidBenchConfig, HumanoidCell, PushAxis};
 pub use scenario::{HumanoidScenario, PelvisPush};
 pub use walk::{
-    gait_for, robot_state, run_walk, settled_g1, sole_positions, FallReason, Landing, NoWalkObserver, WalkConfig,
+    run_walk, settled, settled_g1, walking_controller, FallReason, Landing, NoWalkObserver, PlantReadout, WalkConfig,
     WalkError, WalkObserver, WalkOutcome, WalkResult, WalkTrace,
 };

@@ -1,13 +1,14 @@
-//! The closed loop of DESIGN §11 on G1: the multibody plant at 2 kHz on the
-//! scenario's terrain, the [`HumanoidStack`] at 1 kHz (its MPC at 100 Hz), an
-//! optional pelvis push, and the failure rules:
+//! The closed loop of DESIGN §11: the multibody plant at 2 kHz on the scenario's
+//! terrain, the [`WalkingController`] at 1 kHz (its MPC at 100 Hz) reading what the
+//! plant's sensors give (q, v, the foot wrenches), an optional pelvis push, and the
+//! failure rules:
 //! - the pelvis drops below 60 % of its standing height above the ground;
 //! - a link that is not a foot touches the ground;
 //! - a stance foot slides more than 5 cm from where it touched down;
 //! - the WBC has no solution for more than 10 consecutive ticks.
 //!
-//! [`settled_g1`] and [`gait_for`] build the robot and its walk the same way for
-//! the CLI, the benchmark, the tests and Python.
+//! [`settled`] and [`walking_controller`] build the robot and its controller the
+//! same way for the CLI, the benchmark, the tests and Python.
 
 use std::time::Instant;
 
@@ -16,8 +17,10 @@ use poise_mpc_core::Output;
 use poise_wbc::WbcStatus;
 
 use poise_humanoid::{
-    sole_centers, GaitPlan, HumanoidStack, PdPosture, RobotState, Side, StackConfig, StackError, StepTiming,
+    HumanoidStack, Observation, PdPosture, RobotDescription, Side, StackConfig, WalkingConfig, WalkingController,
+    WalkingError,
 };
+use poise_rbd::Force;
 
 use super::scenario::HumanoidScenario;
 use crate::multibody::{standing_on, ContactGeometry, MultibodyPlant, PlantConfig, PlantError, Robot, Terrain};
@@ -30,6 +33,8 @@ poise_settings::settings! {
     /// plant and the stack [`run_walk`] builds.
     #[derive(Debug, Clone, serde::Serialize)]
     pub struct WalkConfig => WalkError, no_default {
+        #[serde(serialize_with = "robot_name")]
+        [setup] pub robot: Robot,
         [setup] pub scenario: HumanoidScenario,
         [setup] pub scheme: Scheme,
         [setup] pub objective: Output,
@@ -65,9 +70,10 @@ impl WalkConfig {
         Ok(())
     }
 
-    /// D tracking the COP, 0.5 s settling, plant at 2 kHz, WBC at 1 kHz.
+    /// G1, D tracking the COP, 0.5 s settling, plant at 2 kHz, WBC at 1 kHz.
     pub fn new(scenario: HumanoidScenario) -> Self {
         Self {
+            robot: Robot::G1,
             scenario,
             scheme: Scheme::Formulation(poise_mpc_core::Formulation::D),
             objective: Output::Cop,
@@ -80,17 +86,26 @@ impl WalkConfig {
         }
     }
 
-    /// The stack's settings for `gait` over `duration`.
-    pub fn stack_config(&self, gait: GaitPlan, duration: f64) -> StackConfig {
-        let mut c = StackConfig::new(gait, duration);
-        c.mpc.scheme = self.scheme;
-        c.mpc.objective = self.objective;
-        c.mpc.backend = self.backend;
-        c.mpc.params.n = self.horizon;
-        c.mpc_iterations_per_tick = self.mpc_iterations_per_tick;
-        c.wbc_dt = self.wbc_dt;
-        c
+    /// The controller's settings: [`WalkingConfig`]'s defaults with this walk's
+    /// scheme, objective, backend, horizon, MPC iterations and WBC period, and room
+    /// for the scenario's steps.
+    pub fn walking_config(&self) -> WalkingConfig {
+        let defaults = WalkingConfig::default();
+        WalkingConfig {
+            scheme: self.scheme,
+            objective: self.objective,
+            backend: self.backend,
+            horizon: self.horizon,
+            mpc_iterations_per_tick: self.mpc_iterations_per_tick,
+            control_period: self.wbc_dt,
+            max_steps: defaults.max_steps.max(self.scenario.steps + 1),
+            ..defaults
+        }
     }
+}
+
+fn robot_name<S: serde::Serializer>(robot: &Robot, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(robot.name())
 }
 
 /// Why a walk could not be run at all (a fall is an outcome, not an error).
@@ -103,7 +118,7 @@ pub enum WalkError {
     #[error(transparent)]
     Urdf(#[from] poise_rbd::UrdfError),
     #[error(transparent)]
-    Stack(#[from] StackError),
+    Controller(#[from] WalkingError),
     #[error("the WBC period must be a whole number of plant steps (wbc_dt = {wbc_dt}, plant_dt = {plant_dt})")]
     Periods { wbc_dt: f64, plant_dt: f64 },
     #[error("settle time must be finite and >= 0, got {0}")]
@@ -262,22 +277,22 @@ impl WalkResult {
     }
 }
 
-/// G1 on the `terrain` preset in its terrain-conforming standing posture
+/// `robot` on the `terrain` preset in its terrain-conforming standing posture
 /// ([`standing_on`]), dropped from 2 mm and settled for `settle` s on that
 /// posture's PD. Returns the plant and the posture.
-pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant, DVector<f64>), WalkError> {
+pub fn settled(robot: Robot, terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant, DVector<f64>), WalkError> {
     if !(settle.is_finite() && settle >= 0.0) {
         return Err(WalkError::Settle(settle));
     }
     let terrain_plane = Terrain::preset(terrain).ok_or_else(|| WalkError::Terrain(terrain.to_owned()))?;
-    let model = Robot::G1.model()?;
+    let model = robot.model()?;
     let config = PlantConfig {
         dt,
-        imu_link: Some(Robot::G1.imu_link().into()),
+        imu_link: Some(robot.imu_link().into()),
         ..PlantConfig::default()
     };
-    let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(Robot::G1), terrain_plane, &config)?;
-    let q0 = standing_on(Robot::G1, &mut plant)?;
+    let mut plant = MultibodyPlant::new(model, &ContactGeometry::of(robot), terrain_plane, &config)?;
+    let q0 = standing_on(robot, &mut plant)?;
     plant.reset_above_terrain(&q0, 0.002)?;
     let pd = PdPosture::new(plant.model(), q0.clone());
     let mut tau = vec![0.0; plant.actuated()];
@@ -288,52 +303,62 @@ pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant
     Ok((plant, q0))
 }
 
-/// The sole centres (world) of the plant's two feet, for the WBC's sole geometry.
-pub fn sole_positions(plant: &MultibodyPlant, stack_soles: &[Vector3<f64>; 2]) -> [Vector3<f64>; 2] {
-    [0, 1].map(|k| plant.data().o_m_f[plant.feet()[k].frame].act_point(&stack_soles[k]))
+/// G1 [`settled`].
+pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant, DVector<f64>), WalkError> {
+    settled(Robot::G1, terrain, settle, dt)
 }
 
-/// The walk of `scenario` from where the settled robot's soles are: its steps
-/// straight along +x, the feet at their current lateral distance, walk-10s timing
-/// with a 0.4 s weight shift before the first step, and the G1 sole's MPC support
-/// (±8.5 cm × ±2.5 cm around the sole centre).
-pub fn gait_for(scenario: &HumanoidScenario, soles: &[Vector3<f64>; 2]) -> GaitPlan {
-    let timing = StepTiming {
-        weight_shift: 0.4,
-        ..StepTiming::default()
-    };
-    let (left, right) = (soles[0], soles[1]);
-    let mut gait = GaitPlan::straight(
-        scenario.steps,
-        scenario.step_length,
-        left.y - right.y,
-        timing,
-        [0.085, 0.025],
-    );
-    let x0 = 0.5 * (left.x + right.x);
-    let y0 = 0.5 * (left.y + right.y);
-    for p in gait.steps.iter_mut() {
-        p[0] += x0;
-        p[1] += y0;
+/// The walking controller for `config.robot` as it stands in `plant` now (the
+/// posture it settled in is the posture the controller holds), with the
+/// scenario's walk commanded: its steps straight along +x, the feet at their
+/// current lateral distance.
+pub fn walking_controller(config: &WalkConfig, plant: &MultibodyPlant) -> Result<WalkingController, WalkError> {
+    let mut robot = RobotDescription::builtin(config.robot).map_err(WalkingError::from)?;
+    robot.set_standing(plant.q().clone()).map_err(WalkingError::from)?;
+    let mut controller = WalkingController::new(robot, config.walking_config())?;
+    let scenario = &config.scenario;
+    if scenario.steps > 0 {
+        controller.walk(scenario.steps, scenario.step_length, None)?;
     }
-    gait.initial = [[left.x, left.y], [right.x, right.y]];
-    gait
+    Ok(controller)
 }
 
-/// What the controller reads from the plant at time `t` after the controller took
-/// over (its joint state copied into `q`, `v` by the caller): COM, its velocity and
-/// acceleration, the measured COP and each foot's load, as the sensors give them.
-pub fn robot_state<'a>(plant: &MultibodyPlant, t: f64, q: &'a DVector<f64>, v: &'a DVector<f64>) -> RobotState<'a> {
-    RobotState {
-        t,
-        q,
-        v,
-        com: plant.com(),
-        com_velocity: plant.com_velocity(),
-        com_acceleration: plant.com_acceleration(),
-        cop: plant.cop(),
-        foot_force: [plant.foot_load(0), plant.foot_load(1)],
+/// What a walking controller reads from the plant: q, v and the foot wrenches,
+/// copied into buffers sized once.
+pub struct PlantReadout {
+    q: DVector<f64>,
+    v: DVector<f64>,
+    wrenches: [Force; 2],
+}
+
+impl PlantReadout {
+    pub fn new(plant: &MultibodyPlant) -> Self {
+        Self {
+            q: plant.q().clone(),
+            v: plant.v().clone(),
+            wrenches: [Force::zeros(); 2],
+        }
     }
+
+    /// The plant's state at time `t` (the controller's clock) as an observation.
+    pub fn read(&mut self, plant: &MultibodyPlant, t: f64) -> Observation<'_> {
+        self.q.copy_from(plant.q());
+        self.v.copy_from(plant.v());
+        for (k, w) in self.wrenches.iter_mut().enumerate() {
+            *w = plant.foot_wrench(k);
+        }
+        Observation {
+            t,
+            q: &self.q,
+            v: &self.v,
+            foot_wrenches: Some(&self.wrenches),
+        }
+    }
+}
+
+/// The sole centres (world) of the plant's two feet, each `local` in its foot frame.
+fn sole_positions(plant: &MultibodyPlant, local: &[Vector3<f64>; 2]) -> [Vector3<f64>; 2] {
+    [0, 1].map(|k| plant.data().o_m_f[plant.feet()[k].frame].act_point(&local[k]))
 }
 
 /// Called after every plant step (for logging; the default does nothing).
@@ -355,21 +380,14 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
     let ratio = config.wbc_dt / config.plant_dt;
     let wbc_every = ratio.round() as usize;
     let scenario = &config.scenario;
-    let (mut plant, _) = settled_g1(&scenario.terrain, config.settle, config.plant_dt)?;
-    let soles_local = sole_centers(&poise_wbc::WbcConfig::default());
-    let soles = sole_positions(&plant, &soles_local);
-    let gait = gait_for(scenario, &soles);
+    let (mut plant, _) = settled(config.robot, &scenario.terrain, config.settle, config.plant_dt)?;
+    let mut controller = walking_controller(config, &plant)?;
     let duration = if scenario.steps > 0 {
-        gait.end_of_walk() + scenario.rest
+        controller.stack().gait().end_of_walk() + scenario.rest
     } else {
         scenario.rest
     };
-    let q_standing = plant.q().clone();
-    let mut stack = HumanoidStack::new(
-        plant.model().clone(),
-        &q_standing,
-        config.stack_config(gait.clone(), duration + 1.0),
-    )?;
+    let mut readout = PlantReadout::new(&plant);
     let t_start = plant.time();
     if let Some(push) = &scenario.push {
         let f = push.force_vector();
@@ -389,7 +407,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
     let com0 = plant.com();
     let steps = (duration / config.plant_dt).round() as usize;
     let ticks = steps / wbc_every + 1;
-    let mpc_every = stack.mpc_every();
+    let mpc_every = controller.stack().mpc_every();
     let mut trace = WalkTrace::with_capacity(ticks / mpc_every.max(1) + 1);
     let (mut mpc_us, mut wbc_us, mut stack_us, mut plant_us) = (
         Vec::with_capacity(ticks / mpc_every.max(1) + 1),
@@ -398,7 +416,6 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         Vec::with_capacity(steps),
     );
     let mut tau = vec![0.0; plant.actuated()];
-    let (mut q, mut v) = (plant.q().clone(), plant.v().clone());
     let mut touchdown: [Option<[f64; 2]>; 2] = [None, None];
     let mut was_stance = [true, true];
     let (mut max_slip, mut cop_margin, mut unsolved) = (0.0f64, 0.0f64, 0usize);
@@ -410,15 +427,14 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
     'run: for step in 0..steps {
         let t = plant.time() - t_start;
         if step % wbc_every == 0 {
-            q.copy_from(plant.q());
-            v.copy_from(plant.v());
-            match stack.step(&robot_state(&plant, t, &q, &v)) {
-                Ok(torques) => tau.copy_from_slice(torques.as_slice()),
+            match controller.step(&readout.read(&plant, t)) {
+                Ok(command) => tau.copy_from_slice(command.tau.as_slice()),
                 Err(e) => {
                     outcome = fell(t, FallReason::Controller { message: e.to_string() });
                     break 'run;
                 }
             }
+            let stack = controller.stack();
             let (m, w) = stack.last_tick_times_us();
             if m > 0.0 {
                 mpc_us.push(m);
@@ -465,7 +481,8 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
             break;
         }
         plant_us.push(started.elapsed().as_secs_f64() * 1e6);
-        observer.on_step(&plant, &stack);
+        let stack = controller.stack();
+        observer.on_step(&plant, stack);
         let t = plant.time() - t_start;
         // Failure rules.
         let height = pelvis_height(&plant);
@@ -485,13 +502,15 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
             break;
         }
         let stance = stack.stance();
-        let soles = sole_positions(&plant, &soles_local);
+        let soles = sole_positions(&plant, &stack.sole_centers());
+        let gait = stack.gait();
+        let t_plan = t - stack.plan_start();
         for side in Side::BOTH {
             let k = side.index();
             let at = [soles[k].x, soles[k].y];
             if stance[k] && !was_stance[k] {
                 // A touch-down: where the plan put this foot.
-                let planned = gait.foot_target(side, t);
+                let planned = gait.foot_target(side, t_plan);
                 let error = (at[0] - planned[0]).hypot(at[1] - planned[1]);
                 landings.push(Landing {
                     foot: k,

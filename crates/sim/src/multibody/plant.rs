@@ -649,20 +649,7 @@ impl MultibodyPlant {
                 .watch
                 .iter()
                 .any(|&f| self.terrain.query(&self.data.o_m_f[f].translation).depth > 0.0);
-        // COM position and velocity from the bodies (inertias[0] is welded to the world).
-        let (mut c, mut cv) = (Vector3::zeros(), Vector3::zeros());
-        for i in 1..self.model.njoints() {
-            let b = &self.model.inertias[i];
-            let m = &self.data.o_m_i[i];
-            let vl = self.data.v[i];
-            c += m.act_point(&b.lever) * b.mass;
-            cv += m.rotation * (lin(&vl) + ang(&vl).cross(&b.lever)) * b.mass;
-        }
-        let (c, cv) = if self.mass > 0.0 {
-            (c / self.mass, cv / self.mass)
-        } else {
-            (c, cv)
-        };
+        let (c, cv) = poise_rbd::center_of_mass_and_velocity(&self.model, &self.data);
         if self.v0 == 6 && self.mass > 0.0 {
             // Newton: m c̈ = m g + Σ external forces, exact at this instant.
             for push in self.pushes.iter().filter(|p| p.active(self.t)) {
@@ -756,6 +743,23 @@ impl MultibodyPlant {
             .map(|c| c.normal_force)
             .sum()
     }
+    /// The ground's wrench on foot `foot` about its frame's origin, in that frame,
+    /// `[force; torque]` (what a six-axis sensor in the ankle reads; zero for an
+    /// unknown foot).
+    pub fn foot_wrench(&self, foot: usize) -> Force {
+        let Some(f) = self.feet.get(foot) else {
+            return Force::zeros();
+        };
+        let m = &self.data.o_m_f[f.frame];
+        let (mut force, mut torque) = (Vector3::zeros(), Vector3::zeros());
+        for c in self.contacts.iter().filter(|c| c.foot == Some(foot)) {
+            force += c.force;
+            torque += (c.position - m.translation).cross(&c.force);
+        }
+        let rt = m.rotation.transpose();
+        poise_rbd::spatial::join(&(rt * force), &(rt * torque))
+    }
+
     /// The overall centre of pressure over all feet.
     pub fn cop(&self) -> Option<Vector3<f64>> {
         self.cop

@@ -157,15 +157,8 @@ impl Sensors {
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(data.o_m_f[f].rotation));
         t.imu_angular_velocity = ang(&frame.placement.act_inv_motion(&data.v[frame.parent_joint]));
         t.imu_linear_acceleration = plant.imu_specific_force();
-        for (k, foot) in plant.feet().iter().enumerate() {
-            let m = &data.o_m_f[foot.frame];
-            let (mut fo, mut tq) = (Vector3::zeros(), Vector3::zeros());
-            for c in plant.contacts().iter().filter(|c| c.foot == Some(k)) {
-                fo += c.force;
-                tq += (c.position - m.translation).cross(&c.force);
-            }
-            let rt = m.rotation.transpose();
-            t.foot_wrench[k] = poise_rbd::spatial::join(&(rt * fo), &(rt * tq));
+        for (k, w) in t.foot_wrench.iter_mut().enumerate() {
+            *w = plant.foot_wrench(k);
         }
         let out = &mut self.measured;
         // Field by field: a derived `clone_from` would reallocate the vectors.

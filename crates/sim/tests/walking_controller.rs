@@ -1,0 +1,156 @@
+//! The walking controller through its public API (DESIGN §12), on poise's plant:
+//! `run_walk` (what `poise walk` runs) and a loop written against the API alone
+//! give the same torques tick for tick; a bad observation is a typed error and the
+//! next good one works; the controller walks without foot sensors too, and refuses a
+//! new walk while it walks.
+
+use nalgebra::DVector;
+use poise_humanoid::{Observation, ObservationError, WalkingError};
+use poise_rbd::Robot;
+use poise_sim::humanoid::{
+    run_walk, settled, walking_controller, HumanoidScenario, PlantReadout, WalkConfig, WalkObserver,
+};
+use poise_sim::multibody::MultibodyPlant;
+
+/// Every torque the plant applied, step by step.
+struct Torques(Vec<DVector<f64>>);
+impl WalkObserver for Torques {
+    fn on_step(&mut self, plant: &MultibodyPlant, _stack: &poise_humanoid::HumanoidStack) {
+        self.0.push(plant.applied_torque().clone());
+    }
+}
+
+fn scenario(name: &str, steps: usize) -> HumanoidScenario {
+    let mut s = HumanoidScenario::preset(name).unwrap();
+    s.steps = steps;
+    s.rest = 0.5;
+    s
+}
+
+#[test]
+fn the_api_loop_equals_run_walk_tick_for_tick() {
+    let config = WalkConfig::new(scenario("g1-walk", 2));
+    let mut recorded = Torques(Vec::new());
+    let result = run_walk(&config, &mut recorded).unwrap();
+    assert!(result.survived(), "{:?}", result.outcome);
+
+    let (mut plant, _) = settled(config.robot, &config.scenario.terrain, config.settle, config.plant_dt).unwrap();
+    let mut controller = poise_humanoid::WalkingController::new(
+        {
+            let mut d = poise_humanoid::RobotDescription::builtin(Robot::G1).unwrap();
+            d.set_standing(plant.q().clone()).unwrap();
+            d
+        },
+        config.walking_config(),
+    )
+    .unwrap();
+    controller.walk(2, config.scenario.step_length, None).unwrap();
+    let mut readout = PlantReadout::new(&plant);
+    let t0 = plant.time();
+    let mut tau = vec![0.0; plant.actuated()];
+    assert!(recorded.0.len() > 6000);
+    for (step, expected) in recorded.0.iter().enumerate() {
+        if step % 2 == 0 {
+            let command = controller.step(&readout.read(&plant, plant.time() - t0)).unwrap();
+            tau.copy_from_slice(command.tau.as_slice());
+        }
+        plant.step(&tau).unwrap();
+        assert_eq!(plant.applied_torque(), expected, "plant step {step}");
+    }
+}
+
+#[test]
+fn a_bad_observation_is_refused_and_the_next_good_one_works() {
+    let config = WalkConfig::new(scenario("g1-stand", 0));
+    let (mut plant, _) = settled(config.robot, "flat", 0.2, config.plant_dt).unwrap();
+    let mut controller = walking_controller(&config, &plant).unwrap();
+    let mut readout = PlantReadout::new(&plant);
+    let t0 = plant.time();
+    let mut tau = vec![0.0; plant.actuated()];
+    for step in 0..400 {
+        let t = plant.time() - t0;
+        if step % 2 == 0 {
+            if step == 100 {
+                let mut q = plant.q().clone();
+                q[9] = f64::NAN;
+                let v = plant.v().clone();
+                let bad = Observation {
+                    t,
+                    q: &q,
+                    v: &v,
+                    foot_wrenches: None,
+                };
+                let err = controller.step(&bad).unwrap_err();
+                assert!(
+                    matches!(err, WalkingError::Observation(ObservationError::NonFinite("q"))),
+                    "{err}"
+                );
+                let short = DVector::zeros(3);
+                let bad = Observation { q: &short, ..bad };
+                assert!(matches!(
+                    controller.step(&bad),
+                    Err(WalkingError::Observation(ObservationError::Size { what: "q", .. }))
+                ));
+                let mut q = plant.q().clone();
+                q[6] = 3.0;
+                let bad = Observation { q: &q, ..bad };
+                assert!(matches!(
+                    controller.step(&bad),
+                    Err(WalkingError::Observation(ObservationError::Quaternion(_)))
+                ));
+            }
+            let command = controller.step(&readout.read(&plant, t)).unwrap();
+            tau.copy_from_slice(command.tau.as_slice());
+            assert!(command.tau.iter().all(|x| x.is_finite()));
+            if step == 102 {
+                let stale = readout.read(&plant, t - 0.5);
+                assert!(matches!(
+                    controller.step(&stale),
+                    Err(WalkingError::Observation(ObservationError::Time { .. }))
+                ));
+            }
+        }
+        plant.step(&tau).unwrap();
+    }
+    assert!(!plant.non_foot_contact());
+    assert!(controller.is_standing());
+}
+
+#[test]
+fn g1_walks_without_foot_sensors_and_refuses_a_walk_while_walking() {
+    let config = WalkConfig::new(scenario("g1-walk", 0));
+    let (mut plant, _) = settled(config.robot, "flat", config.settle, config.plant_dt).unwrap();
+    let mut controller = walking_controller(&config, &plant).unwrap();
+    let (mut q, mut v) = (plant.q().clone(), plant.v().clone());
+    let t0 = plant.time();
+    let x0 = plant.com().x;
+    let mut tau = vec![0.0; plant.actuated()];
+    let mut walking = false;
+    // 1 s standing, then 2 steps of 0.15 m (1 s + 3 × 0.8 s), 0.6 s to settle.
+    for step in 0..10_000 {
+        let t = plant.time() - t0;
+        if step % 2 == 0 {
+            q.copy_from(plant.q());
+            v.copy_from(plant.v());
+            let obs = Observation {
+                t,
+                q: &q,
+                v: &v,
+                foot_wrenches: None,
+            };
+            tau.copy_from_slice(controller.step(&obs).unwrap().tau.as_slice());
+            if !walking && t >= 1.0 {
+                controller.walk(2, 0.15, None).unwrap();
+                walking = true;
+            }
+            if walking && (2.5..2.6).contains(&t) {
+                assert!(matches!(controller.walk(1, 0.1, None), Err(WalkingError::NotStanding)));
+            }
+        }
+        plant.step(&tau).unwrap();
+        assert!(!plant.non_foot_contact(), "fell at t = {:.3}", plant.time() - t0);
+    }
+    assert!(controller.is_standing());
+    let walked = plant.com().x - x0;
+    assert!((walked - 0.3).abs() < 0.05, "walked {walked:.3} m");
+}
