@@ -1,0 +1,596 @@
+"""poise's controllers on a plant we did not write: the Unitree G1 in MuJoCo.
+
+The same vendored URDF (crates/rbd/robots/g1_29dof_rev_1_0.urdf) that poise's
+``Robot.builtin("g1")`` embeds, loaded by MuJoCo (MjSpec) as a floating-base robot:
+
+- every visual and collision geometry of the URDF stripped; the only collision
+  geometry is a 5 mm sphere at each of the controller's sole corners (the sphere's
+  bottom *is* the corner) and a ground plane, friction 0.8 (poise's plant default);
+- a free joint on the pelvis; one torque (motor) actuator per joint, gear 1,
+  ``ctrlrange`` = the URDF effort limit;
+- no joint armature and no joint damping: poise's own plant (crates/sim,
+  ``PlantConfig::joint_damping = 0``) and its rigid-body model (CRBA, ABA) have no
+  rotor inertia, so the controller's model and this plant agree on M(q) (checked
+  by ``check_mass_matrix``); a real G1 has reflected rotor inertia the model lacks.
+- MuJoCo at 0.5 ms (poise's plant step), semi-implicit Euler (MuJoCo's ``Euler``,
+  the same scheme as poise's plant), elliptic friction cones (the WBC's cones are
+  exact second-order cones), Newton solver, default soft-contact parameters;
+  joint limits are MuJoCo's default soft limit constraints (poise's plant uses stiff
+  one-sided springs).
+
+Conventions (poise = Pinocchio): q = [base position (world), base quaternion xyzw,
+joints], v = [base linear velocity (base frame), base angular velocity (base frame),
+joint rates]. MuJoCo: qpos = [position, quaternion wxyz, joints], qvel = [linear
+velocity (world frame), angular velocity (body frame), joint rates].
+``mujoco_to_pinocchio`` / ``pinocchio_to_mujoco`` here are the Python reference of
+the wheel's ``poise.from_mujoco`` / ``poise.to_mujoco`` (the test oracle).
+
+The controller is pluggable: any object with ``dt`` (its period, s), ``reset(t, q,
+v)`` and ``step(t, q, v, foot_wrenches) -> tau`` (29) or a command dict with
+``tau`` and optionally ``q_des``, ``v_des``, ``kp``, ``kd`` (then the joint PD
+``tau + kp (q_des - q) + kd (v_des - v)`` runs at the MuJoCo rate, as a robot's
+low-level loop). ``StandingWbc`` (poise.WholeBodyController holding the standing
+posture) is today's; ``WalkingControllerAdapter`` wraps ``poise.WalkingController``
+once the wheel has it.
+
+    python walk_in_mujoco.py                       # stand 5 s, a 10 N s lateral push, bisect the largest
+    python walk_in_mujoco.py --push 8 --no-bisect
+    python walk_in_mujoco.py --controller walk --steps 10   # needs poise.WalkingController
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import re
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import poise
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+URDF = ROOT / "crates" / "rbd" / "robots" / "g1_29dof_rev_1_0.urdf"
+FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
+PELVIS = "pelvis"
+G = 9.81
+MU = 0.8
+SPHERE_RADIUS = 0.005
+# poise's G1 sole (crates/rbd/src/robots/mod.rs, G1_SOLE: the bottoms of the URDF's
+# foot collision spheres), in each *_ankle_roll_link frame. Only a fallback: the
+# corners come from the controller (WalkingController.sole_corners()) when it exists.
+G1_SOLE = np.array([[-0.05, 0.025, -0.035], [-0.05, -0.025, -0.035], [0.12, 0.03, -0.035], [0.12, -0.03, -0.035]])
+
+
+def _mujoco():
+    import mujoco
+
+    return mujoco
+
+
+def poise_sole_corners() -> np.ndarray:
+    """(2, 4, 3): per foot (left, right) its sole corners in the foot link frame, from
+    ``poise.WalkingController.sole_corners()`` when the wheel has it, else poise's G1
+    constants."""
+    if hasattr(poise, "WalkingController"):
+        wc = poise.WalkingController(robot="g1")
+        return np.asarray(wc.sole_corners(), dtype=float).reshape(2, 4, 3)
+    return np.stack([G1_SOLE, G1_SOLE])
+
+
+def standing_posture() -> np.ndarray:
+    """poise's G1 standing posture (Pinocchio layout, nq): the knees slightly bent,
+    base level, the lowest sole corner on z = 0, as poise's MultibodyPlant places it
+    (``drop=0``); ``WalkingController.standing_posture()`` when the wheel has it."""
+    if hasattr(poise, "WalkingController"):
+        return np.asarray(poise.WalkingController(robot="g1").standing_posture(), dtype=float)
+    return np.asarray(poise.MultibodyPlant("g1", drop=0.0).state()["q"], dtype=float)
+
+
+# --- the model ---------------------------------------------------------------------
+
+
+def _stripped_urdf(urdf_path) -> str:
+    text = pathlib.Path(urdf_path).read_text()
+    text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.S)
+    text = re.sub(r"<collision>.*?</collision>", "", text, flags=re.S)
+    return text
+
+
+def build_model(urdf_path=URDF, sole_corners=None, dt=5e-4, friction=MU, feet=FEET, robot=None):
+    """The MuJoCo model (see the module docstring). ``sole_corners`` (2, 4, 3) in the
+    foot frames (default ``poise_sole_corners()``). Checks the joint order against
+    ``robot.joint_names`` (default poise's builtin G1) and the total mass; raises
+    ``ValueError`` with the first mismatch."""
+    mujoco = _mujoco()
+    if sole_corners is None:
+        sole_corners = poise_sole_corners()
+    sole_corners = np.asarray(sole_corners, dtype=float)
+    if sole_corners.shape != (len(feet), 4, 3):
+        raise ValueError(f"sole_corners must be ({len(feet)}, 4, 3), got {sole_corners.shape}")
+    robot = robot or poise.Robot.builtin("g1")
+
+    spec = mujoco.MjSpec.from_string(_stripped_urdf(urdf_path))
+    spec.modelname = "g1_poise"
+    spec.option.timestep = dt
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    pelvis = spec.worldbody.first_body()
+    if pelvis.name != PELVIS:
+        raise ValueError(f"the URDF's root link is {pelvis.name!r}, expected {PELVIS!r}")
+    pelvis.add_freejoint(name="root")
+    spec.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], contype=0,
+                            conaffinity=1, condim=3, friction=[friction, 0.005, 0.0001])
+    for k, name in enumerate(feet):
+        body = spec.body(name)
+        if body is None:
+            raise ValueError(f"no foot link {name!r} in {urdf_path}")
+        # A site at the link frame's origin (mj_objectVelocity of a body is at its COM).
+        body.add_site(name=f"{name}_frame", pos=[0.0, 0.0, 0.0])
+        # Sphere bottoms on the corners (the sole's normal is the foot frame's z).
+        for c, corner in enumerate(sole_corners[k]):
+            body.add_geom(name=f"{name}_corner{c}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[SPHERE_RADIUS, 0, 0], pos=corner + [0.0, 0.0, SPHERE_RADIUS],
+                          contype=1, conaffinity=0, condim=3, friction=[friction, 0.005, 0.0001],
+                          mass=0, density=0)
+    for j in spec.joints:
+        if j.type == mujoco.mjtJoint.mjJNT_HINGE:
+            j.armature = 0.0
+            j.damping = np.zeros_like(np.asarray(j.damping))  # a 3-vector in MuJoCo 4, a scalar before
+            j.frictionloss = 0.0
+    m0 = spec.compile()
+    hinges = [j for j in range(m0.njnt) if m0.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    for j in hinges:
+        name = mujoco.mj_id2name(m0, mujoco.mjtObj.mjOBJ_JOINT, j)
+        lo, hi = m0.jnt_actfrcrange[j]
+        if not (m0.jnt_actfrclimited[j] and hi > 0 and lo == -hi):
+            raise ValueError(f"joint {name}: no symmetric URDF effort limit ({lo}, {hi})")
+        spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                          gear=[1, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                          ctrlrange=[lo, hi])
+    m = spec.compile()
+    check_model(m, robot, feet)
+    return m
+
+
+def hinge_names(m) -> list[str]:
+    mujoco = _mujoco()
+    return [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)
+            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+
+
+def check_model(m, robot, feet=FEET):
+    """The MuJoCo model lays out q and v as poise does after the base: the same joints in
+    the same order at qpos[7 + k] / qvel[6 + k], one motor actuator per joint in that
+    order with poise's effort limits, the same total mass."""
+    mujoco = _mujoco()
+    ours = robot.joint_names[1:]  # after the free-flyer "root_joint"
+    theirs = hinge_names(m)
+    if m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or m.nq != robot.nq + 0 or m.nv != robot.nv:
+        raise ValueError(f"MuJoCo nq/nv {m.nq}/{m.nv} (first joint type {m.jnt_type[0]}) vs poise "
+                         f"{robot.nq}/{robot.nv}: expected a free joint then one dof per joint")
+    if theirs != ours:
+        first = next(k for k, (a, b) in enumerate(zip(theirs + [None] * len(ours), ours + [None] * len(theirs)))
+                     if a != b)
+        raise ValueError(f"MuJoCo joint order differs from poise's at joint {first}: "
+                         f"{theirs[first:first + 3]} vs {ours[first:first + 3]}")
+    for k in range(len(ours)):
+        j = k + 1
+        if m.jnt_qposadr[j] != 7 + k or m.jnt_dofadr[j] != 6 + k:
+            raise ValueError(f"joint {ours[k]} at qpos {m.jnt_qposadr[j]} / qvel {m.jnt_dofadr[j]}, "
+                             f"expected {7 + k} / {6 + k}")
+    acts = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in range(m.nu)]
+    if acts != ours or not np.array_equal(m.actuator_trnid[:, 0], np.arange(1, m.njnt)):
+        raise ValueError(f"actuators {acts[:3]}... are not one per joint in poise's order")
+    if not np.allclose(m.actuator_ctrlrange[:, 1], robot.effort_limit[6:], rtol=0, atol=1e-12):
+        raise ValueError("actuator ctrlrange differs from poise's effort limits")
+    if abs(m.body_mass.sum() - robot.total_mass) > 1e-9:
+        raise ValueError(f"MuJoCo mass {m.body_mass.sum()} vs poise {robot.total_mass}")
+    for name in (PELVIS,) + tuple(feet):
+        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name) < 0:
+            raise ValueError(f"no body {name!r} in the MuJoCo model (fused?)")
+
+
+# --- conversions (the Python reference of poise.from_mujoco / poise.to_mujoco) -------
+
+
+def _rot_xyzw(qx, qy, qz, qw):
+    """Rotation matrix of a unit quaternion (x, y, z, w): body -> world."""
+    return np.array([
+        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+        [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+        [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
+    ])
+
+
+def mujoco_to_pinocchio(qpos, qvel):
+    """(qpos, qvel) of a MuJoCo free-joint robot -> poise's (q, v)."""
+    qpos = np.asarray(qpos, dtype=float)
+    qvel = np.asarray(qvel, dtype=float)
+    q = qpos.copy()
+    w, x, y, z = qpos[3:7]
+    q[3:7] = (x, y, z, w)
+    v = qvel.copy()
+    v[0:3] = _rot_xyzw(x, y, z, w).T @ qvel[0:3]  # world -> base frame
+    return q, v
+
+
+def pinocchio_to_mujoco(q, v):
+    """poise's (q, v) -> MuJoCo's (qpos, qvel)."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    qpos = q.copy()
+    x, y, z, w = q[3:7]
+    qpos[3:7] = (w, x, y, z)
+    qvel = v.copy()
+    qvel[0:3] = _rot_xyzw(x, y, z, w) @ v[0:3]  # base frame -> world
+    return qpos, qvel
+
+
+def from_mujoco(qpos, qvel):
+    """The wheel's conversion when it has one, else the Python reference."""
+    if hasattr(poise, "from_mujoco"):
+        return poise.from_mujoco(qpos, qvel)
+    return mujoco_to_pinocchio(qpos, qvel)
+
+
+def to_mujoco(q, v):
+    if hasattr(poise, "to_mujoco"):
+        return poise.to_mujoco(q, v)
+    return pinocchio_to_mujoco(q, v)
+
+
+def set_state(m, d, q, v):
+    """Sets MuJoCo's state from poise's (q, v) and runs mj_forward."""
+    mujoco = _mujoco()
+    d.qpos[:], d.qvel[:] = pinocchio_to_mujoco(q, v)
+    mujoco.mj_forward(m, d)
+
+
+def frame_velocity(m, d, link):
+    """MuJoCo's world-aligned velocity [linear; angular] of ``link``'s frame origin (its
+    ``<link>_frame`` site; MuJoCo's body velocity is about the body's COM), for
+    comparison with poise's LOCAL_WORLD_ALIGNED ``frame_jacobian(q, link) @ v``."""
+    mujoco = _mujoco()
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{link}_frame")
+    if site < 0:
+        raise ValueError(f"no site {link}_frame")
+    res = np.zeros(6)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, res, 0)  # [angular; linear]
+    return np.concatenate([res[3:], res[:3]])
+
+
+def check_mass_matrix(m, d, robot, q):
+    """Largest |M_poise - M_mujoco| over the joint-joint block (independent of the two
+    base-velocity conventions) at q; d is set to q."""
+    mujoco = _mujoco()
+    set_state(m, d, q, np.zeros(robot.nv))
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)  # MuJoCo >= 3.x: (m, d, dst)
+    return float(np.abs(robot.mass_matrix(q)[6:, 6:] - full[6:, 6:]).max())
+
+
+# --- foot wrenches -----------------------------------------------------------------
+
+
+def foot_wrenches(m, d, feet=FEET):
+    """(len(feet), 6): per foot the ground's wrench on the foot, about the foot link's
+    origin, in the foot link frame, [fx, fy, fz, tx, ty, tz] (poise's
+    crates/sim/src/multibody/sensors.rs convention), summed over MuJoCo's contacts.
+
+    ``mj_contactForce`` gives the contact's force and torque in the contact frame
+    (rows of ``contact.frame``: normal first, the normal pointing from geom1 to
+    geom2), as exerted by geom1 on geom2; a foot that is geom1 gets its opposite."""
+    mujoco = _mujoco()
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f) for f in feet]
+    out = np.zeros((len(feet), 6))
+    n = d.ncon
+    if n == 0:
+        return out
+    con = d.contact
+    b1, b2 = m.geom_bodyid[con.geom1[:n]], m.geom_bodyid[con.geom2[:n]]
+    axes = con.frame[:n].reshape(n, 3, 3)  # rows: the contact axes in world
+    local = np.zeros((n, 6))
+    for i in range(n):
+        mujoco.mj_contactForce(m, d, i, local[i])
+    force = np.einsum("ni,nij->nj", local[:, :3], axes)  # geom1 on geom2, world
+    torque = np.einsum("ni,nij->nj", local[:, 3:], axes)
+    for k, b in enumerate(ids):
+        sign = np.where(b2 == b, 1.0, 0.0) - np.where(b1 == b, 1.0, 0.0)
+        if not sign.any():
+            continue
+        f = sign[:, None] * force
+        arm = con.pos[:n] - d.xpos[b]
+        moment = np.stack([arm[:, 1] * f[:, 2] - arm[:, 2] * f[:, 1],
+                           arm[:, 2] * f[:, 0] - arm[:, 0] * f[:, 2],
+                           arm[:, 0] * f[:, 1] - arm[:, 1] * f[:, 0]], axis=1)
+        rot = d.xmat[b].reshape(3, 3)  # foot -> world
+        out[k, :3] = f.sum(axis=0) @ rot
+        out[k, 3:] = (moment.sum(axis=0) + (sign[:, None] * torque).sum(axis=0)) @ rot
+    return out
+
+
+def foot_cop(wrench, sole_z):
+    """COP (x, y) in the foot frame on the sole plane z = sole_z, from a foot-frame
+    wrench about the origin; NaN when unloaded (fz <= 0)."""
+    fx, fy, fz, tx, ty, _ = wrench
+    if fz <= 1e-9:
+        return np.array([np.nan, np.nan])
+    return np.array([(sole_z * fx - ty) / fz, (tx + sole_z * fy) / fz])
+
+
+def inside_convex(point, corners, tol=0.0):
+    """Whether a 2-D point lies in the convex hull of 4 corners (any order) by at least
+    -tol (m)."""
+    c = np.asarray(corners, dtype=float)[:, :2]
+    centre = c.mean(axis=0)
+    order = np.argsort(np.arctan2(c[:, 1] - centre[1], c[:, 0] - centre[0]))
+    c = c[order]
+    for a, b in zip(c, np.roll(c, -1, axis=0)):
+        edge = b - a
+        # Counter-clockwise polygon: the inside is on the left of each edge.
+        dist = (edge[0] * (point[1] - a[1]) - edge[1] * (point[0] - a[0])) / np.linalg.norm(edge)
+        if dist < -tol:
+            return False
+    return True
+
+
+# --- controllers -------------------------------------------------------------------
+
+
+class StandingWbc:
+    """poise.WholeBodyController holding the standing posture on both feet at 1 kHz:
+    zero COM acceleration command with the WBC's COM PD toward the COM latched at
+    ``reset``, the posture (joints and base orientation) toward ``posture``."""
+
+    def __init__(self, robot=None, posture=None, dt=1e-3, **wbc_options):
+        self.robot = robot or poise.Robot.builtin("g1")
+        self.wbc = poise.WholeBodyController(self.robot, **wbc_options)
+        self.posture = np.array(standing_posture() if posture is None else posture, dtype=float)
+        self.dt = dt
+        self.com_ref = None
+        self.fallbacks = 0
+        self.max_consecutive_fallbacks = 0
+        self.last = None
+
+    def reset(self, t, q, v):
+        self.com_ref = self.robot.com(q)
+        self.fallbacks = 0
+        self.max_consecutive_fallbacks = 0
+
+    def step(self, t, q, v, foot_wrenches=None):
+        if self.com_ref is None:
+            self.reset(t, q, v)
+        out = self.wbc.solve(q, v, np.zeros(3), contacts="both", com_pos=self.com_ref, com_vel=np.zeros(3),
+                             posture=self.posture)
+        self.last = out
+        self.fallbacks = self.fallbacks + 1 if out["fallback"] else 0
+        self.max_consecutive_fallbacks = max(self.max_consecutive_fallbacks, self.fallbacks)
+        return out["tau"]
+
+
+class WalkingControllerAdapter:
+    """``poise.WalkingController`` (the wheel's, once it has it) behind the same
+    interface; its command dict (tau, q_des, v_des, kp, kd) is applied as PD plus
+    feed-forward at the MuJoCo rate. Untested until the wheel has the type."""
+
+    def __init__(self, steps=10, step_length=0.2, step_width=None, dt=1e-3, **options):
+        if not hasattr(poise, "WalkingController"):
+            raise RuntimeError("this poise wheel has no WalkingController yet")
+        self.wc = poise.WalkingController(robot="g1", **options)
+        self.dt = dt
+        self.plan = dict(steps=steps, step_length=step_length, step_width=step_width)
+        self.max_consecutive_fallbacks = 0
+
+    def reset(self, t, q, v):
+        self.wc.stand()
+        if self.plan["steps"]:
+            self.wc.walk(**self.plan)
+
+    def step(self, t, q, v, foot_wrenches=None):
+        return self.wc.step(t, q, v, foot_wrenches=foot_wrenches)
+
+
+# --- simulation --------------------------------------------------------------------
+
+
+@dataclass
+class Push:
+    impulse: float  # N s
+    start: float = 1.0
+    duration: float = 0.1
+    direction: tuple = (0.0, 1.0, 0.0)  # world; +y: lateral, toward the left
+
+
+@dataclass
+class SimResult:
+    survived: bool
+    reason: str | None
+    t_end: float
+    pelvis_z0: float
+    min_pelvis_z: float
+    max_foot_slip: float
+    max_consecutive_fallbacks: int
+    max_saturation: float
+    controller_time_median_us: float
+    wall_time_s: float
+    trace: dict = field(default_factory=dict)
+
+
+def place_on_ground(m, d, q):
+    """q with the base raised or lowered so the lowest contact sphere touches z = 0."""
+    mujoco = _mujoco()
+    q = np.array(q, dtype=float)
+    set_state(m, d, q, np.zeros(m.nv))
+    sph = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE]
+    low = min(d.geom_xpos[g][2] - m.geom_size[g][0] for g in sph)
+    q[2] -= low
+    return q
+
+
+def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewer=False, record=False,
+             feet=FEET):
+    """Runs ``controller`` on MuJoCo from ``q0`` (default: the standing posture on the
+    ground, at rest) for ``duration`` s with an optional pelvis ``push``. Fails as
+    DESIGN §11: the pelvis below 60 % of its initial height, a foot sliding more than
+    5 cm, or more than 10 consecutive WBC fallbacks."""
+    mujoco = _mujoco()
+    if m is None:
+        m = build_model()
+    d = d or mujoco.MjData(m)
+    mujoco.mj_resetData(m, d)
+    robot = poise.Robot.builtin("g1")
+    q0 = place_on_ground(m, d, standing_posture() if q0 is None else q0)
+    set_state(m, d, q0, np.zeros(m.nv))
+    pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, PELVIS)
+    foot_ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f) for f in feet])
+    feet0 = d.xpos[foot_ids, :2].copy()
+    z0 = float(d.xpos[pelvis][2])
+    sub = max(1, int(round(controller.dt / m.opt.timestep)))
+    limit = m.actuator_ctrlrange[:, 1]
+    q, v = from_mujoco(d.qpos, d.qvel)
+    controller.reset(d.time, q, v)
+    cmd = None
+    times, trace = [], {k: [] for k in ("t", "com", "pelvis_z", "fz", "tau")} if record else None
+    min_z, slip, sat, reason = z0, 0.0, 0.0, None
+    view = None
+    if viewer:
+        import mujoco.viewer
+
+        view = mujoco.viewer.launch_passive(m, d)
+    t_wall = time.perf_counter()
+    nsteps = int(round(duration / m.opt.timestep))
+    for i in range(nsteps):
+        if i % sub == 0:
+            q, v = from_mujoco(d.qpos, d.qvel)
+            w = foot_wrenches(m, d, feet)
+            t0 = time.perf_counter_ns()
+            cmd = controller.step(d.time, q, v, w)
+            times.append(time.perf_counter_ns() - t0)
+            if record:
+                trace["t"].append(d.time)
+                trace["com"].append(d.subtree_com[pelvis].copy())
+                trace["pelvis_z"].append(d.xpos[pelvis][2])
+                trace["fz"].append(w[:, 2].copy())
+        if isinstance(cmd, dict):
+            tau = np.asarray(cmd["tau"], dtype=float).copy()
+            if "kp" in cmd and "q_des" in cmd:
+                tau += np.asarray(cmd["kp"]) * (np.asarray(cmd["q_des"]) - d.qpos[7:])
+            if "kd" in cmd and "v_des" in cmd:
+                tau += np.asarray(cmd["kd"]) * (np.asarray(cmd["v_des"]) - d.qvel[6:])
+        else:
+            tau = np.asarray(cmd, dtype=float)
+        if not np.all(np.isfinite(tau)):
+            reason = f"non-finite torque at t = {d.time:.3f}"
+            break
+        sat = max(sat, float(np.max(np.abs(tau) / limit)))
+        d.ctrl[:] = tau
+        if record and i % sub == 0:
+            trace["tau"].append(np.clip(tau, -limit, limit))
+        d.xfrc_applied[pelvis] = 0.0
+        if push is not None and push.start <= d.time < push.start + push.duration:
+            d.xfrc_applied[pelvis, :3] = push.impulse / push.duration * np.asarray(push.direction, dtype=float)
+        mujoco.mj_step(m, d)
+        if view is not None:
+            if not view.is_running():
+                break
+            view.sync()
+        z = float(d.xpos[pelvis][2])
+        min_z = min(min_z, z)
+        dxy = d.xpos[foot_ids, :2] - feet0
+        slip = max(slip, float(np.sqrt((dxy * dxy).sum(axis=1).max())))
+        if not np.all(np.isfinite(d.qpos)):
+            reason = f"MuJoCo state not finite at t = {d.time:.3f}"
+            break
+        if z < 0.6 * z0:
+            reason = f"pelvis at {z:.3f} m < 60 % of {z0:.3f} m at t = {d.time:.3f}"
+            break
+        if slip > 0.05:
+            reason = f"a foot slid {slip:.3f} m at t = {d.time:.3f}"
+            break
+        if getattr(controller, "max_consecutive_fallbacks", 0) > 10:
+            reason = f"more than 10 consecutive WBC fallbacks at t = {d.time:.3f}"
+            break
+    if view is not None:
+        view.close()
+    del robot
+    return SimResult(
+        survived=reason is None, reason=reason, t_end=float(d.time), pelvis_z0=z0, min_pelvis_z=min_z,
+        max_foot_slip=slip, max_consecutive_fallbacks=getattr(controller, "max_consecutive_fallbacks", 0),
+        max_saturation=sat, controller_time_median_us=float(np.median(times)) / 1e3 if times else float("nan"),
+        wall_time_s=time.perf_counter() - t_wall,
+        trace={k: np.array(val) for k, val in trace.items()} if record else {},
+    )
+
+
+def max_push(make_controller, m, hi=20.0, tol=0.25, duration=3.0, start=1.0, direction=(0.0, 1.0, 0.0),
+             log=print):
+    """The largest lateral pelvis impulse (N s, over 0.1 s) survived, by bisection
+    between 0 and ``hi`` (doubled until it fails); returns (survived, failed)."""
+    d = _mujoco().MjData(m)
+
+    def ok(impulse):
+        r = simulate(make_controller(), duration=duration, push=Push(impulse, start=start, direction=direction),
+                     m=m, d=d)
+        log(f"  push {impulse:7.3f} N s: {'survived' if r.survived else 'failed: ' + r.reason}")
+        return r.survived
+
+    lo = 0.0
+    while ok(hi):
+        lo, hi = hi, 2 * hi
+        if hi > 1e3:
+            return lo, float("inf")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--controller", choices=("wbc", "walk"), default="wbc",
+                    help="wbc: poise.WholeBodyController standing (default); walk: poise.WalkingController")
+    ap.add_argument("--steps", type=int, default=10, help="footsteps for --controller walk")
+    ap.add_argument("--push", type=float, default=0.0, help="lateral (+y) pelvis impulse, N s, over 0.1 s at t = 1 s")
+    ap.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
+    ap.add_argument("--viewer", action="store_true", help="MuJoCo's passive viewer (off: headless)")
+    ap.add_argument("--no-bisect", action="store_true", help="skip the bisection of the largest survived push")
+    args = ap.parse_args(argv)
+
+    import mujoco
+
+    m = build_model()
+    robot = poise.Robot.builtin("g1")
+    d = mujoco.MjData(m)
+    print(f"MuJoCo {mujoco.__version__}: G1 nq={m.nq} nv={m.nv} nu={m.nu}, dt={m.opt.timestep}, "
+          f"{mujoco.mjtIntegrator(m.opt.integrator).name}, {mujoco.mjtCone(m.opt.cone).name}, "
+          f"{mujoco.mjtSolver(m.opt.solver).name}; joint order and effort limits match poise's")
+    print(f"max |M_poise - M_mujoco| (joint block) at the standing posture: "
+          f"{check_mass_matrix(m, d, robot, standing_posture()):.2e}")
+
+    if args.controller == "walk":
+        make = lambda: WalkingControllerAdapter(steps=args.steps)  # noqa: E731
+    else:
+        make = StandingWbc
+    push = Push(args.push) if args.push else None
+    r = simulate(make(), duration=args.duration, push=push, m=m, d=d, viewer=args.viewer, record=True)
+    fz = r.trace["fz"].sum(axis=1)
+    tail = fz[len(fz) // 2:] if push is None else fz[-200:]
+    print(f"{args.controller}: {'survived' if r.survived else 'FAILED (' + r.reason + ')'} "
+          f"{r.t_end:.2f} s, push {args.push} N s; pelvis z0 {r.pelvis_z0:.4f} m, min {r.min_pelvis_z:.4f} m; "
+          f"max foot slip {1e3 * r.max_foot_slip:.2f} mm; max |tau|/limit {r.max_saturation:.2f}; "
+          f"controller median {r.controller_time_median_us:.0f} us; wall {r.wall_time_s:.1f} s")
+    print(f"sum fz (late) {tail.mean():.2f} N vs m g {robot.total_mass * G:.2f} N")
+    if args.controller == "wbc" and not args.no_bisect:
+        print("largest lateral pelvis push (0.1 s at t = 1 s), bisection:")
+        lo, hi = max_push(make, m)
+        print(f"largest survived push: {lo:.2f} N s (fails at {hi:.2f} N s)")
+
+
+if __name__ == "__main__":
+    main()
