@@ -268,7 +268,10 @@ def check_mass_matrix(m, d, robot, q):
     mujoco = _mujoco()
     set_state(m, d, q, np.zeros(robot.nv))
     full = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, full)  # MuJoCo >= 3.x: (m, d, dst)
+    try:
+        mujoco.mj_fullM(m, d, full)  # MuJoCo 4: (m, d, dst)
+    except TypeError:
+        mujoco.mj_fullM(m, full, d.qM)  # MuJoCo 3: (m, dst, M)
     return float(np.abs(robot.mass_matrix(q)[6:, 6:] - full[6:, 6:]).max())
 
 
@@ -343,7 +346,10 @@ def inside_convex(point, corners, tol=0.0):
 class StandingWbc:
     """poise.WholeBodyController holding the standing posture on both feet at 1 kHz:
     zero COM acceleration command with the WBC's COM PD toward the COM latched at
-    ``reset``, the posture (joints and base orientation) toward ``posture``."""
+    ``reset``, the posture (joints and base orientation) toward ``posture``. It reads
+    only (q, v): the foot wrenches are not used."""
+
+    uses_foot_wrenches = False
 
     def __init__(self, robot=None, posture=None, dt=1e-3, **wbc_options):
         self.robot = robot or poise.Robot.builtin("g1")
@@ -434,8 +440,10 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
              feet=FEET):
     """Runs ``controller`` on MuJoCo from ``q0`` (default: the standing posture on the
     ground, at rest) for ``duration`` s with an optional pelvis ``push``. Fails as
-    DESIGN §11: the pelvis below 60 % of its initial height, a foot sliding more than
-    5 cm, or more than 10 consecutive WBC fallbacks."""
+    DESIGN §11: the pelvis below 60 % of its initial height, a foot's origin moving
+    more than 5 cm horizontally (sliding, or lifting and landing elsewhere: the
+    standing controller assumes both feet stay put), or more than 10 consecutive WBC
+    fallbacks (no other link can touch the ground in this model)."""
     mujoco = _mujoco()
     if m is None:
         m = build_model()
@@ -453,6 +461,7 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
     q, v = from_mujoco(d.qpos, d.qvel)
     controller.reset(d.time, q, v)
     cmd = None
+    wants_wrenches = getattr(controller, "uses_foot_wrenches", True)
     times, trace = [], {k: [] for k in ("t", "com", "pelvis_z", "fz", "tau")} if record else None
     min_z, slip, sat, reason = z0, 0.0, 0.0, None
     view = None
@@ -465,7 +474,7 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
     for i in range(nsteps):
         if i % sub == 0:
             q, v = from_mujoco(d.qpos, d.qvel)
-            w = foot_wrenches(m, d, feet)
+            w = foot_wrenches(m, d, feet) if record or wants_wrenches else None
             t0 = time.perf_counter_ns()
             cmd = controller.step(d.time, q, v, w)
             times.append(time.perf_counter_ns() - t0)
@@ -491,7 +500,11 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
             trace["tau"].append(np.clip(tau, -limit, limit))
         d.xfrc_applied[pelvis] = 0.0
         if push is not None and push.start <= d.time < push.start + push.duration:
-            d.xfrc_applied[pelvis, :3] = push.impulse / push.duration * np.asarray(push.direction, dtype=float)
+            # xfrc_applied acts at the body's COM; the torque moves it to the pelvis
+            # link origin, where poise's MultibodyPlant.add_push applies it.
+            force = push.impulse / push.duration * np.asarray(push.direction, dtype=float)
+            d.xfrc_applied[pelvis, :3] = force
+            d.xfrc_applied[pelvis, 3:] = np.cross(d.xpos[pelvis] - d.xipos[pelvis], force)
         mujoco.mj_step(m, d)
         if view is not None:
             if not view.is_running():
@@ -508,7 +521,7 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
             reason = f"pelvis at {z:.3f} m < 60 % of {z0:.3f} m at t = {d.time:.3f}"
             break
         if slip > 0.05:
-            reason = f"a foot slid {slip:.3f} m at t = {d.time:.3f}"
+            reason = f"a foot moved {slip:.3f} m horizontally (slid, or lifted and landed) at t = {d.time:.3f}"
             break
         if getattr(controller, "max_consecutive_fallbacks", 0) > 10:
             reason = f"more than 10 consecutive WBC fallbacks at t = {d.time:.3f}"
@@ -525,15 +538,74 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
     )
 
 
-def max_push(make_controller, m, hi=20.0, tol=0.25, duration=3.0, start=1.0, direction=(0.0, 1.0, 0.0),
-             log=print):
+def simulate_poise(controller, duration=5.0, push=None, q0=None, feet=FEET):
+    """The same run on poise's own MultibodyPlant (compliant sticking contact, 0.5 ms),
+    for comparison: same start (the standing posture, lowest corner on the ground),
+    same controller rate, same push on the pelvis origin, same failure tests (plus
+    the plant's non-foot-contact flag)."""
+    robot = poise.Robot.builtin("g1")
+    plant = poise.MultibodyPlant("g1", drop=0.0)
+    if q0 is not None:
+        plant.reset(np.asarray(q0, dtype=float))
+    sub = max(1, int(round(controller.dt / plant.dt)))
+    if push is not None:
+        force = push.impulse / push.duration * np.asarray(push.direction, dtype=float)
+        plant.add_push(PELVIS, tuple(force), start=push.start, duration=push.duration)
+    st = plant.state()
+    q, v = st["q"], st["v"]
+    z0 = float(q[2])
+    feet0 = np.array([robot.frame_placement(q, f)[:2, 3] for f in feet])
+    controller.reset(st["t"], q, v)
+    min_z, slip, sat, reason, times = z0, 0.0, 0.0, None, []
+    limit = robot.effort_limit[6:]
+    t_wall = time.perf_counter()
+    for i in range(int(round(duration / plant.dt))):
+        if i % sub == 0:
+            st = plant.state()
+            q, v = st["q"], st["v"]
+            t0 = time.perf_counter_ns()
+            cmd = controller.step(st["t"], q, v, None)
+            times.append(time.perf_counter_ns() - t0)
+            if isinstance(cmd, dict):
+                raise NotImplementedError("PD commands on poise's plant: not needed yet")
+            tau = np.asarray(cmd, dtype=float)
+            sat = max(sat, float(np.max(np.abs(tau) / limit)))
+            z = float(q[2])
+            min_z = min(min_z, z)
+            xy = np.array([robot.frame_placement(q, f)[:2, 3] for f in feet])
+            slip = max(slip, float(np.linalg.norm(xy - feet0, axis=1).max()))
+            if z < 0.6 * z0:
+                reason = f"pelvis at {z:.3f} m < 60 % of {z0:.3f} m at t = {st['t']:.3f}"
+            elif slip > 0.05:
+                reason = f"a foot moved {slip:.3f} m horizontally at t = {st['t']:.3f}"
+            elif st["non_foot_contact"]:
+                reason = f"a non-foot link touched the ground at t = {st['t']:.3f}"
+            elif getattr(controller, "max_consecutive_fallbacks", 0) > 10:
+                reason = f"more than 10 consecutive WBC fallbacks at t = {st['t']:.3f}"
+            if reason:
+                break
+        plant.step(tau)
+    return SimResult(
+        survived=reason is None, reason=reason, t_end=float(plant.time), pelvis_z0=z0, min_pelvis_z=min_z,
+        max_foot_slip=slip, max_consecutive_fallbacks=getattr(controller, "max_consecutive_fallbacks", 0),
+        max_saturation=sat, controller_time_median_us=float(np.median(times)) / 1e3 if times else float("nan"),
+        wall_time_s=time.perf_counter() - t_wall,
+    )
+
+
+def max_push(make_controller, m=None, hi=20.0, tol=0.25, duration=3.0, start=1.0, direction=(0.0, 1.0, 0.0),
+             plant="mujoco", log=print):
     """The largest lateral pelvis impulse (N s, over 0.1 s) survived, by bisection
-    between 0 and ``hi`` (doubled until it fails); returns (survived, failed)."""
-    d = _mujoco().MjData(m)
+    between 0 and ``hi`` (doubled until it fails), on MuJoCo (``m``) or on poise's
+    MultibodyPlant (``plant="poise"``); returns (survived, failed)."""
+    d = _mujoco().MjData(m) if plant == "mujoco" else None
 
     def ok(impulse):
-        r = simulate(make_controller(), duration=duration, push=Push(impulse, start=start, direction=direction),
-                     m=m, d=d)
+        push = Push(impulse, start=start, direction=direction)
+        if plant == "mujoco":
+            r = simulate(make_controller(), duration=duration, push=push, m=m, d=d)
+        else:
+            r = simulate_poise(make_controller(), duration=duration, push=push)
         log(f"  push {impulse:7.3f} N s: {'survived' if r.survived else 'failed: ' + r.reason}")
         return r.survived
 
@@ -587,9 +659,12 @@ def main(argv=None):
           f"controller median {r.controller_time_median_us:.0f} us; wall {r.wall_time_s:.1f} s")
     print(f"sum fz (late) {tail.mean():.2f} N vs m g {robot.total_mass * G:.2f} N")
     if args.controller == "wbc" and not args.no_bisect:
-        print("largest lateral pelvis push (0.1 s at t = 1 s), bisection:")
-        lo, hi = max_push(make, m)
-        print(f"largest survived push: {lo:.2f} N s (fails at {hi:.2f} N s)")
+        found = {}
+        for plant in ("mujoco", "poise"):
+            print(f"largest lateral pelvis push (0.1 s at t = 1 s) on {plant}, bisection:")
+            found[plant] = max_push(make, m, plant=plant)
+        for plant, (lo, hi) in found.items():
+            print(f"largest survived push on {plant:6s}: {lo:.2f} N s (fails at {hi:.2f} N s)")
 
 
 if __name__ == "__main__":
