@@ -262,6 +262,27 @@ def frame_velocity(m, d, link):
     return np.concatenate([res[3:], res[:3]])
 
 
+def conversion_errors(m, d, robot, seeds=range(5)):
+    """Largest errors over random states (poise's ``random_configuration`` and normal
+    velocities): the round trip, poise's COM vs MuJoCo's pelvis subtree COM, and the
+    feet's world twists (poise's LOCAL_WORLD_ALIGNED Jacobian @ v vs MuJoCo's)."""
+    mujoco = _mujoco()
+    err = dict(round_trip=0.0, com=0.0, foot_velocity=0.0)
+    for seed in seeds:
+        q = robot.random_configuration(seed)
+        v = np.random.default_rng(seed).normal(size=robot.nv)
+        qpos, qvel = pinocchio_to_mujoco(q, v)
+        q2, v2 = mujoco_to_pinocchio(qpos, qvel)
+        err["round_trip"] = max(err["round_trip"], np.abs(q2 - q).max(), np.abs(v2 - v).max())
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, d)
+        err["com"] = max(err["com"], np.abs(robot.com(q) - d.subtree_com[1]).max())
+        for f in FEET:
+            twist = robot.frame_jacobian(q, f, "local_world_aligned") @ v
+            err["foot_velocity"] = max(err["foot_velocity"], np.abs(twist - frame_velocity(m, d, f)).max())
+    return {k: float(x) for k, x in err.items()}
+
+
 def check_mass_matrix(m, d, robot, q):
     """Largest |M_poise - M_mujoco| over the joint-joint block (independent of the two
     base-velocity conventions) at q; d is set to q."""
@@ -437,13 +458,14 @@ def place_on_ground(m, d, q):
 
 
 def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewer=False, record=False,
-             feet=FEET):
+             feet=FEET, max_foot_travel=0.05):
     """Runs ``controller`` on MuJoCo from ``q0`` (default: the standing posture on the
     ground, at rest) for ``duration`` s with an optional pelvis ``push``. Fails as
     DESIGN §11: the pelvis below 60 % of its initial height, a foot's origin moving
-    more than 5 cm horizontally (sliding, or lifting and landing elsewhere: the
-    standing controller assumes both feet stay put), or more than 10 consecutive WBC
-    fallbacks (no other link can touch the ground in this model)."""
+    more than ``max_foot_travel`` (5 cm) horizontally (sliding, or lifting and
+    landing elsewhere: the standing controller assumes both feet stay put; None for
+    walking), or more than 10 consecutive WBC fallbacks (no other link can touch the
+    ground in this model)."""
     mujoco = _mujoco()
     if m is None:
         m = build_model()
@@ -520,7 +542,7 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
         if z < 0.6 * z0:
             reason = f"pelvis at {z:.3f} m < 60 % of {z0:.3f} m at t = {d.time:.3f}"
             break
-        if slip > 0.05:
+        if max_foot_travel is not None and slip > max_foot_travel:
             reason = f"a foot moved {slip:.3f} m horizontally (slid, or lifted and landed) at t = {d.time:.3f}"
             break
         if getattr(controller, "max_consecutive_fallbacks", 0) > 10:
@@ -644,13 +666,16 @@ def main(argv=None):
           f"{mujoco.mjtSolver(m.opt.solver).name}; joint order and effort limits match poise's")
     print(f"max |M_poise - M_mujoco| (joint block) at the standing posture: "
           f"{check_mass_matrix(m, d, robot, standing_posture()):.2e}")
+    err = conversion_errors(m, d, robot)
+    print("conversions over 5 random states: " + ", ".join(f"{k} {x:.1e}" for k, x in err.items()))
 
     if args.controller == "walk":
         make = lambda: WalkingControllerAdapter(steps=args.steps)  # noqa: E731
     else:
         make = StandingWbc
     push = Push(args.push) if args.push else None
-    r = simulate(make(), duration=args.duration, push=push, m=m, d=d, viewer=args.viewer, record=True)
+    r = simulate(make(), duration=args.duration, push=push, m=m, d=d, viewer=args.viewer, record=True,
+                 max_foot_travel=0.05 if args.controller == "wbc" else None)
     fz = r.trace["fz"].sum(axis=1)
     tail = fz[len(fz) // 2:] if push is None else fz[-200:]
     print(f"{args.controller}: {'survived' if r.survived else 'FAILED (' + r.reason + ')'} "
