@@ -33,7 +33,17 @@ low-level loop). ``StandingWbc`` (poise.WholeBodyController holding the standing
 posture) is today's; ``WalkingControllerAdapter`` wraps ``poise.WalkingController``
 once the wheel has it.
 
-    python walk_in_mujoco.py                       # stand 5 s, a 10 N s lateral push, bisect the largest
+Measured (MuJoCo 4.1.0, poise 0.1.0, StandingWbc; `python walk_in_mujoco.py`):
+conversions against MuJoCo's kinematics to 3e-15 (COM, foot twists), joint-space
+M(q) to 2e-15; standing 5 s, Σ fz = 327.08 N = m g, sole spheres 0.7 mm into the
+ground, feet creeping 0.3 mm in 5 s; largest lateral pelvis push (0.1 s) survived
+17.2 N s on MuJoCo (the same within 0.25 N s with pyramidal cones, implicitfast,
+solref 5 ms or impratio 10; 22 N s with an unmodelled 0.01 kg m² armature), 13.8 N s
+on poise's own plant. Every failure is a foot moving 5 cm: the push unloads the
+right foot (from about 6 N s), which the standing controller still treats as a
+rigid stance foot, and it slides or lifts and lands elsewhere.
+
+    python walk_in_mujoco.py                       # stand 5 s; bisect the largest lateral push (MuJoCo, poise)
     python walk_in_mujoco.py --push 8 --no-bisect
     python walk_in_mujoco.py --controller walk --steps 10   # needs poise.WalkingController
 """
