@@ -408,6 +408,33 @@ class StandingWbc:
         return out["tau"]
 
 
+class PdPosture:
+    """poise's PdPosture (crates/humanoid/src/posture.rs) as a joint command: q_des =
+    the standing posture, v_des = 0, Kp = min(10 tau_max, m_i 400²), Kd = 2 √(Kp m_i),
+    m_i = 1 / (M⁻¹)_ii at the posture (poise's ``effective_joint_inertia``), tau = 0.
+    The PD runs at the MuJoCo rate in ``simulate``: the path a WalkingController's
+    (q_des, v_des, kp, kd) takes."""
+
+    uses_foot_wrenches = False
+    omega = 400.0
+
+    def __init__(self, robot=None, posture=None, dt=1e-3):
+        robot = robot or poise.Robot.builtin("g1")
+        self.posture = np.array(standing_posture() if posture is None else posture, dtype=float)
+        mi = 1.0 / np.diag(np.linalg.inv(robot.mass_matrix(self.posture)))[6:]
+        self.kp = np.minimum(10.0 * robot.effort_limit[6:], mi * self.omega**2)
+        self.kd = 2.0 * np.sqrt(self.kp * mi)
+        self.dt = dt
+        self.command = dict(tau=np.zeros(robot.nv - 6), q_des=self.posture[7:].copy(),
+                            v_des=np.zeros(robot.nv - 6), kp=self.kp, kd=self.kd)
+
+    def reset(self, t, q, v):
+        pass
+
+    def step(self, t, q, v, foot_wrenches=None):
+        return self.command
+
+
 class WalkingControllerAdapter:
     """``poise.WalkingController`` (the wheel's, once it has it) behind the same
     interface; its command dict (tau, q_des, v_des, kp, kd) is applied as PD plus

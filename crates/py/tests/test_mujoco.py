@@ -270,3 +270,21 @@ def test_walking_controller_walks_in_mujoco(wim):
     assert r.survived, r.reason
     com = r.trace["com"]
     assert com[-1, 0] - com[0, 0] > 0.5 * steps * length
+
+
+def test_pd_posture_command_holds_the_posture(wim, model, robot):
+    """A joint command dict (q_des, v_des, kp, kd; poise's PdPosture gains) through the
+    PD that `simulate` runs at the MuJoCo rate, the path of WalkingController's
+    command: the G1 stands 2 s near the posture, at rest."""
+    d = mujoco.MjData(model)
+    pd = wim.PdPosture(robot)
+    r = wim.simulate(pd, duration=2.0, m=model, d=d)
+    assert r.survived, r.reason
+    assert r.min_pelvis_z > r.pelvis_z0 - 0.005
+    assert np.abs(d.qvel).max() < 0.05
+    # The motors carry the PD (at rest the state moves ~1e-6 rad per step), and the
+    # posture error is the static one of the stiffness (the ankles hold the COM
+    # ahead of them: ~0.03 rad at Kp = 350; the cap is full torque at 0.1 rad).
+    law = pd.kp * (pd.posture[7:] - d.qpos[7:]) - pd.kd * d.qvel[6:]
+    assert np.abs(d.actuator_force - law).max() < 1e-2
+    assert np.abs(d.qpos[7:] - pd.posture[7:]).max() < 0.05
