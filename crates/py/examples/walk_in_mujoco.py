@@ -688,10 +688,13 @@ def main(argv=None):
                     help="wbc: poise.WholeBodyController standing (default); walk: poise.WalkingController")
     ap.add_argument("--steps", type=int, default=10, help="footsteps for --controller walk")
     ap.add_argument("--push", type=float, default=0.0, help="lateral (+y) pelvis impulse, N s, over 0.1 s at t = 1 s")
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated time, s (default 5; walking: 3 + 0.8 s per step)")
     ap.add_argument("--viewer", action="store_true", help="MuJoCo's passive viewer (off: headless)")
     ap.add_argument("--no-bisect", action="store_true", help="skip the bisection of the largest survived push")
     args = ap.parse_args(argv)
+    if args.duration is None:
+        args.duration = 5.0 if args.controller == "wbc" else 3.0 + 0.8 * args.steps
 
     import mujoco
 
