@@ -7,6 +7,7 @@
 mod analysis;
 mod convert;
 mod error;
+mod humanoid;
 mod mcap;
 mod model;
 mod mpc;
@@ -40,6 +41,10 @@ fn _poise(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<rbd::PyRobot>()?;
     m.add_class::<wbc::PyWholeBodyController>()?;
     m.add_class::<plant::PyMultibodyPlant>()?;
+    m.add_class::<humanoid::PyRobotDescription>()?;
+    m.add_class::<humanoid::PyWalkingController>()?;
+    m.add_function(wrap_pyfunction!(humanoid::from_mujoco, m)?)?;
+    m.add_function(wrap_pyfunction!(humanoid::to_mujoco, m)?)?;
     m.add("INV_EPS", poise_mpc_core::INV_EPS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -16,6 +16,7 @@
 //!   [`jacobian_center_of_mass`], [`centroidal_map`] (the centroidal momentum matrix).
 //! - [`integrate`], [`neutral`] and [`random_configuration`] hide the quaternion in q.
 //! - [`robots`]: the vendored robots with their feet, IMU link and standing posture.
+//! - [`mujoco`]: MuJoCo's floating-base layout to Pinocchio's and back ([`from_mujoco`], [`to_mujoco`]).
 
 pub mod aba;
 pub mod com;
@@ -26,6 +27,7 @@ pub mod jacobian;
 pub mod joint;
 pub mod kinematics;
 pub mod model;
+pub mod mujoco;
 pub mod rnea;
 pub mod robots;
 pub mod spatial;
@@ -45,6 +47,7 @@ pub use kinematics::{
     frame_placements, frame_velocity,
 };
 pub use model::{BaseKind, Frame, FrameKind, JointModel, Model, ReferenceFrame};
+pub use mujoco::{from_mujoco, to_mujoco, LayoutError};
 pub use rnea::{generalized_gravity, nonlinear_effects, rnea};
 pub use robots::{Foot, Robot, UnknownRobot};
 pub use spatial::{Force, Inertia, Motion, Se3};

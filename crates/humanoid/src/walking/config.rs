@@ -73,11 +73,17 @@ impl WalkingConfig {
                 return Err(WalkingError::BadSetting { name, value });
             }
         }
+        if !(1..=Self::MAX_HORIZON).contains(&self.horizon) {
+            return Err(WalkingError::BadHorizon(self.horizon));
+        }
         if self.max_steps == 0 || self.max_steps > Self::MAX_STEPS_LIMIT {
             return Err(WalkingError::BadMaxSteps(self.max_steps));
         }
         Ok(())
     }
+
+    /// The longest horizon accepted (50 s at T = 10 ms; bounds the MPC's buffers).
+    pub const MAX_HORIZON: usize = 5_000;
 
     /// The largest [`WalkingConfig::max_steps`] accepted (bounds the plan buffers).
     pub const MAX_STEPS_LIMIT: usize = 10_000;
@@ -106,6 +112,8 @@ pub enum WalkingError {
     Dynamics(#[from] poise_rbd::DynamicsError),
     #[error("bad walking setting `{name}` = {value}")]
     BadSetting { name: &'static str, value: f64 },
+    #[error("horizon must be in 1..={max}, got {0}", max = WalkingConfig::MAX_HORIZON)]
+    BadHorizon(usize),
     #[error("max_steps must be in 1..={max}, got {0}", max = WalkingConfig::MAX_STEPS_LIMIT)]
     BadMaxSteps(usize),
     #[error("a plan of {steps} footsteps exceeds max_steps = {max}")]

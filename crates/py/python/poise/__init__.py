@@ -32,6 +32,11 @@ Example::
 
     res = poise.walk("g1-walk", push="40N:3.0:0.1:x")  # G1 walks under MPC D + WBC
     res["survived"], res["com"], res["cop"], res["landings"]["error"]
+
+    wc = poise.WalkingController("g1")             # the walking controller on any plant
+    wc.walk(steps=10, step_length=0.2)
+    cmd = wc.step(t, q, v, foot_wrenches)          # tau, q_des, v_des, kp, kd
+    q, v = poise.from_mujoco(data.qpos, data.qvel) # MuJoCo's layout to Pinocchio's
 """
 
 from ._poise import (
@@ -45,13 +50,16 @@ from ._poise import (
     Params,
     PoiseError,
     Robot,
+    RobotDescription,
     UrdfError,
+    WalkingController,
     WholeBodyController,
     __version__,
     analyze,
     bench_disturbance,
     continuous,
     discretize,
+    from_mujoco,
     log_truncated,
     output_matrix,
     plan,
@@ -59,6 +67,7 @@ from ._poise import (
     qp_matrices,
     run,
     read_log,
+    to_mujoco,
     walk,
     walk_timeline,
     write_synthetic_log,
@@ -75,13 +84,16 @@ __all__ = [
     "Params",
     "PoiseError",
     "Robot",
+    "RobotDescription",
     "UrdfError",
+    "WalkingController",
     "WholeBodyController",
     "__version__",
     "analyze",
     "bench_disturbance",
     "continuous",
     "discretize",
+    "from_mujoco",
     "log_truncated",
     "output_matrix",
     "plan",
@@ -89,6 +101,7 @@ __all__ = [
     "qp_matrices",
     "run",
     "read_log",
+    "to_mujoco",
     "walk",
     "walk_timeline",
     "write_synthetic_log",

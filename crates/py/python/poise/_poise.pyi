@@ -627,3 +627,144 @@ class MultibodyPlant:
     def mass(self) -> float: ...
     @property
     def contact_params(self) -> dict[str, float]: ...
+
+
+class RobotDescription:
+    """A biped for the walking controller: its floating-base URDF model, its two feet
+    (the frame of each sole and the sole's four corners in that frame, left foot
+    first), a standing posture and joint torque limits.
+
+    ``urdf`` is the URDF's text or a path to it; ``feet`` is
+    ``[(left_frame, corners (4, 3)), (right_frame, corners (4, 3))]``; ``standing`` a
+    full q (nq, Pinocchio layout) or ``standing_joints`` joint angles over the neutral
+    posture; ``torque_limits`` (nv - 6) replaces the URDF's effort limits. Bad input
+    raises ``ConfigError`` (``UrdfError`` for a URDF that does not parse).
+    """
+
+    def __init__(
+        self,
+        urdf: str | os.PathLike[str],
+        feet: Sequence[tuple[str, npt.NDArray[np.float64]]],
+        standing: npt.NDArray[np.float64] | None = None,
+        standing_joints: dict[str, float] | None = None,
+        torque_limits: npt.NDArray[np.float64] | None = None,
+        name: str | None = None,
+    ) -> None: ...
+    @staticmethod
+    def builtin(name: Literal["g1", "simple_humanoid"]) -> RobotDescription: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def joint_names(self) -> list[str]:
+        """The actuated joints' names in q/v order."""
+    @property
+    def foot_frames(self) -> tuple[str, str]: ...
+    def standing_posture(self) -> npt.NDArray[np.float64]:
+        """The standing posture (nq)."""
+    def sole_corners(self) -> npt.NDArray[np.float64]:
+        """Each sole's corners in its foot frame, (2, 4, 3)."""
+    def torque_limits(self) -> npt.NDArray[np.float64]:
+        """Joint torque limits (nv - 6), N m."""
+
+
+class JointCommandDict(TypedDict):
+    tau: npt.NDArray[np.float64]
+    q_des: npt.NDArray[np.float64]
+    v_des: npt.NDArray[np.float64]
+    kp: npt.NDArray[np.float64]
+    kd: npt.NDArray[np.float64]
+
+
+class WalkingController:
+    """The walking controller (DESIGN §12): observation in, joint command out, once
+    per control tick (1 kHz by default); ``stand``, ``walk`` and ``set_footsteps``
+    between ticks. The robot stands where its feet are at the first ``step``.
+
+    ``step(t, q, v, foot_wrenches=None)`` takes q (nq) and v (nv) in Pinocchio's
+    layout (base quaternion x, y, z, w; base velocities in the base frame; convert
+    MuJoCo's with ``poise.from_mujoco``) and optionally the (2, 6) foot wrenches (the
+    ground's wrench on each foot about its frame origin, in that frame,
+    ``[fx, fy, fz, tx, ty, tz]``), and returns the joint command: apply
+    ``tau + kp (q_des - q) + kd (v_des - v)`` (nv - 6 each, actuated joint order).
+    The GIL is released while it runs. A bad observation raises ``ModelError`` and
+    the controller takes the next one; a command while walking raises
+    ``RuntimeError``; a bad setting or command ``ConfigError``.
+    """
+
+    def __init__(
+        self,
+        robot: Literal["g1", "simple_humanoid"] | RobotDescription = "g1",
+        *,
+        formulation: str = "D",
+        objective: Literal["cop", "cp", "com_velocity"] = "cop",
+        backend: str = "riccati",
+        horizon: int = 250,
+        mpc_iterations: int | None = 3,
+        control_period: float = 1e-3,
+        single_support: float = 0.6,
+        double_support: float = 0.2,
+        initial_double_support: float = 1.0,
+        weight_shift: float = 0.4,
+        swing_apex: float = 0.05,
+        max_steps: int = 64,
+        joint_gains: tuple[float, float] = (0.0, 0.0),
+    ) -> None: ...
+    def step(
+        self,
+        t: float,
+        q: npt.NDArray[np.float64],
+        v: npt.NDArray[np.float64],
+        foot_wrenches: npt.NDArray[np.float64] | None = None,
+    ) -> JointCommandDict: ...
+    def stand(self) -> None:
+        """Stand on both feet where they are (refused while walking)."""
+    def walk(self, steps: int, step_length: float = 0.2, step_width: float | None = None) -> None:
+        """``steps`` steps along +x, left foot first, then close the feet and stand."""
+    def set_footsteps(self, steps: npt.NDArray[np.float64], first_swing: Literal["left", "right"] = "left") -> None:
+        """Walk through the (n, 2) touch-down places of the swinging feet, alternating."""
+    def standing_posture(self) -> npt.NDArray[np.float64]: ...
+    def sole_corners(self) -> npt.NDArray[np.float64]:
+        """(2, 4, 3): each sole's corners in its foot frame."""
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def foot_frames(self) -> tuple[str, str]: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def stance(self) -> tuple[bool, bool]: ...
+    @property
+    def is_standing(self) -> bool: ...
+    @property
+    def cop_command(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def measured_cop(self) -> npt.NDArray[np.float64] | None: ...
+    @property
+    def com(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def predicted_com(self) -> npt.NDArray[np.float64]:
+        """(2, N): the MPC's predicted COM, x and y."""
+    @property
+    def support_polygon(self) -> npt.NDArray[np.float64]:
+        """[[xmin, xmax], [ymin, ymax]]: the MPC's support box now."""
+    @property
+    def time(self) -> float: ...
+
+
+def from_mujoco(
+    qpos: npt.NDArray[np.float64], qvel: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """MuJoCo (qpos, qvel) -> Pinocchio (q, v): quaternion wxyz -> xyzw, base linear
+    velocity world -> base frame; joints unchanged."""
+
+
+def to_mujoco(
+    q: npt.NDArray[np.float64], v: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Pinocchio (q, v) -> MuJoCo (qpos, qvel); the inverse of ``from_mujoco``."""
