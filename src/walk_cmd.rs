@@ -168,16 +168,16 @@ fn print_summary(r: &WalkResult) {
         100.0 * r.max_landing_error()
     );
     println!(
-        "tick times (µs, median / p99 / max): MPC {:.0} / {:.0} / {:.0}, WBC {:.0} / {:.0} / {:.0}, MPC + WBC {:.0} / {:.0} / {:.0}, plant step {:.1} / {:.1} / {:.1}",
+        "tick times (µs, median / p99 / max): MPC {:.0} / {:.0} / {:.0}, WBC {:.0} / {:.0} / {:.0}, controller (MPC + WBC + observation) {:.0} / {:.0} / {:.0}, plant step {:.1} / {:.1} / {:.1}",
         r.mpc_us.median,
         r.mpc_us.p99,
         r.mpc_us.max,
         r.wbc_us.median,
         r.wbc_us.p99,
         r.wbc_us.max,
-        r.stack_us.median,
-        r.stack_us.p99,
-        r.stack_us.max,
+        r.controller_us.median,
+        r.controller_us.p99,
+        r.controller_us.max,
         r.plant_us.median,
         r.plant_us.p99,
         r.plant_us.max

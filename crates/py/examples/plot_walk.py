@@ -28,7 +28,7 @@ def walk(scenario="g1-walk", push=None):
     verdict = "survived" if f is None else f"failed at {f['time']:.2f} s: {f['reason']}"
     print(f"{scenario}: {verdict}; walked {r['distance']:.2f} m, "
           f"largest landing error {1e2 * r['landings']['error'].max(initial=0):.1f} cm, "
-          f"MPC + WBC p99 {r['tick_time_us']['mpc_wbc']['p99']:.0f} µs")
+          f"controller p99 {r['tick_time_us']['controller']['p99']:.0f} µs")
     return r
 
 

@@ -49,7 +49,7 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
     let ticks = PyDict::new(py);
     ticks.set_item("mpc", percentiles(py, &r.mpc_us)?)?;
     ticks.set_item("wbc", percentiles(py, &r.wbc_us)?)?;
-    ticks.set_item("mpc_wbc", percentiles(py, &r.stack_us)?)?;
+    ticks.set_item("controller", percentiles(py, &r.controller_us)?)?;
     ticks.set_item("plant", percentiles(py, &r.plant_us)?)?;
     d.set_item("tick_time_us", ticks)?;
     let l = PyDict::new(py);
@@ -94,24 +94,35 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///     objective: "cop" or "cp".
 ///     push: a pelvis push "FORCE[N]:START:DURATION:DIRECTION" (DIRECTION x, y,
 ///         -x, -y or an angle "45deg"), e.g. "60N:2.6:0.1:x"; or None.
+///     backend: the MPC's QP backend ("riccati", "dual_active_set", "clarabel", ...).
+///     horizon: the MPC's horizon N (T = 10 ms steps).
+///     mpc_iterations: MPC solver iterations per WBC tick (None: each QP whole).
 ///
 /// Returns:
 ///     dict with "survived", "failure" (None or time/kind/reason), "duration",
 ///     "distance", "cop_margin_used" (max of |COP − centre| / half-extent of the
 ///     loaded soles; 1 = at the edge), "cop_margin_p95", "max_foot_slip", "real_time_factor",
-///     "tick_time_us" ({"mpc", "wbc", "mpc_wbc", "plant"}: median/p99/max),
+///     "tick_time_us" ({"mpc", "wbc", "controller" (the whole WalkingController
+///     tick), "plant"}: median/p99/max),
 ///     "landings" (foot, time, planned (n, 2), reached (n, 2), error), and the
 ///     100 Hz traces "t", "com" (n, 3), "com_velocity" (n, 3), "cop", "cop_cmd",
 ///     "cp", "pref", "pmin", "pmax" (n, 2; x and y), "pelvis_height", "support_usage",
 ///     "stance" (n, 2; 1 = left/right foot in stance).
 #[pyfunction]
-#[pyo3(signature = (scenario = "g1-walk", formulation = "D", objective = "cop", push = None))]
+#[pyo3(signature = (
+    scenario = "g1-walk", formulation = "D", objective = "cop", push = None, *, backend = "riccati",
+    horizon = 250, mpc_iterations = Some(3)
+))]
+#[allow(clippy::too_many_arguments)]
 pub fn walk<'py>(
     py: Python<'py>,
     scenario: &str,
     formulation: &str,
     objective: &str,
     push: Option<&str>,
+    backend: &str,
+    horizon: usize,
+    mpc_iterations: Option<u32>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let push = push
         .map(str::parse::<PelvisPush>)
@@ -132,6 +143,9 @@ pub fn walk<'py>(
     config.objective = objective
         .parse()
         .map_err(|e: poise_mpc_core::ParseError| PyValueError::new_err(e.to_string()))?;
+    config.backend = crate::mpc::backend_kind(backend)?;
+    config.horizon = horizon;
+    config.mpc_iterations_per_tick = mpc_iterations;
     let result = py
         .detach(|| run_walk(&config, &mut NoWalkObserver))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

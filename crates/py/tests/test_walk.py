@@ -35,7 +35,7 @@ def test_g1_walks_the_plan_and_lands_where_planned():
     # The commanded COP stays inside the MPC's support polygon but for the soft slack.
     inside = (r["cop_cmd"] >= r["pmin"] - 0.01) & (r["cop_cmd"] <= r["pmax"] + 0.01)
     assert inside.mean() > 0.97
-    for key in ("mpc", "wbc", "mpc_wbc", "plant"):
+    for key in ("mpc", "wbc", "controller", "plant"):
         assert 0 < r["tick_time_us"][key]["median"] <= r["tick_time_us"][key]["p99"]
 
 

@@ -272,7 +272,7 @@ class WalkFailure(TypedDict):
 class WalkTickTimes(TypedDict):
     mpc: TickTimes
     wbc: TickTimes
-    mpc_wbc: TickTimes
+    controller: TickTimes
     plant: TickTimes
 
 class Landings(TypedDict):
@@ -311,8 +311,13 @@ def walk(
     formulation: SchemeLike = "D",
     objective: OutputLike = "cop",
     push: str | None = None,
+    *,
+    backend: BackendLike = "riccati",
+    horizon: int = 250,
+    mpc_iterations: int | None = 3,
 ) -> WalkResult:
-    """G1 on the multibody plant under MPC (100 Hz) + WBC (1 kHz) (DESIGN §11).
+    """G1 on the multibody plant under the walking controller: MPC (100 Hz) + WBC
+    (1 kHz) (DESIGN §11), ``poise walk``'s loop.
 
     ``push`` is ``"FORCE[N]:START:DURATION:DIRECTION"`` (``x``, ``y``, ``-x``,
     ``-y`` or ``"45deg"``), e.g. ``"60N:2.6:0.1:x"``. Traces are at 100 Hz; the

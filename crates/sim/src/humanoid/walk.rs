@@ -256,10 +256,11 @@ pub struct WalkResult {
     pub max_foot_slip: f64,
     pub landings: Vec<Landing>,
     /// Wall time per MPC solve (both axes), per WBC tick (references and QP), per
-    /// stack tick (both), and per plant step, µs.
+    /// controller tick (the whole `WalkingController::step`: observation, MPC, WBC,
+    /// command), and per plant step, µs.
     pub mpc_us: Percentiles,
     pub wbc_us: Percentiles,
-    pub stack_us: Percentiles,
+    pub controller_us: Percentiles,
     pub plant_us: Percentiles,
     /// Simulated over wall time of the whole closed loop.
     pub real_time_factor: f64,
@@ -409,7 +410,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
     let ticks = steps / wbc_every + 1;
     let mpc_every = controller.stack().mpc_every();
     let mut trace = WalkTrace::with_capacity(ticks / mpc_every.max(1) + 1);
-    let (mut mpc_us, mut wbc_us, mut stack_us, mut plant_us) = (
+    let (mut mpc_us, mut wbc_us, mut controller_us, mut plant_us) = (
         Vec::with_capacity(ticks / mpc_every.max(1) + 1),
         Vec::with_capacity(ticks),
         Vec::with_capacity(ticks),
@@ -427,20 +428,24 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
     'run: for step in 0..steps {
         let t = plant.time() - t_start;
         if step % wbc_every == 0 {
-            match controller.step(&readout.read(&plant, t)) {
+            let observation = readout.read(&plant, t);
+            let started = Instant::now();
+            let answer = controller.step(&observation);
+            let elapsed_us = started.elapsed().as_secs_f64() * 1e6;
+            match answer {
                 Ok(command) => tau.copy_from_slice(command.tau.as_slice()),
                 Err(e) => {
                     outcome = fell(t, FallReason::Controller { message: e.to_string() });
                     break 'run;
                 }
             }
+            controller_us.push(elapsed_us);
             let stack = controller.stack();
             let (m, w) = stack.last_tick_times_us();
             if m > 0.0 {
                 mpc_us.push(m);
             }
             wbc_us.push(w);
-            stack_us.push(m + w);
             let out = stack.wbc().output();
             unsolved = if out.status == WbcStatus::Solved {
                 0
@@ -560,7 +565,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         landings,
         mpc_us: Percentiles::of(&mpc_us),
         wbc_us: Percentiles::of(&wbc_us),
-        stack_us: Percentiles::of(&stack_us),
+        controller_us: Percentiles::of(&controller_us),
         plant_us: Percentiles::of(&plant_us),
         real_time_factor: if elapsed > 0.0 { simulated / elapsed } else { 0.0 },
         trace,
