@@ -24,7 +24,7 @@ pub use controller::{ControllerEndpoint, Incoming};
 pub use error::IpcError;
 pub use loops::{
     run_controller, run_plant, ControllerRun, ControllerSettings, Ending, Fault, LoopError, Mode, OnControllerLoss,
-    PlantRun, PlantSettings, PlantSummary,
+    PlantRun, PlantSettings, PlantSummary, SettingsError,
 };
 pub use messages::*;
 pub use plant::{Answer, PlantEndpoint};

@@ -12,37 +12,16 @@
 //! loop (unless serving).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use poise_humanoid::LipmController;
 use poise_sim::runner::Percentiles;
 use poise_sim::{RunConfig, Scenario};
 
-use super::{tick, LoopError};
+use super::{tick, ControllerSettings, LoopError};
 use crate::controller::{ControllerEndpoint, Incoming};
 use crate::messages::{COMMAND_FAILED, STATE_END};
 use crate::watchdog::{monotonic_ns, Peer, Rejections};
-
-/// How [`run_controller`] runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControllerSettings {
-    /// Silence after which the plant's liveness is checked.
-    pub plant_check: Duration,
-    /// End after this long without a plant (None: never).
-    pub max_idle: Option<Duration>,
-    /// Keep serving after a run ends (otherwise: end with the plant's last state).
-    pub serve: bool,
-}
-
-impl Default for ControllerSettings {
-    fn default() -> Self {
-        Self {
-            plant_check: Duration::from_millis(50),
-            max_idle: None,
-            serve: false,
-        }
-    }
-}
 
 /// Counts and timings over the controller's life.
 #[derive(Debug, Clone)]
@@ -76,6 +55,7 @@ pub fn run_controller(
     settings: &ControllerSettings,
     stop: &AtomicBool,
 ) -> Result<ControllerRun, LoopError> {
+    settings.validate()?;
     let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller)?;
     let mut ticks = 0;
     let mut failed = 0;

@@ -113,6 +113,7 @@ pub fn run_plant(
     observer: &mut dyn TickObserver,
     stop: &AtomicBool,
 ) -> Result<PlantRun, LoopError> {
+    settings.validate()?;
     let ticks = (scenario.duration / config.controller.params.dt).round() as usize;
     let omega = config.controller.params.omega();
     let axis_count = scenario.axes.len();
@@ -152,7 +153,7 @@ pub fn run_plant(
         end_on_loss: settings.on_loss == OnControllerLoss::End,
         connect_timeout: settings.connect_timeout,
         answer_timeout: settings.answer_timeout,
-        pace: settings.pace.max(0.0),
+        pace: settings.pace,
         stop,
     };
     let ending = match settings.mode {
