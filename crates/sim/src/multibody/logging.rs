@@ -1,10 +1,17 @@
 //! The multibody plant's state into the Foxglove robot log (DESIGN §8, §10):
-//! [`MultibodyPlant::log_config`] names its contact points and feet, and
+//! [`MultibodyPlant::log_config`] names its contact points and feet,
 //! [`MultibodyPlant::fill_log_sample`] copies one instant into a record without
 //! recomputing anything (after `step`, the plant's Data already holds the frame
-//! placements of that instant).
+//! placements of that instant), and [`PlantLog`] writes every n-th step of a run
+//! into an MCAP file.
 
-use poise_log::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotSample};
+use std::collections::BTreeMap;
+use std::num::NonZeroUsize;
+use std::path::PathBuf;
+
+use poise_log::{
+    ContactSample, FootSample, LogError, LogSummary, RobotLayout, RobotLogConfig, RobotLogger, RobotSample,
+};
 
 use super::plant::MultibodyPlant;
 
@@ -80,5 +87,100 @@ impl MultibodyPlant {
         let cop = self.cop().unwrap_or_default();
         sample.cop = [cop.x, cop.y, cop.z];
         sample.non_foot_contact = self.non_foot_contact();
+    }
+}
+
+/// The Foxglove robot log of a multibody run (`poise sim`, `poise walk`): every
+/// `every`-th plant step into an MCAP file. The logger needs the plant's model and
+/// contact layout, so it is created at the first recorded step; an error there is
+/// kept (the run goes on) and reported by [`PlantLog::take_error`] or
+/// [`PlantLog::finish`] once the run is over.
+pub struct PlantLog {
+    path: PathBuf,
+    urdf: &'static str,
+    capacity: usize,
+    metadata: BTreeMap<String, String>,
+    every: usize,
+    step: usize,
+    log: Option<(RobotLogger, RobotLayout)>,
+    error: Option<LogError>,
+}
+
+impl PlantLog {
+    /// The most records a log buffers: enough for 10 s at 2 kHz, every step.
+    pub const MAX_CAPACITY: usize = 20_000;
+
+    /// A log to `path` of the robot in `urdf` (the URDF the plant's model came
+    /// from), with room for `records` records, clamped to 16..=[`Self::MAX_CAPACITY`]
+    /// (offline: the writer never drops one). `metadata` goes into the file with the
+    /// logger's own.
+    pub fn new(
+        path: impl Into<PathBuf>,
+        urdf: &'static str,
+        every: NonZeroUsize,
+        records: usize,
+        metadata: BTreeMap<String, String>,
+    ) -> Self {
+        Self {
+            path: path.into(),
+            urdf,
+            capacity: records.clamp(16, Self::MAX_CAPACITY),
+            metadata,
+            every: every.get(),
+            step: 0,
+            log: None,
+            error: None,
+        }
+    }
+
+    /// The records a run of `duration` at plant step `dt` needs when every
+    /// `every`-th step is logged (the first step included).
+    pub fn records_for(duration: f64, dt: f64, every: NonZeroUsize) -> usize {
+        (duration / dt / every.get() as f64).ceil() as usize + 1
+    }
+
+    /// Logging every this many plant steps.
+    pub fn every(&self) -> usize {
+        self.every
+    }
+
+    /// Call after every plant step.
+    pub fn record(&mut self, plant: &MultibodyPlant) {
+        if self.log.is_none() && self.error.is_none() {
+            let mut config = plant.log_config(self.urdf);
+            config.capacity = self.capacity;
+            config.metadata.extend(std::mem::take(&mut self.metadata));
+            match RobotLogger::create(&self.path, plant.model(), config) {
+                Ok(logger) => {
+                    let layout = logger.layout().clone();
+                    self.log = Some((logger, layout));
+                }
+                Err(err) => self.error = Some(err),
+            }
+        }
+        if let Some((logger, layout)) = &mut self.log {
+            if self.step % self.every == 0 {
+                logger.record_with(|s| plant.fill_log_sample(layout, s));
+            }
+        }
+        self.step += 1;
+    }
+
+    /// The error of the first step, if the log could not be created (once: taken).
+    pub fn take_error(&mut self) -> Result<(), LogError> {
+        match self.error.take() {
+            Some(err) => Err(err),
+            None => Ok(()),
+        }
+    }
+
+    /// Finishes the file and says what it holds; `None` if no step was recorded.
+    /// A creation error not yet taken is returned here.
+    pub fn finish(mut self) -> Result<Option<LogSummary>, LogError> {
+        self.take_error()?;
+        match self.log {
+            Some((logger, _)) => logger.finish().map(Some),
+            None => Ok(None),
+        }
     }
 }
