@@ -42,6 +42,21 @@ pub(crate) fn gemv_t_add(m: &[f64], rows: usize, cols: usize, x: &[f64], out: &m
     }
 }
 
+/// out += Σ_i c_i row_i over the rows of `rows` (row-major, each `out.len()` long, one per
+/// entry of `c`), skipping the rows whose c_i is zero (inactive constraints: most of them).
+#[inline(always)]
+pub(crate) fn add_scaled_rows(rows: &[f64], c: &[f64], out: &mut [f64]) {
+    let width = out.len();
+    for (i, &ci) in c.iter().enumerate() {
+        if ci != 0.0 {
+            let row = &rows[i * width..(i + 1) * width];
+            for j in 0..width {
+                out[j] += ci * row[j];
+            }
+        }
+    }
+}
+
 /// In-place LDLᵀ of an n × n column-major symmetric matrix: D on the diagonal, the unit
 /// lower factor below it, 1/D into `dinv`. False unless every pivot is finite and > 0.
 #[inline(always)]

@@ -43,14 +43,7 @@ fn backends_and_fast_path_agree_for_every_formulation() {
     let tl = walk_timeline(&params, 10.0);
     let mut rng = Rng(0x5eed);
     let mut solved_constrained = 0;
-    for f in [
-        Formulation::A,
-        Formulation::B,
-        Formulation::C,
-        Formulation::DPrime,
-        Formulation::D,
-        Formulation::E,
-    ] {
+    for f in Formulation::ALL {
         for &objective in objectives(f) {
             for trial in 0..4 {
                 let k = (rng.uniform(0.0, 900.0)) as usize;

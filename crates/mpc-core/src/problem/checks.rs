@@ -55,6 +55,35 @@ pub enum OcpSetupError {
     SetupFieldChanged(#[from] poise_settings::SetupFieldChanged),
 }
 
+impl OcpSetupError {
+    /// The first of the named solver settings that is not finite and > 0, as a
+    /// [`OcpSetupError::BadSetting`].
+    pub(crate) fn check_positive(settings: &[(&'static str, f64)]) -> Result<(), OcpSetupError> {
+        for &(name, value) in settings {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(OcpSetupError::BadSetting {
+                    name,
+                    value,
+                    reason: "must be finite and > 0",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// An iteration limit of at least one.
+    pub(crate) fn check_max_iter(max_iter: u32) -> Result<(), OcpSetupError> {
+        if max_iter == 0 {
+            return Err(OcpSetupError::BadSetting {
+                name: "max_iter",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
 fn all_finite(m: &DMatrix<f64>) -> bool {
     m.iter().all(|v| v.is_finite())
 }

@@ -64,7 +64,7 @@ impl ClarabelSettings {
     /// Checks ranges: tolerances finite and > 0, `reduced_tol` ≥ the gap and feasibility
     /// tolerances, `max_iter` ≥ 1.
     pub fn validate(&self) -> Result<(), OcpSetupError> {
-        let positive = [
+        OcpSetupError::check_positive(&[
             ("tol_gap_abs", self.tol_gap_abs),
             ("tol_gap_rel", self.tol_gap_rel),
             ("tol_feas", self.tol_feas),
@@ -73,16 +73,7 @@ impl ClarabelSettings {
             ("tol_ktratio", self.tol_ktratio),
             ("reduced_tol", self.reduced_tol),
             ("static_regularization_constant", self.static_regularization_constant),
-        ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(OcpSetupError::BadSetting {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                });
-            }
-        }
+        ])?;
         if self.reduced_tol < self.tol_gap_abs.max(self.tol_gap_rel).max(self.tol_feas) {
             return Err(OcpSetupError::BadSetting {
                 name: "reduced_tol",
@@ -90,14 +81,7 @@ impl ClarabelSettings {
                 reason: "must not be tighter than the full tolerances",
             });
         }
-        if self.max_iter == 0 {
-            return Err(OcpSetupError::BadSetting {
-                name: "max_iter",
-                value: 0.0,
-                reason: "must be >= 1",
-            });
-        }
-        Ok(())
+        OcpSetupError::check_max_iter(self.max_iter)
     }
 
     /// Clarabel's status in our terms; `AlmostSolved` counts as solved only when

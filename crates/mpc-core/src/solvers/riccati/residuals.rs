@@ -27,6 +27,44 @@ pub(super) fn row_values<S: Sz>(sz: S, m: &Model, x: &[f64], u: &[f64], g: &mut 
     }
 }
 
+/// h −= Σ_i (λ_l − λ_u)_r c_i over the `count` constraint rows c_i of `rows` (row-major,
+/// each `h.len()` long) whose multipliers start at index `first` of `lam`; a row with
+/// `has_row[i]` false is all zero and is skipped.
+#[inline(always)]
+fn sub_net_rows(
+    rows: &[f64],
+    lam: &[Vec<f64>; 2],
+    first: usize,
+    count: usize,
+    has_row: Option<&[bool]>,
+    h: &mut [f64],
+) {
+    let width = h.len();
+    for i in 0..count {
+        if has_row.is_some_and(|has| !has[i]) {
+            continue;
+        }
+        let r = first + i;
+        let net = lam[0][r] - lam[1][r];
+        let c = &rows[i * width..(i + 1) * width];
+        for j in 0..width {
+            h[j] -= c[j] * net;
+        }
+    }
+}
+
+/// Folds one stage block of the stationarity residual into the running maxima: the
+/// cost gradient `grad`, the homogeneous part `homog_part` and their sum (the dual
+/// residual).
+#[inline(always)]
+fn fold_stationarity(grad: &[f64], homog_part: &[f64], grad_norm: &mut f64, homog: &mut f64, rd: &mut f64) {
+    for j in 0..grad.len() {
+        *grad_norm = amax(*grad_norm, grad[j]);
+        *homog = amax(*homog, homog_part[j]);
+        *rd = amax(*rd, grad[j] + homog_part[j]);
+    }
+}
+
 /// Residuals of the current iterate; fills g, rpl, rpu, gx, gu, bres as by-products.
 #[inline(never)]
 pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Residuals {
@@ -89,21 +127,8 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
         // Homogeneous stationarity in u: Bᵀ π_{k+1} − Σ e (λ_l − λ_u).
         hu.fill(0.0);
         gemv_t_add(&m.b, nx, nu, pik1, hu);
-        for i in 0..ng {
-            if m.has_e[i] {
-                let r = k * ng + i;
-                let net = w.lam[0][r] - w.lam[1][r];
-                let e = &m.erow[i * nu..(i + 1) * nu];
-                for j in 0..nu {
-                    hu[j] -= e[j] * net;
-                }
-            }
-        }
-        for j in 0..nu {
-            grad_norm = amax(grad_norm, gul[j]);
-            homog = amax(homog, hu[j]);
-            rd = amax(rd, gul[j] + hu[j]);
-        }
+        sub_net_rows(&m.erow, &w.lam, k * ng, ng, Some(&m.has_e), hu);
+        fold_stationarity(gul, hu, &mut grad_norm, &mut homog, &mut rd);
         if k >= 1 {
             // ∇_x J = Q x + Sᵀ u + q and Aᵀ π_{k+1} − π_k − Σ d (λ_l − λ_u).
             gxl.copy_from_slice(&ql[k * nx..(k + 1) * nx]);
@@ -115,19 +140,8 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
                 hx[j] = -pik[j];
             }
             gemv_t_add(&m.a, nx, nx, pik1, hx);
-            for i in 0..ng {
-                let r = k * ng + i;
-                let net = w.lam[0][r] - w.lam[1][r];
-                let d = &m.drow[i * nx..(i + 1) * nx];
-                for j in 0..nx {
-                    hx[j] -= d[j] * net;
-                }
-            }
-            for j in 0..nx {
-                grad_norm = amax(grad_norm, gxl[j]);
-                homog = amax(homog, hx[j]);
-                rd = amax(rd, gxl[j] + hx[j]);
-            }
+            sub_net_rows(&m.drow, &w.lam, k * ng, ng, None, hx);
+            fold_stationarity(gxl, hx, &mut grad_norm, &mut homog, &mut rd);
         }
     }
     // Terminal stage: ∇_x J = Q_N x_N + q_N; homogeneous −π_N − D_Nᵀλ.
@@ -146,19 +160,8 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
             primal_norm = amax(primal_norm, xn[j]);
             hx[j] = -pin[j];
         }
-        for i in 0..ngt {
-            let r = n * ng + i;
-            let net = w.lam[0][r] - w.lam[1][r];
-            let d = &m.dnrow[i * nx..(i + 1) * nx];
-            for j in 0..nx {
-                hx[j] -= d[j] * net;
-            }
-        }
-        for j in 0..nx {
-            grad_norm = amax(grad_norm, gxl[j]);
-            homog = amax(homog, hx[j]);
-            rd = amax(rd, gxl[j] + hx[j]);
-        }
+        sub_net_rows(&m.dnrow, &w.lam, n * ng, ngt, None, hx);
+        fold_stationarity(gxl, hx, &mut grad_norm, &mut homog, &mut rd);
     }
     for r in 0..w.flag.len() {
         let f = w.flag[r];

@@ -85,7 +85,7 @@ impl IpmSettings {
     /// Checks ranges: tolerances, `init_slack`, `init_mu`, `infeas_min_dual` finite and > 0,
     /// `reduced_tol_factor` finite and ≥ 1, `step_fraction` in (0, 1), `max_iter` ≥ 1.
     pub fn validate(&self) -> Result<(), OcpSetupError> {
-        let positive = [
+        OcpSetupError::check_positive(&[
             ("tol_primal", self.tol_primal),
             ("tol_dual", self.tol_dual),
             ("tol_comp", self.tol_comp),
@@ -94,16 +94,7 @@ impl IpmSettings {
             ("tol_infeas", self.tol_infeas),
             ("infeas_min_dual", self.infeas_min_dual),
             ("reduced_tol_factor", self.reduced_tol_factor),
-        ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(OcpSetupError::BadSetting {
-                    name,
-                    value,
-                    reason: "must be finite and > 0",
-                });
-            }
-        }
+        ])?;
         if self.reduced_tol_factor < 1.0 {
             return Err(OcpSetupError::BadSetting {
                 name: "reduced_tol_factor",
@@ -118,13 +109,6 @@ impl IpmSettings {
                 reason: "must lie in (0, 1)",
             });
         }
-        if self.max_iter == 0 {
-            return Err(OcpSetupError::BadSetting {
-                name: "max_iter",
-                value: 0.0,
-                reason: "must be >= 1",
-            });
-        }
-        Ok(())
+        OcpSetupError::check_max_iter(self.max_iter)
     }
 }

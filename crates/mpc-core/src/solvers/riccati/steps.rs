@@ -8,7 +8,7 @@ use super::residuals::row_values;
 use super::settings::IpmSettings;
 use super::size::Sz;
 use super::work::{Model, Work, LOC, SIDE, SIGN, SOFT};
-use crate::linalg::{dot, gemv_add, gemv_t_add, unit_lower_solve, unit_upper_solve};
+use crate::linalg::{add_scaled_rows, dot, gemv_add, gemv_t_add, unit_lower_solve, unit_upper_solve};
 
 /// k = −Q_uu⁻¹ q_u with stage k's LDLᵀ factors of Q_uu (`l`, and `dinv` = 1 / D): the
 /// feed-forward term of the Riccati vector pass.
@@ -207,15 +207,7 @@ pub(super) fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
     };
     // p_N = ∇_x J_N + Σ c d_N.
     pnext.copy_from_slice(&w.gx[n * nx..(n + 1) * nx]);
-    for i in 0..ngt {
-        let c = w.cagg[n * ng + i];
-        if c != 0.0 {
-            let d = &m.dnrow[i * nx..(i + 1) * nx];
-            for j in 0..nx {
-                pnext[j] += c * d[j];
-            }
-        }
-    }
+    add_scaled_rows(&m.dnrow, &w.cagg[n * ng..n * ng + ngt], pnext);
     w.pv[n * nx..(n + 1) * nx].copy_from_slice(pnext);
     for k in (0..n).rev() {
         let pn = &w.pm[(k + 1) * nxx..(k + 2) * nxx];
@@ -229,15 +221,7 @@ pub(super) fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
         // q_u = ∇_u J + Σ c e + Bᵀ y.
         qu.copy_from_slice(&w.gu[k * nu..(k + 1) * nu]);
         gemv_t_add(&m.b, nx, nu, y, qu);
-        for i in 0..ng {
-            let c = w.cagg[k * ng + i];
-            if c != 0.0 {
-                let e = &m.erow[i * nu..(i + 1) * nu];
-                for j in 0..nu {
-                    qu[j] += c * e[j];
-                }
-            }
-        }
+        add_scaled_rows(&m.erow, &w.cagg[k * ng..(k + 1) * ng], qu);
         // k_k = −Q_uu⁻¹ q_u.
         feedforward(
             &w.lm[k * nu * nu..(k + 1) * nu * nu],
@@ -252,15 +236,7 @@ pub(super) fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
         pnext.copy_from_slice(&w.gx[k * nx..(k + 1) * nx]);
         gemv_t_add(&m.a, nx, nx, y, pnext);
         gemv_t_add(&w.km[k * nu * nx..(k + 1) * nu * nx], nu, nx, qu, pnext);
-        for i in 0..ng {
-            let c = w.cagg[k * ng + i];
-            if c != 0.0 {
-                let d = &m.drow[i * nx..(i + 1) * nx];
-                for j in 0..nx {
-                    pnext[j] += c * d[j];
-                }
-            }
-        }
+        add_scaled_rows(&m.drow, &w.cagg[k * ng..(k + 1) * ng], pnext);
         w.pv[k * nx..(k + 1) * nx].copy_from_slice(pnext);
     }
     // Forward rollout with the feedback gains; Δx_k carried in `dx`.
