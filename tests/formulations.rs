@@ -74,15 +74,7 @@ fn d_follows_the_lipm_driven_by_its_own_cop() {
         let (p0, xd0, xdd0) = (s[3], s[1], s[2]);
         let cop = |tau: f64| p0 + xd0 * tau + xdd0 * tau * tau / 2.0 + u * tau.powi(3) / 6.0 - k * u * tau;
         let f = |tau: f64, x: f64, xd: f64| (xd, w2 * (x - cop(tau)));
-        for i in 0..substeps {
-            let t = i as f64 * h;
-            let k1 = f(t, x, xd);
-            let k2 = f(t + h / 2.0, x + h / 2.0 * k1.0, xd + h / 2.0 * k1.1);
-            let k3 = f(t + h / 2.0, x + h / 2.0 * k2.0, xd + h / 2.0 * k2.1);
-            let k4 = f(t + h, x + h * k3.0, xd + h * k3.1);
-            x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-            xd += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-        }
+        (x, xd) = poise_test_support::rk4(f, x, xd, h, substeps);
         s = d.step(&s, u);
         // The LIPM invariant holds at every sample.
         let residual = s[2] - w2 * (s[0] - s[3]);

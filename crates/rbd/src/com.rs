@@ -17,10 +17,17 @@ pub fn center_of_mass<'d>(
     data: &'d mut Data,
     q: &DVector<f64>,
 ) -> Result<&'d Vector3<f64>, DynamicsError> {
+    subtrees_at(model, data, q)?;
+    Ok(&data.com)
+}
+
+/// Checks q, then the joint placements and the subtree masses and COMs for it
+/// (`data.com` included).
+fn subtrees_at(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<(), DynamicsError> {
     check_vec("q", model.nq, q)?;
     crate::kinematics::placements(model, data, q);
     subtrees(model, data);
-    Ok(&data.com)
+    Ok(())
 }
 
 fn subtrees(model: &Model, data: &mut Data) {
@@ -53,9 +60,7 @@ pub fn jacobian_center_of_mass<'d>(
     data: &'d mut Data,
     q: &DVector<f64>,
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
-    crate::kinematics::placements(model, data, q);
-    subtrees(model, data);
+    subtrees_at(model, data, q)?;
     crate::jacobian::fill_world_columns(model, data);
     let total = data.subtree_mass[0];
     let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
@@ -84,9 +89,7 @@ pub fn centroidal_map<'d>(
     data: &'d mut Data,
     q: &DVector<f64>,
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
-    crate::kinematics::placements(model, data, q);
-    subtrees(model, data);
+    subtrees_at(model, data, q)?;
     crate::jacobian::fill_world_columns(model, data);
     for i in 1..model.njoints() {
         data.ycrb[i] = model.inertias[i].transformed(&data.o_m_i[i]).matrix();

@@ -232,6 +232,15 @@ mod tests {
         }
     }
 
+    /// The one rule of the test structs: a finite gain.
+    fn finite_gain(gain: f64) -> Result<(), TestError> {
+        if gain.is_finite() {
+            Ok(())
+        } else {
+            Err(TestError::Bad)
+        }
+    }
+
     settings! {
         #[derive(Debug, Clone, PartialEq)]
         struct Two => TestError {
@@ -243,11 +252,7 @@ mod tests {
 
     impl Two {
         fn validate(&self) -> Result<(), TestError> {
-            if self.gain.is_finite() {
-                Ok(())
-            } else {
-                Err(TestError::Bad)
-            }
+            finite_gain(self.gain)
         }
     }
 
@@ -275,11 +280,7 @@ mod tests {
 
     impl NoDefault {
         fn validate(&self) -> Result<(), TestError> {
-            if self.gain.is_finite() {
-                Ok(())
-            } else {
-                Err(TestError::Bad)
-            }
+            finite_gain(self.gain)
         }
     }
 

@@ -79,19 +79,9 @@ mod tests {
         };
         let (pd, a, h) = (0.7, 0.9, 0.01);
         let w2 = params.omega().powi(2);
-        let (mut x, mut xd) = (plant.x, plant.xd);
         let sub = 10_000;
-        let dt = h / sub as f64;
         let f = |t: f64, x: f64, xd: f64| (xd, w2 * (x - 0.01 - pd * t) + a);
-        for i in 0..sub {
-            let t = i as f64 * dt;
-            let k1 = f(t, x, xd);
-            let k2 = f(t + dt / 2.0, x + dt / 2.0 * k1.0, xd + dt / 2.0 * k1.1);
-            let k3 = f(t + dt / 2.0, x + dt / 2.0 * k2.0, xd + dt / 2.0 * k2.1);
-            let k4 = f(t + dt, x + dt * k3.0, xd + dt * k3.1);
-            x += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-            xd += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-        }
+        let (x, xd) = poise_test_support::rk4(f, plant.x, plant.xd, h / sub as f64, sub);
         plant.advance(pd, a, h);
         assert!(
             (plant.x - x).abs() < 1e-13 && (plant.xd - xd).abs() < 1e-12,
