@@ -13,6 +13,18 @@ use poise::sim::{ConstraintMode, Disturbance, NoObserver, QpForm, RunConfig, Sce
 
 use crate::figures;
 
+/// The rows of a push-rejection table (this one and `bench-humanoid`): scheme ×
+/// objective.
+#[derive(Args, Debug)]
+pub struct TableRows {
+    /// Rows to run (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), value_delimiter = ',', default_value = "C,D,E,Eclip")]
+    pub formulations: Vec<Scheme>,
+    /// Objectives (comma-separated).
+    #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
+    pub objectives: Vec<Output>,
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// QP form: condensed (the paper's) or sparse.
@@ -24,12 +36,8 @@ pub struct BenchArgs {
     /// Backend instead of the QP form's default.
     #[arg(long, value_parser = crate::choice::closed::<BackendKind>())]
     backend: Option<BackendKind>,
-    /// Rows to run (comma-separated).
-    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), value_delimiter = ',', default_value = "C,D,E,Eclip")]
-    formulations: Vec<Scheme>,
-    /// Objectives (comma-separated).
-    #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
-    objectives: Vec<Output>,
+    #[command(flatten)]
+    rows: TableRows,
     /// Columns (comma-separated): const, imp2.40, imp2.60, imp2.80 (impN: 50 ms from N s).
     #[arg(
         long,
@@ -51,8 +59,8 @@ pub struct BenchArgs {
 
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let (qp, constraints) = (args.qp, args.constraints);
-    let schemes = args.formulations.clone();
-    let objectives = args.objectives.clone();
+    let schemes = args.rows.formulations.clone();
+    let objectives = args.rows.objectives.clone();
     let pushes = args.pushes.clone();
     let mut config = BenchConfig {
         qp,

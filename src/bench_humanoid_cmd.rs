@@ -6,20 +6,15 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::mpc::Output;
 use poise::sim::humanoid::{bench_humanoid, BenchColumn, HumanoidBenchConfig, HumanoidCell};
-use poise::sim::Scheme;
 
+use crate::bench_cmd::TableRows;
 use crate::plot::{Figure, Panel, Series};
 
 #[derive(Args, Debug)]
 pub struct BenchHumanoidArgs {
-    /// Rows (comma-separated).
-    #[arg(long, value_parser = crate::choice::closed::<Scheme>(), value_delimiter = ',', default_value = "C,D,E,Eclip")]
-    formulations: Vec<Scheme>,
-    /// Objectives (comma-separated).
-    #[arg(long, value_parser = crate::choice::closed::<Output>(), value_delimiter = ',', default_value = "cop,cp")]
-    objectives: Vec<Output>,
+    #[command(flatten)]
+    rows: TableRows,
     /// Columns (comma-separated).
     #[arg(
         long,
@@ -45,8 +40,8 @@ pub struct BenchHumanoidArgs {
 }
 
 pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
-    let schemes = args.formulations.clone();
-    let objectives = args.objectives.clone();
+    let schemes = args.rows.formulations.clone();
+    let objectives = args.rows.objectives.clone();
     let columns = args.columns.clone();
     if !(args.grid > 0.0 && args.resolution > 0.0 && args.resolution <= args.grid) {
         anyhow::bail!("--grid and --resolution must be > 0, resolution <= grid");

@@ -52,6 +52,19 @@ impl Children {
         }
     }
 
+    /// A plant on namespace `ns` with the further flags `args`, writing its JSON
+    /// document to `json`.
+    fn plant(&mut self, ns: &str, args: &[&str], json: &std::path::Path, out: &std::path::Path) -> usize {
+        let json = json.to_str().unwrap();
+        let args: Vec<&str> = ["plant", "--namespace", ns]
+            .iter()
+            .chain(args)
+            .chain(&["--json", json])
+            .copied()
+            .collect();
+        self.spawn(&args, out)
+    }
+
     /// A controller on namespace `ns` that idles out after 60 s without a plant.
     fn controller(&mut self, ns: &str, out: &std::path::Path) -> usize {
         self.spawn(&["controller", "--namespace", ns, "--max-idle", "60"], out)
@@ -116,18 +129,10 @@ fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
     let mut kids = Children::new();
     // The controller first: either may start first.
     let c = kids.controller(&ns, &d.join("controller.log"));
-    let p = kids.spawn(
-        &[
-            "plant",
-            "--namespace",
-            &ns,
-            "--push",
-            PUSH,
-            "--log",
-            mcap.to_str().unwrap(),
-            "--json",
-            json.to_str().unwrap(),
-        ],
+    let p = kids.plant(
+        &ns,
+        &["--push", PUSH, "--log", mcap.to_str().unwrap()],
+        &json,
         &d.join("plant.log"),
     );
     kids.succeeds(p, "plant");
@@ -207,20 +212,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
     let json = d.join("plant.json");
     let mut kids = Children::new();
     // Paced at half real time, so that the watcher sees tick 300 go by.
-    let p = kids.spawn(
-        &[
-            "plant",
-            "--namespace",
-            &ns,
-            "--push",
-            PUSH,
-            "--pace",
-            "0.5",
-            "--json",
-            json.to_str().unwrap(),
-        ],
-        &d.join("plant.log"),
-    );
+    let p = kids.plant(&ns, &["--push", PUSH, "--pace", "0.5"], &json, &d.join("plant.log"));
     let c1 = kids.controller(&ns, &d.join("controller1.log"));
     wait_for_tick(&ns, 300);
     let killed_at = unix_ns();
@@ -259,18 +251,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
 
     // A further start runs cleanly and leaves nothing behind.
     let json2 = d.join("plant2.json");
-    let p = kids.spawn(
-        &[
-            "plant",
-            "--namespace",
-            &ns,
-            "--duration",
-            "1",
-            "--json",
-            json2.to_str().unwrap(),
-        ],
-        &d.join("plant2.log"),
-    );
+    let p = kids.plant(&ns, &["--duration", "1"], &json2, &d.join("plant2.log"));
     let c = kids.spawn(
         &["controller", "--namespace", &ns, "--duration", "1", "--max-idle", "60"],
         &d.join("controller3.log"),
@@ -350,18 +331,10 @@ fn realtime_mode_steps_on_the_wall_clock() {
     let d = dir("realtime");
     let json = d.join("plant.json");
     let mut kids = Children::new();
-    let p = kids.spawn(
-        &[
-            "plant",
-            "--namespace",
-            &ns,
-            "--mode",
-            "realtime",
-            "--duration",
-            "1",
-            "--json",
-            json.to_str().unwrap(),
-        ],
+    let p = kids.plant(
+        &ns,
+        &["--mode", "realtime", "--duration", "1"],
+        &json,
         &d.join("plant.log"),
     );
     let c = kids.controller(&ns, &d.join("controller.log"));
@@ -385,18 +358,10 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
     let d = dir("end");
     let json = d.join("plant.json");
     let mut kids = Children::new();
-    let p = kids.spawn(
-        &[
-            "plant",
-            "--namespace",
-            &ns,
-            "--pace",
-            "0.5",
-            "--on-controller-loss",
-            "end",
-            "--json",
-            json.to_str().unwrap(),
-        ],
+    let p = kids.plant(
+        &ns,
+        &["--pace", "0.5", "--on-controller-loss", "end"],
+        &json,
         &d.join("plant.log"),
     );
     let c = kids.controller(&ns, &d.join("controller.log"));
@@ -425,18 +390,7 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
     let d = dir("malformed");
     let json = d.join("plant.json");
     let mut kids = Children::new();
-    let p = kids.spawn(
-        &[
-            "plant",
-            "--namespace",
-            &ns,
-            "--duration",
-            "3",
-            "--json",
-            json.to_str().unwrap(),
-        ],
-        &d.join("plant.log"),
-    );
+    let p = kids.plant(&ns, &["--duration", "3"], &json, &d.join("plant.log"));
     let mut ep = ControllerEndpoint::open(&Namespace::new(&ns).unwrap(), Duration::from_secs(10)).unwrap();
     let mut scenario = Scenario::walk_10s();
     scenario.duration = 3.0;
