@@ -5,8 +5,9 @@
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use poise_sim::humanoid::{
-    run_walk, HumanoidScenario, NoWalkObserver, PelvisPush, WalkConfig, WalkOutcome, WalkResult,
+    run_walk, HumanoidScenario, NoWalkObserver, PelvisPush, WalkConfig, WalkObserver, WalkOutcome, WalkResult,
 };
+use poise_sim::multibody::{MultibodyPlant, PlantLog};
 use poise_sim::runner::Percentiles;
 use poise_sim::Scheme;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -14,6 +15,15 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert;
+
+/// Records every plant step of a walk into the MCAP robot log.
+struct LogObserver(PlantLog);
+
+impl WalkObserver for LogObserver {
+    fn on_step(&mut self, plant: &MultibodyPlant, _stack: &poise_humanoid::HumanoidStack) {
+        self.0.record(plant);
+    }
+}
 
 fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> Bound<'py, numpy::PyArray2<f64>> {
     Array2::from_shape_fn((v.len(), N), |(i, j)| v[i][j]).into_pyarray(py)
@@ -97,6 +107,8 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///     backend: the MPC's QP backend ("riccati", "dual_active_set", "clarabel", ...).
 ///     horizon: the MPC's horizon N (T = 10 ms steps).
 ///     mpc_iterations: MPC solver iterations per WBC tick (None: each QP whole).
+///     log: write a Foxglove MCAP of the robot here (``poise walk --log``).
+///     log_every: record every N-th plant step into it (2 kHz / N).
 ///
 /// Returns:
 ///     dict with "survived", "failure" (None or time/kind/reason), "duration",
@@ -111,7 +123,7 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 #[pyfunction]
 #[pyo3(signature = (
     scenario = "g1-walk", formulation = "D", objective = "cop", push = None, *, backend = "riccati",
-    horizon = 250, mpc_iterations = Some(3)
+    horizon = 250, mpc_iterations = Some(3), log = None, log_every = 20
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn walk<'py>(
@@ -123,7 +135,11 @@ pub fn walk<'py>(
     backend: &str,
     horizon: usize,
     mpc_iterations: Option<u32>,
+    log: Option<std::path::PathBuf>,
+    log_every: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let every = std::num::NonZeroUsize::new(log_every)
+        .ok_or_else(|| PyValueError::new_err("log_every must be at least 1"))?;
     let push = push
         .map(str::parse::<PelvisPush>)
         .transpose()
@@ -146,8 +162,32 @@ pub fn walk<'py>(
     config.backend = crate::mpc::backend_kind(backend)?;
     config.horizon = horizon;
     config.mpc_iterations_per_tick = mpc_iterations;
+    let mut observer = log.map(|path| {
+        let metadata = [("command", "poise.walk"), ("scenario", config.scenario.name.as_str())]
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .into();
+        let records = PlantLog::records_for(30.0, config.plant_dt, every);
+        LogObserver(PlantLog::new(path, config.robot.urdf(), every, records, metadata))
+    });
     let result = py
-        .detach(|| run_walk(&config, &mut NoWalkObserver))
+        .detach(|| match &mut observer {
+            Some(o) => run_walk(&config, o),
+            None => run_walk(&config, &mut NoWalkObserver),
+        })
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    result_dict(py, &result)
+    let d = result_dict(py, &result)?;
+    if let Some(LogObserver(log)) = observer {
+        let summary = log
+            .finish()
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot write the MCAP log: {e}")))?;
+        if let Some(s) = summary {
+            let l = PyDict::new(py);
+            l.set_item("path", s.path.to_string_lossy().to_string())?;
+            l.set_item("records", s.written)?;
+            l.set_item("dropped", s.dropped)?;
+            l.set_item("bytes", s.bytes)?;
+            d.set_item("log", l)?;
+        }
+    }
+    Ok(d)
 }

@@ -315,13 +315,17 @@ def walk(
     backend: BackendLike = "riccati",
     horizon: int = 250,
     mpc_iterations: int | None = 3,
+    log: str | os.PathLike[str] | None = None,
+    log_every: int = 20,
 ) -> WalkResult:
     """G1 on the multibody plant under the walking controller: MPC (100 Hz) + WBC
     (1 kHz) (DESIGN §11), ``poise walk``'s loop.
 
     ``push`` is ``"FORCE[N]:START:DURATION:DIRECTION"`` (``x``, ``y``, ``-x``,
     ``-y`` or ``"45deg"``), e.g. ``"60N:2.6:0.1:x"``. Traces are at 100 Hz; the
-    per-axis ones are (n, 2) arrays of x and y, ``com`` is (n, 3).
+    per-axis ones are (n, 2) arrays of x and y, ``com`` is (n, 3). ``log`` writes a
+    Foxglove MCAP of the robot (every ``log_every``-th plant step) and adds
+    ``"log": {"path", "records", "dropped", "bytes"}`` to the result.
     """
 
 def bench_disturbance(
