@@ -22,8 +22,9 @@ Conventions (poise = Pinocchio): q = [base position (world), base quaternion xyz
 joints], v = [base linear velocity (base frame), base angular velocity (base frame),
 joint rates]. MuJoCo: qpos = [position, quaternion wxyz, joints], qvel = [linear
 velocity (world frame), angular velocity (body frame), joint rates].
-``mujoco_to_pinocchio`` / ``pinocchio_to_mujoco`` here are the Python reference of
-the wheel's ``poise.from_mujoco`` / ``poise.to_mujoco`` (the test oracle).
+The loop converts with the wheel's ``poise.from_mujoco`` / ``poise.to_mujoco``;
+``mujoco_to_pinocchio`` / ``pinocchio_to_mujoco`` here are their Python reference
+(the test oracle).
 
 The controller is pluggable: any object with ``dt`` (its period, s), ``reset(t, q,
 v)`` and ``step(t, q, v, foot_wrenches) -> tau`` (29) or a command dict with
@@ -239,23 +240,15 @@ def pinocchio_to_mujoco(q, v):
     return qpos, qvel
 
 
-def from_mujoco(qpos, qvel):
-    """The wheel's conversion when it has one, else the Python reference."""
-    if hasattr(poise, "from_mujoco"):
-        return poise.from_mujoco(qpos, qvel)
-    return mujoco_to_pinocchio(qpos, qvel)
-
-
-def to_mujoco(q, v):
-    if hasattr(poise, "to_mujoco"):
-        return poise.to_mujoco(q, v)
-    return pinocchio_to_mujoco(q, v)
+# The loop converts with the wheel's (Rust) functions; the two above are their test oracle.
+from_mujoco = poise.from_mujoco
+to_mujoco = poise.to_mujoco
 
 
 def set_state(m, d, q, v):
-    """Sets MuJoCo's state from poise's (q, v) and runs mj_forward."""
+    """Sets MuJoCo's state from poise's (q, v) (``poise.to_mujoco``) and runs mj_forward."""
     mujoco = _mujoco()
-    d.qpos[:], d.qvel[:] = pinocchio_to_mujoco(q, v)
+    d.qpos[:], d.qvel[:] = to_mujoco(q, v)
     mujoco.mj_forward(m, d)
 
 
@@ -436,22 +429,69 @@ class PdPosture:
 
 
 class WalkingControllerAdapter:
-    """``poise.WalkingController`` (the wheel's, once it has it) behind the same
-    interface; its command dict (tau, q_des, v_des, kp, kd) is applied as PD plus
-    feed-forward at the MuJoCo rate. Untested until the wheel has the type."""
+    """``poise.WalkingController`` behind the same interface: its command dict (tau,
+    q_des, v_des, kp, kd) is applied as PD plus feed-forward at the MuJoCo rate, and it
+    gets the foot wrenches from MuJoCo's contacts. ``steps`` = 0: it stands
+    (``wc.stand()``). The model's sole corners and the initial state come from the
+    controller (``sole_corners()``, ``standing_posture()``); ``stance`` (the
+    controller's contact logic) and ``planned_landings`` (``walk``'s plan, anchored
+    where the feet are at the first tick, as the controller anchors it) let
+    ``simulate`` measure each touch-down and each stance phase's slip.
+
+    The WBC's solve status is not exposed by ``poise.WalkingController``, so the
+    "more than 10 unsolved WBC ticks" rule cannot be checked here."""
 
     def __init__(self, steps=10, step_length=0.2, step_width=None, dt=1e-3, **options):
-        if not hasattr(poise, "WalkingController"):
-            raise RuntimeError("this poise wheel has no WalkingController yet")
-        self.wc = poise.WalkingController(robot="g1", **options)
+        self.wc = poise.WalkingController(robot="g1", control_period=dt, **options)
+        self.robot = poise.Robot.builtin("g1")
         self.dt = dt
         self.plan = dict(steps=steps, step_length=step_length, step_width=step_width)
-        self.max_consecutive_fallbacks = 0
+        self.planned_landings = None
+
+    def sole_corners(self):
+        return np.asarray(self.wc.sole_corners(), dtype=float)
+
+    def standing_posture(self):
+        return np.asarray(self.wc.standing_posture(), dtype=float)
+
+    @property
+    def stance(self):
+        return tuple(self.wc.stance)
+
+    def sole_centres(self, q):
+        """(2, 3) world sole centres (the corners' mean, on the sole plane) at q, as the
+        controller computes them."""
+        corners = self.sole_corners()
+        out = []
+        for k, foot in enumerate(self.wc.foot_frames):
+            c = corners[k].mean(axis=0)
+            c[2] = corners[k, :, 2].min()
+            pose = self.robot.frame_placement(q, foot)
+            out.append(pose[:3, :3] @ c + pose[:3, 3])
+        return np.array(out)
 
     def reset(self, t, q, v):
-        self.wc.stand()
-        if self.plan["steps"]:
-            self.wc.walk(**self.plan)
+        n, length, width = self.plan["steps"], self.plan["step_length"], self.plan["step_width"]
+        if not n:
+            self.wc.stand()
+            self.planned_landings = [[], []]
+            return
+        self.wc.walk(**self.plan)
+        # crates/humanoid/src/walking/mod.rs `walk`: step j (1..n) of the swinging foot
+        # (left first) at x0 + L j, then the other foot closes to x0 + L n; y = y0 +- width
+        # / 2, width from the standing posture's soles, (x0, y0) the soles' midpoint.
+        if width is None:
+            s = self.sole_centres(self.standing_posture())
+            width = s[0, 1] - s[1, 1]
+        now = self.sole_centres(q)
+        x0, y0 = now[:, 0].mean(), now[:, 1].mean()
+        ys = (y0 + 0.5 * width, y0 - 0.5 * width)
+        plan = [[], []]
+        for j in range(1, n + 1):
+            foot = (j - 1) % 2
+            plan[foot].append((x0 + length * j, ys[foot]))
+        plan[n % 2].append((x0 + length * n, ys[n % 2]))
+        self.planned_landings = plan
 
     def step(self, t, q, v, foot_wrenches=None):
         return self.wc.step(t, q, v, foot_wrenches=foot_wrenches)
@@ -475,12 +515,20 @@ class SimResult:
     t_end: float
     pelvis_z0: float
     min_pelvis_z: float
-    max_foot_slip: float
+    max_foot_slip: float  # the largest slide of a stance foot from its touch-down place, m
     max_consecutive_fallbacks: int
     max_saturation: float
     controller_time_median_us: float
     wall_time_s: float
+    distance: float = float("nan")  # the COM's travel in x, m
+    landings: list = field(default_factory=list)  # (foot, t, planned xy, reached xy, error m)
+    controller_time_p99_us: float = float("nan")
+    saturation: dict = field(default_factory=dict)  # joint -> (max |tau|/limit, s at >= 99 %, first t, last t)
     trace: dict = field(default_factory=dict)
+
+    @property
+    def max_landing_error(self):
+        return max((lnd[4] for lnd in self.landings), default=float("nan"))
 
 
 def place_on_ground(m, d, q):
@@ -494,35 +542,67 @@ def place_on_ground(m, d, q):
     return q
 
 
+def _sole_centres_local(corners):
+    c = corners.mean(axis=1)
+    c[:, 2] = corners[:, :, 2].min(axis=1)
+    return c
+
+
 def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewer=False, record=False,
              feet=FEET, max_foot_travel=0.05):
-    """Runs ``controller`` on MuJoCo from ``q0`` (default: the standing posture on the
-    ground, at rest) for ``duration`` s with an optional pelvis ``push``. Fails as
-    DESIGN §11: the pelvis below 60 % of its initial height, a foot's origin moving
-    more than ``max_foot_travel`` (5 cm) horizontally (sliding, or lifting and
-    landing elsewhere: the standing controller assumes both feet stay put; None for
-    walking), or more than 10 consecutive WBC fallbacks (no other link can touch the
-    ground in this model)."""
+    """Runs ``controller`` on MuJoCo from ``q0`` (default: the controller's standing
+    posture, else poise's, on the ground at rest) for ``duration`` s with an optional
+    pelvis ``push``; the model (default) has the controller's sole corners. The state
+    goes to the controller through ``poise.from_mujoco``.
+
+    Fails as DESIGN §11 where MuJoCo can tell: the pelvis below 60 % of its initial
+    height; a stance foot's sole centre sliding more than ``max_foot_travel`` (5 cm;
+    None: off) horizontally from where it touched down, per stance phase (stance from
+    the controller's ``stance`` when it has one, else both feet throughout, so a foot
+    that lifts and lands elsewhere counts too); more than 10 consecutive WBC fallbacks
+    when the controller reports them. A non-foot link cannot touch the ground: the
+    sole spheres are the model's only collision geometry.
+
+    Touch-downs (a foot's ``stance`` turning on) are compared with the controller's
+    ``planned_landings`` (per foot, in order) when it has them."""
     mujoco = _mujoco()
+    corners = (np.asarray(controller.sole_corners(), dtype=float) if hasattr(controller, "sole_corners")
+               else poise_sole_corners())
     if m is None:
-        m = build_model()
+        m = build_model(sole_corners=corners)
     d = d or mujoco.MjData(m)
     mujoco.mj_resetData(m, d)
-    robot = poise.Robot.builtin("g1")
-    q0 = place_on_ground(m, d, standing_posture() if q0 is None else q0)
+    if q0 is None:
+        q0 = controller.standing_posture() if hasattr(controller, "standing_posture") else standing_posture()
+    q0 = place_on_ground(m, d, q0)
     set_state(m, d, q0, np.zeros(m.nv))
     pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, PELVIS)
     foot_ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f) for f in feet])
-    feet0 = d.xpos[foot_ids, :2].copy()
+    sole_local = _sole_centres_local(corners)
+
+    def soles():
+        return np.array([d.xmat[b].reshape(3, 3) @ c + d.xpos[b] for b, c in zip(foot_ids, sole_local)])[:, :2]
+
     z0 = float(d.xpos[pelvis][2])
+    com_x0 = float(d.subtree_com[pelvis][0])
     sub = max(1, int(round(controller.dt / m.opt.timestep)))
     limit = m.actuator_ctrlrange[:, 1]
+    names = hinge_names(m)
     q, v = from_mujoco(d.qpos, d.qvel)
     controller.reset(d.time, q, v)
+    plan = [list(p) for p in getattr(controller, "planned_landings", None) or [[], []]]
+    has_stance = hasattr(controller, "stance")
+    was_stance = (True, True)
+    touchdown = [None, None]
+    landings = []
     cmd = None
     wants_wrenches = getattr(controller, "uses_foot_wrenches", True)
-    times, trace = [], {k: [] for k in ("t", "com", "pelvis_z", "fz", "tau")} if record else None
-    min_z, slip, sat, reason = z0, 0.0, 0.0, None
+    times, trace = [], {k: [] for k in ("t", "com", "pelvis_z", "fz", "tau", "stance")} if record else None
+    min_z, slip, reason = z0, 0.0, None
+    joint_sat = np.zeros(m.nu)
+    sat_time = np.zeros(m.nu)
+    sat_first = np.full(m.nu, np.nan)
+    sat_last = np.full(m.nu, np.nan)
     view = None
     if viewer:
         import mujoco.viewer
@@ -535,13 +615,14 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
             q, v = from_mujoco(d.qpos, d.qvel)
             w = foot_wrenches(m, d, feet) if record or wants_wrenches else None
             t0 = time.perf_counter_ns()
-            cmd = controller.step(d.time, q, v, w)
+            cmd = controller.step(d.time, q, v, w if wants_wrenches else None)
             times.append(time.perf_counter_ns() - t0)
             if record:
                 trace["t"].append(d.time)
                 trace["com"].append(d.subtree_com[pelvis].copy())
                 trace["pelvis_z"].append(d.xpos[pelvis][2])
                 trace["fz"].append(w[:, 2].copy())
+                trace["stance"].append(controller.stance if has_stance else (True, True))
         if isinstance(cmd, dict):
             tau = np.asarray(cmd["tau"], dtype=float).copy()
             if "kp" in cmd and "q_des" in cmd:
@@ -553,7 +634,13 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
         if not np.all(np.isfinite(tau)):
             reason = f"non-finite torque at t = {d.time:.3f}"
             break
-        sat = max(sat, float(np.max(np.abs(tau) / limit)))
+        ratio = np.abs(tau) / limit
+        joint_sat = np.maximum(joint_sat, ratio)
+        hot = ratio >= 0.99
+        if hot.any():
+            sat_time[hot] += m.opt.timestep
+            sat_first[hot & np.isnan(sat_first)] = d.time
+            sat_last[hot] = d.time
         d.ctrl[:] = tau
         if record and i % sub == 0:
             trace["tau"].append(np.clip(tau, -limit, limit))
@@ -569,30 +656,50 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
             if not view.is_running():
                 break
             view.sync()
-        z = float(d.xpos[pelvis][2])
-        min_z = min(min_z, z)
-        dxy = d.xpos[foot_ids, :2] - feet0
-        slip = max(slip, float(np.sqrt((dxy * dxy).sum(axis=1).max())))
         if not np.all(np.isfinite(d.qpos)):
             reason = f"MuJoCo state not finite at t = {d.time:.3f}"
             break
+        z = float(d.xpos[pelvis][2])
+        min_z = min(min_z, z)
         if z < 0.6 * z0:
             reason = f"pelvis at {z:.3f} m < 60 % of {z0:.3f} m at t = {d.time:.3f}"
             break
+        # Per stance phase, as crates/sim/src/humanoid/walk.rs: a touch-down is where the
+        # plan put the foot; the foot's slide is from there.
+        stance = controller.stance if has_stance else (True, True)
+        at = soles()
+        for k in range(len(feet)):
+            if stance[k] and not was_stance[k]:
+                planned = np.array(plan[k].pop(0) if plan[k] else (np.nan, np.nan))
+                landings.append((k, float(d.time), planned, at[k].copy(), float(np.hypot(*(at[k] - planned)))))
+                touchdown[k] = at[k].copy()
+            if stance[k]:
+                if touchdown[k] is None:
+                    touchdown[k] = at[k].copy()
+                slip = max(slip, float(np.hypot(*(at[k] - touchdown[k]))))
+            else:
+                touchdown[k] = None
+        was_stance = stance
         if max_foot_travel is not None and slip > max_foot_travel:
-            reason = f"a foot moved {slip:.3f} m horizontally (slid, or lifted and landed) at t = {d.time:.3f}"
+            reason = f"a stance foot slid {slip:.3f} m from its touch-down place at t = {d.time:.3f}"
             break
         if getattr(controller, "max_consecutive_fallbacks", 0) > 10:
             reason = f"more than 10 consecutive WBC fallbacks at t = {d.time:.3f}"
             break
     if view is not None:
         view.close()
-    del robot
+    times = np.array(times) / 1e3
     return SimResult(
         survived=reason is None, reason=reason, t_end=float(d.time), pelvis_z0=z0, min_pelvis_z=min_z,
         max_foot_slip=slip, max_consecutive_fallbacks=getattr(controller, "max_consecutive_fallbacks", 0),
-        max_saturation=sat, controller_time_median_us=float(np.median(times)) / 1e3 if times else float("nan"),
+        max_saturation=float(joint_sat.max()),
+        controller_time_median_us=float(np.median(times)) if len(times) else float("nan"),
+        controller_time_p99_us=float(np.percentile(times, 99)) if len(times) else float("nan"),
         wall_time_s=time.perf_counter() - t_wall,
+        distance=float(d.subtree_com[pelvis][0]) - com_x0,
+        landings=landings,
+        saturation={names[j]: (float(joint_sat[j]), float(sat_time[j]), float(sat_first[j]), float(sat_last[j]))
+                    for j in range(m.nu) if joint_sat[j] >= 0.99},
         trace={k: np.array(val) for k, val in trace.items()} if record else {},
     )
 
@@ -652,11 +759,36 @@ def simulate_poise(controller, duration=5.0, push=None, q0=None, feet=FEET):
     )
 
 
+def bisect_push(ok, hi=20.0, tol=0.25, log=print):
+    """The largest impulse (N s) for which ``ok(impulse) -> (survived, reason)`` holds,
+    by bisection between 0 and ``hi`` (doubled while it survives) to ``tol``; returns
+    (largest survived, smallest failed). Each threshold is that of a chaotic closed
+    loop: bisection assumes survival is monotonic in the impulse, which it need not be."""
+
+    def test(impulse):
+        survived, reason = ok(impulse)
+        log(f"  push {impulse:7.3f} N s: {'survived' if survived else 'failed: ' + str(reason)}")
+        return survived
+
+    lo = 0.0
+    while test(hi):
+        lo, hi = hi, 2 * hi
+        if hi > 1e3:
+            return lo, float("inf")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if test(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
+
+
 def max_push(make_controller, m=None, hi=20.0, tol=0.25, duration=3.0, start=1.0, direction=(0.0, 1.0, 0.0),
              plant="mujoco", log=print):
-    """The largest lateral pelvis impulse (N s, over 0.1 s) survived, by bisection
-    between 0 and ``hi`` (doubled until it fails), on MuJoCo (``m``) or on poise's
-    MultibodyPlant (``plant="poise"``); returns (survived, failed)."""
+    """The largest pelvis impulse (N s, over 0.1 s) survived by ``make_controller()``'s
+    controller, by bisection, on MuJoCo (``m``) or on poise's MultibodyPlant
+    (``plant="poise"``, ``simulate_poise``); returns (survived, failed)."""
     d = _mujoco().MjData(m) if plant == "mujoco" else None
 
     def ok(impulse):
@@ -665,40 +797,99 @@ def max_push(make_controller, m=None, hi=20.0, tol=0.25, duration=3.0, start=1.0
             r = simulate(make_controller(), duration=duration, push=push, m=m, d=d)
         else:
             r = simulate_poise(make_controller(), duration=duration, push=push)
-        log(f"  push {impulse:7.3f} N s: {'survived' if r.survived else 'failed: ' + r.reason}")
-        return r.survived
+        return r.survived, r.reason
 
-    lo = 0.0
-    while ok(hi):
-        lo, hi = hi, 2 * hi
-        if hi > 1e3:
-            return lo, float("inf")
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if ok(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo, hi
+    return bisect_push(ok, hi=hi, tol=tol, log=log)
+
+
+# --- WalkingController on MuJoCo and on poise's plant, one protocol -------------------
+
+# poise's scenarios (DESIGN §11): g1-stand 4 s, pushed 1 s in; g1-walk 10 steps of 0.2 m,
+# 11.3 s. The first single support (right foot in stance, the left swinging) is 1.0 s to
+# about 1.57 s on both plants (the stance flags); a 0.1 s push from 1.25 s is centred on
+# 1.30 s, the middle of it.
+CASES = {
+    "stand": dict(scenario="g1-stand", steps=0, duration=4.0, start=1.0),
+    "walk": dict(scenario="g1-walk", steps=10, duration=11.3, start=1.25),
+}
+AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0)}
+
+
+def run_case(case, plant="mujoco", impulse=0.0, axis="y", m=None, d=None, record=False):
+    """One run of ``case`` ("stand" or "walk") with ``poise.WalkingController``, pushed
+    on the pelvis by ``impulse`` N s over 0.1 s along +``axis``: on MuJoCo (``simulate``
+    with ``WalkingControllerAdapter``) or on poise's plant (``poise.walk(scenario,
+    push="F N:start:0.1:axis")``). Returns a dict: survived, reason, distance,
+    landing_errors, max_slip, tick_median_us, tick_p99_us (MuJoCo: ``wc.step`` in the
+    Python loop; poise: the Rust runner's MPC + WBC tick, no Python), and ``result``."""
+    c = CASES[case]
+    if plant == "mujoco":
+        push = Push(impulse, start=c["start"], direction=AXES[axis]) if impulse else None
+        r = simulate(WalkingControllerAdapter(steps=c["steps"]), duration=c["duration"], push=push, m=m, d=d,
+                     record=record)
+        return dict(survived=r.survived, reason=r.reason, distance=r.distance,
+                    landing_errors=np.array([lnd[4] for lnd in r.landings]), max_slip=r.max_foot_slip,
+                    tick_median_us=r.controller_time_median_us, tick_p99_us=r.controller_time_p99_us, result=r)
+    spec = f"{impulse / 0.1:.6g}N:{c['start']}:0.1:{axis}" if impulse else None
+    r = poise.walk(c["scenario"], push=spec)
+    fail = r["failure"]
+    return dict(survived=r["survived"], reason=None if fail is None else f"{fail['kind']} at t = {fail['time']:.3f}",
+                distance=r["distance"], landing_errors=np.asarray(r["landings"]["error"]),
+                max_slip=r["max_foot_slip"], tick_median_us=r["tick_time_us"]["mpc_wbc"]["median"],
+                tick_p99_us=r["tick_time_us"]["mpc_wbc"]["p99"], result=r)
+
+
+def case_max_push(case, axis, plant="mujoco", m=None, hi=20.0, tol=0.25, log=print):
+    """The largest pelvis push (N s over 0.1 s) ``case`` survives on ``plant``."""
+    d = _mujoco().MjData(m) if plant == "mujoco" else None
+
+    def ok(impulse):
+        r = run_case(case, plant, impulse, axis, m=m, d=d)
+        return r["survived"], r["reason"]
+
+    return bisect_push(ok, hi=hi, tol=tol, log=log)
+
+
+def report_walk(r, plant, log=print):
+    errs = r["landing_errors"]
+    log(f"{plant:6s}: {'survived' if r['survived'] else 'FAILED (' + str(r['reason']) + ')'}; COM moved "
+        f"{r['distance']:.3f} m in x; {len(errs)} landings, max error {1e3 * errs.max() if len(errs) else float('nan'):.1f} mm; "
+        f"max stance-foot slip {1e3 * r['max_slip']:.1f} mm; tick median {r['tick_median_us']:.0f} us, "
+        f"p99 {r['tick_p99_us']:.0f} us")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--controller", choices=("wbc", "walk"), default="wbc",
                     help="wbc: poise.WholeBodyController standing (default); walk: poise.WalkingController")
-    ap.add_argument("--steps", type=int, default=10, help="footsteps for --controller walk")
-    ap.add_argument("--push", type=float, default=0.0, help="lateral (+y) pelvis impulse, N s, over 0.1 s at t = 1 s")
+    ap.add_argument("--steps", type=int, default=10, help="footsteps for --controller walk (0: it stands)")
+    ap.add_argument("--push", type=float, default=0.0, help="pelvis impulse, N s, over 0.1 s")
+    ap.add_argument("--push-axis", choices=tuple(AXES), default="y", help="the push along +x or +y (default)")
+    ap.add_argument("--push-start", type=float, default=None,
+                    help="s (default 1; walking 1.25, centred on the first single support)")
     ap.add_argument("--duration", type=float, default=None,
-                    help="simulated time, s (default 5; walking: 3 + 0.8 s per step)")
+                    help="simulated time, s (default 5; walking: 11.3 s, g1-walk's, or 4 s standing)")
     ap.add_argument("--viewer", action="store_true", help="MuJoCo's passive viewer (off: headless)")
-    ap.add_argument("--no-bisect", action="store_true", help="skip the bisection of the largest survived push")
+    ap.add_argument("--no-bisect", action="store_true", help="wbc: skip the bisection of the largest survived push")
+    ap.add_argument("--compare", action="store_true",
+                    help="walk: also run poise.walk('g1-walk') (poise's plant, same push) and report both")
+    ap.add_argument("--bisect", nargs="+", default=[], metavar="CASE-AXIS",
+                    choices=[f"{c}-{a}" for c in CASES for a in AXES],
+                    help="WalkingController: the largest survived pelvis push (0.1 s) by bisection, e.g. "
+                         "stand-y stand-x walk-y walk-x (stand: pushed at 1 s; walk: at 1.25 s)")
+    ap.add_argument("--plants", nargs="+", choices=("mujoco", "poise"), default=["mujoco", "poise"],
+                    help="plants for --bisect")
     args = ap.parse_args(argv)
+    walking = args.controller == "walk"
     if args.duration is None:
-        args.duration = 5.0 if args.controller == "wbc" else 3.0 + 0.8 * args.steps
+        args.duration = (CASES["walk"]["duration"] if args.steps else CASES["stand"]["duration"]) if walking else 5.0
+    if args.push_start is None:
+        args.push_start = CASES["walk"]["start"] if walking and args.steps else 1.0
 
     import mujoco
 
-    m = build_model()
+    corners = WalkingControllerAdapter(steps=0).sole_corners()
+    m = build_model(sole_corners=corners)
     robot = poise.Robot.builtin("g1")
     d = mujoco.MjData(m)
     print(f"MuJoCo {mujoco.__version__}: G1 nq={m.nq} nv={m.nv} nu={m.nu}, dt={m.opt.timestep}, "
@@ -709,21 +900,46 @@ def main(argv=None):
     err = conversion_errors(m, d, robot)
     print("conversions over 5 random states: " + ", ".join(f"{k} {x:.1e}" for k, x in err.items()))
 
-    if args.controller == "walk":
+    if args.bisect:
+        found = {}
+        for case_axis in args.bisect:
+            case, axis = case_axis.split("-")
+            for plant in args.plants:
+                print(f"{case}, +{axis} pelvis push (0.1 s at t = {CASES[case]['start']} s) on {plant}, bisection:")
+                found[(case_axis, plant)] = case_max_push(case, axis, plant, m=m)
+        for (case_axis, plant), (lo, hi) in found.items():
+            print(f"largest survived push, {case_axis:7s} on {plant:6s}: {lo:.2f} N s (fails at {hi:.2f} N s)")
+        return
+
+    if walking:
         make = lambda: WalkingControllerAdapter(steps=args.steps)  # noqa: E731
     else:
         make = StandingWbc
-    push = Push(args.push) if args.push else None
-    r = simulate(make(), duration=args.duration, push=push, m=m, d=d, viewer=args.viewer, record=True,
-                 max_foot_travel=0.05 if args.controller == "wbc" else None)
+    push = Push(args.push, start=args.push_start, direction=AXES[args.push_axis]) if args.push else None
+    r = simulate(make(), duration=args.duration, push=push, m=m, d=d, viewer=args.viewer, record=True)
     fz = r.trace["fz"].sum(axis=1)
     tail = fz[len(fz) // 2:] if push is None else fz[-200:]
     print(f"{args.controller}: {'survived' if r.survived else 'FAILED (' + r.reason + ')'} "
           f"{r.t_end:.2f} s, push {args.push} N s; pelvis z0 {r.pelvis_z0:.4f} m, min {r.min_pelvis_z:.4f} m; "
-          f"max foot slip {1e3 * r.max_foot_slip:.2f} mm; max |tau|/limit {r.max_saturation:.2f}; "
-          f"controller median {r.controller_time_median_us:.0f} us; wall {r.wall_time_s:.1f} s")
-    print(f"sum fz (late) {tail.mean():.2f} N vs m g {robot.total_mass * G:.2f} N")
-    if args.controller == "wbc" and not args.no_bisect:
+          f"max stance-foot slip {1e3 * r.max_foot_slip:.2f} mm; max |tau|/limit {r.max_saturation:.2f}; "
+          f"controller median {r.controller_time_median_us:.0f} us, p99 {r.controller_time_p99_us:.0f} us; "
+          f"wall {r.wall_time_s:.1f} s")
+    print(f"sum fz (late) {tail.mean():.2f} N vs m g {robot.total_mass * G:.2f} N; COM moved {r.distance:.3f} m in x")
+    for foot, t, planned, reached, error in r.landings:
+        print(f"  touch-down {'LR'[foot]} at {t:6.3f} s: planned ({planned[0]:.3f}, {planned[1]:.3f}), "
+              f"reached ({reached[0]:.3f}, {reached[1]:.3f}), error {1e3 * error:.1f} mm")
+    for name, (peak, dur, first, last) in r.saturation.items():
+        print(f"  {name}: |tau|/limit up to {peak:.3f}, >= 0.99 for {1e3 * dur:.1f} ms between {first:.3f} and "
+              f"{last:.3f} s")
+    if walking and args.compare:
+        c = dict(survived=r.survived, reason=r.reason, distance=r.distance,
+                 landing_errors=np.array([lnd[4] for lnd in r.landings]), max_slip=r.max_foot_slip,
+                 tick_median_us=r.controller_time_median_us, tick_p99_us=r.controller_time_p99_us)
+        report_walk(c, "mujoco")
+        report_walk(run_case("walk" if args.steps else "stand", "poise", args.push, args.push_axis), "poise")
+        if args.steps != 10 or args.duration != CASES["walk"]["duration"] or args.push_start != CASES["walk"]["start"]:
+            print("note: poise.walk runs g1-walk's 10 steps, 11.3 s, a push at 1.25 s (walking) / 1 s (standing)")
+    if not walking and not args.no_bisect:
         found = {}
         for plant in ("mujoco", "poise"):
             print(f"largest lateral pelvis push (0.1 s at t = 1 s) on {plant}, bisection:")
