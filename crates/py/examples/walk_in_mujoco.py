@@ -704,11 +704,31 @@ def simulate(controller, duration=5.0, push=None, m=None, d=None, q0=None, viewe
     )
 
 
+def plant_foot_wrenches(plant, robot, q, feet=FEET):
+    """(2, 6): the ground's wrench on each foot of poise's MultibodyPlant, from its
+    contact points (world forces at world positions), about the foot frame's origin
+    in the foot frame, as ``foot_wrenches`` gives MuJoCo's."""
+    c = plant.contacts()
+    pos, force, foot = np.asarray(c["position"]), np.asarray(c["force"]), np.asarray(c["foot"])
+    out = np.zeros((len(feet), 6))
+    for k, name in enumerate(feet):
+        pose = robot.frame_placement(q, name)
+        sel = foot == k
+        f = force[sel].sum(axis=0)
+        moment = np.cross(pos[sel] - pose[:3, 3], force[sel]).sum(axis=0)
+        out[k, :3] = pose[:3, :3].T @ f
+        out[k, 3:] = pose[:3, :3].T @ moment
+    return out
+
+
 def simulate_poise(controller, duration=5.0, push=None, q0=None, feet=FEET):
     """The same run on poise's own MultibodyPlant (compliant sticking contact, 0.5 ms),
     for comparison: same start (the standing posture, lowest corner on the ground),
-    same controller rate, same push on the pelvis origin, same failure tests (plus
-    the plant's non-foot-contact flag)."""
+    same controller rate, same push on the pelvis origin, the controller fed the
+    plant's contact wrenches (``plant_foot_wrenches``) unless it does not use them,
+    same failure tests, checked at the controller's ticks (the stance-phase slip, the
+    touch-downs, plus the plant's non-foot-contact flag). A command dict's PD is
+    applied at the plant rate."""
     robot = poise.Robot.builtin("g1")
     plant = poise.MultibodyPlant("g1", drop=0.0)
     if q0 is not None:
@@ -720,42 +740,82 @@ def simulate_poise(controller, duration=5.0, push=None, q0=None, feet=FEET):
     st = plant.state()
     q, v = st["q"], st["v"]
     z0 = float(q[2])
-    feet0 = np.array([robot.frame_placement(q, f)[:2, 3] for f in feet])
+    com_x0 = float(st["com"][0])
+    corners = (np.asarray(controller.sole_corners(), dtype=float) if hasattr(controller, "sole_corners")
+               else poise_sole_corners())
+    sole_local = _sole_centres_local(corners)
+
+    def soles(q):
+        out = []
+        for name, c in zip(feet, sole_local):
+            pose = robot.frame_placement(q, name)
+            out.append((pose[:3, :3] @ c + pose[:3, 3])[:2])
+        return np.array(out)
+
     controller.reset(st["t"], q, v)
-    min_z, slip, sat, reason, times = z0, 0.0, 0.0, None, []
+    plan = [list(p) for p in getattr(controller, "planned_landings", None) or [[], []]]
+    has_stance = hasattr(controller, "stance")
+    wants_wrenches = getattr(controller, "uses_foot_wrenches", True)
+    was_stance, touchdown, landings = (True, True), [None, None], []
+    min_z, slip, reason, times = z0, 0.0, None, []
     limit = robot.effort_limit[6:]
+    joint_sat = np.zeros(len(limit))
+    names = robot.joint_names[1:]
+    cmd = None
     t_wall = time.perf_counter()
     for i in range(int(round(duration / plant.dt))):
+        st = plant.state() if i % sub == 0 or isinstance(cmd, dict) else None
         if i % sub == 0:
-            st = plant.state()
             q, v = st["q"], st["v"]
-            t0 = time.perf_counter_ns()
-            cmd = controller.step(st["t"], q, v, None)
-            times.append(time.perf_counter_ns() - t0)
-            if isinstance(cmd, dict):
-                raise NotImplementedError("PD commands on poise's plant: not needed yet")
-            tau = np.asarray(cmd, dtype=float)
-            sat = max(sat, float(np.max(np.abs(tau) / limit)))
             z = float(q[2])
             min_z = min(min_z, z)
-            xy = np.array([robot.frame_placement(q, f)[:2, 3] for f in feet])
-            slip = max(slip, float(np.linalg.norm(xy - feet0, axis=1).max()))
+            stance = controller.stance if has_stance else (True, True)
+            at = soles(q)
+            for k in range(len(feet)):
+                if stance[k] and not was_stance[k]:
+                    planned = np.array(plan[k].pop(0) if plan[k] else (np.nan, np.nan))
+                    landings.append((k, float(st["t"]), planned, at[k].copy(), float(np.hypot(*(at[k] - planned)))))
+                    touchdown[k] = at[k].copy()
+                if stance[k]:
+                    if touchdown[k] is None:
+                        touchdown[k] = at[k].copy()
+                    slip = max(slip, float(np.hypot(*(at[k] - touchdown[k]))))
+                else:
+                    touchdown[k] = None
+            was_stance = stance
             if z < 0.6 * z0:
                 reason = f"pelvis at {z:.3f} m < 60 % of {z0:.3f} m at t = {st['t']:.3f}"
             elif slip > 0.05:
-                reason = f"a foot moved {slip:.3f} m horizontally at t = {st['t']:.3f}"
+                reason = f"a stance foot slid {slip:.3f} m from its touch-down place at t = {st['t']:.3f}"
             elif st["non_foot_contact"]:
                 reason = f"a non-foot link touched the ground at t = {st['t']:.3f}"
             elif getattr(controller, "max_consecutive_fallbacks", 0) > 10:
                 reason = f"more than 10 consecutive WBC fallbacks at t = {st['t']:.3f}"
             if reason:
                 break
+            w = plant_foot_wrenches(plant, robot, q, feet) if wants_wrenches else None
+            t0 = time.perf_counter_ns()
+            cmd = controller.step(st["t"], q, v, w)
+            times.append(time.perf_counter_ns() - t0)
+        if isinstance(cmd, dict):
+            tau = (np.asarray(cmd["tau"], dtype=float) + np.asarray(cmd["kp"]) * (np.asarray(cmd["q_des"]) - st["q"][7:])
+                   + np.asarray(cmd["kd"]) * (np.asarray(cmd["v_des"]) - st["v"][6:]))
+        else:
+            tau = np.asarray(cmd, dtype=float)
+        joint_sat = np.maximum(joint_sat, np.abs(tau) / limit)
         plant.step(tau)
+    times = np.array(times) / 1e3
     return SimResult(
         survived=reason is None, reason=reason, t_end=float(plant.time), pelvis_z0=z0, min_pelvis_z=min_z,
         max_foot_slip=slip, max_consecutive_fallbacks=getattr(controller, "max_consecutive_fallbacks", 0),
-        max_saturation=sat, controller_time_median_us=float(np.median(times)) / 1e3 if times else float("nan"),
+        max_saturation=float(joint_sat.max()),
+        controller_time_median_us=float(np.median(times)) if len(times) else float("nan"),
+        controller_time_p99_us=float(np.percentile(times, 99)) if len(times) else float("nan"),
         wall_time_s=time.perf_counter() - t_wall,
+        distance=float(plant.state()["com"][0]) - com_x0,
+        landings=landings,
+        saturation={names[j]: (float(joint_sat[j]), float("nan"), float("nan"), float("nan"))
+                    for j in range(len(limit)) if joint_sat[j] >= 0.99},
     )
 
 

@@ -259,17 +259,41 @@ def test_without_torques_the_robot_falls(wim, model):
     assert not r.survived and "pelvis" in r.reason
 
 
-@pytest.mark.skipif(not hasattr(poise, "WalkingController"), reason="this wheel has no poise.WalkingController yet")
-def test_walking_controller_walks_in_mujoco(wim):
-    """Four 0.2 m steps on MuJoCo: it stays up and the COM moves forward by at least
-    half the planned distance. Not run yet (written before the wheel had the type)."""
-    steps, length = 4, 0.2
-    m = wim.build_model(sole_corners=wim.poise_sole_corners())
-    r = wim.simulate(wim.WalkingControllerAdapter(steps=steps, step_length=length), duration=2.0 + 0.8 * steps + 1.0,
-                     m=m, q0=wim.standing_posture(), record=True, max_foot_travel=None)
+def test_walking_controller_walks_g1_walk_in_mujoco(wim):
+    """g1-walk's plan (10 steps of 0.2 m, left first, then the closing step; 11.3 s) on
+    MuJoCo's flat floor, the controller fed MuJoCo's contact wrenches: it stays up
+    (pelvis, per-stance-phase slip), the COM travels the 2 m, and every touch-down is
+    where walk() planned it."""
+    r = wim.simulate(wim.WalkingControllerAdapter(steps=10, step_length=0.2), duration=11.3)
     assert r.survived, r.reason
-    com = r.trace["com"]
-    assert com[-1, 0] - com[0, 0] > 0.5 * steps * length
+    assert abs(r.distance - 2.0) < 0.15, r.distance
+    assert [lnd[0] for lnd in r.landings] == [0, 1] * 5 + [0]
+    # Measured 4.7 mm (MuJoCo 4.1.0, poise 694729f; 5.5 mm on poise's plant): a bound
+    # within 2x of it.
+    assert r.max_landing_error < 9e-3, [round(lnd[4], 4) for lnd in r.landings]
+
+
+def test_walking_controller_stands_through_a_lateral_push(wim):
+    """wc.stand() through a 6 N s lateral pelvis push (60 N for 0.1 s at 1 s): it stays
+    up with both feet where they were, the COM is pushed sideways and comes back."""
+    r = wim.simulate(wim.WalkingControllerAdapter(steps=0), duration=3.0, push=wim.Push(6.0, start=1.0),
+                     record=True)
+    assert r.survived, r.reason
+    assert r.landings == [] and r.max_foot_slip < 0.01
+    y = r.trace["com"][:, 1] - r.trace["com"][0, 1]
+    assert y.max() > 5e-3
+    assert abs(y[-1]) < 0.5 * y.max()
+
+
+def test_wheel_conversions_reject_bad_sizes():
+    good_q, good_v = np.r_[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, np.zeros(29)], np.zeros(35)
+    poise.from_mujoco(good_q, good_v), poise.to_mujoco(good_q, good_v)
+    for nq, nv in ((36, 36), (35, 35), (36, 34), (6, 5), (0, 0)):
+        q, v = good_q[:nq], np.zeros(nv)
+        with pytest.raises(ValueError):
+            poise.from_mujoco(q, v)
+        with pytest.raises(ValueError):
+            poise.to_mujoco(q, v)
 
 
 def test_pd_posture_command_holds_the_posture(wim, model, robot):
