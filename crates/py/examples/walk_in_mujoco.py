@@ -30,9 +30,18 @@ The controller is pluggable: any object with ``dt`` (its period, s), ``reset(t, 
 v)`` and ``step(t, q, v, foot_wrenches) -> tau`` (29) or a command dict with
 ``tau`` and optionally ``q_des``, ``v_des``, ``kp``, ``kd`` (then the joint PD
 ``tau + kp (q_des - q) + kd (v_des - v)`` runs at the MuJoCo rate, as a robot's
-low-level loop). ``StandingWbc`` (poise.WholeBodyController holding the standing
-posture) is today's; ``WalkingControllerAdapter`` wraps ``poise.WalkingController``
-once the wheel has it.
+low-level loop). ``StandingWbc`` is poise.WholeBodyController holding the standing
+posture; ``WalkingControllerAdapter`` wraps ``poise.WalkingController`` (DESIGN §12),
+which also gives the model its sole corners and the run its initial posture.
+
+Failure rules (DESIGN §11, in ``simulate``): the pelvis below 60 % of its initial
+height; a stance foot's sole centre sliding more than 5 cm from where it touched down
+(per stance phase, stance from the controller); more than 10 consecutive WBC
+fallbacks where the controller reports them (``StandingWbc``; ``WalkingController``
+does not expose its WBC status). A non-foot link touching the ground cannot happen:
+the sole spheres are the only collision geometry. Each touch-down (a foot's stance
+turning on) is compared with ``walk``'s plan: step j at x0 + L j, the feet
+alternating, left first, then the closing step (crates/humanoid/src/walking/mod.rs).
 
 Measured (MuJoCo 4.1.0, poise 0.1.0, StandingWbc; `python walk_in_mujoco.py`):
 conversions against MuJoCo's kinematics to 3e-15 (COM, foot twists), joint-space
@@ -46,7 +55,9 @@ rigid stance foot, and it slides or lifts and lands elsewhere.
 
     python walk_in_mujoco.py                       # stand 5 s; bisect the largest lateral push (MuJoCo, poise)
     python walk_in_mujoco.py --push 8 --no-bisect
-    python walk_in_mujoco.py --controller walk --steps 10   # needs poise.WalkingController
+    python walk_in_mujoco.py --controller walk --compare    # g1-walk on MuJoCo, then poise.walk("g1-walk")
+    python walk_in_mujoco.py --controller walk --steps 0 --push 6   # wc.stand(), 6 N s lateral at 1 s
+    python walk_in_mujoco.py --bisect stand-y stand-x walk-y walk-x  # both plants (--plants mujoco poise)
 """
 
 from __future__ import annotations
@@ -878,15 +889,19 @@ AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0)}
 def run_case(case, plant="mujoco", impulse=0.0, axis="y", m=None, d=None, record=False):
     """One run of ``case`` ("stand" or "walk") with ``poise.WalkingController``, pushed
     on the pelvis by ``impulse`` N s over 0.1 s along +``axis``: on MuJoCo (``simulate``
-    with ``WalkingControllerAdapter``) or on poise's plant (``poise.walk(scenario,
-    push="F N:start:0.1:axis")``). Returns a dict: survived, reason, distance,
+    with ``WalkingControllerAdapter``), on poise's plant (``poise.walk(scenario,
+    push="F N:start:0.1:axis")``), or on poise's plant from this Python loop
+    (``"poise-python"``, ``simulate_poise``). Returns a dict: survived, reason, distance,
     landing_errors, max_slip, tick_median_us, tick_p99_us (MuJoCo: ``wc.step`` in the
     Python loop; poise: the Rust runner's MPC + WBC tick, no Python), and ``result``."""
     c = CASES[case]
-    if plant == "mujoco":
+    if plant in ("mujoco", "poise-python"):
         push = Push(impulse, start=c["start"], direction=AXES[axis]) if impulse else None
-        r = simulate(WalkingControllerAdapter(steps=c["steps"]), duration=c["duration"], push=push, m=m, d=d,
-                     record=record)
+        if plant == "mujoco":
+            r = simulate(WalkingControllerAdapter(steps=c["steps"]), duration=c["duration"], push=push, m=m, d=d,
+                         record=record)
+        else:
+            r = simulate_poise(WalkingControllerAdapter(steps=c["steps"]), duration=c["duration"], push=push)
         return dict(survived=r.survived, reason=r.reason, distance=r.distance,
                     landing_errors=np.array([lnd[4] for lnd in r.landings]), max_slip=r.max_foot_slip,
                     tick_median_us=r.controller_time_median_us, tick_p99_us=r.controller_time_p99_us, result=r)
@@ -912,7 +927,7 @@ def case_max_push(case, axis, plant="mujoco", m=None, hi=20.0, tol=0.25, log=pri
 
 def report_walk(r, plant, log=print):
     errs = r["landing_errors"]
-    log(f"{plant:6s}: {'survived' if r['survived'] else 'FAILED (' + str(r['reason']) + ')'}; COM moved "
+    log(f"{plant}: {'survived' if r['survived'] else 'FAILED (' + str(r['reason']) + ')'}; COM moved "
         f"{r['distance']:.3f} m in x; {len(errs)} landings, max error {1e3 * errs.max() if len(errs) else float('nan'):.1f} mm; "
         f"max stance-foot slip {1e3 * r['max_slip']:.1f} mm; tick median {r['tick_median_us']:.0f} us, "
         f"p99 {r['tick_p99_us']:.0f} us")
@@ -937,8 +952,8 @@ def main(argv=None):
                     choices=[f"{c}-{a}" for c in CASES for a in AXES],
                     help="WalkingController: the largest survived pelvis push (0.1 s) by bisection, e.g. "
                          "stand-y stand-x walk-y walk-x (stand: pushed at 1 s; walk: at 1.25 s)")
-    ap.add_argument("--plants", nargs="+", choices=("mujoco", "poise"), default=["mujoco", "poise"],
-                    help="plants for --bisect")
+    ap.add_argument("--plants", nargs="+", choices=("mujoco", "poise", "poise-python"), default=["mujoco", "poise"],
+                    help="plants for --bisect (poise-python: poise's plant from this Python loop)")
     args = ap.parse_args(argv)
     walking = args.controller == "walk"
     if args.duration is None:
@@ -996,7 +1011,12 @@ def main(argv=None):
                  landing_errors=np.array([lnd[4] for lnd in r.landings]), max_slip=r.max_foot_slip,
                  tick_median_us=r.controller_time_median_us, tick_p99_us=r.controller_time_p99_us)
         report_walk(c, "mujoco")
-        report_walk(run_case("walk" if args.steps else "stand", "poise", args.push, args.push_axis), "poise")
+        case = "walk" if args.steps else "stand"
+        report_walk(run_case(case, "poise", args.push, args.push_axis), "poise")
+        r = run_case(case, "poise-python", args.push, args.push_axis)
+        report_walk(r, "poise (Python loop)")
+        sat = ", ".join(f"{k} {x[0]:.3f}" for k, x in r["result"].saturation.items())
+        print(f"  poise (Python loop): max |tau|/limit {r['result'].max_saturation:.3f}; >= 0.99: {sat or 'none'}")
         if args.steps != 10 or args.duration != CASES["walk"]["duration"] or args.push_start != CASES["walk"]["start"]:
             print("note: poise.walk runs g1-walk's 10 steps, 11.3 s, a push at 1.25 s (walking) / 1 s (standing)")
     if not walking and not args.no_bisect:
