@@ -47,11 +47,13 @@ Measured (MuJoCo 4.1.0, poise 0.1.0, StandingWbc; `python walk_in_mujoco.py`):
 conversions against MuJoCo's kinematics to 3e-15 (COM, foot twists), joint-space
 M(q) to 2e-15; standing 5 s, Σ fz = 327.08 N = m g, sole spheres 0.7 mm into the
 ground, feet creeping 0.3 mm in 5 s; largest lateral pelvis push (0.1 s) survived
-17.2 N s on MuJoCo (the same within 0.25 N s with pyramidal cones, implicitfast,
-solref 5 ms or impratio 10; 22 N s with an unmodelled 0.01 kg m² armature), 13.8 N s
-on poise's own plant. Every failure is a foot moving 5 cm: the push unloads the
-right foot (from about 6 N s), which the standing controller still treats as a
-rigid stance foot, and it slides or lifts and lands elsewhere.
+17.0 N s on MuJoCo, 12.5 N s on poise's own plant (a foot's sole centre moving
+5 cm; with the foot frame's origin, the rule before, 17.2 and 13.8 N s, and on
+MuJoCo the same within 0.25 N s with pyramidal cones, implicitfast, solref 5 ms or
+impratio 10; 22 N s with an unmodelled 0.01 kg m² armature). Every failure is a
+foot moving 5 cm: the push unloads the right foot (from about 6 N s), which the
+standing controller still treats as a rigid stance foot, and it slides or lifts and
+lands elsewhere. WalkingController: RESULTS.md, "G1 walking controller on MuJoCo".
 
     python walk_in_mujoco.py                       # stand 5 s; bisect the largest lateral push (MuJoCo, poise)
     python walk_in_mujoco.py --push 8 --no-bisect
@@ -451,6 +453,8 @@ class WalkingControllerAdapter:
 
     The WBC's solve status is not exposed by ``poise.WalkingController``, so the
     "more than 10 unsolved WBC ticks" rule cannot be checked here."""
+
+    uses_foot_wrenches = True  # simulate passes MuJoCo's contact wrenches (foot_wrenches)
 
     def __init__(self, steps=10, step_length=0.2, step_width=None, dt=1e-3, **options):
         self.wc = poise.WalkingController(robot="g1", control_period=dt, **options)

@@ -1,5 +1,6 @@
 """poise on MuJoCo (crates/py/examples/walk_in_mujoco.py): the G1 model, the (q, v)
-conversions, the foot wrenches and the WBC standing on a plant we did not write.
+conversions, the foot wrenches, the WBC standing and poise.WalkingController
+standing and walking on a plant we did not write.
 
 Checked against MuJoCo's own physics, not stored numbers: poise's COM, frame
 placements, frame velocities and joint-space inertia against MuJoCo's after the
@@ -229,9 +230,9 @@ def test_wbc_stands_and_survives_a_lateral_push(wim, model):
     r = wim.simulate(wim.StandingWbc(), duration=3.0, push=push, m=model, d=d, record=True)
     assert r.survived, r.reason
     assert r.max_consecutive_fallbacks == 0
-    # The push nearly unloads the right foot (fz ~2 N), which then slides: ~9 mm on
-    # MuJoCo (13 mm on poise's plant) with MuJoCo 4.1; a regression bound, below the
-    # 5 cm failure test of `simulate`.
+    # The push nearly unloads the right foot (fz ~2 N), which then slides: its sole
+    # centre 7 mm on MuJoCo (9 mm on poise's plant) with MuJoCo 4.1; a regression
+    # bound, below the 5 cm failure test of `simulate`.
     assert r.min_pelvis_z > r.pelvis_z0 - 0.02 and r.max_foot_slip < 0.02
     com, t = r.trace["com"], r.trace["t"]
     before = t < 2.0
@@ -279,10 +280,12 @@ def test_walking_controller_stands_through_a_lateral_push(wim):
     r = wim.simulate(wim.WalkingControllerAdapter(steps=0), duration=3.0, push=wim.Push(6.0, start=1.0),
                      record=True)
     assert r.survived, r.reason
-    assert r.landings == [] and r.max_foot_slip < 0.01
+    # Measured: the feet slide 0.6 mm (StandingWbc, blind to the wrenches: 7 mm); the
+    # COM goes 10 mm to the left and ends 0.1 mm from where it started.
+    assert r.landings == [] and r.max_foot_slip < 1.2e-3
     y = r.trace["com"][:, 1] - r.trace["com"][0, 1]
     assert y.max() > 5e-3
-    assert abs(y[-1]) < 0.5 * y.max()
+    assert abs(y[-1]) < 0.2 * y.max()
 
 
 def test_wheel_conversions_reject_bad_sizes():
