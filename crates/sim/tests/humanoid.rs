@@ -61,12 +61,17 @@ fn a_push_far_beyond_the_threshold_is_a_fall_with_its_reason() {
         panic!("survived a 40 N·s push: {:?}", r.outcome)
     };
     assert!(*time > 1.0 && *time < 4.0, "fell at {time}");
+    // One of DESIGN §11's four rules (the WBC finds no solution while the robot
+    // tips over, or it falls), never a controller or plant error.
     assert!(
         matches!(
             reason,
-            FallReason::PelvisLow { .. } | FallReason::NonFootContact | FallReason::FootSlip { .. }
+            FallReason::PelvisLow { .. }
+                | FallReason::NonFootContact
+                | FallReason::FootSlip { .. }
+                | FallReason::WbcUnsolved { .. }
         ),
-        "a physical fall, not an error: {reason:?}"
+        "a fall by DESIGN's rules, not an error: {reason:?}"
     );
     assert!(!reason.describe().is_empty());
 }

@@ -1,8 +1,9 @@
 //! The walking controller through its public API (DESIGN §12), on poise's plant:
 //! `run_walk` (what `poise walk` runs) and a loop written against the API alone
-//! give the same torques tick for tick; a bad observation is a typed error and the
-//! next good one works; the controller walks without foot sensors too, and refuses a
-//! new walk while it walks.
+//! give the same torques tick for tick; a robot described by hand
+//! (simple_humanoid, no G1 constant in the controller) stands and walks; a bad
+//! observation is a typed error and the next good one works; the controller walks
+//! without foot sensors too, and refuses a new walk while it walks.
 
 use nalgebra::DVector;
 use poise_humanoid::{Observation, ObservationError, WalkingError};
@@ -153,4 +154,122 @@ fn g1_walks_without_foot_sensors_and_refuses_a_walk_while_walking() {
     assert!(controller.is_standing());
     let walked = plant.com().x - x0;
     assert!((walked - 0.3).abs() < 0.05, "walked {walked:.3} m");
+}
+
+/// simple_humanoid described by hand, as a user describes their robot: its URDF
+/// model, its feet and standing posture from the registry, and torque limits of at
+/// least 300 N m on every joint (on the plant too): with the URDF's own (8 N m
+/// wrists, 30 N m ankles and waist on a 131 kg robot) the whole-body QP saturates
+/// five joints in its first tick and drives the COP onto a toe.
+fn simple_humanoid() -> (poise_humanoid::RobotDescription, MultibodyPlant) {
+    let robot = Robot::SimpleHumanoid;
+    let mut model = robot.model().unwrap();
+    for limit in model.effort_limit.iter_mut().skip(6) {
+        *limit = limit.max(300.0);
+    }
+    let feet: Vec<_> = robot
+        .feet()
+        .iter()
+        .map(|f| poise_wbc::FootConfig::from_foot(f).unwrap())
+        .collect();
+    let standing = robot.standing(&model);
+    let description = poise_humanoid::RobotDescription::new(
+        "simple_humanoid, by hand",
+        model.clone(),
+        [feet[0].clone(), feet[1].clone()],
+        standing.clone(),
+    )
+    .unwrap();
+    let config = poise_sim::multibody::PlantConfig {
+        dt: 5e-4,
+        ..Default::default()
+    };
+    let geometry = poise_sim::multibody::ContactGeometry::of(robot);
+    let terrain = poise_sim::multibody::Terrain::flat();
+    let mut plant = MultibodyPlant::new(model, &geometry, terrain, &config).unwrap();
+    plant.reset_above_terrain(&standing, 0.002).unwrap();
+    (description, plant)
+}
+
+#[test]
+fn simple_humanoid_stands_from_its_own_description() {
+    let (mut description, mut plant) = simple_humanoid();
+    let pd = poise_humanoid::PdPosture::new(plant.model(), description.standing().clone());
+    let mut tau = vec![0.0; plant.actuated()];
+    for _ in 0..1000 {
+        pd.torque(plant.q(), plant.v(), &mut tau);
+        plant.step(&tau).unwrap();
+    }
+    description.set_standing(plant.q().clone()).unwrap();
+    let config = poise_humanoid::WalkingConfig::default();
+    let mut controller = poise_humanoid::WalkingController::new(description, config).unwrap();
+    let mut readout = PlantReadout::new(&plant);
+    let (t0, com0) = (plant.time(), plant.com());
+    let (mut worst_cop, mut worst_com) = (0.0f64, 0.0f64);
+    // 3 s standing.
+    for step in 0..6000 {
+        let t = plant.time() - t0;
+        if step % 2 == 0 {
+            let command = controller.step(&readout.read(&plant, t)).unwrap();
+            tau.copy_from_slice(command.tau.as_slice());
+            assert_eq!(
+                controller.stack().wbc().output().status,
+                poise_wbc::WbcStatus::Solved,
+                "t = {t:.3}"
+            );
+        }
+        plant.step(&tau).unwrap();
+        assert!(!plant.non_foot_contact(), "fell at t = {:.3}", plant.time() - t0);
+        let cop = plant.cop().expect("standing on its feet");
+        let support = controller.support_polygon();
+        for axis in 0..2 {
+            let [lo, hi] = support[axis];
+            worst_cop = worst_cop.max(lo - cop[axis]).max(cop[axis] - hi);
+        }
+        worst_com = worst_com.max((plant.com() - com0).xy().norm());
+    }
+    assert!(controller.is_standing());
+    assert!(worst_cop <= 0.0, "the COP left the support box by {worst_cop:.3} m");
+    assert!(worst_com < 0.02, "the COM drifted {worst_com:.3} m");
+}
+
+/// Four steps of 5 cm with a 3 cm swing apex, then standing. (With 10 cm steps it
+/// falls in the third single support: its 160 N m knees and hips carry a 131 kg
+/// robot on one leg; G1's defaults are not its gait.)
+#[test]
+fn simple_humanoid_walks_four_steps_from_its_own_description() {
+    let (mut description, mut plant) = simple_humanoid();
+    let pd = poise_humanoid::PdPosture::new(plant.model(), description.standing().clone());
+    let mut tau = vec![0.0; plant.actuated()];
+    for _ in 0..1000 {
+        pd.torque(plant.q(), plant.v(), &mut tau);
+        plant.step(&tau).unwrap();
+    }
+    description.set_standing(plant.q().clone()).unwrap();
+    let config = poise_humanoid::WalkingConfig::default().swing_apex(0.03);
+    let mut controller = poise_humanoid::WalkingController::new(description, config).unwrap();
+    let mut readout = PlantReadout::new(&plant);
+    let (t0, x0) = (plant.time(), plant.com().x);
+    let mut landings = 0;
+    let mut was = [true; 2];
+    // 0.5 s standing, then 1 s + 5 × 0.8 s of walk, 1.5 s standing.
+    for step in 0..14_000 {
+        let t = plant.time() - t0;
+        if step == 1000 {
+            controller.walk(4, 0.05, None).unwrap();
+        }
+        if step % 2 == 0 {
+            let command = controller.step(&readout.read(&plant, t)).unwrap();
+            tau.copy_from_slice(command.tau.as_slice());
+            let stance = controller.stance();
+            landings += (0..2).filter(|&k| stance[k] && !was[k]).count();
+            was = stance;
+        }
+        plant.step(&tau).unwrap();
+        assert!(!plant.non_foot_contact(), "fell at t = {:.3}", plant.time() - t0);
+    }
+    assert!(controller.is_standing());
+    assert_eq!(landings, 5, "four steps and the closing one");
+    let walked = plant.com().x - x0;
+    assert!((walked - 0.2).abs() < 0.03, "walked {walked:.3} m");
 }
