@@ -158,7 +158,7 @@ fn g1_walks_without_foot_sensors_and_refuses_a_walk_while_walking() {
 
 /// simple_humanoid described by hand, as a user describes their robot: its URDF
 /// model, its feet and standing posture from the registry, and torque limits of at
-/// least 300 N m on every joint (on the plant too): with the URDF's own (8 N m
+/// least 300 N m on every joint (on the plant too), settled on the plant: with the URDF's own (8 N m
 /// wrists, 30 N m ankles and waist on a 131 kg robot) the whole-body QP saturates
 /// five joints in its first tick and drives the COP onto a toe.
 fn simple_humanoid() -> (poise_humanoid::RobotDescription, MultibodyPlant) {
@@ -173,7 +173,7 @@ fn simple_humanoid() -> (poise_humanoid::RobotDescription, MultibodyPlant) {
         .map(|f| poise_wbc::FootConfig::from_foot(f).unwrap())
         .collect();
     let standing = robot.standing(&model);
-    let description = poise_humanoid::RobotDescription::new(
+    let mut description = poise_humanoid::RobotDescription::new(
         "simple_humanoid, by hand",
         model.clone(),
         [feet[0].clone(), feet[1].clone()],
@@ -188,19 +188,22 @@ fn simple_humanoid() -> (poise_humanoid::RobotDescription, MultibodyPlant) {
     let terrain = poise_sim::multibody::Terrain::flat();
     let mut plant = MultibodyPlant::new(model, &geometry, terrain, &config).unwrap();
     plant.reset_above_terrain(&standing, 0.002).unwrap();
-    (description, plant)
-}
-
-#[test]
-fn simple_humanoid_stands_from_its_own_description() {
-    let (mut description, mut plant) = simple_humanoid();
-    let pd = poise_humanoid::PdPosture::new(plant.model(), description.standing().clone());
+    // Settled for 0.5 s on its PD posture; the posture it settled in is the one the
+    // controller holds.
+    let pd = poise_humanoid::PdPosture::new(plant.model(), standing);
     let mut tau = vec![0.0; plant.actuated()];
     for _ in 0..1000 {
         pd.torque(plant.q(), plant.v(), &mut tau);
         plant.step(&tau).unwrap();
     }
     description.set_standing(plant.q().clone()).unwrap();
+    (description, plant)
+}
+
+#[test]
+fn simple_humanoid_stands_from_its_own_description() {
+    let (description, mut plant) = simple_humanoid();
+    let mut tau = vec![0.0; plant.actuated()];
     let config = poise_humanoid::WalkingConfig::default();
     let mut controller = poise_humanoid::WalkingController::new(description, config).unwrap();
     let mut readout = PlantReadout::new(&plant);
@@ -238,14 +241,8 @@ fn simple_humanoid_stands_from_its_own_description() {
 /// robot on one leg; G1's defaults are not its gait.)
 #[test]
 fn simple_humanoid_walks_four_steps_from_its_own_description() {
-    let (mut description, mut plant) = simple_humanoid();
-    let pd = poise_humanoid::PdPosture::new(plant.model(), description.standing().clone());
+    let (description, mut plant) = simple_humanoid();
     let mut tau = vec![0.0; plant.actuated()];
-    for _ in 0..1000 {
-        pd.torque(plant.q(), plant.v(), &mut tau);
-        plant.step(&tau).unwrap();
-    }
-    description.set_standing(plant.q().clone()).unwrap();
     let config = poise_humanoid::WalkingConfig::default().swing_apex(0.03);
     let mut controller = poise_humanoid::WalkingController::new(description, config).unwrap();
     let mut readout = PlantReadout::new(&plant);
