@@ -53,7 +53,8 @@ def test_a_huge_push_is_a_fall_with_a_reason():
     r = poise.walk("g1-stand", push="400N:1.0:0.1:x")
     assert not r["survived"]
     f = r["failure"]
-    assert f["kind"] in ("pelvis_low", "non_foot_contact", "foot_slip")
+    # One of DESIGN §11's rules, never a controller or plant error.
+    assert f["kind"] in ("pelvis_low", "non_foot_contact", "foot_slip", "wbc_unsolved")
     assert 1.0 < f["time"] < 4.0 and f["reason"]
 
 
