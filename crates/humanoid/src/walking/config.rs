@@ -13,7 +13,8 @@ poise_settings::settings! {
     /// §11: D tracking the COP under soft ZMP constraints, N = 250 at T = 10 ms, the
     /// whole-body QP at 1 kHz, 0.6 s single and 0.2 s double support after a 1 s
     /// start with a 0.4 s weight shift, a 5 cm swing apex. Every field but the joint
-    /// gains shapes what [`super::WalkingController::new`] builds.
+    /// gains and the push observer shapes what [`super::WalkingController::new`]
+    /// builds.
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct WalkingConfig => WalkingError {
         /// Formulation and command rule of the MPC.
@@ -46,6 +47,9 @@ poise_settings::settings! {
         /// Task weights of the whole-body QP (the angular-momentum task on, weight 10,
         /// which ties the COP the WBC produces to the MPC's).
         [setup] pub wbc_weights: WbcWeights = WbcWeights { angular_momentum: 10.0, ..WbcWeights::default() },
+        /// Time constant of the push observer, s (module docs of
+        /// [`super::WalkingController`]; 0 turns it off). Used with foot wrenches.
+        pub push_observer: f64 = 0.02,
         /// Stiffness reported with every joint command for the robot's low-level PD,
         /// N m/rad (0: the torque is the whole command).
         pub joint_kp: f64 = 0.0,
@@ -68,7 +72,11 @@ impl WalkingConfig {
                 return Err(WalkingError::BadSetting { name, value });
             }
         }
-        for (name, value) in [("joint_kp", self.joint_kp), ("joint_kd", self.joint_kd)] {
+        for (name, value) in [
+            ("joint_kp", self.joint_kp),
+            ("joint_kd", self.joint_kd),
+            ("push_observer", self.push_observer),
+        ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(WalkingError::BadSetting { name, value });
             }

@@ -10,17 +10,21 @@
 //! Per tick it computes from the observation what [`HumanoidStack`] reads:
 //! - COM position and velocity from q and v (the rigid-body model);
 //! - with foot wrenches: the COM acceleration from Newton on the contact forces,
-//!   Σ f / m + g (DESIGN §13), each foot's COP on its sole plane, their load-weighted
-//!   mean (the measured COP) and each foot's normal load (touch-down detection);
+//!   Σ f / m + g (DESIGN §13), plus a push observer's estimate of the acceleration no
+//!   contact force explains ([`WalkingConfig::push_observer`]); each foot's COP on its
+//!   sole plane, their load-weighted mean (the measured COP) and each foot's normal
+//!   load (touch-down detection);
 //! - without: the COM acceleration as the backward difference of the COM velocity
 //!   over the tick (the first tick, with no previous velocity, takes the cart-table
 //!   ω²(x − p)), the COP the controller commanded as the measured one, and the gait
 //!   schedule's contacts as the loads (no early or late touch-down).
 //!
-//! A push on the robot is not a contact force: with foot wrenches it reaches the MPC
-//! through the COM velocity it causes, and through ẍ once the contact forces answer
-//! it. (Differencing the velocity instead would show it at once, but its contact
-//! transients cost G1 the 10° side-slope walk even through the stack's 0.1 s filter.)
+//! A push on the robot is not a contact force, so Newton on the contact forces alone
+//! does not see it (G1's largest walking push drops by a quarter); differencing the
+//! COM velocity sees it but carries the contacts' transients (G1 then falls on the
+//! 10° side slope). The observer takes the difference of the two, the part of the
+//! velocity change the contact forces do not explain, through a 20 ms low-pass
+//! filter, and adds it to the contact forces' acceleration.
 //!
 //! Nothing is allocated after [`WalkingController::new`]: not per tick, and not by
 //! the commands, whose plans are written into buffers sized by
@@ -67,6 +71,10 @@ pub struct WalkingController {
     t_origin: Option<f64>,
     last_t: f64,
     last_com_velocity: Vector3<f64>,
+    /// The contact forces' acceleration at the last observation, and the push
+    /// observer's estimate of the rest, m/s².
+    last_contact_acc: Vector3<f64>,
+    push_est: Vector3<f64>,
     com: Vector3<f64>,
     com_velocity: Vector3<f64>,
     cop: Option<Vector3<f64>>,
@@ -143,6 +151,8 @@ impl WalkingController {
             t_origin: None,
             last_t: f64::NEG_INFINITY,
             last_com_velocity: Vector3::zeros(),
+            last_contact_acc: Vector3::zeros(),
+            push_est: Vector3::zeros(),
             com: Vector3::zeros(),
             com_velocity: Vector3::zeros(),
             cop: None,
@@ -271,7 +281,21 @@ impl WalkingController {
             }
         };
         let com_acceleration = match obs.foot_wrenches {
-            Some(w) => self.contact_acceleration(w),
+            Some(w) => {
+                // Newton on the contact forces, plus the push observer: what the COM
+                // velocity's change over the tick holds beyond the contact forces'
+                // mean acceleration (a force on the robot that is not a contact),
+                // low-pass filtered.
+                let contact = self.contact_acceleration(w);
+                let tau = self.config.push_observer;
+                if tau > 0.0 && !first {
+                    let dt = obs.t - self.last_t;
+                    let raw = (com_velocity - self.last_com_velocity) / dt - 0.5 * (contact + self.last_contact_acc);
+                    self.push_est += (raw - self.push_est) * (dt / (tau + dt));
+                }
+                self.last_contact_acc = contact;
+                contact + self.push_est
+            }
             None if first => {
                 let p = cop.unwrap_or(com);
                 let omega2 = self.stack.omega2();
