@@ -9,6 +9,7 @@ pub mod walk;
 pub use bench::{bench_humanoid, BenchColumn, BenchMode, HumanoidBenchConfig, HumanoidCell, PushAxis};
 pub use scenario::{HumanoidScenario, PelvisPush};
 pub use walk::{
-    run_walk, settled, settled_g1, walking_controller, FallReason, Landing, NoWalkObserver, PlantReadout, WalkConfig,
-    WalkError, WalkObserver, WalkOutcome, WalkResult, WalkTrace,
+    pelvis_height, run_walk, settled, settled_g1, start_walk, walking_controller, walking_controller_at, FallReason,
+    Landing, NoWalkObserver, PlantReadout, WalkConfig, WalkError, WalkObserver, WalkOutcome, WalkResult, WalkRules,
+    WalkStart, WalkTrace,
 };

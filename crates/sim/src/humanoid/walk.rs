@@ -17,8 +17,8 @@ use poise_mpc_core::Output;
 use poise_wbc::WbcStatus;
 
 use poise_humanoid::{
-    HumanoidStack, Observation, PdPosture, RobotDescription, Side, StackConfig, WalkingConfig, WalkingController,
-    WalkingError,
+    GaitPlan, HumanoidStack, Observation, PdPosture, RobotDescription, Side, StackConfig, WalkingConfig,
+    WalkingController, WalkingError,
 };
 use poise_rbd::Force;
 
@@ -314,8 +314,15 @@ pub fn settled_g1(terrain: &str, settle: f64, dt: f64) -> Result<(MultibodyPlant
 /// scenario's walk commanded: its steps straight along +x, the feet at their
 /// current lateral distance.
 pub fn walking_controller(config: &WalkConfig, plant: &MultibodyPlant) -> Result<WalkingController, WalkError> {
+    walking_controller_at(config, plant.q())
+}
+
+/// [`walking_controller`] for a robot standing at `q_standing` (a controller in
+/// another process builds it from the first state it is sent: the plant's
+/// settled q, bit for bit).
+pub fn walking_controller_at(config: &WalkConfig, q_standing: &DVector<f64>) -> Result<WalkingController, WalkError> {
     let mut robot = RobotDescription::builtin(config.robot).map_err(WalkingError::from)?;
-    robot.set_standing(plant.q().clone()).map_err(WalkingError::from)?;
+    robot.set_standing(q_standing.clone()).map_err(WalkingError::from)?;
     let mut controller = WalkingController::new(robot, config.walking_config())?;
     let scenario = &config.scenario;
     if scenario.steps > 0 {
@@ -375,20 +382,32 @@ const SLIP_LIMIT: f64 = 0.05;
 const PELVIS_FRACTION: f64 = 0.6;
 const WBC_UNSOLVED_LIMIT: usize = 10;
 
-/// Runs one walk to its end or its first failure.
-pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<WalkResult, WalkError> {
+/// A walk ready to run: the settled plant with the scenario's push scheduled,
+/// its standing posture, the controller with the walk commanded, and how long
+/// the run lasts.
+pub struct WalkStart {
+    pub plant: MultibodyPlant,
+    /// The posture the robot settled on (its PD is the robot's safe hold).
+    pub posture: DVector<f64>,
+    pub controller: WalkingController,
+    /// Plant time when the controller takes over, s.
+    pub t_start: f64,
+    /// Simulated time of the run after `t_start`: the walk and the rest after it, s.
+    pub duration: f64,
+}
+
+/// Builds what [`run_walk`] runs (and what the plant process of the humanoid
+/// pair runs): [`settled`], [`walking_controller`], the duration and the push.
+pub fn start_walk(config: &WalkConfig) -> Result<WalkStart, WalkError> {
     config.validate()?;
-    let ratio = config.wbc_dt / config.plant_dt;
-    let wbc_every = ratio.round() as usize;
     let scenario = &config.scenario;
-    let (mut plant, _) = settled(config.robot, &scenario.terrain, config.settle, config.plant_dt)?;
-    let mut controller = walking_controller(config, &plant)?;
+    let (mut plant, posture) = settled(config.robot, &scenario.terrain, config.settle, config.plant_dt)?;
+    let controller = walking_controller(config, &plant)?;
     let duration = if scenario.steps > 0 {
         controller.stack().gait().end_of_walk() + scenario.rest
     } else {
         scenario.rest
     };
-    let mut readout = PlantReadout::new(&plant);
     let t_start = plant.time();
     if let Some(push) = &scenario.push {
         let f = push.force_vector();
@@ -400,11 +419,132 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
             push.duration,
         )?;
     }
-    let pelvis_height = |plant: &MultibodyPlant| {
-        let q = plant.q();
-        q[2] - plant.terrain().height_at(q[0], q[1])
-    };
-    let standing_height = pelvis_height(&plant);
+    Ok(WalkStart {
+        plant,
+        posture,
+        controller,
+        t_start,
+        duration,
+    })
+}
+
+/// The pelvis height above the terrain under it, m.
+pub fn pelvis_height(plant: &MultibodyPlant) -> f64 {
+    let q = plant.q();
+    q[2] - plant.terrain().height_at(q[0], q[1])
+}
+
+/// DESIGN §11's failure rules, judged after every controller tick
+/// ([`WalkRules::after_tick`]) and every plant step ([`WalkRules::after_step`]),
+/// with the landings and the largest stance-foot slip they measure on the way.
+/// The controller's view (its stance feet, its soles, its gait) is an argument,
+/// so that a plant in another process judges with what its controller sends.
+pub struct WalkRules {
+    standing_height: f64,
+    touchdown: [Option<[f64; 2]>; 2],
+    was_stance: [bool; 2],
+    unsolved: usize,
+    /// Largest slide of a stance foot from where it touched down, m.
+    pub max_slip: f64,
+    pub landings: Vec<Landing>,
+}
+
+impl WalkRules {
+    /// Rules for a robot standing in `plant` now (its pelvis height is the standing height).
+    pub fn new(plant: &MultibodyPlant) -> Self {
+        Self {
+            standing_height: pelvis_height(plant),
+            touchdown: [None, None],
+            was_stance: [true, true],
+            unsolved: 0,
+            max_slip: 0.0,
+            landings: Vec::new(),
+        }
+    }
+
+    pub fn standing_height(&self) -> f64 {
+        self.standing_height
+    }
+
+    /// After a controller tick whose WBC did (`wbc_solved`) or did not solve: a
+    /// failure after more than 10 unsolved ticks in a row.
+    pub fn after_tick(&mut self, wbc_solved: bool) -> Option<FallReason> {
+        self.unsolved = if wbc_solved { 0 } else { self.unsolved + 1 };
+        (self.unsolved > WBC_UNSOLVED_LIMIT).then_some(FallReason::WbcUnsolved { ticks: self.unsolved })
+    }
+
+    /// After a plant step: the pelvis height, a non-foot contact and the slip of
+    /// the controller's `stance` feet (soles at `sole_centers` in the foot
+    /// frames); a touch-down is recorded as a landing against `gait` at plan
+    /// time `t_plan`.
+    pub fn after_step(
+        &mut self,
+        plant: &MultibodyPlant,
+        t: f64,
+        stance: [bool; 2],
+        sole_centers: &[Vector3<f64>; 2],
+        gait: &GaitPlan,
+        t_plan: f64,
+    ) -> Option<FallReason> {
+        let height = pelvis_height(plant);
+        // NaN (a diverged plant) counts as a fall too.
+        if height.is_nan() || height < PELVIS_FRACTION * self.standing_height {
+            return Some(FallReason::PelvisLow {
+                height,
+                standing: self.standing_height,
+            });
+        }
+        if plant.non_foot_contact() {
+            return Some(FallReason::NonFootContact);
+        }
+        let soles = sole_positions(plant, sole_centers);
+        for side in Side::BOTH {
+            let k = side.index();
+            let at = [soles[k].x, soles[k].y];
+            if stance[k] && !self.was_stance[k] {
+                // A touch-down: where the plan put this foot.
+                let planned = gait.foot_target(side, t_plan);
+                let error = (at[0] - planned[0]).hypot(at[1] - planned[1]);
+                self.landings.push(Landing {
+                    foot: k,
+                    time: t,
+                    planned,
+                    reached: at,
+                    error,
+                });
+                self.touchdown[k] = Some(at);
+            }
+            if stance[k] {
+                let start = *self.touchdown[k].get_or_insert(at);
+                let slip = (at[0] - start[0]).hypot(at[1] - start[1]);
+                self.max_slip = self.max_slip.max(slip);
+                if slip > SLIP_LIMIT {
+                    return Some(FallReason::FootSlip {
+                        foot: k,
+                        distance: slip,
+                    });
+                }
+            } else {
+                self.touchdown[k] = None;
+            }
+            self.was_stance[k] = stance[k];
+        }
+        None
+    }
+}
+
+/// Runs one walk to its end or its first failure.
+pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<WalkResult, WalkError> {
+    let WalkStart {
+        mut plant,
+        mut controller,
+        t_start,
+        duration,
+        ..
+    } = start_walk(config)?;
+    let wbc_every = (config.wbc_dt / config.plant_dt).round() as usize;
+    let mut readout = PlantReadout::new(&plant);
+    let mut rules = WalkRules::new(&plant);
     let com0 = plant.com();
     let steps = (duration / config.plant_dt).round() as usize;
     let ticks = steps / wbc_every + 1;
@@ -417,10 +557,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         Vec::with_capacity(steps),
     );
     let mut tau = vec![0.0; plant.actuated()];
-    let mut touchdown: [Option<[f64; 2]>; 2] = [None, None];
-    let mut was_stance = [true, true];
-    let (mut max_slip, mut cop_margin, mut unsolved) = (0.0f64, 0.0f64, 0usize);
-    let mut landings = Vec::new();
+    let mut cop_margin = 0.0f64;
     let mut outcome = WalkOutcome::Survived;
     let wall = Instant::now();
     let fell = |time: f64, reason: FallReason| WalkOutcome::Fell { time, reason };
@@ -446,14 +583,8 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
                 mpc_us.push(m);
             }
             wbc_us.push(w);
-            let out = stack.wbc().output();
-            unsolved = if out.status == WbcStatus::Solved {
-                0
-            } else {
-                unsolved + 1
-            };
-            if unsolved > WBC_UNSOLVED_LIMIT {
-                outcome = fell(t, FallReason::WbcUnsolved { ticks: unsolved });
+            if let Some(reason) = rules.after_tick(stack.wbc().output().status == WbcStatus::Solved) {
+                outcome = fell(t, reason);
                 break 'run;
             }
             if tick % mpc_every == 0 {
@@ -489,61 +620,17 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         let stack = controller.stack();
         observer.on_step(&plant, stack);
         let t = plant.time() - t_start;
-        // Failure rules.
-        let height = pelvis_height(&plant);
-        // NaN (a diverged plant) counts as a fall too.
-        if height.is_nan() || height < PELVIS_FRACTION * standing_height {
-            outcome = fell(
-                t,
-                FallReason::PelvisLow {
-                    height,
-                    standing: standing_height,
-                },
-            );
+        let rule = rules.after_step(
+            &plant,
+            t,
+            stack.stance(),
+            &stack.sole_centers(),
+            stack.gait(),
+            t - stack.plan_start(),
+        );
+        if let Some(reason) = rule {
+            outcome = fell(t, reason);
             break;
-        }
-        if plant.non_foot_contact() {
-            outcome = fell(t, FallReason::NonFootContact);
-            break;
-        }
-        let stance = stack.stance();
-        let soles = sole_positions(&plant, &stack.sole_centers());
-        let gait = stack.gait();
-        let t_plan = t - stack.plan_start();
-        for side in Side::BOTH {
-            let k = side.index();
-            let at = [soles[k].x, soles[k].y];
-            if stance[k] && !was_stance[k] {
-                // A touch-down: where the plan put this foot.
-                let planned = gait.foot_target(side, t_plan);
-                let error = (at[0] - planned[0]).hypot(at[1] - planned[1]);
-                landings.push(Landing {
-                    foot: k,
-                    time: t,
-                    planned,
-                    reached: at,
-                    error,
-                });
-                touchdown[k] = Some(at);
-            }
-            if stance[k] {
-                let start = *touchdown[k].get_or_insert(at);
-                let slip = (at[0] - start[0]).hypot(at[1] - start[1]);
-                max_slip = max_slip.max(slip);
-                if slip > SLIP_LIMIT {
-                    outcome = fell(
-                        t,
-                        FallReason::FootSlip {
-                            foot: k,
-                            distance: slip,
-                        },
-                    );
-                    break 'run;
-                }
-            } else {
-                touchdown[k] = None;
-            }
-            was_stance[k] = stance[k];
         }
     }
     let elapsed = wall.elapsed().as_secs_f64();
@@ -561,8 +648,8 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
                 .copied()
                 .unwrap_or(0.0)
         },
-        max_foot_slip: max_slip,
-        landings,
+        max_foot_slip: rules.max_slip,
+        landings: rules.landings,
         mpc_us: Percentiles::of(&mpc_us),
         wbc_us: Percentiles::of(&wbc_us),
         controller_us: Percentiles::of(&controller_us),
