@@ -16,18 +16,20 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
-use crate::messages::{ControllerCommand, PlantState, ROLE_CONTROLLER};
-use crate::service::{open_command, open_services, Ipc, Namespace, Services, COMMAND_KEY};
+use crate::messages::{CommandMessage, ControllerCommand, PlantState, StateMessage, ROLE_CONTROLLER};
+use crate::service::{open_command, open_services_for, Ipc, Namespace, Services, COMMAND_KEY};
 use crate::watchdog::{peer_state, wait_for, Heartbeater, Peer, Rejections, SeqGuard};
 use crate::HEARTBEAT_PERIOD;
 
-/// The controller's ports on the services of one namespace.
-pub struct ControllerEndpoint {
-    services: Services,
-    state: Subscriber<Ipc, PlantState, ()>,
+/// The controller's ports on the services of one namespace, for state messages
+/// `S` and command messages `C` (the LIPM pair by default; the humanoid pair is
+/// [`HumanoidControllerEndpoint`]).
+pub struct ControllerEndpoint<S: StateMessage = PlantState, C: CommandMessage = ControllerCommand> {
+    services: Services<S>,
+    state: Subscriber<Ipc, S, ()>,
     state_ready: Listener<Ipc>,
     command_ready: Notifier<Ipc>,
-    command: EntryHandleMut<Ipc, u64, ControllerCommand>,
+    command: EntryHandleMut<Ipc, u64, C>,
     _command_writer: Writer<Ipc, u64>,
     _command_service: blackboard::PortFactory<Ipc, u64>,
     heartbeat: Heartbeater,
@@ -44,20 +46,31 @@ pub struct ControllerEndpoint {
 // Boxing the large variant would allocate per tick (DESIGN §9); it is moved, not copied around.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Incoming {
+pub enum Incoming<S = PlantState> {
     /// The newest valid state; older pending ones were skipped.
-    State(PlantState),
+    State(S),
     /// Nothing new before the timeout.
     Quiet,
 }
 
+/// The humanoid pair's controller endpoint.
+pub type HumanoidControllerEndpoint = ControllerEndpoint<crate::HumanoidState, crate::HumanoidCommand>;
+
 impl ControllerEndpoint {
+    /// The LIPM pair's controller endpoint: [`ControllerEndpoint::open_for`] with
+    /// [`PlantState`] and [`ControllerCommand`].
+    pub fn open(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        Self::open_for(ns, timeout)
+    }
+}
+
+impl<S: StateMessage, C: CommandMessage> ControllerEndpoint<S, C> {
     /// Opens or creates the services of `ns` and the controller's ports. A dead
     /// controller's writer still registered with the command blackboard is
     /// removed by the node's dead-node cleanup; until then creating the writer is
     /// retried up to `timeout`.
-    pub fn open(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
-        let services = open_services(ns, "controller", timeout)?;
+    pub fn open_for(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        let services = open_services_for::<S>(ns, "controller", timeout)?;
         let state = services.state_subscriber()?;
         let state_ready = services.listener(&services.state_ready, "state_ready")?;
         let command_ready = services.notifier(&services.command_ready, "command_ready")?;
@@ -67,13 +80,13 @@ impl ControllerEndpoint {
         // go and retry until the plant has let go too (see `crate::plant`).
         let (service, writer, command) = loop {
             let attempt = || -> Result<_, IpcError> {
-                let service = open_command(&services.node, &services.namespace, true)?;
+                let service = open_command::<C>(&services.node, &services.namespace, true)?;
                 let writer = service
                     .writer_builder()
                     .create()
                     .map_err(|e| IpcError::setup("command writer", e))?;
                 let entry = writer
-                    .entry::<ControllerCommand>(&COMMAND_KEY)
+                    .entry::<C>(&COMMAND_KEY)
                     .map_err(|e| IpcError::setup("command entry", e))?;
                 Ok((service, writer, entry))
             };
@@ -107,7 +120,7 @@ impl ControllerEndpoint {
         self.spin = spin;
     }
 
-    pub fn services(&self) -> &Services {
+    pub fn services(&self) -> &Services<S> {
         &self.services
     }
 
@@ -118,7 +131,7 @@ impl ControllerEndpoint {
 
     /// Takes every pending state and keeps the newest valid one; malformed or
     /// not-newer states are rejected and counted.
-    pub fn poll_state(&mut self) -> Result<Option<PlantState>, IpcError> {
+    pub fn poll_state(&mut self) -> Result<Option<S>, IpcError> {
         let mut newest = None;
         while let Some(sample) = self
             .state
@@ -126,7 +139,7 @@ impl ControllerEndpoint {
             .map_err(|e| IpcError::transfer("receive state", e))?
         {
             let s = *sample;
-            let judged = s.validate().and_then(|()| self.guard.accept(s.run_id, s.seq));
+            let judged = s.validate().and_then(|()| self.guard.accept(s.run_id(), s.seq()));
             match judged {
                 Ok(()) => newest = Some(s),
                 Err(why) => self.rejections.count(&why),
@@ -138,7 +151,7 @@ impl ControllerEndpoint {
     /// Waits up to `timeout` for a new state: polls for at most the spin time, then
     /// blocks on the plant's event (so an idle controller does not spin a core),
     /// sending heartbeats meanwhile. Allocation-free.
-    pub fn wait_state(&mut self, timeout: Duration) -> Result<Incoming, IpcError> {
+    pub fn wait_state(&mut self, timeout: Duration) -> Result<Incoming<S>, IpcError> {
         let start = Instant::now();
         let spin = self.spin.min(timeout);
         while start.elapsed() < spin {
@@ -161,7 +174,7 @@ impl ControllerEndpoint {
     }
 
     /// Writes the answer to the blackboard and wakes the plant. Allocation-free.
-    pub fn answer(&mut self, command: &ControllerCommand) -> Result<(), IpcError> {
+    pub fn answer(&mut self, command: &C) -> Result<(), IpcError> {
         self.command.update_with_copy(*command);
         self.command_ready
             .notify()

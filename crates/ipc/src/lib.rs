@@ -20,15 +20,15 @@ pub mod plant;
 pub mod service;
 pub mod watchdog;
 
-pub use controller::{ControllerEndpoint, Incoming};
+pub use controller::{ControllerEndpoint, HumanoidControllerEndpoint, Incoming};
 pub use error::IpcError;
 pub use loops::{
     run_controller, run_plant, ControllerRun, ControllerSettings, Ending, Fault, LoopError, Mode, OnControllerLoss,
     PlantRun, PlantSettings, PlantSummary, SettingsError,
 };
 pub use messages::*;
-pub use plant::{Answer, PlantEndpoint};
-pub use service::{list_services, Namespace, DEFAULT_NAMESPACE};
+pub use plant::{Answer, HumanoidPlantEndpoint, PlantEndpoint};
+pub use service::{list_services, open_services_for, Namespace, DEFAULT_NAMESPACE};
 pub use watchdog::{monotonic_ns, Peer, Rejections, SeqGuard};
 
 /// How long a wait for the peer polls before it blocks, by default: about the

@@ -182,6 +182,293 @@ pub struct Heartbeat {
     pub last_seq: u64,
 }
 
+/// [`HumanoidState::flags`]: the plant lost its controller and applies the
+/// robot's safe hold (the joint PD on the standing posture).
+pub const STATE_HOLD: u32 = 1 << 3;
+
+/// The multibody plant's robot state at one control tick (1 kHz), published on
+/// `poise/<ns>/state` by `poise plant --robot ...` (DESIGN §8, §12). The sizes in
+/// use are the robot's, sent with every state and checked by the controller
+/// against its model.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("poise::HumanoidState")]
+#[repr(C)]
+pub struct HumanoidState {
+    /// Identifies one plant run; a command must echo it.
+    pub run_id: u64,
+    /// Message counter of this run, from 1, strictly increasing.
+    pub seq: u64,
+    /// Control tick k (t = k × 1 ms).
+    pub tick: u64,
+    /// Time since the controller took over, s (the controller's clock).
+    pub t: f64,
+    /// CLOCK_MONOTONIC when the state was published, ns.
+    pub sent_ns: u64,
+    /// `STATE_*` bits.
+    pub flags: u32,
+    /// Entries of `q` in use (the robot's nq).
+    pub nq: u32,
+    /// Entries of `v` in use (the robot's nv).
+    pub nv: u32,
+    /// Actuated joints (the robot's na = nv − 6): the command must have as many.
+    pub na: u32,
+    /// The walk the run commands, read by the controller from the run's first
+    /// state: steps straight along +x (0: stand) ...
+    pub steps: u32,
+    pub _pad: u32,
+    /// ... of this length, m.
+    pub step_length: f64,
+    /// The ground's wrench on each foot about its frame's origin, in that frame,
+    /// `[force; torque]` (N, N m), as `MultibodyPlant::foot_wrench` gives it.
+    pub foot_wrenches: [[f64; 6]; 2],
+    /// Configuration, Pinocchio layout (x, y, z, qx, qy, qz, qw, joints).
+    pub q: [f64; MAX_DOF],
+    /// Velocity, Pinocchio layout (base linear and angular in the base frame, joints).
+    pub v: [f64; MAX_DOF],
+}
+
+impl Default for HumanoidState {
+    fn default() -> Self {
+        Self {
+            run_id: 0,
+            seq: 0,
+            tick: 0,
+            t: 0.0,
+            sent_ns: 0,
+            flags: 0,
+            nq: 0,
+            nv: 0,
+            na: 0,
+            steps: 0,
+            _pad: 0,
+            step_length: 0.0,
+            foot_wrenches: [[0.0; 6]; 2],
+            q: [0.0; MAX_DOF],
+            v: [0.0; MAX_DOF],
+        }
+    }
+}
+
+/// [`HumanoidCommand::flags`]: the controller's left foot (foot 0) is in stance.
+pub const COMMAND_STANCE_LEFT: u32 = 1;
+/// [`HumanoidCommand::flags`]: the controller's right foot (foot 1) is in stance.
+pub const COMMAND_STANCE_RIGHT: u32 = 1 << 1;
+/// [`HumanoidCommand::flags`]: the WBC QP of this tick was not solved (the
+/// plant's failure rule counts consecutive ones, DESIGN §11).
+pub const COMMAND_WBC_UNSOLVED: u32 = 1 << 2;
+
+/// The walking controller's answer to one [`HumanoidState`] (DESIGN §12's joint
+/// command), written to the blackboard `poise/<ns>/command` (key 0). Every
+/// per-joint array has `na` entries in use, in the model's actuated order.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("poise::HumanoidCommand")]
+#[repr(C)]
+pub struct HumanoidCommand {
+    /// The `run_id` of the state answered.
+    pub run_id: u64,
+    /// The `seq` of the state answered.
+    pub seq: u64,
+    /// The `tick` of the state answered.
+    pub tick: u64,
+    /// Controller time from receiving the state to writing this, ns.
+    pub compute_ns: u64,
+    /// `COMMAND_*` status (`COMMAND_FAILED`: no command; the plant ends the run).
+    pub status: u32,
+    /// Actuated joints in use; must equal the state's `na`.
+    pub na: u32,
+    /// `COMMAND_STANCE_*` and `COMMAND_WBC_UNSOLVED` bits.
+    pub flags: u32,
+    pub _pad: u32,
+    /// Joint torques (feed-forward), N m.
+    pub tau: [f64; MAX_DOF],
+    /// Desired joint positions, rad.
+    pub q_des: [f64; MAX_DOF],
+    /// Desired joint velocities, rad/s.
+    pub v_des: [f64; MAX_DOF],
+    /// Joint stiffness, N m/rad (0: torque only).
+    pub kp: [f64; MAX_DOF],
+    /// Joint damping, N m s/rad.
+    pub kd: [f64; MAX_DOF],
+}
+
+impl Default for HumanoidCommand {
+    fn default() -> Self {
+        Self {
+            run_id: 0,
+            seq: 0,
+            tick: 0,
+            compute_ns: 0,
+            status: COMMAND_OK,
+            na: 0,
+            flags: 0,
+            _pad: 0,
+            tau: [0.0; MAX_DOF],
+            q_des: [0.0; MAX_DOF],
+            v_des: [0.0; MAX_DOF],
+            kp: [0.0; MAX_DOF],
+            kd: [0.0; MAX_DOF],
+        }
+    }
+}
+
+/// What the endpoints need of a state message: its stamp and its own checks.
+/// Implemented by [`PlantState`] (the LIPM pair) and [`HumanoidState`].
+pub trait StateMessage: std::fmt::Debug + Copy + Default + ZeroCopySend + 'static {
+    fn run_id(&self) -> u64;
+    fn seq(&self) -> u64;
+    fn tick(&self) -> u64;
+    /// Stamps the run id, the seq and the send time, as the plant publishes it.
+    fn stamp(&mut self, run_id: u64, seq: u64, sent_ns: u64);
+    /// Counts in range and every value in use finite (the sequence is judged by
+    /// [`crate::watchdog::SeqGuard`]).
+    fn validate(&self) -> Result<(), Invalid>;
+}
+
+/// What the endpoints need of a command message: its echo of the state and its
+/// checks against `expected`, the count the answered state asks for (the LIPM
+/// axis count, the robot's actuated joints).
+pub trait CommandMessage: std::fmt::Debug + Copy + Default + ZeroCopySend + 'static {
+    fn run_id(&self) -> u64;
+    fn seq(&self) -> u64;
+    fn validate(&self, expected: u32) -> Result<(), Invalid>;
+}
+
+impl StateMessage for PlantState {
+    fn run_id(&self) -> u64 {
+        self.run_id
+    }
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+    fn stamp(&mut self, run_id: u64, seq: u64, sent_ns: u64) {
+        (self.run_id, self.seq, self.sent_ns) = (run_id, seq, sent_ns);
+    }
+    fn validate(&self) -> Result<(), Invalid> {
+        PlantState::validate(self)
+    }
+}
+
+impl CommandMessage for ControllerCommand {
+    fn run_id(&self) -> u64 {
+        self.run_id
+    }
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn validate(&self, expected: u32) -> Result<(), Invalid> {
+        ControllerCommand::validate(self, expected)
+    }
+}
+
+impl HumanoidState {
+    /// Counts in range (nq, nv ≤ `MAX_DOF`, na ≤ nv) and every value in use finite.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check_count("nq", self.nq, 1, MAX_DOF as u32)?;
+        check_count("nv", self.nv, 1, MAX_DOF as u32)?;
+        check_count("na", self.na, 0, self.nv)?;
+        if !(self.t.is_finite() && self.step_length.is_finite()) {
+            return Err(Invalid::NonFinite("t"));
+        }
+        if !self.foot_wrenches.iter().all(|w| all_finite(w)) {
+            return Err(Invalid::NonFinite("foot_wrenches"));
+        }
+        if !all_finite(&self.q[..self.nq as usize]) {
+            return Err(Invalid::NonFinite("q"));
+        }
+        if !all_finite(&self.v[..self.nv as usize]) {
+            return Err(Invalid::NonFinite("v"));
+        }
+        Ok(())
+    }
+
+    /// The sizes match a model of `nq`, `nv` and `na` (checked by the controller
+    /// against its robot).
+    pub fn check_sizes(&self, nq: usize, nv: usize, na: usize) -> Result<(), Invalid> {
+        for (field, got, expected) in [("nq", self.nq, nq), ("nv", self.nv, nv), ("na", self.na, na)] {
+            if got as usize != expected {
+                return Err(Invalid::SizeMismatch {
+                    field,
+                    got,
+                    expected: expected as u32,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl HumanoidCommand {
+    /// The controller's stance flags as `[left, right]`.
+    pub fn stance(&self) -> [bool; 2] {
+        [
+            self.flags & COMMAND_STANCE_LEFT != 0,
+            self.flags & COMMAND_STANCE_RIGHT != 0,
+        ]
+    }
+
+    /// A known status, `na` equal to the state's (`expected_na`), and every value
+    /// in use finite.
+    pub fn validate(&self, expected_na: u32) -> Result<(), Invalid> {
+        check_count("na", self.na, 0, MAX_DOF as u32)?;
+        if self.na != expected_na {
+            return Err(Invalid::SizeMismatch {
+                field: "na",
+                got: self.na,
+                expected: expected_na,
+            });
+        }
+        if self.status > COMMAND_FAILED {
+            return Err(Invalid::BadStatus(self.status));
+        }
+        let n = self.na as usize;
+        for (name, a) in [
+            ("tau", &self.tau),
+            ("q_des", &self.q_des),
+            ("v_des", &self.v_des),
+            ("kp", &self.kp),
+            ("kd", &self.kd),
+        ] {
+            if !all_finite(&a[..n]) {
+                return Err(Invalid::NonFinite(name));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl StateMessage for HumanoidState {
+    fn run_id(&self) -> u64 {
+        self.run_id
+    }
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+    fn stamp(&mut self, run_id: u64, seq: u64, sent_ns: u64) {
+        (self.run_id, self.seq, self.sent_ns) = (run_id, seq, sent_ns);
+    }
+    fn validate(&self) -> Result<(), Invalid> {
+        HumanoidState::validate(self)
+    }
+}
+
+impl CommandMessage for HumanoidCommand {
+    fn run_id(&self) -> u64 {
+        self.run_id
+    }
+    fn seq(&self) -> u64 {
+        self.seq
+    }
+    fn validate(&self, expected: u32) -> Result<(), Invalid> {
+        HumanoidCommand::validate(self, expected)
+    }
+}
+
 /// Why a message was rejected (DESIGN §9: bad input is a typed error, never acted on).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum Invalid {
@@ -195,6 +482,13 @@ pub enum Invalid {
     StaleSequence { got: u64, last: u64 },
     #[error("unknown status code {0}")]
     BadStatus(u32),
+    /// A size differs from the peer's model (the robots of the two processes differ).
+    #[error("`{field}` is {got}, the model has {expected}")]
+    SizeMismatch {
+        field: &'static str,
+        got: u32,
+        expected: u32,
+    },
 }
 
 fn check_count(field: &'static str, got: u32, min: u32, max: u32) -> Result<(), Invalid> {
@@ -388,6 +682,64 @@ mod tests {
         let mut c = command();
         c.status = 7;
         assert_eq!(c.validate(1), Err(Invalid::BadStatus(7)));
+    }
+
+    #[test]
+    fn humanoid_messages_check_sizes_and_values() {
+        let s = HumanoidState {
+            nq: 36,
+            nv: 35,
+            na: 29,
+            ..HumanoidState::default()
+        };
+        assert_eq!(s.validate(), Ok(()));
+        assert_eq!(s.check_sizes(36, 35, 29), Ok(()));
+        assert_eq!(
+            s.check_sizes(36, 35, 23),
+            Err(Invalid::SizeMismatch {
+                field: "na",
+                got: 29,
+                expected: 23
+            })
+        );
+        let mut bad = s;
+        bad.na = 36;
+        assert!(matches!(bad.validate(), Err(Invalid::BadCount { field: "na", .. })));
+        let mut bad = s;
+        bad.foot_wrenches[1][4] = f64::NAN;
+        assert_eq!(bad.validate(), Err(Invalid::NonFinite("foot_wrenches")));
+        let mut bad = s;
+        bad.v[34] = f64::INFINITY;
+        assert_eq!(bad.validate(), Err(Invalid::NonFinite("v")));
+
+        let c = HumanoidCommand {
+            na: 29,
+            ..HumanoidCommand::default()
+        };
+        assert_eq!(c.validate(29), Ok(()));
+        assert_eq!(
+            c.validate(23),
+            Err(Invalid::SizeMismatch {
+                field: "na",
+                got: 29,
+                expected: 23
+            })
+        );
+        let mut bad = c;
+        bad.kd[28] = f64::NAN;
+        assert_eq!(bad.validate(29), Err(Invalid::NonFinite("kd")));
+        // An unused slot does not matter.
+        let mut fine = c;
+        fine.tau[29] = f64::NAN;
+        assert_eq!(fine.validate(29), Ok(()));
+        let mut bad = c;
+        bad.status = 9;
+        assert_eq!(bad.validate(29), Err(Invalid::BadStatus(9)));
+        let stance = HumanoidCommand {
+            flags: COMMAND_STANCE_RIGHT | COMMAND_WBC_UNSOLVED,
+            ..c
+        };
+        assert_eq!(stance.stance(), [false, true]);
     }
 
     #[test]

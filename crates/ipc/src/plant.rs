@@ -19,18 +19,20 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
-use crate::messages::{ControllerCommand, PlantState, ROLE_PLANT};
-use crate::service::{open_command, open_services, Ipc, Namespace, Services, COMMAND_KEY};
+use crate::messages::{CommandMessage, ControllerCommand, PlantState, StateMessage, ROLE_PLANT};
+use crate::service::{open_command, open_services_for, Ipc, Namespace, Services, COMMAND_KEY};
 use crate::watchdog::{monotonic_ns, peer_state, wait_for, Heartbeater, Peer, Rejections};
 use crate::HEARTBEAT_PERIOD;
 
-/// The plant's ports on the services of one namespace.
-pub struct PlantEndpoint {
-    services: Services,
-    state: Publisher<Ipc, PlantState, ()>,
+/// The plant's ports on the services of one namespace, for state messages `S`
+/// and command messages `C` (the LIPM pair by default; the humanoid pair is
+/// [`HumanoidPlantEndpoint`]).
+pub struct PlantEndpoint<S: StateMessage = PlantState, C: CommandMessage = ControllerCommand> {
+    services: Services<S>,
+    state: Publisher<Ipc, S, ()>,
     state_ready: Notifier<Ipc>,
     command_ready: Listener<Ipc>,
-    command: Option<CommandReader>,
+    command: Option<CommandReader<C>>,
     heartbeat: Heartbeater,
     run_id: u64,
     seq: u64,
@@ -48,20 +50,23 @@ pub struct PlantEndpoint {
 
 /// The plant's hold on the command blackboard. Fields drop in this order, the
 /// service last.
-struct CommandReader {
-    entry: EntryHandle<Ipc, u64, ControllerCommand>,
+struct CommandReader<C: CommandMessage> {
+    entry: EntryHandle<Ipc, u64, C>,
     _reader: Reader<Ipc, u64>,
     factory: blackboard::PortFactory<Ipc, u64>,
-    last: Option<BlackboardValue<ControllerCommand>>,
+    last: Option<BlackboardValue<C>>,
 }
+
+/// The humanoid pair's plant endpoint.
+pub type HumanoidPlantEndpoint = PlantEndpoint<crate::HumanoidState, crate::HumanoidCommand>;
 
 /// What [`PlantEndpoint::wait_command`] ended with.
 // Boxing the large variant would allocate per tick (DESIGN §9); it is moved, not copied around.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Answer {
+pub enum Answer<C = ControllerCommand> {
     /// The command answering the state, validated.
-    Command(ControllerCommand),
+    Command(C),
     /// No answer in time, and the controller is alive (or cannot be judged).
     Late,
     /// The controller's node is dead, or no controller is connected.
@@ -69,12 +74,20 @@ pub enum Answer {
 }
 
 impl PlantEndpoint {
+    /// The LIPM pair's plant endpoint: [`PlantEndpoint::open_for`] with
+    /// [`PlantState`] and [`ControllerCommand`].
+    pub fn open(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        Self::open_for(ns, timeout)
+    }
+}
+
+impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
     /// Opens or creates the services of `ns` (waiting up to `timeout` for
     /// transient races) and the plant's ports. A new run id is drawn from the
     /// clock and the pid, so that a controller tells a restarted plant's run from
     /// the previous one.
-    pub fn open(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
-        let services = open_services(ns, "plant", timeout)?;
+    pub fn open_for(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        let services = open_services_for::<S>(ns, "plant", timeout)?;
         let state = services.state_publisher()?;
         let state_ready = services.notifier(&services.state_ready, "state_ready")?;
         let command_ready = services.listener(&services.command_ready, "command_ready")?;
@@ -115,17 +128,15 @@ impl PlantEndpoint {
         self.services.cleaned_nodes
     }
 
-    pub fn services(&self) -> &Services {
+    pub fn services(&self) -> &Services<S> {
         &self.services
     }
 
     /// Stamps `state` with the run id, the next seq and the send time, publishes
     /// it and wakes the controller. Returns the seq.
-    pub fn publish(&mut self, state: &mut PlantState) -> Result<u64, IpcError> {
+    pub fn publish(&mut self, state: &mut S) -> Result<u64, IpcError> {
         self.seq += 1;
-        state.run_id = self.run_id;
-        state.seq = self.seq;
-        state.sent_ns = monotonic_ns();
+        state.stamp(self.run_id, self.seq, monotonic_ns());
         self.state
             .send_copy(*state)
             .map_err(|e| IpcError::transfer("publish state", e))?;
@@ -139,13 +150,13 @@ impl PlantEndpoint {
     /// a writer on it; lets go of it otherwise. Returns whether it is held.
     fn connect_command(&mut self) -> bool {
         if self.command.is_none() {
-            let Ok(factory) = open_command(&self.services.node, &self.services.namespace, false) else {
+            let Ok(factory) = open_command::<C>(&self.services.node, &self.services.namespace, false) else {
                 return false;
             };
             let Ok(reader) = factory.reader_builder().create() else {
                 return false;
             };
-            let Ok(entry) = reader.entry::<ControllerCommand>(&COMMAND_KEY) else {
+            let Ok(entry) = reader.entry::<C>(&COMMAND_KEY) else {
                 return false;
             };
             self.command = Some(CommandReader {
@@ -159,9 +170,10 @@ impl PlantEndpoint {
     }
 
     /// The command answering `seq`, if one newer than the last read was written.
-    /// A new write that is malformed, of another run, or answers an older or
+    /// A new write that is malformed (judged with `expected`: the axis count or
+    /// the actuated joints of the state), of another run, or answers an older or
     /// unknown seq is rejected and counted (never returned).
-    pub fn poll_command(&mut self, seq: u64, axis_count: u32) -> Option<ControllerCommand> {
+    pub fn poll_command(&mut self, seq: u64, expected: u32) -> Option<C> {
         if !self.connect_command() {
             return None;
         }
@@ -174,30 +186,30 @@ impl PlantEndpoint {
         let value = c.entry.get();
         let cmd = *value;
         let previous = c.last.replace(value).map(|v| *v);
-        if previous.is_some_and(|p| p.run_id == cmd.run_id && p.seq == cmd.seq && cmd.seq != seq) {
+        if previous.is_some_and(|p| p.run_id() == cmd.run_id() && p.seq() == cmd.seq() && cmd.seq() != seq) {
             // The same answer seen again (the generation counter may over-report).
             return None;
         }
-        if cmd.run_id == 0 && cmd.seq == 0 {
+        if cmd.run_id() == 0 && cmd.seq() == 0 {
             return None; // the blackboard's initial value
         }
-        let judged = if cmd.run_id != self.run_id || cmd.seq <= self.last_accepted || cmd.seq > seq {
+        let judged = if cmd.run_id() != self.run_id || cmd.seq() <= self.last_accepted || cmd.seq() > seq {
             // Another run, a seq that went backwards, or an answer to a state never sent.
             Err(crate::Invalid::StaleSequence {
-                got: cmd.seq,
+                got: cmd.seq(),
                 last: self.last_accepted,
             })
         } else {
-            cmd.validate(axis_count)
+            cmd.validate(expected)
         };
         match judged {
-            Ok(()) if cmd.seq < seq => {
-                self.last_accepted = cmd.seq;
+            Ok(()) if cmd.seq() < seq => {
+                self.last_accepted = cmd.seq();
                 self.late_answers += 1;
                 None
             }
             Ok(()) => {
-                self.last_accepted = cmd.seq;
+                self.last_accepted = cmd.seq();
                 Some(cmd)
             }
             Err(why) => {
@@ -214,22 +226,22 @@ impl PlantEndpoint {
     pub fn wait_command(
         &mut self,
         seq: u64,
-        axis_count: u32,
+        expected: u32,
         timeout: Duration,
         liveness_after: Duration,
         check_every: Duration,
-    ) -> Result<Answer, IpcError> {
+    ) -> Result<Answer<C>, IpcError> {
         let start = Instant::now();
         let mut next_check = liveness_after;
         let spin = self.spin.min(timeout).min(liveness_after);
         while start.elapsed() < spin {
-            if let Some(cmd) = self.poll_command(seq, axis_count) {
+            if let Some(cmd) = self.poll_command(seq, expected) {
                 return Ok(Answer::Command(cmd));
             }
             std::hint::spin_loop();
         }
         loop {
-            if let Some(cmd) = self.poll_command(seq, axis_count) {
+            if let Some(cmd) = self.poll_command(seq, expected) {
                 return Ok(Answer::Command(cmd));
             }
             let waited = start.elapsed();
@@ -238,7 +250,7 @@ impl PlantEndpoint {
                     Peer::Alive => next_check = waited + check_every,
                     lost => {
                         // The answer may have landed just before the peer died.
-                        if let Some(cmd) = self.poll_command(seq, axis_count) {
+                        if let Some(cmd) = self.poll_command(seq, expected) {
                             return Ok(Answer::Command(cmd));
                         }
                         return Ok(Answer::Lost(lost));

@@ -6,8 +6,8 @@
 //!
 //! | service                     | pattern        | payload                  | written by |
 //! |-----------------------------|----------------|--------------------------|------------|
-//! | `poise/<ns>/state`          | publish-subscribe, history 1 | [`PlantState`] | plant |
-//! | `poise/<ns>/command`        | blackboard, key 0 (u64) | [`ControllerCommand`] | controller |
+//! | `poise/<ns>/state`          | publish-subscribe, history 1 | [`PlantState`] or [`HumanoidState`](crate::HumanoidState) | plant |
+//! | `poise/<ns>/command`        | blackboard, key 0 (u64) | [`ControllerCommand`](crate::ControllerCommand) or [`HumanoidCommand`](crate::HumanoidCommand) | controller |
 //! | `poise/<ns>/state_ready`    | event          | —                        | plant |
 //! | `poise/<ns>/command_ready`  | event          | —                        | controller |
 //! | `poise/<ns>/heartbeat`      | publish-subscribe | [`Heartbeat`]         | both |
@@ -42,7 +42,7 @@ use iceoryx2::service::builder::blackboard::BlackboardCreateError;
 use iceoryx2::service::port_factory::{blackboard, event, publish_subscribe};
 
 use crate::error::IpcError;
-use crate::messages::{ControllerCommand, Heartbeat, PlantState};
+use crate::messages::{CommandMessage, Heartbeat, PlantState, StateMessage};
 
 /// The namespace when none is given.
 pub const DEFAULT_NAMESPACE: &str = "default";
@@ -95,11 +95,14 @@ impl Default for Namespace {
     }
 }
 
-/// The services of one namespace, opened or created, and the node that holds them.
-pub struct Services {
+/// The services of one namespace, opened or created, and the node that holds
+/// them. `S` is the state message: [`PlantState`] for the LIPM pair,
+/// [`crate::HumanoidState`] for the humanoid pair (iceoryx2 refuses to open a
+/// service whose payload type differs, so mismatched processes fail at start-up).
+pub struct Services<S: StateMessage = PlantState> {
     pub node: Node<Ipc>,
     pub namespace: Namespace,
-    pub state: publish_subscribe::PortFactory<Ipc, PlantState, ()>,
+    pub state: publish_subscribe::PortFactory<Ipc, S, ()>,
     pub state_ready: event::PortFactory<Ipc>,
     pub command_ready: event::PortFactory<Ipc>,
     pub heartbeat: publish_subscribe::PortFactory<Ipc, Heartbeat, ()>,
@@ -113,9 +116,19 @@ fn service_name(ns: &Namespace, leaf: &str) -> Result<ServiceName, IpcError> {
 }
 
 /// Creates a node for `role` (removing the resources of dead nodes first), then
-/// opens or creates every service of `ns`, retrying transient races (another
-/// process creating the same service) until `timeout`.
+/// opens or creates every service of `ns` for the LIPM pair's [`PlantState`],
+/// retrying transient races (another process creating the same service) until
+/// `timeout`.
 pub fn open_services(ns: &Namespace, role: &str, timeout: Duration) -> Result<Services, IpcError> {
+    open_services_for::<PlantState>(ns, role, timeout)
+}
+
+/// [`open_services`] for the state message `S`.
+pub fn open_services_for<S: StateMessage>(
+    ns: &Namespace,
+    role: &str,
+    timeout: Duration,
+) -> Result<Services<S>, IpcError> {
     // iceoryx2 warns on stderr that no config file was found; defaults are what we want.
     set_log_level(LogLevel::Error);
     let node_name = ns.node_name(role);
@@ -142,7 +155,7 @@ pub fn open_services(ns: &Namespace, role: &str, timeout: Duration) -> Result<Se
     let state = loop {
         match node
             .service_builder(&state_name)
-            .publish_subscribe::<PlantState>()
+            .publish_subscribe::<S>()
             .history_size(1)
             .subscriber_max_buffer_size(4)
             .max_publishers(2)
@@ -197,9 +210,9 @@ pub fn open_services(ns: &Namespace, role: &str, timeout: Duration) -> Result<Se
     })
 }
 
-/// Opens the command blackboard, or with `create` creates it when it does not
-/// exist (only the controller creates it, see [`crate::plant`]).
-pub fn open_command(
+/// Opens the command blackboard of command message `C`, or with `create` creates
+/// it when it does not exist (only the controller creates it, see [`crate::plant`]).
+pub fn open_command<C: CommandMessage>(
     node: &Node<Ipc>,
     ns: &Namespace,
     create: bool,
@@ -210,7 +223,7 @@ pub fn open_command(
             .service_builder(&name)
             .blackboard_creator::<u64>()
             .max_readers(8)
-            .add::<ControllerCommand>(COMMAND_KEY, ControllerCommand::default())
+            .add::<C>(COMMAND_KEY, C::default())
             .create();
         match created {
             Ok(s) => return Ok(s),
@@ -230,7 +243,7 @@ pub(crate) struct CommonPorts {
     pub heartbeat: Publisher<Ipc, Heartbeat, ()>,
 }
 
-impl Services {
+impl<S: StateMessage> Services<S> {
     pub(crate) fn common_ports(&self) -> Result<CommonPorts, IpcError> {
         Ok(CommonPorts {
             heartbeat: self
@@ -241,14 +254,14 @@ impl Services {
         })
     }
 
-    pub(crate) fn state_publisher(&self) -> Result<Publisher<Ipc, PlantState, ()>, IpcError> {
+    pub(crate) fn state_publisher(&self) -> Result<Publisher<Ipc, S, ()>, IpcError> {
         self.state
             .publisher_builder()
             .create()
             .map_err(|e| IpcError::setup("state publisher", e))
     }
 
-    pub(crate) fn state_subscriber(&self) -> Result<Subscriber<Ipc, PlantState, ()>, IpcError> {
+    pub(crate) fn state_subscriber(&self) -> Result<Subscriber<Ipc, S, ()>, IpcError> {
         self.state
             .subscriber_builder()
             .create()

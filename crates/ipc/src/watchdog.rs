@@ -110,7 +110,9 @@ impl Rejections {
     pub fn count(&mut self, why: &Invalid) {
         match why {
             Invalid::NonFinite(_) => self.non_finite += 1,
-            Invalid::BadCount { .. } | Invalid::AxisMismatch { .. } => self.bad_count += 1,
+            Invalid::BadCount { .. } | Invalid::AxisMismatch { .. } | Invalid::SizeMismatch { .. } => {
+                self.bad_count += 1
+            }
             Invalid::StaleSequence { .. } => self.stale_sequence += 1,
             Invalid::BadStatus(_) => self.bad_status += 1,
         }
