@@ -23,8 +23,9 @@ pub mod watchdog;
 pub use controller::{ControllerEndpoint, HumanoidControllerEndpoint, Incoming};
 pub use error::IpcError;
 pub use loops::{
-    run_controller, run_plant, ControllerRun, ControllerSettings, Ending, Fault, LoopError, Mode, OnControllerLoss,
-    PlantRun, PlantSettings, PlantSummary, SettingsError,
+    run_controller, run_humanoid_controller, run_humanoid_plant, run_plant, ControllerRun, ControllerSettings, Ending,
+    Fault, HumanoidEnding, HumanoidPlantRun, HumanoidTick, LoopError, Mode, OnControllerLoss, PlantRun, PlantSettings,
+    PlantSummary, SettingsError,
 };
 pub use messages::*;
 pub use plant::{Answer, HumanoidPlantEndpoint, PlantEndpoint};

@@ -11,12 +11,16 @@
 //! lost plant) goes to stderr; everything else is in the returned value.
 
 mod controller;
+pub mod humanoid;
 mod plant;
 mod plant_modes;
 mod settings;
 mod tick;
 
 pub use controller::{run_controller, ControllerRun};
+pub use humanoid::{
+    run_humanoid_controller, run_humanoid_plant, HoldSample, HumanoidEnding, HumanoidPlantRun, HumanoidTick,
+};
 pub use plant::{run_plant, Ending, Fault, PlantRun, PlantSummary};
 pub use settings::{ControllerSettings, Mode, OnControllerLoss, PlantSettings, SettingsError};
 pub use tick::tick;
@@ -37,4 +41,16 @@ pub enum LoopError {
     /// The controller's MPCs could not be built for the scenario.
     #[error(transparent)]
     Controller(#[from] poise_humanoid::LipmError),
+    /// The humanoid pair's walk (plant or controller) could not be built.
+    #[error(transparent)]
+    Walk(#[from] poise_sim::humanoid::WalkError),
+    #[error(transparent)]
+    Urdf(#[from] poise_rbd::UrdfError),
+    /// A state whose sizes do not fit the controller's robot (the robots of the
+    /// two processes differ).
+    #[error("the plant's robot does not fit the controller's: {0}")]
+    Sizes(#[from] crate::messages::Invalid),
+    /// The robot has more coordinates than a message carries.
+    #[error("the robot has nq = {nq}, nv = {nv}; a message carries at most {max}")]
+    RobotTooLarge { nq: usize, nv: usize, max: usize },
 }

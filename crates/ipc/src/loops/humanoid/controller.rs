@@ -1,0 +1,219 @@
+//! The controller process of the humanoid pair: the [`WalkingController`] built
+//! from a run's first state, answering every state with its joint command.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use nalgebra::DVector;
+use poise_humanoid::{Observation, WalkingController};
+use poise_rbd::Force;
+use poise_sim::humanoid::{walking_controller_at, WalkConfig};
+use poise_sim::runner::Percentiles;
+use poise_wbc::WbcStatus;
+
+use super::super::{ControllerRun, ControllerSettings, LoopError};
+use crate::controller::{HumanoidControllerEndpoint, Incoming};
+use crate::messages::{
+    HumanoidCommand, HumanoidState, Invalid, COMMAND_FAILED, COMMAND_OK, COMMAND_STANCE_LEFT, COMMAND_STANCE_RIGHT,
+    COMMAND_WBC_UNSOLVED, MAX_DOF, STATE_END,
+};
+use crate::watchdog::{monotonic_ns, Peer};
+
+/// One run's controller and the buffers its tick reads the state into, sized
+/// from the robot when the run's first state arrives.
+pub struct HumanoidTick {
+    controller: WalkingController,
+    q: DVector<f64>,
+    v: DVector<f64>,
+    wrenches: [Force; 2],
+    na: usize,
+}
+
+impl HumanoidTick {
+    /// The controller `walking_controller_at` builds for `config` with the walk
+    /// of `first` (its `steps` of `step_length`) standing at `first`'s q: in a
+    /// lockstep run, the in-process walk's controller exactly. Allocates (once
+    /// per run). A state whose sizes do not fit the robot is a typed error.
+    pub fn new(config: &WalkConfig, first: &HumanoidState) -> Result<Self, LoopError> {
+        let mut config = config.clone();
+        config.scenario.steps = first.steps as usize;
+        config.scenario.step_length = first.step_length;
+        let model = config.robot.model()?;
+        let na = model.nv.saturating_sub(6);
+        first.check_sizes(model.nq, model.nv, na)?;
+        let q = DVector::from_column_slice(&first.q[..model.nq]);
+        let controller = walking_controller_at(&config, &q)?;
+        Ok(Self {
+            controller,
+            v: DVector::zeros(model.nv),
+            q,
+            wrenches: [Force::zeros(); 2],
+            na,
+        })
+    }
+
+    pub fn controller(&self) -> &WalkingController {
+        &self.controller
+    }
+
+    /// One control tick: the state as an observation, the controller's step, its
+    /// joint command (with its stance feet and whether its WBC solved) answered
+    /// with the state's run id and seq. A state of the wrong sizes or a step that
+    /// fails is answered `COMMAND_FAILED`. Allocation-free.
+    pub fn tick(&mut self, state: &HumanoidState, received: Instant) -> HumanoidCommand {
+        let mut cmd = HumanoidCommand {
+            run_id: state.run_id,
+            seq: state.seq,
+            tick: state.tick,
+            status: COMMAND_OK,
+            na: self.na as u32,
+            ..HumanoidCommand::default()
+        };
+        let sizes: Result<(), Invalid> = state.check_sizes(self.q.len(), self.v.len(), self.na);
+        if sizes.is_err() || self.na > MAX_DOF {
+            cmd.status = COMMAND_FAILED;
+            return cmd;
+        }
+        let (nq, nv) = (self.q.len(), self.v.len());
+        self.q.as_mut_slice().copy_from_slice(&state.q[..nq]);
+        self.v.as_mut_slice().copy_from_slice(&state.v[..nv]);
+        for (w, s) in self.wrenches.iter_mut().zip(&state.foot_wrenches) {
+            *w = Force::from_column_slice(s);
+        }
+        let observation = Observation {
+            t: state.t,
+            q: &self.q,
+            v: &self.v,
+            foot_wrenches: Some(&self.wrenches),
+        };
+        match self.controller.step(&observation) {
+            Ok(c) => {
+                let n = self.na;
+                cmd.tau[..n].copy_from_slice(c.tau.as_slice());
+                cmd.q_des[..n].copy_from_slice(c.q_des.as_slice());
+                cmd.v_des[..n].copy_from_slice(c.v_des.as_slice());
+                cmd.kp[..n].copy_from_slice(c.kp.as_slice());
+                cmd.kd[..n].copy_from_slice(c.kd.as_slice());
+                let stance = self.controller.stance();
+                let solved = self.controller.stack().wbc().output().status == WbcStatus::Solved;
+                cmd.flags = if stance[0] { COMMAND_STANCE_LEFT } else { 0 }
+                    | if stance[1] { COMMAND_STANCE_RIGHT } else { 0 }
+                    | if solved { 0 } else { COMMAND_WBC_UNSOLVED };
+            }
+            Err(_) => cmd.status = COMMAND_FAILED,
+        }
+        cmd.compute_ns = received.elapsed().as_nanos() as u64;
+        cmd
+    }
+}
+
+/// Answers the states arriving at `ep` with the walking controller of `config`
+/// (its robot and controller settings; the walk comes with the states) until a
+/// run ends (see [`ControllerSettings::serve`]), `stop` is set or no plant has
+/// been seen for [`ControllerSettings::max_idle`]. A new run id builds a new
+/// controller from that run's first state (allocates, once per run); each tick
+/// in between is [`HumanoidTick::tick`], allocation-free. A first state that does
+/// not fit the robot ends the loop with a typed error.
+pub fn run_humanoid_controller(
+    mut ep: HumanoidControllerEndpoint,
+    config: &WalkConfig,
+    settings: &ControllerSettings,
+    stop: &AtomicBool,
+) -> Result<ControllerRun, LoopError> {
+    settings.validate()?;
+    config.validate()?;
+    let mut run: Option<HumanoidTick> = None;
+    let capacity = 64 * 1024;
+    let mut compute_us = Vec::with_capacity(capacity);
+    let mut response_us = Vec::with_capacity(capacity);
+    let (mut ticks, mut failed, mut deadline_misses, mut plant_losses) = (0, 0, 0, 0);
+    let mut run_id = 0;
+    let mut first_of_run = true;
+    let mut quiet_since = Instant::now();
+    let (mut idle, mut seen_plant, mut ended) = (false, false, false);
+    while !stop.load(Ordering::Relaxed) {
+        match ep.wait_state(settings.plant_check)? {
+            Incoming::State(state) => {
+                let received = Instant::now();
+                quiet_since = received;
+                seen_plant = true;
+                if idle && plant_losses > 0 {
+                    eprintln!("controller: a plant is back");
+                }
+                idle = false;
+                if state.flags & STATE_END != 0 {
+                    ended = true;
+                    if settings.serve {
+                        eprintln!("controller: run over, serving the next");
+                        continue;
+                    }
+                    break;
+                }
+                if state.run_id != run_id || run.is_none() {
+                    match HumanoidTick::new(config, &state) {
+                        Ok(t) => run = Some(t),
+                        Err(e) => {
+                            // Tell the plant (it ends the run), then stop.
+                            let refused = HumanoidCommand {
+                                run_id: state.run_id,
+                                seq: state.seq,
+                                tick: state.tick,
+                                status: COMMAND_FAILED,
+                                na: state.na.min(MAX_DOF as u32),
+                                ..HumanoidCommand::default()
+                            };
+                            ep.answer(&refused)?;
+                            return Err(e);
+                        }
+                    }
+                    run_id = state.run_id;
+                    first_of_run = true;
+                }
+                let Some(controller) = run.as_mut() else { continue };
+                let cmd = controller.tick(&state, received);
+                ep.answer(&cmd)?;
+                ticks += 1;
+                failed += usize::from(cmd.status == COMMAND_FAILED);
+                let response = monotonic_ns().saturating_sub(state.sent_ns) as f64 / 1e3;
+                // The first state of a run waited for the controller to be built.
+                let first = std::mem::replace(&mut first_of_run, false);
+                deadline_misses += usize::from(!first && response > config.wbc_dt * 1e6);
+                if !first && compute_us.len() < compute_us.capacity() {
+                    compute_us.push(cmd.compute_ns as f64 / 1e3);
+                    response_us.push(response);
+                }
+            }
+            Incoming::Quiet => match ep.plant() {
+                Peer::Alive => quiet_since = Instant::now(),
+                lost => {
+                    if !idle && seen_plant {
+                        let what = if lost == Peer::Dead { "dead" } else { "gone" };
+                        eprintln!("controller: plant {what}; idling until one comes back");
+                        let cleaned = ep.cleanup_dead();
+                        if cleaned > 0 {
+                            eprintln!("controller: removed the stale resources of {cleaned} dead node(s)");
+                        }
+                        plant_losses += 1;
+                    }
+                    idle = true;
+                    if let Some(max_idle) = settings.max_idle {
+                        if quiet_since.elapsed() >= max_idle {
+                            eprintln!("controller: no plant for {:.1} s, exiting", max_idle.as_secs_f64());
+                            break;
+                        }
+                    }
+                }
+            },
+        }
+    }
+    Ok(ControllerRun {
+        ticks,
+        failed,
+        compute_us: Percentiles::of(&compute_us),
+        response_us: Percentiles::of(&response_us),
+        deadline_misses,
+        plant_losses,
+        rejections: ep.rejections,
+        ended,
+    })
+}

@@ -1,0 +1,41 @@
+//! The humanoid pair (DESIGN §8, §11, §12): the multibody plant of a walk as its
+//! own process ([`run_humanoid_plant`]) and the `poise_humanoid::WalkingController` answering it
+//! from another ([`run_humanoid_controller`], its allocation-free tick
+//! [`HumanoidTick::tick`]).
+//!
+//! The plant runs what `poise_sim::humanoid::run_walk` runs, built by the same
+//! `start_walk` and judged by the same `WalkRules`: the plant at 2 kHz, the
+//! scenario's push, DESIGN §11's failure rules. Each control tick (1 kHz) it
+//! publishes a [`HumanoidState`](crate::HumanoidState) (t, q, v, the foot
+//! wrenches, the robot's sizes and the walk commanded) and applies the answering
+//! [`HumanoidCommand`](crate::HumanoidCommand)'s torques for the tick's plant steps.
+//!
+//! The controller is built from the run's first state: its q is the plant's
+//! settled q (the state of tick 0 is read before any step, as `run_walk` reads
+//! it), which is the standing posture `walking_controller` takes, and its
+//! `steps` and `step_length` are the walk to command. Nothing else has to reach
+//! the controller, and in lockstep the torques are `run_walk`'s bit for bit.
+//!
+//! The robot's safe hold: when the controller is lost (its node dead, or gone),
+//! the plant applies the joint PD on the standing posture
+//! (`poise_humanoid::PdPosture` on the settled posture, at the plant rate, as the
+//! robot settled on it), not zero torque: zero torque drops the robot. Then
+//! [`OnControllerLoss::End`](super::OnControllerLoss::End) ends the run at once;
+//! [`OnControllerLoss::Wait`](super::OnControllerLoss::Wait) keeps the plant
+//! stepping on the hold (publishing states flagged `STATE_HOLD`) for the connect
+//! timeout and then ends it. Either way the run ends as
+//! [`HumanoidEnding::ControllerLost`] and `poise plant` exits non-zero. The walk's
+//! plan lives in the lost controller, so a restarted controller is not taken back.
+
+mod controller;
+mod plant;
+
+pub use controller::{run_humanoid_controller, HumanoidTick};
+pub use plant::{run_humanoid_plant, HoldSample, HumanoidEnding, HumanoidPlantRun};
+
+use std::time::Duration;
+
+/// A lost controller is judged after this much silence, then this often: at the
+/// 1 ms control period, a killed controller is detected within two periods.
+pub(crate) const LIVENESS_AFTER: Duration = Duration::from_micros(500);
+pub(crate) const LIVENESS_EVERY: Duration = Duration::from_micros(500);
