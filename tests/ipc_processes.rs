@@ -455,3 +455,162 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
     drop(ep);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The humanoid tests each keep two processes busy (three with the in-process
+/// walk); run one at a time so that the detection bound is not measured on a
+/// starved plant.
+static HUMANOID: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn humanoid_lock() -> std::sync::MutexGuard<'static, ()> {
+    HUMANOID.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Records the torques the plant applied at every plant step of an in-process walk.
+struct Torques(Vec<Vec<f64>>);
+
+impl poise::sim::humanoid::WalkObserver for Torques {
+    fn on_step(&mut self, plant: &poise::sim::multibody::MultibodyPlant, _stack: &poise::humanoid::HumanoidStack) {
+        self.0.push(plant.applied_torque().as_slice().to_vec());
+    }
+}
+
+#[test]
+fn humanoid_lockstep_torques_equal_the_in_process_walk_bit_for_bit() {
+    use poise::sim::humanoid::{run_walk, HumanoidScenario, WalkConfig};
+    let _one_at_a_time = humanoid_lock();
+    let ns = namespace("g1-lockstep");
+    let d = dir("g1-lockstep");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    let p = kids.plant(
+        &ns,
+        &["--robot", "g1", "--scenario", "g1-walk", "--steps", "2", "--torques"],
+        &json,
+        &d.join("plant.log"),
+    );
+    kids.succeeds(p, "plant");
+    kids.succeeds(c, "controller");
+
+    let mut scenario = HumanoidScenario::preset("g1-walk").unwrap();
+    scenario.steps = 2;
+    let mut reference = Torques(Vec::new());
+    let walk = run_walk(&WalkConfig::new(scenario), &mut reference).unwrap();
+    assert!(walk.survived(), "{:?}", walk.outcome);
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived", "{}", log_of(&d.join("plant.log")));
+    assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
+    assert_eq!(plant["summary"]["rejected_commands"], 0);
+    let applied = plant["applied_torque"].as_array().unwrap();
+    assert_eq!(applied.len(), reference.0.len(), "plant steps");
+    assert!(applied.len() > 8000, "{} plant steps", applied.len());
+    for (step, (ours, theirs)) in applied.iter().zip(&reference.0).enumerate() {
+        let want: Vec<u64> = theirs.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(floats(ours), want, "applied torques differ at plant step {step}");
+    }
+    assert!(list_services(&Namespace::new(&ns).unwrap()).unwrap().is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Blocks until the humanoid plant has published a state of tick `k` or later.
+fn wait_for_humanoid_tick(ns: &str, k: u64) {
+    let services = poise::ipc::open_services_for::<poise::ipc::HumanoidState>(
+        &Namespace::new(ns).unwrap(),
+        "watcher",
+        Duration::from_secs(5),
+    )
+    .unwrap();
+    let sub = services.state.subscriber_builder().create().unwrap();
+    let start = Instant::now();
+    loop {
+        while let Some(s) = sub.receive().unwrap() {
+            if s.tick >= k {
+                return;
+            }
+        }
+        assert!(start.elapsed() < DEADLINE, "the plant never reached tick {k}");
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+/// Lockstep paced at real time (the debug build's controller is slower than
+/// 1 kHz, so real-time mode would apply stale torques before the kill).
+#[test]
+fn a_killed_humanoid_controller_is_detected_and_the_robot_holds_its_posture() {
+    let _one_at_a_time = humanoid_lock();
+    let ns = namespace("g1-kill");
+    let d = dir("g1-kill");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let p = kids.plant(
+        &ns,
+        &[
+            "--robot",
+            "g1",
+            "--scenario",
+            "g1-stand",
+            "--pace",
+            "1",
+            "--connect-timeout",
+            "1",
+        ],
+        &json,
+        &d.join("plant.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    wait_for_humanoid_tick(&ns, 300);
+    let killed_at = unix_ns();
+    kids.kill(c); // SIGKILL
+    let status = kids.wait(p, "plant");
+    assert!(!status.success(), "a plant that lost its controller exited 0");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "controller_lost", "{}", log_of(&d.join("plant.log")));
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    let f = &faults[0];
+    assert_eq!(f["kind"], "controller_dead");
+    assert_eq!(f["fallback"], "pd_hold");
+    // Detected within 2 control periods (2 ms) of the kill. (The unanswered state
+    // may have been published well before the kill: the debug build's controller
+    // can take several periods on a tick.)
+    let waited_ms = f["waited_ms"].as_f64().unwrap();
+    let detected = f["detected_unix_ns"].as_u64().unwrap() as u128;
+    let latency_ms = detected.saturating_sub(killed_at) as f64 / 1e6;
+    eprintln!(
+        "humanoid controller loss detected {latency_ms:.2} ms after the SIGKILL, {waited_ms:.2} ms after the unanswered state"
+    );
+    assert!(
+        detected >= killed_at && latency_ms <= 2.0,
+        "detected {latency_ms:.2} ms after the kill"
+    );
+    // The hold: the PD on the standing posture, not zero torque.
+    let hold = &plant["hold"];
+    let vec = |v: &Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+    let (q, v, tau) = (vec(&hold["q"]), vec(&hold["v"]), vec(&hold["tau"]));
+    let posture = nalgebra::DVector::from_vec(vec(&plant["posture"]));
+    let model = poise::sim::multibody::Robot::G1.model().unwrap();
+    let pd = poise::humanoid::PdPosture::new(&model, posture);
+    let mut want = vec![0.0; tau.len()];
+    pd.torque(
+        &nalgebra::DVector::from_vec(q),
+        &nalgebra::DVector::from_vec(v),
+        &mut want,
+    );
+    assert_eq!(
+        tau.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        want.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        "the hold's torques are not the posture PD's"
+    );
+    assert!(tau.iter().any(|x| x.abs() > 1e-3), "the hold applied zero torque");
+    // The robot stood on the hold for at least 0.5 s, then the run ended (no fall).
+    let held = plant["held_until"].as_f64().unwrap() - hold["t"].as_f64().unwrap();
+    assert!(held >= 0.5, "held only {held:.3} s");
+    assert!(log_of(&d.join("plant.log")).contains("controller lost"));
+    let _ = std::fs::remove_dir_all(&d);
+}
