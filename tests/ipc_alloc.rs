@@ -69,3 +69,104 @@ fn controller_tick_does_not_allocate_but_a_published_sample_does() {
         "publishing 50 samples allocated only {publish_allocs} times"
     );
 }
+
+/// The humanoid pair's ticks are allocation-free too: the controller's (take the
+/// state, `HumanoidTick::tick`, answer) and the plant's between two publishes
+/// (read the answer, two plant steps with its torques, the failure rules).
+/// The plant's publish, which allocates in iceoryx2, is outside the counted regions.
+#[test]
+fn humanoid_ticks_do_not_allocate() {
+    use poise::ipc::{HumanoidControllerEndpoint, HumanoidPlantEndpoint, HumanoidState, HumanoidTick};
+    use poise::sim::humanoid::{start_walk, HumanoidScenario, WalkConfig, WalkRules};
+
+    let ns = Namespace::new(&format!("alloc-g1-{}", std::process::id())).unwrap();
+    let mut plant_ep = HumanoidPlantEndpoint::open_for(&ns, Duration::from_secs(5)).unwrap();
+    let mut ctrl_ep = HumanoidControllerEndpoint::open_for(&ns, Duration::from_secs(5)).unwrap();
+    let mut scenario = HumanoidScenario::preset("g1-walk").unwrap();
+    scenario.steps = 2;
+    let config = WalkConfig::new(scenario);
+    let mut walk = start_walk(&config).unwrap();
+    let plan = walk.controller.stack();
+    let (soles, plan_start) = (plan.sole_centers(), plan.plan_start());
+    let mut rules = WalkRules::new(&walk.plant);
+    rules.landings.reserve(16);
+    let plant = &mut walk.plant;
+    let (nq, nv, na) = (plant.model().nq, plant.model().nv, plant.actuated());
+    let mut tau = vec![0.0; na];
+    let mut controller: Option<HumanoidTick> = None;
+    let (mut controller_allocs, mut plant_allocs) = (0, 0);
+    let ticks = 300;
+    for k in 0..ticks {
+        let mut s = HumanoidState {
+            tick: k,
+            t: plant.time() - walk.t_start,
+            flags: STATE_RUNNING,
+            nq: nq as u32,
+            nv: nv as u32,
+            na: na as u32,
+            steps: config.scenario.steps as u32,
+            step_length: config.scenario.step_length,
+            ..HumanoidState::default()
+        };
+        s.q[..nq].copy_from_slice(plant.q().as_slice());
+        s.v[..nv].copy_from_slice(plant.v().as_slice());
+        for (f, w) in s.foot_wrenches.iter_mut().enumerate() {
+            w.copy_from_slice(plant.foot_wrench(f).as_slice());
+        }
+        let seq = plant_ep.publish(&mut s).unwrap();
+        if controller.is_none() {
+            // Built from the run's first state: allocates, once per run.
+            controller = Some(HumanoidTick::new(&config, &s).unwrap());
+        }
+        let c = controller.as_mut().unwrap();
+
+        let (cmd, n) = allocations_in(|| {
+            let state = match ctrl_ep.wait_state(Duration::from_secs(5)).unwrap() {
+                Incoming::State(s) => s,
+                Incoming::Quiet => panic!("no state"),
+            };
+            let cmd = c.tick(&state, Instant::now());
+            ctrl_ep.answer(&cmd).unwrap();
+            cmd
+        });
+        assert_eq!(cmd.status, COMMAND_OK, "tick {k}");
+        // The first ticks may warm up lazily built solver state.
+        if k >= 2 {
+            controller_allocs += n;
+        }
+
+        let stance = cmd.stance();
+        let gait = c.controller().stack().gait();
+        let (fell, n) = allocations_in(|| {
+            let got = plant_ep.poll_command(seq, na as u32).expect("the answer");
+            tau.copy_from_slice(&got.tau[..na]);
+            let mut fell = rules
+                .after_tick(got.flags & poise::ipc::COMMAND_WBC_UNSOLVED == 0)
+                .is_some();
+            for _ in 0..2 {
+                plant.step(&tau).unwrap();
+                let t = plant.time() - walk.t_start;
+                fell |= rules
+                    .after_step(plant, t, stance, &soles, gait, t - plan_start)
+                    .is_some();
+            }
+            fell
+        });
+        assert!(!fell, "the robot fell at tick {k}");
+        if k >= 2 {
+            plant_allocs += n;
+        }
+    }
+    assert_eq!(
+        controller_allocs,
+        0,
+        "the humanoid controller tick allocated {controller_allocs} times in {} ticks",
+        ticks - 2
+    );
+    assert_eq!(
+        plant_allocs,
+        0,
+        "the humanoid plant tick allocated {plant_allocs} times in {} ticks",
+        ticks - 2
+    );
+}

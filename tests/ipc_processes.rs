@@ -504,12 +504,13 @@ fn humanoid_lockstep_torques_equal_the_in_process_walk_bit_for_bit() {
     assert_eq!(plant["outcome"], "survived", "{}", log_of(&d.join("plant.log")));
     assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
     assert_eq!(plant["summary"]["rejected_commands"], 0);
-    let applied = plant["applied_torque"].as_array().unwrap();
-    assert_eq!(applied.len(), reference.0.len(), "plant steps");
-    assert!(applied.len() > 8000, "{} plant steps", applied.len());
-    for (step, (ours, theirs)) in applied.iter().zip(&reference.0).enumerate() {
+    let na = plant["na"].as_u64().unwrap() as usize;
+    let applied = floats(&plant["applied_torque"]);
+    assert_eq!(applied.len(), reference.0.len() * na, "plant steps × na");
+    assert!(reference.0.len() > 8000, "{} plant steps", reference.0.len());
+    for (step, (ours, theirs)) in applied.chunks(na).zip(&reference.0).enumerate() {
         let want: Vec<u64> = theirs.iter().map(|x| x.to_bits()).collect();
-        assert_eq!(floats(ours), want, "applied torques differ at plant step {step}");
+        assert_eq!(ours, &want[..], "applied torques differ at plant step {step}");
     }
     assert!(list_services(&Namespace::new(&ns).unwrap()).unwrap().is_empty());
     let _ = std::fs::remove_dir_all(&d);

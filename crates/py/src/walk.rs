@@ -138,8 +138,8 @@ pub fn walk<'py>(
     log: Option<std::path::PathBuf>,
     log_every: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let every = std::num::NonZeroUsize::new(log_every)
-        .ok_or_else(|| PyValueError::new_err("log_every must be at least 1"))?;
+    let every =
+        std::num::NonZeroUsize::new(log_every).ok_or_else(|| PyValueError::new_err("log_every must be at least 1"))?;
     let push = push
         .map(str::parse::<PelvisPush>)
         .transpose()

@@ -72,8 +72,8 @@ pub struct HumanoidPlantRun {
     pub held_until: Option<f64>,
     pub hold: Option<HoldSample>,
     /// The torques applied at every plant step (`MultibodyPlant::applied_torque`),
-    /// when asked for; empty otherwise.
-    pub applied_torque: Vec<Vec<f64>>,
+    /// `na` entries per step one after the other, when asked for; empty otherwise.
+    pub applied_torque: Vec<f64>,
     pub summary: PlantSummary,
 }
 
@@ -98,7 +98,7 @@ struct Run<'a> {
     stance: [bool; 2],
     sole_centers: [nalgebra::Vector3<f64>; 2],
     record: bool,
-    applied: Vec<Vec<f64>>,
+    applied: Vec<f64>,
     holding: Option<Instant>,
     held_until: Option<f64>,
     hold: Option<HoldSample>,
@@ -140,9 +140,13 @@ pub fn run_humanoid_plant(
         step_length: config.scenario.step_length,
         ..HumanoidState::default()
     };
+    let mut rules = WalkRules::new(plant);
+    // Room for every landing (two per step, the closing step and slack), so that a
+    // touch-down does not allocate in the loop.
+    rules.landings.reserve(2 * config.scenario.steps + 8);
     let mut run = Run {
         pd: PdPosture::new(plant.model(), start.posture.clone()),
-        rules: WalkRules::new(plant),
+        rules,
         sole_centers: start.controller.stack().sole_centers(),
         ep,
         config,
@@ -152,7 +156,7 @@ pub fn run_humanoid_plant(
         tau: vec![0.0; na],
         stance: [true, true],
         record: record_torques,
-        applied: Vec::with_capacity(if record_torques { steps } else { 0 }),
+        applied: Vec::with_capacity(if record_torques { steps * na } else { 0 }),
         holding: None,
         held_until: None,
         hold: None,
@@ -284,7 +288,8 @@ impl Run<'_> {
             self.held_until = Some(t);
         }
         if self.record {
-            self.applied.push(self.start.plant.applied_torque().as_slice().to_vec());
+            self.applied
+                .extend_from_slice(self.start.plant.applied_torque().as_slice());
         }
         let stack = self.start.controller.stack();
         let t_plan = t - stack.plan_start();
