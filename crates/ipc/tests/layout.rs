@@ -88,5 +88,58 @@ fn type_names_are_stable() {
         assert_eq!(PlantState::type_name(), "poise::PlantState");
         assert_eq!(ControllerCommand::type_name(), "poise::ControllerCommand");
         assert_eq!(Heartbeat::type_name(), "poise::Heartbeat");
+        assert_eq!(HumanoidState::type_name(), "poise::HumanoidState");
+        assert_eq!(HumanoidCommand::type_name(), "poise::HumanoidCommand");
     }
+}
+
+#[test]
+fn humanoid_state_layout() {
+    let offsets = [
+        offset_of!(HumanoidState, run_id),
+        offset_of!(HumanoidState, seq),
+        offset_of!(HumanoidState, tick),
+        offset_of!(HumanoidState, t),
+        offset_of!(HumanoidState, sent_ns),
+        offset_of!(HumanoidState, flags),
+        offset_of!(HumanoidState, nq),
+        offset_of!(HumanoidState, nv),
+        offset_of!(HumanoidState, na),
+        offset_of!(HumanoidState, steps),
+        offset_of!(HumanoidState, _pad),
+        offset_of!(HumanoidState, step_length),
+        offset_of!(HumanoidState, foot_wrenches),
+        offset_of!(HumanoidState, q),
+        offset_of!(HumanoidState, v),
+    ];
+    assert_eq!(offsets, [0, 8, 16, 24, 32, 40, 44, 48, 52, 56, 60, 64, 72, 168, 680]);
+    assert_eq!(size_of::<HumanoidState>(), 1192);
+    assert_eq!(align_of::<HumanoidState>(), 8);
+    assert_eq!(STATE_HOLD, 8);
+}
+
+#[test]
+fn humanoid_command_layout() {
+    let offsets = [
+        offset_of!(HumanoidCommand, run_id),
+        offset_of!(HumanoidCommand, seq),
+        offset_of!(HumanoidCommand, tick),
+        offset_of!(HumanoidCommand, compute_ns),
+        offset_of!(HumanoidCommand, status),
+        offset_of!(HumanoidCommand, na),
+        offset_of!(HumanoidCommand, flags),
+        offset_of!(HumanoidCommand, _pad),
+        offset_of!(HumanoidCommand, tau),
+        offset_of!(HumanoidCommand, q_des),
+        offset_of!(HumanoidCommand, v_des),
+        offset_of!(HumanoidCommand, kp),
+        offset_of!(HumanoidCommand, kd),
+    ];
+    assert_eq!(offsets, [0, 8, 16, 24, 32, 36, 40, 44, 48, 560, 1072, 1584, 2096]);
+    assert_eq!(size_of::<HumanoidCommand>(), 2608);
+    assert_eq!(align_of::<HumanoidCommand>(), 8);
+    assert_eq!(
+        [COMMAND_STANCE_LEFT, COMMAND_STANCE_RIGHT, COMMAND_WBC_UNSOLVED],
+        [1, 2, 4]
+    );
 }
