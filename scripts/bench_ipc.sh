@@ -5,7 +5,8 @@
 #   ./scripts/bench_ipc.sh [DURATION_S]     # default 30 s of walk-10s (held after 10 s)
 #
 # Prints the in-process tick (poise run), then lockstep and real-time runs of
-# poise plant + poise controller in a namespace of their own. The machine's load
+# poise plant + poise controller in a namespace of their own, then a lockstep
+# run of the humanoid pair (a 2-step G1 walk). The machine's load
 # is printed too: numbers taken under load are not idle numbers.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,4 +26,8 @@ for mode in lockstep realtime; do
   "$bin" plant --namespace "$ns-$mode" --mode "$mode" --duration "$duration" 2>&1 | grep "plant:"
   wait
 done
+echo "==> humanoid lockstep (poise plant --robot g1 --scenario g1-walk --steps 2 + poise controller --robot g1)"
+"$bin" controller --robot g1 --namespace "$ns-g1" --max-idle 30 > "$tmp/controller.log" 2>&1 &
+"$bin" plant --robot g1 --scenario g1-walk --steps 2 --namespace "$ns-g1" 2>&1 | grep "plant:"
+wait
 echo "==> load: $(cut -d' ' -f1-3 /proc/loadavg)"

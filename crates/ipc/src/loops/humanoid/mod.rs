@@ -16,11 +16,13 @@
 //! `steps` and `step_length` are the walk to command. Nothing else has to reach
 //! the controller, and in lockstep the torques are `run_walk`'s bit for bit.
 //!
-//! The robot's safe hold: when the controller is lost (its node dead, or gone),
-//! the plant applies the joint PD on the standing posture
+//! The robot's safe hold: when the controller is lost (its node dead, or gone,
+//! or in lockstep an answer later than the answer timeout), the plant applies
+//! the joint PD on the standing posture
 //! (`poise_humanoid::PdPosture` on the settled posture, at the plant rate, as the
 //! robot settled on it), not zero torque: zero torque drops the robot. Then
-//! [`OnControllerLoss::End`](super::OnControllerLoss::End) ends the run at once;
+//! [`OnControllerLoss::End`](super::OnControllerLoss::End) ends the run after
+//! the detection tick;
 //! [`OnControllerLoss::Wait`](super::OnControllerLoss::Wait) keeps the plant
 //! stepping on the hold (publishing states flagged `STATE_HOLD`) for the connect
 //! timeout and then ends it. Either way the run ends as

@@ -465,9 +465,6 @@ impl Run<'_> {
                 }
                 self.ep.wait_event((slot_end - now).min(LIVENESS_EVERY))?;
             }
-            if self.holding.is_some() && self.settings.on_loss == OnControllerLoss::End {
-                return Ok(HumanoidEnding::ControllerLost { time: self.time() });
-            }
             if let Some(end) = self.step() {
                 return Ok(end);
             }
