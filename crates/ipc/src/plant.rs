@@ -39,8 +39,10 @@ pub struct PlantEndpoint<S: StateMessage = PlantState, C: CommandMessage = Contr
     /// Commands rejected so far, by reason.
     pub rejections: Rejections,
     /// Well-formed answers to an older state that arrived after a newer state was
-    /// published (real-time mode): not acted on, not malformed.
+    /// published (real-time mode): not malformed; acted on only with
+    /// [`PlantEndpoint::set_accept_late`].
     pub late_answers: u64,
+    accept_late: bool,
     last_accepted: u64,
     /// How long a wait polls before it blocks (default [`DEFAULT_SPIN`]): a blocked
     /// process is woken by the kernel in tens of µs (more on a loaded machine), a
@@ -104,6 +106,7 @@ impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
             seq: 0,
             rejections: Rejections::default(),
             late_answers: 0,
+            accept_late: false,
             last_accepted: 0,
             spin: crate::DEFAULT_SPIN,
         })
@@ -112,6 +115,14 @@ impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
     /// Sets how long [`Self::wait_command`] polls before it blocks.
     pub fn set_spin(&mut self, spin: Duration) {
         self.spin = spin;
+    }
+
+    /// Whether [`Self::poll_command`] returns a late answer (to an older state of
+    /// this run, newer than the last accepted) instead of only counting it. The
+    /// humanoid plant in real time applies the newest command it has: torques one
+    /// tick old beat torques many ticks old. Off by default (the LIPM pair).
+    pub fn set_accept_late(&mut self, accept: bool) {
+        self.accept_late = accept;
     }
 
     pub fn run_id(&self) -> u64 {
@@ -206,7 +217,7 @@ impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
             Ok(()) if cmd.seq() < seq => {
                 self.last_accepted = cmd.seq();
                 self.late_answers += 1;
-                None
+                self.accept_late.then_some(cmd)
             }
             Ok(()) => {
                 self.last_accepted = cmd.seq();

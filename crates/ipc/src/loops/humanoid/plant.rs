@@ -5,8 +5,10 @@
 //! for its answer, then applies the answer's torques for the tick's plant steps
 //! in `run_walk`'s order, so the applied torques are the in-process walk's bit for
 //! bit. Real time: one plant step per 0.5 ms wall-clock slot; each answer is
-//! applied from the first step after it arrives, and an answer missing at the
-//! next control tick is a deadline miss (the last torques are held).
+//! applied from the first step after it arrives, even one that answers the
+//! previous state after the next was published (the newest torques the plant
+//! has); an answer missing at the next control tick is a deadline miss (the last
+//! torques are held).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
@@ -205,7 +207,8 @@ impl Run<'_> {
     /// Takes an answer: its torques and stance for the coming plant steps, the
     /// WBC rule, the round-trip timings.
     fn take(&mut self, sent: Instant, cmd: &HumanoidCommand) -> Option<HumanoidEnding> {
-        if self.connected {
+        // A late answer (real time: to an older state) is applied but is no round trip.
+        if self.connected && cmd.seq == self.ep.seq() {
             let rtt = sent.elapsed().as_secs_f64() * 1e6;
             let compute = cmd.compute_ns as f64 / 1e3;
             self.rtt_us.push(rtt);
@@ -404,6 +407,9 @@ impl Run<'_> {
             }
             _ => return Ok(HumanoidEnding::ControllerLost { time: 0.0 }),
         }
+        // An answer to the previous state that lands after this one's publication
+        // is applied: the newest torques the plant has.
+        self.ep.set_accept_late(true);
         let wall = Instant::now();
         let mut pending: Option<(u64, Instant)> = None;
         let mut last_check = Instant::now();
@@ -437,7 +443,9 @@ impl Run<'_> {
             loop {
                 if let Some((seq, sent)) = pending {
                     if let Some(cmd) = self.ep.poll_command(seq, na) {
-                        pending = None;
+                        if cmd.seq == seq {
+                            pending = None;
+                        }
                         if let Some(end) = self.take(sent, &cmd) {
                             return Ok(end);
                         }
