@@ -323,6 +323,14 @@ fn walk_rejects_bad_arguments() {
         &["walk", "--formulation", "Z"],
         &["walk", "--mpc-iterations", "0"],
         &["walk", "--mpc-iterations", "all"],
+        // The humanoid pair's flags: a robot that does not walk, a LIPM scenario for
+        // the robot, a pelvis push in the wrong syntax, humanoid flags without a robot.
+        &["plant", "--robot", "solo12"],
+        &["plant", "--robot", "g1", "--scenario", "walk-10s"],
+        &["plant", "--robot", "g1", "--push", "imp:2.4:0.05:0.5"],
+        &["plant", "--robot", "g1", "--duration", "2"],
+        &["plant", "--steps", "2"],
+        &["controller", "--robot", "solo12"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_poise")).args(args).output().unwrap();
         assert!(!out.status.success(), "poise {args:?} succeeded");
