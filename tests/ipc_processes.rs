@@ -17,6 +17,15 @@ use serde_json::Value;
 
 const DEADLINE: Duration = Duration::from_secs(240);
 
+/// Each test keeps two or three processes busy on a 2-core machine, and the kill
+/// tests bound detection latencies of a few ms: the tests run one at a time, so
+/// that no bound is measured on a plant starved by another test's processes.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Kills every child still running when dropped (a failed assertion included).
 /// Each child keeps the path of its log, for the failure messages.
 struct Children(Vec<Child>, Vec<PathBuf>);
@@ -122,6 +131,7 @@ const PUSH: &str = "imp:2.4:0.05:0.8";
 
 #[test]
 fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("lockstep");
     let d = dir("lockstep");
     let json = d.join("plant.json");
@@ -207,6 +217,7 @@ fn unix_ns() -> u128 {
 
 #[test]
 fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("fault");
     let d = dir("fault");
     let json = d.join("plant.json");
@@ -268,6 +279,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
 
 #[test]
 fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_next_start() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("plantkill");
     let d = dir("plantkill");
     let mut kids = Children::new();
@@ -327,6 +339,7 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
 
 #[test]
 fn realtime_mode_steps_on_the_wall_clock() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("realtime");
     let d = dir("realtime");
     let json = d.join("plant.json");
@@ -354,6 +367,7 @@ fn realtime_mode_steps_on_the_wall_clock() {
 
 #[test]
 fn on_controller_loss_end_ends_the_run_cleanly() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("end");
     let d = dir("end");
     let json = d.join("plant.json");
@@ -385,6 +399,7 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
 /// still equal the in-process runner's bit for bit.
 #[test]
 fn malformed_commands_are_rejected_counted_and_never_acted_on() {
+    let _one_at_a_time = one_at_a_time();
     use poise::ipc::{ControllerEndpoint, Incoming, STATE_END};
     let ns = namespace("malformed");
     let d = dir("malformed");
@@ -456,15 +471,6 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// The humanoid tests each keep two processes busy (three with the in-process
-/// walk); run one at a time so that the detection bound is not measured on a
-/// starved plant.
-static HUMANOID: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn humanoid_lock() -> std::sync::MutexGuard<'static, ()> {
-    HUMANOID.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 /// Records the torques the plant applied at every plant step of an in-process walk.
 struct Torques(Vec<Vec<f64>>);
 
@@ -477,7 +483,7 @@ impl poise::sim::humanoid::WalkObserver for Torques {
 #[test]
 fn humanoid_lockstep_torques_equal_the_in_process_walk_bit_for_bit() {
     use poise::sim::humanoid::{run_walk, HumanoidScenario, WalkConfig};
-    let _one_at_a_time = humanoid_lock();
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("g1-lockstep");
     let d = dir("g1-lockstep");
     let json = d.join("plant.json");
@@ -537,30 +543,33 @@ fn wait_for_humanoid_tick(ns: &str, k: u64) {
     }
 }
 
-/// Lockstep paced at real time (the debug build's controller is slower than
-/// 1 kHz, so real-time mode would apply stale torques before the kill).
+/// Lockstep paced at real time.
 #[test]
 fn a_killed_humanoid_controller_is_detected_and_the_robot_holds_its_posture() {
-    let _one_at_a_time = humanoid_lock();
-    let ns = namespace("g1-kill");
-    let d = dir("g1-kill");
+    killed_humanoid_controller("g1-kill", &["--pace", "1"]);
+}
+
+#[test]
+fn a_killed_humanoid_controller_is_detected_in_realtime_mode_too() {
+    killed_humanoid_controller("g1-kill-rt", &["--mode", "realtime"]);
+}
+
+/// Kills the controller of a standing G1 at tick 300 or later in the plant mode
+/// `mode`: the loss detected within 2 ms of the controller's death, the hold the
+/// posture PD's torques, the robot standing on it for at least 0.5 s, then the
+/// run ended with a non-zero exit.
+fn killed_humanoid_controller(name: &str, mode: &[&str]) {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace(name);
+    let d = dir(name);
     let json = d.join("plant.json");
     let mut kids = Children::new();
-    let p = kids.plant(
-        &ns,
-        &[
-            "--robot",
-            "g1",
-            "--scenario",
-            "g1-stand",
-            "--pace",
-            "1",
-            "--connect-timeout",
-            "1",
-        ],
-        &json,
-        &d.join("plant.log"),
-    );
+    let args: Vec<&str> = ["--robot", "g1", "--scenario", "g1-stand", "--connect-timeout", "1"]
+        .iter()
+        .chain(mode)
+        .copied()
+        .collect();
+    let p = kids.plant(&ns, &args, &json, &d.join("plant.log"));
     let c = kids.spawn(
         &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
         &d.join("controller.log"),
@@ -626,7 +635,7 @@ fn a_killed_humanoid_controller_is_detected_and_the_robot_holds_its_posture() {
 
 #[test]
 fn humanoid_realtime_mode_stands_on_the_wall_clock() {
-    let _one_at_a_time = humanoid_lock();
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("g1-realtime");
     let d = dir("g1-realtime");
     let json = d.join("plant.json");

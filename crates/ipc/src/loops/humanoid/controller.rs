@@ -15,7 +15,7 @@ use super::super::{ControllerRun, ControllerSettings, LoopError};
 use crate::controller::{HumanoidControllerEndpoint, Incoming};
 use crate::messages::{
     HumanoidCommand, HumanoidState, Invalid, COMMAND_FAILED, COMMAND_OK, COMMAND_STANCE_LEFT, COMMAND_STANCE_RIGHT,
-    COMMAND_WBC_UNSOLVED, MAX_DOF, STATE_END,
+    COMMAND_WBC_UNSOLVED, MAX_DOF, STATE_END, STATE_HOLD,
 };
 use crate::watchdog::{monotonic_ns, Peer};
 
@@ -113,7 +113,9 @@ impl HumanoidTick {
 /// been seen for [`ControllerSettings::max_idle`]. A new run id builds a new
 /// controller from that run's first state (allocates, once per run); each tick
 /// in between is [`HumanoidTick::tick`], allocation-free. A first state that does
-/// not fit the robot ends the loop with a typed error.
+/// not fit the robot is answered `COMMAND_FAILED` and ends the loop with a typed
+/// error. States of a run joined after its first state, and states of a plant
+/// holding after a loss, are not answered.
 pub fn run_humanoid_controller(
     mut ep: HumanoidControllerEndpoint,
     config: &WalkConfig,
@@ -128,6 +130,8 @@ pub fn run_humanoid_controller(
     let mut response_us = Vec::with_capacity(capacity);
     let (mut ticks, mut failed, mut deadline_misses, mut plant_losses) = (0, 0, 0, 0);
     let mut run_id = 0;
+    // The last run seen joined in progress (reported once).
+    let mut joined = 0;
     let mut first_of_run = true;
     let mut quiet_since = Instant::now();
     let (mut idle, mut seen_plant, mut ended) = (false, false, false);
@@ -148,6 +152,22 @@ pub fn run_humanoid_controller(
                         continue;
                     }
                     break;
+                }
+                if state.flags & STATE_HOLD != 0 {
+                    // The plant lost its controller and holds; it waits for no answer.
+                    continue;
+                }
+                if state.run_id != run_id && state.tick != 0 {
+                    // A run joined in progress: its standing posture (the first
+                    // state's q) is not known here, so it is not served.
+                    if joined != state.run_id {
+                        eprintln!(
+                            "controller: run {:#x} is at tick {}; only a run's first state builds a controller",
+                            state.run_id, state.tick
+                        );
+                        joined = state.run_id;
+                    }
+                    continue;
                 }
                 if state.run_id != run_id || run.is_none() {
                     match HumanoidTick::new(config, &state) {

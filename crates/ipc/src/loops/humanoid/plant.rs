@@ -412,6 +412,9 @@ impl Run<'_> {
         self.ep.set_accept_late(true);
         let wall = Instant::now();
         let mut pending: Option<(u64, Instant)> = None;
+        // Since when no answer has come: the publication of the oldest unanswered
+        // state (a state replaced by the next one unanswered does not restart it).
+        let mut silent_since: Option<Instant> = None;
         let mut last_check = Instant::now();
         for step in 0..steps {
             let t = self.time();
@@ -431,7 +434,9 @@ impl Run<'_> {
                     self.publish(k, STATE_RUNNING | STATE_HOLD)?;
                 } else {
                     let seq = self.publish(k, STATE_RUNNING)?;
-                    pending = Some((seq, Instant::now()));
+                    let now = Instant::now();
+                    pending = Some((seq, now));
+                    silent_since.get_or_insert(now);
                 }
             }
             // The slot's idle time waits for the answer, woken by its event.
@@ -446,10 +451,13 @@ impl Run<'_> {
                         if cmd.seq == seq {
                             pending = None;
                         }
+                        silent_since = None;
                         if let Some(end) = self.take(sent, &cmd) {
                             return Ok(end);
                         }
-                    } else if sent.elapsed() >= LIVENESS_AFTER && last_check.elapsed() >= LIVENESS_EVERY {
+                    } else if silent_since.is_some_and(|at| at.elapsed() >= LIVENESS_AFTER)
+                        && last_check.elapsed() >= LIVENESS_EVERY
+                    {
                         last_check = Instant::now();
                         let peer = self.ep.controller();
                         if peer != Peer::Alive {
