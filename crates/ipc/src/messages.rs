@@ -369,8 +369,11 @@ impl HumanoidState {
         check_count("nq", self.nq, 1, MAX_DOF as u32)?;
         check_count("nv", self.nv, 1, MAX_DOF as u32)?;
         check_count("na", self.na, 0, self.nv)?;
-        if !(self.t.is_finite() && self.step_length.is_finite()) {
+        if !self.t.is_finite() {
             return Err(Invalid::NonFinite("t"));
+        }
+        if !self.step_length.is_finite() {
+            return Err(Invalid::NonFinite("step_length"));
         }
         if !self.foot_wrenches.iter().all(|w| all_finite(w)) {
             return Err(Invalid::NonFinite("foot_wrenches"));

@@ -38,9 +38,9 @@ pub use plant::{run_humanoid_plant, HoldSample, HumanoidEnding, HumanoidPlantRun
 use std::time::Duration;
 
 /// A lost controller is judged after this much silence, then this often: at the
-/// 1 ms control period, a killed controller is detected within two periods even
-/// when the kill lands just after an answer (the plant's two steps and its
-/// publish come first). A check lists the command's writers and reads one node
-/// monitor; it costs far less than the period.
-pub(crate) const LIVENESS_AFTER: Duration = Duration::from_micros(250);
-pub(crate) const LIVENESS_EVERY: Duration = Duration::from_micros(250);
+/// 1 ms control period, a killed controller is detected within two periods of
+/// its death. Checking more often buys little detection and costs round trip: a
+/// check (the command's writers, one node monitor) that runs while the answer
+/// lands delays its reading (BENCHMARKS.md).
+pub(crate) const LIVENESS_AFTER: Duration = Duration::from_micros(500);
+pub(crate) const LIVENESS_EVERY: Duration = Duration::from_micros(500);
