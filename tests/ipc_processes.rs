@@ -663,3 +663,46 @@ fn humanoid_realtime_mode_stands_on_the_wall_clock() {
     assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn humanoid_on_controller_loss_end_ends_the_run_after_the_detection_tick() {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("g1-end");
+    let d = dir("g1-end");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let p = kids.plant(
+        &ns,
+        &[
+            "--robot",
+            "g1",
+            "--scenario",
+            "g1-stand",
+            "--pace",
+            "1",
+            "--on-controller-loss",
+            "end",
+        ],
+        &json,
+        &d.join("plant.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    wait_for_humanoid_tick(&ns, 100);
+    kids.kill(c);
+    let status = kids.wait(p, "plant");
+    assert!(!status.success(), "a plant that lost its controller exited 0");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "controller_lost", "{}", log_of(&d.join("plant.log")));
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!(faults[0]["fallback"], "pd_hold");
+    // The hold was applied for the detection tick (its two plant steps), no longer.
+    let t = faults[0]["t"].as_f64().unwrap();
+    let held = plant["held_until"].as_f64().unwrap();
+    assert!(plant["hold"]["t"].as_f64().unwrap() >= t);
+    assert!(held - t <= 1e-3 + 1e-9, "held from {t} to {held}");
+    let _ = std::fs::remove_dir_all(&d);
+}
