@@ -17,6 +17,15 @@ use serde_json::Value;
 
 const DEADLINE: Duration = Duration::from_secs(240);
 
+/// Each test keeps two or three processes busy on a 2-core machine, and the kill
+/// tests bound detection latencies of a few ms: the tests run one at a time, so
+/// that no bound is measured on a plant starved by another test's processes.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Kills every child still running when dropped (a failed assertion included).
 /// Each child keeps the path of its log, for the failure messages.
 struct Children(Vec<Child>, Vec<PathBuf>);
@@ -122,6 +131,7 @@ const PUSH: &str = "imp:2.4:0.05:0.8";
 
 #[test]
 fn lockstep_traces_equal_the_in_process_runner_bit_for_bit() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("lockstep");
     let d = dir("lockstep");
     let json = d.join("plant.json");
@@ -207,6 +217,7 @@ fn unix_ns() -> u128 {
 
 #[test]
 fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("fault");
     let d = dir("fault");
     let json = d.join("plant.json");
@@ -268,6 +279,7 @@ fn a_killed_controller_is_detected_the_fallback_applied_and_a_new_one_resumes() 
 
 #[test]
 fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_next_start() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("plantkill");
     let d = dir("plantkill");
     let mut kids = Children::new();
@@ -327,6 +339,7 @@ fn a_killed_plant_leaves_the_controller_idle_and_stale_memory_is_cleaned_on_the_
 
 #[test]
 fn realtime_mode_steps_on_the_wall_clock() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("realtime");
     let d = dir("realtime");
     let json = d.join("plant.json");
@@ -354,6 +367,7 @@ fn realtime_mode_steps_on_the_wall_clock() {
 
 #[test]
 fn on_controller_loss_end_ends_the_run_cleanly() {
+    let _one_at_a_time = one_at_a_time();
     let ns = namespace("end");
     let d = dir("end");
     let json = d.join("plant.json");
@@ -385,6 +399,7 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
 /// still equal the in-process runner's bit for bit.
 #[test]
 fn malformed_commands_are_rejected_counted_and_never_acted_on() {
+    let _one_at_a_time = one_at_a_time();
     use poise::ipc::{ControllerEndpoint, Incoming, STATE_END};
     let ns = namespace("malformed");
     let d = dir("malformed");
@@ -453,5 +468,241 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
         );
     }
     drop(ep);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Records the torques the plant applied at every plant step of an in-process walk.
+struct Torques(Vec<Vec<f64>>);
+
+impl poise::sim::humanoid::WalkObserver for Torques {
+    fn on_step(&mut self, plant: &poise::sim::multibody::MultibodyPlant, _stack: &poise::humanoid::HumanoidStack) {
+        self.0.push(plant.applied_torque().as_slice().to_vec());
+    }
+}
+
+#[test]
+fn humanoid_lockstep_torques_equal_the_in_process_walk_bit_for_bit() {
+    use poise::sim::humanoid::{run_walk, HumanoidScenario, WalkConfig};
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("g1-lockstep");
+    let d = dir("g1-lockstep");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    let p = kids.plant(
+        &ns,
+        &["--robot", "g1", "--scenario", "g1-walk", "--steps", "2", "--torques"],
+        &json,
+        &d.join("plant.log"),
+    );
+    kids.succeeds(p, "plant");
+    kids.succeeds(c, "controller");
+
+    let mut scenario = HumanoidScenario::preset("g1-walk").unwrap();
+    scenario.steps = 2;
+    let mut reference = Torques(Vec::new());
+    let walk = run_walk(&WalkConfig::new(scenario), &mut reference).unwrap();
+    assert!(walk.survived(), "{:?}", walk.outcome);
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived", "{}", log_of(&d.join("plant.log")));
+    assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
+    assert_eq!(plant["summary"]["rejected_commands"], 0);
+    let na = plant["na"].as_u64().unwrap() as usize;
+    let applied = floats(&plant["applied_torque"]);
+    assert_eq!(applied.len(), reference.0.len() * na, "plant steps × na");
+    assert!(reference.0.len() > 8000, "{} plant steps", reference.0.len());
+    for (step, (ours, theirs)) in applied.chunks(na).zip(&reference.0).enumerate() {
+        let want: Vec<u64> = theirs.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(ours, &want[..], "applied torques differ at plant step {step}");
+    }
+    assert!(list_services(&Namespace::new(&ns).unwrap()).unwrap().is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Blocks until the humanoid plant has published a state of tick `k` or later.
+fn wait_for_humanoid_tick(ns: &str, k: u64) {
+    let services = poise::ipc::open_services_for::<poise::ipc::HumanoidState>(
+        &Namespace::new(ns).unwrap(),
+        "watcher",
+        Duration::from_secs(5),
+    )
+    .unwrap();
+    let sub = services.state.subscriber_builder().create().unwrap();
+    let start = Instant::now();
+    loop {
+        while let Some(s) = sub.receive().unwrap() {
+            if s.tick >= k {
+                return;
+            }
+        }
+        assert!(start.elapsed() < DEADLINE, "the plant never reached tick {k}");
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+/// Lockstep paced at real time.
+#[test]
+fn a_killed_humanoid_controller_is_detected_and_the_robot_holds_its_posture() {
+    killed_humanoid_controller("g1-kill", &["--pace", "1"]);
+}
+
+#[test]
+fn a_killed_humanoid_controller_is_detected_in_realtime_mode_too() {
+    killed_humanoid_controller("g1-kill-rt", &["--mode", "realtime"]);
+}
+
+/// Kills the controller of a standing G1 at tick 300 or later in the plant mode
+/// `mode`: the loss detected within 2 ms of the controller's death, the hold the
+/// posture PD's torques, the robot standing on it for at least 0.5 s, then the
+/// run ended with a non-zero exit.
+fn killed_humanoid_controller(name: &str, mode: &[&str]) {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace(name);
+    let d = dir(name);
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let args: Vec<&str> = ["--robot", "g1", "--scenario", "g1-stand", "--connect-timeout", "1"]
+        .iter()
+        .chain(mode)
+        .copied()
+        .collect();
+    let p = kids.plant(&ns, &args, &json, &d.join("plant.log"));
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    wait_for_humanoid_tick(&ns, 300);
+    let killed_at = unix_ns();
+    kids.kill(c); // SIGKILL, then reaped
+                  // The kernel has torn the controller down (its files, the node monitor's lock
+                  // among them, are released before the parent can reap it). The teardown of the
+                  // killed process itself takes the kernel from under 1 ms to several ms here.
+    let dead_at = unix_ns();
+    let status = kids.wait(p, "plant");
+    assert!(!status.success(), "a plant that lost its controller exited 0");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "controller_lost", "{}", log_of(&d.join("plant.log")));
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    let f = &faults[0];
+    assert_eq!(f["kind"], "controller_dead");
+    assert_eq!(f["fallback"], "pd_hold");
+    // Detected within 2 control periods (2 ms) of the controller's death. (The
+    // unanswered state may have been published well before the kill: the debug
+    // build's controller can take several periods on a tick.)
+    let waited_ms = f["waited_ms"].as_f64().unwrap();
+    let detected = f["detected_unix_ns"].as_u64().unwrap() as u128;
+    let ms = |a: u128, b: u128| a.saturating_sub(b) as f64 / 1e6;
+    eprintln!(
+        "humanoid controller loss detected {:.2} ms after the SIGKILL ({:.2} ms of it the kernel's teardown until reaped), {waited_ms:.2} ms after the unanswered state",
+        ms(detected, killed_at),
+        ms(dead_at, killed_at)
+    );
+    assert!(detected >= killed_at, "detected before the kill");
+    assert!(
+        ms(detected, dead_at) <= 2.0,
+        "detected {:.2} ms after the controller was dead and reaped",
+        ms(detected, dead_at)
+    );
+    // The hold: the PD on the standing posture, not zero torque.
+    let hold = &plant["hold"];
+    let vec = |v: &Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+    let (q, v, tau) = (vec(&hold["q"]), vec(&hold["v"]), vec(&hold["tau"]));
+    let posture = nalgebra::DVector::from_vec(vec(&plant["posture"]));
+    let model = poise::sim::multibody::Robot::G1.model().unwrap();
+    let pd = poise::humanoid::PdPosture::new(&model, posture);
+    let mut want = vec![0.0; tau.len()];
+    pd.torque(
+        &nalgebra::DVector::from_vec(q),
+        &nalgebra::DVector::from_vec(v),
+        &mut want,
+    );
+    assert_eq!(
+        tau.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        want.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+        "the hold's torques are not the posture PD's"
+    );
+    assert!(tau.iter().any(|x| x.abs() > 1e-3), "the hold applied zero torque");
+    // The robot stood on the hold for at least 0.5 s, then the run ended (no fall).
+    let held = plant["held_until"].as_f64().unwrap() - hold["t"].as_f64().unwrap();
+    assert!(held >= 0.5, "held only {held:.3} s");
+    assert!(log_of(&d.join("plant.log")).contains("controller lost"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn humanoid_realtime_mode_stands_on_the_wall_clock() {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("g1-realtime");
+    let d = dir("g1-realtime");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    let p = kids.plant(
+        &ns,
+        &["--robot", "g1", "--scenario", "g1-stand", "--mode", "realtime"],
+        &json,
+        &d.join("plant.log"),
+    );
+    let start = Instant::now();
+    kids.succeeds(p, "plant");
+    let wall = start.elapsed();
+    kids.succeeds(c, "controller");
+    // g1-stand's 4 s take at least 4 s of wall time (8000 slots of 0.5 ms).
+    assert!(wall >= Duration::from_secs(4), "4 s of real time took {wall:?}");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived", "{}", log_of(&d.join("plant.log")));
+    assert_eq!(plant["summary"]["mode"], "realtime");
+    assert!(plant["summary"]["ticks"].as_u64().unwrap() > 100);
+    assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn humanoid_on_controller_loss_end_ends_the_run_after_the_detection_tick() {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("g1-end");
+    let d = dir("g1-end");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let p = kids.plant(
+        &ns,
+        &[
+            "--robot",
+            "g1",
+            "--scenario",
+            "g1-stand",
+            "--pace",
+            "1",
+            "--on-controller-loss",
+            "end",
+        ],
+        &json,
+        &d.join("plant.log"),
+    );
+    let c = kids.spawn(
+        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
+        &d.join("controller.log"),
+    );
+    wait_for_humanoid_tick(&ns, 100);
+    kids.kill(c);
+    let status = kids.wait(p, "plant");
+    assert!(!status.success(), "a plant that lost its controller exited 0");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "controller_lost", "{}", log_of(&d.join("plant.log")));
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!(faults[0]["fallback"], "pd_hold");
+    // The hold was applied for the detection tick (its two plant steps), no longer.
+    let t = faults[0]["t"].as_f64().unwrap();
+    let held = plant["held_until"].as_f64().unwrap();
+    assert!(plant["hold"]["t"].as_f64().unwrap() >= t);
+    assert!(held - t <= 1e-3 + 1e-9, "held from {t} to {held}");
     let _ = std::fs::remove_dir_all(&d);
 }
