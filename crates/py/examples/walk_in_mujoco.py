@@ -897,7 +897,7 @@ def run_case(case, plant="mujoco", impulse=0.0, axis="y", m=None, d=None, record
     push="F N:start:0.1:axis")``), or on poise's plant from this Python loop
     (``"poise-python"``, ``simulate_poise``). Returns a dict: survived, reason, distance,
     landing_errors, max_slip, tick_median_us, tick_p99_us (MuJoCo: ``wc.step`` in the
-    Python loop; poise: the Rust runner's MPC + WBC tick, no Python), and ``result``."""
+    Python loop; poise: the Rust runner's whole ``WalkingController::step``, no Python), and ``result``."""
     c = CASES[case]
     if plant in ("mujoco", "poise-python"):
         push = Push(impulse, start=c["start"], direction=AXES[axis]) if impulse else None
@@ -914,8 +914,8 @@ def run_case(case, plant="mujoco", impulse=0.0, axis="y", m=None, d=None, record
     fail = r["failure"]
     return dict(survived=r["survived"], reason=None if fail is None else f"{fail['kind']} at t = {fail['time']:.3f}",
                 distance=r["distance"], landing_errors=np.asarray(r["landings"]["error"]),
-                max_slip=r["max_foot_slip"], tick_median_us=r["tick_time_us"]["mpc_wbc"]["median"],
-                tick_p99_us=r["tick_time_us"]["mpc_wbc"]["p99"], result=r)
+                max_slip=r["max_foot_slip"], tick_median_us=r["tick_time_us"]["controller"]["median"],
+                tick_p99_us=r["tick_time_us"]["controller"]["p99"], result=r)
 
 
 def case_max_push(case, axis, plant="mujoco", m=None, hi=20.0, tol=0.25, log=print):
