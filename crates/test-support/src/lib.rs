@@ -2,7 +2,7 @@
 //!
 //! - [`counting_allocator`]: the counting global allocator of every allocation test
 //!   (DESIGN §9: after construction a tick allocates nothing).
-//! - [`rk4`]: the fixed-step RK4 reference of the LIPM integration tests.
+//! - [`rk4`](fn@rk4): the fixed-step RK4 reference of the LIPM integration tests.
 
 pub mod counting_allocator;
 pub mod rk4;

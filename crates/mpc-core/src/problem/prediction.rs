@@ -36,7 +36,7 @@ impl PredictionMatrices {
     }
 
     /// Builds At and Bt for an arbitrary output row `c` (labelled `output`), through the
-    /// one prediction the condensed forms share ([`crate::condense::states`]).
+    /// one prediction the condensed forms share (`condense::states`).
     pub fn from_output_row(model: &LipmModel, c: &RowDVector<f64>, output: Output, n: usize) -> Self {
         let nx = model.state_dim();
         let c = DMatrix::from_row_slice(1, nx, c.as_slice());

@@ -9,7 +9,7 @@
 //! - [`terrain`]: planes with height, pitch and roll; presets flat, pitch5, roll10.
 //! - [`sensors`]: encoder, IMU and foot force/torque readings with seeded noise.
 //! - [`standing`]: a vendored robot's standing posture on the terrain.
-//! - [`drop_test`]: a robot dropped onto a terrain on its PD posture, and how it settles.
+//! - [`drop_test`](mod@drop_test): a robot dropped onto a terrain on its PD posture, and how it settles.
 //! - [`PlantLog`]: every n-th plant step of a run into a Foxglove robot log (MCAP).
 
 pub mod contact;
