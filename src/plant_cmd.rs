@@ -201,6 +201,11 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("wrote {}", path.display());
     }
+    // A run the plant ended without its controller is a failure (a run that lost its
+    // controller and took a new one back ends as it ends).
+    if let Ending::ControllerLost { time } = result.ending {
+        anyhow::bail!("the controller was lost (run ended at t = {time:.3} s)");
+    }
     Ok(())
 }
 

@@ -366,7 +366,7 @@ fn realtime_mode_steps_on_the_wall_clock() {
 }
 
 #[test]
-fn on_controller_loss_end_ends_the_run_cleanly() {
+fn on_controller_loss_end_ends_the_run_and_exits_non_zero() {
     let _one_at_a_time = one_at_a_time();
     let ns = namespace("end");
     let d = dir("end");
@@ -381,7 +381,9 @@ fn on_controller_loss_end_ends_the_run_cleanly() {
     let c = kids.controller(&ns, &d.join("controller.log"));
     wait_for_tick(&ns, 50);
     kids.kill(c);
-    kids.succeeds(p, "plant");
+    // A run ended without its controller is a failure: non-zero, after the JSON.
+    let status = kids.wait(p, "plant");
+    assert!(!status.success(), "a plant that lost its controller exited 0");
     let plant = read_json(&json);
     assert_eq!(plant["outcome"], "controller_lost");
     let faults = plant["summary"]["faults"].as_array().unwrap();
