@@ -15,7 +15,6 @@ use poise::ipc::{
 };
 use poise::sim::humanoid::{HumanoidScenario, WalkConfig};
 use poise::sim::multibody::Robot;
-use poise::sim::{RunConfig, Scenario};
 
 use crate::run_cmd::{setup_config, setup_scenario, ControllerArgs, ScenarioArgs};
 
@@ -81,25 +80,7 @@ fn run_humanoid(args: &ControllerCmdArgs, robot: Robot) -> anyhow::Result<()> {
         config.objective.label().to_uppercase()
     );
     let s = run_humanoid_controller(ep, &config, &args.settings(), &stop)?;
-    let (c, resp, r) = (&s.compute_us, &s.response_us, s.rejections);
-    println!(
-        "controller: {robot} walking controller | {} ticks answered, {} failed, run {}",
-        s.ticks,
-        s.failed,
-        if s.ended { "ended" } else { "not ended" }
-    );
-    println!(
-        "controller: state published to answer written median {:.1} µs, p99 {:.1} µs, max {:.1} µs | {} deadline misses (> 1 ms)",
-        resp.median, resp.p99, resp.max, s.deadline_misses
-    );
-    println!(
-        "controller: compute median {:.1} µs, p99 {:.1} µs, max {:.1} µs | rejected states {}, plant losses {}",
-        c.median,
-        c.p99,
-        c.max,
-        r.total(),
-        s.plant_losses
-    );
+    print_summary(&format!("{robot} walking controller"), "1 ms", &s);
     Ok(())
 }
 
@@ -126,25 +107,27 @@ pub fn run(args: &ControllerCmdArgs) -> anyhow::Result<()> {
         config.controller.objective.label().to_uppercase()
     );
     let result = run_controller(ep, &scenario, &config, &args.settings(), &stop)?;
-    print_summary(&scenario, &config, &result);
+    let what = format!(
+        "{} | {} tracking the {}",
+        scenario.name,
+        config.controller.scheme,
+        config.controller.objective.label().to_uppercase()
+    );
+    print_summary(&what, "T", &result);
     Ok(())
 }
 
-fn print_summary(scenario: &Scenario, config: &RunConfig, s: &ControllerRun) {
-    let c = &s.compute_us;
-    let resp = &s.response_us;
-    let r = s.rejections;
+/// The controller's run: `what` it ran, and its deadline (`period`).
+fn print_summary(what: &str, period: &str, s: &ControllerRun) {
+    let (c, resp, r) = (&s.compute_us, &s.response_us, s.rejections);
     println!(
-        "controller: {} | {} tracking the {} | {} ticks answered, {} failed, run {}",
-        scenario.name,
-        config.controller.scheme,
-        config.controller.objective.label().to_uppercase(),
+        "controller: {what} | {} ticks answered, {} failed, run {}",
         s.ticks,
         s.failed,
         if s.ended { "ended" } else { "not ended" }
     );
     println!(
-        "controller: state published to answer written median {:.1} µs, p99 {:.1} µs, max {:.1} µs | {} deadline misses (> T)",
+        "controller: state published to answer written median {:.1} µs, p99 {:.1} µs, max {:.1} µs | {} deadline misses (> {period})",
         resp.median, resp.p99, resp.max, s.deadline_misses
     );
     println!(

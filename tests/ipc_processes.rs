@@ -79,6 +79,14 @@ impl Children {
         self.spawn(&["controller", "--namespace", ns, "--max-idle", "60"], out)
     }
 
+    /// G1's walking controller on namespace `ns`, idling out as [`Children::controller`].
+    fn humanoid_controller(&mut self, ns: &str, out: &std::path::Path) -> usize {
+        self.spawn(
+            &["controller", "--robot", "g1", "--namespace", ns, "--max-idle", "60"],
+            out,
+        )
+    }
+
     /// Waits for child `i` and fails the test, with its log, unless it exited 0.
     fn succeeds(&mut self, i: usize, what: &str) {
         let status = self.wait(i, what);
@@ -490,10 +498,7 @@ fn humanoid_lockstep_torques_equal_the_in_process_walk_bit_for_bit() {
     let d = dir("g1-lockstep");
     let json = d.join("plant.json");
     let mut kids = Children::new();
-    let c = kids.spawn(
-        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.humanoid_controller(&ns, &d.join("controller.log"));
     let p = kids.plant(
         &ns,
         &["--robot", "g1", "--scenario", "g1-walk", "--steps", "2", "--torques"],
@@ -572,10 +577,7 @@ fn killed_humanoid_controller(name: &str, mode: &[&str]) {
         .copied()
         .collect();
     let p = kids.plant(&ns, &args, &json, &d.join("plant.log"));
-    let c = kids.spawn(
-        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.humanoid_controller(&ns, &d.join("controller.log"));
     wait_for_humanoid_tick(&ns, 300);
     let killed_at = unix_ns();
     kids.kill(c); // SIGKILL, then reaped
@@ -642,10 +644,7 @@ fn humanoid_realtime_mode_stands_on_the_wall_clock() {
     let d = dir("g1-realtime");
     let json = d.join("plant.json");
     let mut kids = Children::new();
-    let c = kids.spawn(
-        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.humanoid_controller(&ns, &d.join("controller.log"));
     let p = kids.plant(
         &ns,
         &["--robot", "g1", "--scenario", "g1-stand", "--mode", "realtime"],
@@ -688,10 +687,7 @@ fn humanoid_on_controller_loss_end_ends_the_run_after_the_detection_tick() {
         &json,
         &d.join("plant.log"),
     );
-    let c = kids.spawn(
-        &["controller", "--robot", "g1", "--namespace", &ns, "--max-idle", "60"],
-        &d.join("controller.log"),
-    );
+    let c = kids.humanoid_controller(&ns, &d.join("controller.log"));
     wait_for_humanoid_tick(&ns, 100);
     kids.kill(c);
     let status = kids.wait(p, "plant");

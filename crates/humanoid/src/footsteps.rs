@@ -103,7 +103,9 @@ pub fn axis_plans_into(
         plan.double_support = timing.double_support;
         plan.foot_half_length = foot_half_size[axis];
         plan.initial_stance = Some(hull(initial_feet[0], initial_feet[1], axis));
-        plan.initial_shift = timing.weight_shift;
+        // Standing (no steps): the reference stays between the feet, with no weight
+        // shift onto a first stance foot that never lifts.
+        plan.initial_shift = if steps.is_empty() { 0.0 } else { timing.weight_shift };
         plan.final_stance = Some(hull(last, closed, axis));
         plan.validate()?;
     }

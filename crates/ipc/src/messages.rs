@@ -333,35 +333,43 @@ pub trait CommandMessage: std::fmt::Debug + Copy + Default + ZeroCopySend + 'sta
     fn validate(&self, expected: u32) -> Result<(), Invalid>;
 }
 
-impl StateMessage for PlantState {
-    fn run_id(&self) -> u64 {
-        self.run_id
-    }
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn tick(&self) -> u64 {
-        self.tick
-    }
-    fn stamp(&mut self, run_id: u64, seq: u64, sent_ns: u64) {
-        (self.run_id, self.seq, self.sent_ns) = (run_id, seq, sent_ns);
-    }
-    fn validate(&self) -> Result<(), Invalid> {
-        PlantState::validate(self)
-    }
+/// The message traits of a state and a command type: their header fields and their
+/// own `validate`.
+macro_rules! message_traits {
+    ($state:ty, $command:ty) => {
+        impl StateMessage for $state {
+            fn run_id(&self) -> u64 {
+                self.run_id
+            }
+            fn seq(&self) -> u64 {
+                self.seq
+            }
+            fn tick(&self) -> u64 {
+                self.tick
+            }
+            fn stamp(&mut self, run_id: u64, seq: u64, sent_ns: u64) {
+                (self.run_id, self.seq, self.sent_ns) = (run_id, seq, sent_ns);
+            }
+            fn validate(&self) -> Result<(), Invalid> {
+                <$state>::validate(self)
+            }
+        }
+
+        impl CommandMessage for $command {
+            fn run_id(&self) -> u64 {
+                self.run_id
+            }
+            fn seq(&self) -> u64 {
+                self.seq
+            }
+            fn validate(&self, expected: u32) -> Result<(), Invalid> {
+                <$command>::validate(self, expected)
+            }
+        }
+    };
 }
 
-impl CommandMessage for ControllerCommand {
-    fn run_id(&self) -> u64 {
-        self.run_id
-    }
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn validate(&self, expected: u32) -> Result<(), Invalid> {
-        ControllerCommand::validate(self, expected)
-    }
-}
+message_traits!(PlantState, ControllerCommand);
 
 impl HumanoidState {
     /// Counts in range (nq, nv ≤ `MAX_DOF`, na ≤ nv) and every value in use finite.
@@ -442,35 +450,7 @@ impl HumanoidCommand {
     }
 }
 
-impl StateMessage for HumanoidState {
-    fn run_id(&self) -> u64 {
-        self.run_id
-    }
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn tick(&self) -> u64 {
-        self.tick
-    }
-    fn stamp(&mut self, run_id: u64, seq: u64, sent_ns: u64) {
-        (self.run_id, self.seq, self.sent_ns) = (run_id, seq, sent_ns);
-    }
-    fn validate(&self) -> Result<(), Invalid> {
-        HumanoidState::validate(self)
-    }
-}
-
-impl CommandMessage for HumanoidCommand {
-    fn run_id(&self) -> u64 {
-        self.run_id
-    }
-    fn seq(&self) -> u64 {
-        self.seq
-    }
-    fn validate(&self, expected: u32) -> Result<(), Invalid> {
-        HumanoidCommand::validate(self, expected)
-    }
-}
+message_traits!(HumanoidState, HumanoidCommand);
 
 /// Why a message was rejected (DESIGN §9: bad input is a typed error, never acted on).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

@@ -243,11 +243,6 @@ impl WalkingController {
         s.initial = [[self.soles[0].x, self.soles[0].y], [self.soles[1].x, self.soles[1].y]];
         s.first_stance = first_stance;
         s.timing = self.config.timing;
-        if s.steps.is_empty() {
-            // Standing: the COP reference stays between the feet (no weight shift
-            // onto a first stance foot that never lifts).
-            s.timing.weight_shift = 0.0;
-        }
         s.foot_half_size = self.half_size;
         let duration = s.end_of_walk() + WalkingConfig::PLAN_TAIL;
         self.stack.replan(&self.scratch, duration)?;

@@ -46,10 +46,36 @@ pub struct Fault {
     pub waited_ms: f64,
     /// Wall clock of the detection, ns since the Unix epoch (for tests).
     pub detected_unix_ns: u128,
-    /// What replaced the command: `cop_rate_zero`.
+    /// What replaced the command: `cop_rate_zero` (the LIPM pair), `pd_hold` (the
+    /// humanoid pair).
     pub fallback: &'static str,
     /// Wall time until a controller answered again, ms (None: never).
     pub reconnected_after_ms: Option<f64>,
+}
+
+impl Fault {
+    /// A fault detected now at sim time `t`, tick `tick`, for the state published at
+    /// `sent`; `fallback` is what replaced the command, `what` says it in the log line.
+    pub(super) fn detected(
+        kind: &'static str,
+        t: f64,
+        tick: u64,
+        sent: Instant,
+        fallback: &'static str,
+        what: &str,
+    ) -> Fault {
+        let waited_ms = sent.elapsed().as_secs_f64() * 1e3;
+        eprintln!("plant: FAULT {kind} at t = {t:.4} s (tick {tick}) after {waited_ms:.2} ms; fallback: {what}");
+        Fault {
+            kind,
+            t,
+            tick,
+            waited_ms,
+            detected_unix_ns: unix_ns(),
+            fallback,
+            reconnected_after_ms: None,
+        }
+    }
 }
 
 /// The plant's counts and timings over one run.
@@ -268,19 +294,8 @@ impl Plant<'_> {
     }
 
     pub(super) fn fault(&mut self, kind: &'static str, k: usize, t: f64, sent: Instant) {
-        let waited_ms = sent.elapsed().as_secs_f64() * 1e3;
-        eprintln!(
-            "plant: FAULT {kind} at t = {t:.3} s (tick {k}) after {waited_ms:.1} ms; fallback: COP rate held at zero"
-        );
-        self.faults.push(Fault {
-            kind,
-            t,
-            tick: k as u64,
-            waited_ms,
-            detected_unix_ns: unix_ns(),
-            fallback: "cop_rate_zero",
-            reconnected_after_ms: None,
-        });
+        let fault = Fault::detected(kind, t, k as u64, sent, "cop_rate_zero", "COP rate held at zero");
+        self.faults.push(fault);
         self.fallback_ticks += 1;
         let cleaned = self.ep.cleanup_dead();
         if cleaned > 0 {

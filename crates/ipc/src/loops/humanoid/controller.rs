@@ -8,16 +8,15 @@ use nalgebra::DVector;
 use poise_humanoid::{Observation, WalkingController};
 use poise_rbd::Force;
 use poise_sim::humanoid::{walking_controller_at, WalkConfig};
-use poise_sim::runner::Percentiles;
 use poise_wbc::WbcStatus;
 
+use super::super::controller::ServeBook;
 use super::super::{ControllerRun, ControllerSettings, LoopError};
 use crate::controller::{HumanoidControllerEndpoint, Incoming};
 use crate::messages::{
     HumanoidCommand, HumanoidState, Invalid, COMMAND_FAILED, COMMAND_OK, COMMAND_STANCE_LEFT, COMMAND_STANCE_RIGHT,
     COMMAND_WBC_UNSOLVED, MAX_DOF, STATE_END, STATE_HOLD,
 };
-use crate::watchdog::{monotonic_ns, Peer};
 
 /// One run's controller and the buffers its tick reads the state into, sized
 /// from the robot when the run's first state arrives.
@@ -125,33 +124,21 @@ pub fn run_humanoid_controller(
     settings.validate()?;
     config.validate()?;
     let mut run: Option<HumanoidTick> = None;
-    let capacity = 64 * 1024;
-    let mut compute_us = Vec::with_capacity(capacity);
-    let mut response_us = Vec::with_capacity(capacity);
-    let (mut ticks, mut failed, mut deadline_misses, mut plant_losses) = (0, 0, 0, 0);
+    let mut book = ServeBook::new(64 * 1024);
     let mut run_id = 0;
     // The last run seen joined in progress (reported once).
     let mut joined = 0;
-    let mut first_of_run = true;
-    let mut quiet_since = Instant::now();
-    let (mut idle, mut seen_plant, mut ended) = (false, false, false);
+    let period_us = config.wbc_dt * 1e6;
     while !stop.load(Ordering::Relaxed) {
         match ep.wait_state(settings.plant_check)? {
             Incoming::State(state) => {
                 let received = Instant::now();
-                quiet_since = received;
-                seen_plant = true;
-                if idle && plant_losses > 0 {
-                    eprintln!("controller: a plant is back");
-                }
-                idle = false;
+                book.state_seen(received);
                 if state.flags & STATE_END != 0 {
-                    ended = true;
-                    if settings.serve {
-                        eprintln!("controller: run over, serving the next");
-                        continue;
+                    if book.run_ended(settings.serve) {
+                        break;
                     }
-                    break;
+                    continue;
                 }
                 if state.flags & STATE_HOLD != 0 {
                     // The plant lost its controller and holds; it waits for no answer.
@@ -187,53 +174,19 @@ pub fn run_humanoid_controller(
                         }
                     }
                     run_id = state.run_id;
-                    first_of_run = true;
+                    book.new_run();
                 }
                 let Some(controller) = run.as_mut() else { continue };
                 let cmd = controller.tick(&state, received);
                 ep.answer(&cmd)?;
-                ticks += 1;
-                failed += usize::from(cmd.status == COMMAND_FAILED);
-                let response = monotonic_ns().saturating_sub(state.sent_ns) as f64 / 1e3;
-                // The first state of a run waited for the controller to be built.
-                let first = std::mem::replace(&mut first_of_run, false);
-                deadline_misses += usize::from(!first && response > config.wbc_dt * 1e6);
-                if !first && compute_us.len() < compute_us.capacity() {
-                    compute_us.push(cmd.compute_ns as f64 / 1e3);
-                    response_us.push(response);
+                book.answered(cmd.status == COMMAND_FAILED, state.sent_ns, cmd.compute_ns, period_us);
+            }
+            Incoming::Quiet => {
+                if book.quiet(&ep, settings.max_idle) {
+                    break;
                 }
             }
-            Incoming::Quiet => match ep.plant() {
-                Peer::Alive => quiet_since = Instant::now(),
-                lost => {
-                    if !idle && seen_plant {
-                        let what = if lost == Peer::Dead { "dead" } else { "gone" };
-                        eprintln!("controller: plant {what}; idling until one comes back");
-                        let cleaned = ep.cleanup_dead();
-                        if cleaned > 0 {
-                            eprintln!("controller: removed the stale resources of {cleaned} dead node(s)");
-                        }
-                        plant_losses += 1;
-                    }
-                    idle = true;
-                    if let Some(max_idle) = settings.max_idle {
-                        if quiet_since.elapsed() >= max_idle {
-                            eprintln!("controller: no plant for {:.1} s, exiting", max_idle.as_secs_f64());
-                            break;
-                        }
-                    }
-                }
-            },
         }
     }
-    Ok(ControllerRun {
-        ticks,
-        failed,
-        compute_us: Percentiles::of(&compute_us),
-        response_us: Percentiles::of(&response_us),
-        deadline_misses,
-        plant_losses,
-        rejections: ep.rejections,
-        ended,
-    })
+    Ok(book.finish(ep.rejections))
 }

@@ -11,7 +11,7 @@
 //! torques are held).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 use poise_humanoid::PdPosture;
 use poise_sim::humanoid::{start_walk, FallReason, WalkConfig, WalkRules, WalkStart};
@@ -77,13 +77,6 @@ pub struct HumanoidPlantRun {
     /// `na` entries per step one after the other, when asked for; empty otherwise.
     pub applied_torque: Vec<f64>,
     pub summary: PlantSummary,
-}
-
-fn unix_ns() -> u128 {
-    SystemTime::now()
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0)
 }
 
 /// The loop's state: the endpoint, the plant, the rules and the bookkeeping.
@@ -240,20 +233,9 @@ impl Run<'_> {
     /// The controller is lost at tick `k`: the fault is recorded and the safe
     /// hold starts.
     fn lose(&mut self, kind: &'static str, sent: Instant) {
-        let waited_ms = sent.elapsed().as_secs_f64() * 1e3;
         let (t, k) = (self.state.t, self.state.tick);
-        eprintln!(
-            "plant: FAULT {kind} at t = {t:.4} s (tick {k}) after {waited_ms:.2} ms; fallback: PD hold on the standing posture"
-        );
-        self.faults.push(Fault {
-            kind,
-            t,
-            tick: k,
-            waited_ms,
-            detected_unix_ns: unix_ns(),
-            fallback: "pd_hold",
-            reconnected_after_ms: None,
-        });
+        let fault = Fault::detected(kind, t, k, sent, "pd_hold", "PD hold on the standing posture");
+        self.faults.push(fault);
         self.fallback_ticks += 1;
         let cleaned = self.ep.cleanup_dead();
         if cleaned > 0 {
