@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::sim::humanoid::{bench_humanoid, BenchColumn, HumanoidBenchConfig, HumanoidCell};
+use poise::sim::humanoid::{bench_humanoid, BenchColumn, HumanoidBenchConfig, HumanoidCell, StateSource};
 
 use crate::bench_cmd::TableRows;
 use crate::plot::{Figure, Panel, Series};
@@ -34,6 +34,8 @@ pub struct BenchHumanoidArgs {
     /// Write a bar-style figure (SVG) of the table here.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
+    #[command(flatten)]
+    state: crate::walk_cmd::StateArgs,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -50,6 +52,9 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
         schemes,
         objectives,
         columns,
+        state: args.state.state,
+        sensors: args.state.sensors,
+        sensor_seed: args.state.sensor_seed,
         ..HumanoidBenchConfig::default()
     };
     config.search.grid_step = args.grid;
@@ -98,8 +103,17 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "Largest pelvis push survived, N·s (force × {:.2} s; standing pushed at 1 s, walking at 2.6 s) | G1, MPC + WBC | {:.0} s",
-        config.push_duration, elapsed
+        "Largest pelvis push survived, N·s (force × {:.2} s; standing pushed at 1 s, walking at 2.6 s) | G1, MPC + WBC, {} | {:.0} s",
+        config.push_duration,
+        match config.state {
+            StateSource::Truth => "ground truth".to_string(),
+            StateSource::Estimated => format!(
+                "estimated from {} sensors (seed {})",
+                format!("{:?}", config.sensors).to_lowercase(),
+                config.sensor_seed
+            ),
+        },
+        elapsed
     );
     let _ = write!(out, "{:<12}", "");
     for c in &config.columns {

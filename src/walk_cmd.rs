@@ -18,6 +18,29 @@ use poise::sim::Scheme;
 use crate::plant_log::PlantLog;
 use crate::plot::{Figure, Panel, Series};
 
+/// What the walking controller reads (`poise walk`, `poise bench-humanoid`).
+#[derive(Args, Debug, Clone)]
+pub struct StateArgs {
+    /// What the controller reads: `truth` (the plant's q, v and foot wrenches) or
+    /// `estimated` (the plant's sensors through the state estimator).
+    #[arg(long, value_enum, default_value = "truth")]
+    pub state: StateSource,
+    /// The sensors of `--state estimated`: ideal, realistic or harsh.
+    #[arg(long, value_enum, default_value = "realistic")]
+    pub sensors: SensorPreset,
+    /// The sensors' noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub sensor_seed: u64,
+}
+
+impl StateArgs {
+    pub fn apply(&self, config: &mut WalkConfig) {
+        config.state = self.state;
+        config.sensors = self.sensors;
+        config.sensor_seed = self.sensor_seed;
+    }
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct WalkArgs {
     /// Robot (only `g1` walks).
@@ -46,16 +69,8 @@ pub struct WalkArgs {
     /// `whole` to solve each QP in the tick it starts.
     #[arg(long, default_value = "3", value_name = "N|whole")]
     pub mpc_iterations: String,
-    /// What the controller reads: `truth` (the plant's q, v and foot wrenches) or
-    /// `estimated` (the plant's sensors through the state estimator).
-    #[arg(long, value_enum, default_value = "truth")]
-    pub state: StateSource,
-    /// The sensors of `--state estimated`: ideal, realistic or harsh.
-    #[arg(long, value_enum, default_value = "realistic")]
-    pub sensors: SensorPreset,
-    /// The sensors' noise seed.
-    #[arg(long, default_value_t = 1)]
-    pub sensor_seed: u64,
+    #[command(flatten)]
+    pub state: StateArgs,
     /// Pelvis push FORCE[N]:START:DURATION:DIRECTION (x, y, -x, -y or DEGdeg), e.g. 60N:2.6:0.1:x.
     #[arg(long)]
     pub push: Option<String>,
@@ -99,9 +114,7 @@ impl WalkArgs {
         config.objective = self.objective;
         config.backend = self.backend;
         config.horizon = self.horizon;
-        config.state = self.state;
-        config.sensors = self.sensors;
-        config.sensor_seed = self.sensor_seed;
+        self.state.apply(&mut config);
         config.mpc_iterations_per_tick = match self.mpc_iterations.as_str() {
             "whole" => None,
             n => match n.parse::<u32>() {

@@ -45,13 +45,15 @@ fn estimator_for(controller: &WalkingController, plant: &MultibodyPlant) -> Stat
     )
 }
 
-/// Largest errors (base velocity m/s, COM m, COM velocity m/s) of an estimator
-/// fed from `noise`'s sensors while the controller walks on the truth: while
-/// both feet are down before the first step, and over the whole walk.
+/// Errors (base velocity m/s, COM m, COM velocity m/s) of an estimator fed from
+/// `noise`'s sensors while the controller walks on the truth: the largest while
+/// both feet are down before the first step, the largest and the RMS over the
+/// whole walk.
 #[derive(Debug, Default)]
 struct Tracking {
     standing: [f64; 3],
     walk: [f64; 3],
+    walk_rms: [f64; 3],
 }
 
 fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
@@ -70,6 +72,7 @@ fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
     let duration = gait.end_of_walk() + config.scenario.rest;
     let mut tau = vec![0.0; plant.actuated()];
     let mut out = Tracking::default();
+    let mut ticks = 0.0;
     let mut step = 0;
     while plant.time() - t0 < duration {
         let t = plant.time() - t0;
@@ -89,8 +92,10 @@ fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
                     (c - ct).norm(),
                     (cv - cvt).norm(),
                 ];
+                ticks += 1.0;
                 for (i, e) in e.iter().enumerate() {
                     out.walk[i] = out.walk[i].max(*e);
+                    out.walk_rms[i] += e * e;
                     if t < first_lift {
                         out.standing[i] = out.standing[i].max(*e);
                     }
@@ -100,14 +105,15 @@ fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
         plant.step(&tau).unwrap();
         step += 1;
     }
+    out.walk_rms = out.walk_rms.map(|sum| (sum / ticks).sqrt());
     out
 }
 
-/// Ideal sensors: within 1 cm/s and 5 mm while standing on both feet. Over the
-/// walk the errors grow where poise's plant rocks its stance foot (the sole
-/// centre moves at up to 1.7 m/s at 2 kHz in single support, so the legs'
-/// odometry is off by 0.16 m/s RMS, and the frame drifts sideways with it): the
-/// bounds there are what the estimator reaches now, 3.8 cm/s and 1.2 cm.
+/// Ideal sensors over four steps: the COM within issue 19's 5 mm and the base
+/// velocity within its 1 cm/s in RMS; the largest velocity error is a few ticks
+/// where the plant jolts the pelvis (its angular velocity changes by up to
+/// 1 rad/s within one control period, and the gyro's mean over the period is
+/// then far from the rate at its end).
 #[test]
 fn with_ideal_sensors_the_estimate_tracks_the_truth() {
     let e = track("g1-walk", 4, None);
@@ -118,22 +124,80 @@ fn with_ideal_sensors_the_estimate_tracks_the_truth() {
         e.standing[0]
     );
     assert!(e.standing[1] <= 0.005, "standing: COM off by {:.4} m", e.standing[1]);
-    assert!(e.walk[0] <= 0.045, "walking: base velocity off by {:.4} m/s", e.walk[0]);
-    assert!(e.walk[1] <= 0.015, "walking: COM off by {:.4} m", e.walk[1]);
+    assert!(e.walk[1] <= 0.005, "walking: COM off by {:.4} m", e.walk[1]);
+    assert!(
+        e.walk_rms[0] <= 0.01,
+        "walking: base velocity off by {:.4} m/s RMS",
+        e.walk_rms[0]
+    );
+    assert!(
+        e.walk_rms[2] <= 0.01,
+        "walking: COM velocity off by {:.4} m/s RMS",
+        e.walk_rms[2]
+    );
+    assert!(e.walk[0] <= 0.035, "walking: base velocity off by {:.4} m/s", e.walk[0]);
 }
 
 /// Realistic sensors (`SensorPreset::Realistic`: white noise, biases, offsets,
-/// quantised encoders, one read of delay): within 1 cm/s and 5 mm standing;
-/// over the walk the COM within issue 19's 2 cm (1.8 cm), the base velocity
-/// within 7 cm/s (6.3 cm/s: the rocking foot as above; the issue's 5 cm/s is not
-/// reached yet).
+/// quantised encoders, one read of delay): within 1 cm/s and 5 mm standing, and
+/// over the walk within issue 19's 5 cm/s and 2 cm.
 #[test]
 fn with_realistic_sensors_the_estimate_tracks_the_truth() {
     let e = track("g1-walk", 4, SensorPreset::Realistic.noise(1e-3, 7));
     eprintln!("realistic sensors: {e:?}");
     assert!(e.standing[0] <= 0.01 && e.standing[1] <= 0.005, "standing: {e:?}");
-    assert!(e.walk[0] <= 0.07, "walking: base velocity off by {:.4} m/s", e.walk[0]);
+    assert!(e.walk[0] <= 0.05, "walking: base velocity off by {:.4} m/s", e.walk[0]);
     assert!(e.walk[1] <= 0.02, "walking: COM off by {:.4} m", e.walk[1]);
+}
+
+/// Sixty seconds of standing (on the posture's PD) with realistic sensors: the
+/// estimated base height and tilt stay on the truth (no drift: the legs'
+/// kinematics hold the height, the IMU's orientation the tilt).
+#[test]
+fn standing_sixty_seconds_the_height_and_tilt_do_not_drift() {
+    let config = WalkConfig::new(scenario("g1-stand", 0));
+    let (mut plant, q0) = settled(config.robot, "flat", config.settle, config.plant_dt).unwrap();
+    let controller = walking_controller(&config, &plant).unwrap();
+    let mut estimator = estimator_for(&controller, &plant);
+    let mut sensors = Sensors::new(&plant, SensorPreset::Realistic.noise(1e-3, 3));
+    let pd = poise_humanoid::PdPosture::new(plant.model(), q0);
+    let (mut q, mut v) = (plant.q().clone(), plant.v().clone());
+    let mut tau = vec![0.0; plant.actuated()];
+    let orientation = |q: &DVector<f64>| UnitQuaternion::from_quaternion(Quaternion::new(q[6], q[3], q[4], q[5]));
+    // Per 10 s window: the largest height error (m) and tilt error (rad).
+    let mut windows = [[0.0f64; 2]; 6];
+    let t0 = plant.time();
+    let mut step = 0usize;
+    while plant.time() - t0 < 60.0 {
+        let t = plant.time() - t0;
+        if step % 2 == 0 {
+            let m = sensors.read(&plant).clone();
+            let wrenches = [m.foot_wrench[0], m.foot_wrench[1]];
+            estimator
+                .update(&m.reading(t, &wrenches), [true, true], &mut q, &mut v)
+                .unwrap();
+            let window = &mut windows[((t / 10.0) as usize).min(5)];
+            let z = Vector3::z();
+            let tilt = (orientation(&q) * z).angle(&(orientation(plant.q()) * z));
+            window[0] = window[0].max((q[2] - plant.q()[2]).abs());
+            window[1] = window[1].max(tilt);
+        }
+        pd.torque(plant.q(), plant.v(), &mut tau);
+        plant.step(&tau).unwrap();
+        step += 1;
+    }
+    eprintln!("per 10 s, largest height (m) and tilt (rad) errors: {windows:?}");
+    for [height, tilt] in windows {
+        assert!(height <= 1e-3, "height off by {height:.5} m: {windows:?}");
+        assert!(tilt <= 0.5f64.to_radians(), "tilt off by {tilt:.5} rad: {windows:?}");
+    }
+    // Settled after the first 20 s (the attitude filter converges, the feet sink
+    // into their contact springs): the last 40 s add at most 0.1 mm and 1 mrad.
+    let (settled, last) = (windows[2], windows[5]);
+    assert!(
+        last[0] <= settled[0] + 1e-4 && last[1] <= settled[1] + 1e-3,
+        "drifting: {windows:?}"
+    );
 }
 
 /// Walks `steps` of scenario `name` from the sensors alone (the controller's
@@ -167,16 +231,16 @@ fn walk_blind(name: &str, steps: usize, noise: Option<SensorNoise>) -> Result<f6
     Ok(plant.q()[0] - start_x)
 }
 
-/// Blind, realistic sensors: G1 walks four steps on flat ground, up the 5° ramp
-/// and along the 10° side slope (the acceptance's full ten steps and the CLI
-/// flags are still to come).
+/// Blind, realistic sensors (seed 1, `poise walk --state estimated`'s default):
+/// G1 walks the scenarios' ten steps on flat ground, up the 5° ramp and along
+/// the 10° side slope.
 #[test]
 fn g1_walks_from_realistic_sensors_alone_on_the_three_terrains() {
     for name in ["g1-walk", "g1-walk-pitch5", "g1-walk-roll10"] {
         let walked =
-            walk_blind(name, 4, SensorPreset::Realistic.noise(1e-3, 7)).unwrap_or_else(|e| panic!("{name}: {e}"));
-        // Four 0.2 m steps and the closing one.
-        assert!(walked > 0.75, "{name}: walked {walked:.3} m");
+            walk_blind(name, 10, SensorPreset::Realistic.noise(1e-3, 1)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        // Ten 0.2 m steps (the closing one included).
+        assert!(walked > 1.9, "{name}: walked {walked:.3} m");
     }
 }
 

@@ -37,6 +37,8 @@ pub struct ContactNoise {
     pub acceleration: f64,
     /// The accelerometer bias's random walk, m/s²/√s.
     pub acceleration_bias: f64,
+    /// The accelerometer bias's uncertainty at a reset (its turn-on spread), m/s².
+    pub initial_acceleration_bias: f64,
     /// A stance foot's slip, m/√s.
     pub foot_slip: f64,
     /// A swing foot's motion, m/√s (large: the foot is free).
@@ -61,8 +63,6 @@ pub struct ContactFilter {
     /// The normalised innovation squared of the last update of each foot (6 dof;
     /// None: the foot was not in stance).
     nis: [Option<f64>; 2],
-    /// The accelerometer bias's variance at a reset, (m/s²)².
-    initial_bias_variance: f64,
 }
 
 impl Default for ContactFilter {
@@ -71,7 +71,6 @@ impl Default for ContactFilter {
             x: State::zeros(),
             p: Cov::identity(),
             nis: [None; 2],
-            initial_bias_variance: 0.02 * 0.02,
         }
     }
 }
@@ -82,8 +81,15 @@ fn block3(x: &State, i: usize) -> Vector3<f64> {
 
 impl ContactFilter {
     /// Starts at base position `position` and velocity `velocity`, the feet at
-    /// `position + offset_k`.
-    pub fn reset(&mut self, position: &Vector3<f64>, velocity: &Vector3<f64>, offsets: &[Vector3<f64>; 2]) {
+    /// `position + offset_k`, the accelerometer's bias unknown to `noise`'s
+    /// initial spread.
+    pub fn reset(
+        &mut self,
+        position: &Vector3<f64>,
+        velocity: &Vector3<f64>,
+        offsets: &[Vector3<f64>; 2],
+        noise: &ContactNoise,
+    ) {
         self.x = State::zeros();
         self.x.fixed_rows_mut::<3>(0).copy_from(position);
         self.x.fixed_rows_mut::<3>(3).copy_from(velocity);
@@ -94,7 +100,7 @@ impl ContactFilter {
         for i in 0..N {
             self.p[(i, i)] = match i {
                 3..=5 => 1e-4,
-                12.. => self.initial_bias_variance,
+                12.. => noise.initial_acceleration_bias.powi(2),
                 _ => 1e-8,
             };
         }
@@ -223,6 +229,7 @@ mod tests {
     const NOISE: ContactNoise = ContactNoise {
         acceleration: 0.1,
         acceleration_bias: 1e-3,
+        initial_acceleration_bias: 0.02,
         foot_slip: 1e-3,
         foot_swing: 10.0,
         kinematics_position: 1e-3,
@@ -240,7 +247,7 @@ mod tests {
         let foot = Vector3::new(0.0, 0.1, 0.0);
         let mut p = Vector3::new(0.0, 0.0, 0.7);
         let v = Vector3::new(0.3, 0.0, 0.0);
-        f.reset(&p, &v, &[foot - p, foot - p]);
+        f.reset(&p, &v, &[foot - p, foot - p], &NOISE);
         let dt = 1e-3;
         let (rotation, gravity) = (Matrix3::identity(), Vector3::new(0.0, 0.0, -9.81));
         let bias = Vector3::new(0.05, 0.0, 0.0);
@@ -261,5 +268,85 @@ mod tests {
             f.acceleration_bias()
         );
         assert!((f.position() - p).norm() < 2e-3, "position {:?}", f.position());
+    }
+
+    /// Gaussian draws for the consistency check (SplitMix64, Box–Muller).
+    struct Normal(u64);
+
+    impl Normal {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 + 0.5 / (1u64 << 53) as f64
+        }
+        fn vec3(&mut self, sigma: f64) -> Vector3<f64> {
+            Vector3::from_fn(|_, _| {
+                let (u1, u2) = (self.uniform(), self.uniform());
+                sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+            })
+        }
+    }
+
+    /// The filter is consistent (Bar-Shalom's NIS test): on a world that is its
+    /// own model — the accelerometer's error white with the filter's σ, its bias
+    /// drawn from the initial spread and walking at the filter's rate, the stance
+    /// feet slipping at the filter's rate, the legs' measurements noisy to the
+    /// filter's σ — the feet's normalised innovations squared average the 6
+    /// degrees of freedom of each update (χ²(6)), here over 2 × 20 000 updates.
+    /// A filter whose covariance is off by a factor of 2 either way averages
+    /// 3 or 12.
+    #[test]
+    fn on_its_own_model_the_normalised_innovation_averages_its_dof() {
+        let noise = ContactNoise {
+            acceleration: 0.2,
+            acceleration_bias: 2e-3,
+            initial_acceleration_bias: 0.02,
+            foot_slip: 2e-3,
+            foot_swing: 10.0,
+            kinematics_position: 2e-3,
+            kinematics_velocity: 0.02,
+            rocking_lever: 0.0,
+            gate: f64::INFINITY,
+        };
+        let mut rng = Normal(11);
+        let dt = 1e-3;
+        let (rotation, gravity) = (Matrix3::identity(), Vector3::new(0.0, 0.0, -9.81));
+        let mut p = Vector3::new(0.0, 0.0, 0.7);
+        let mut v = Vector3::new(0.2, -0.1, 0.0);
+        let mut feet = [Vector3::new(0.0, 0.1, 0.0), Vector3::new(0.0, -0.1, 0.0)];
+        let mut bias = rng.vec3(noise.initial_acceleration_bias);
+        let mut f = ContactFilter::default();
+        f.reset(&p, &v, &[feet[0] - p, feet[1] - p], &noise);
+        let (mut sum, mut count) = (0.0, 0usize);
+        for k in 0..20_000 {
+            // The truth: a swaying base, its accelerometer reading the specific
+            // force with the bias and the white error.
+            let t = k as f64 * dt;
+            let acceleration = Vector3::new(0.5 * (3.0 * t).sin(), 0.3 * (2.0 * t).cos(), 0.0);
+            let reading = acceleration - gravity + bias + rng.vec3(noise.acceleration);
+            f.predict(dt, &rotation, &reading, &gravity, [true, true], &noise);
+            p += v * dt + acceleration * (0.5 * dt * dt);
+            v += acceleration * dt;
+            bias += rng.vec3(noise.acceleration_bias * dt.sqrt());
+            for foot in &mut feet {
+                *foot += rng.vec3(noise.foot_slip * dt.sqrt());
+            }
+            for (i, foot) in feet.iter().enumerate() {
+                let leg = LegMeasurement {
+                    offset: foot - p + rng.vec3(noise.kinematics_position),
+                    base_velocity: v + rng.vec3(noise.kinematics_velocity),
+                };
+                sum += f.correct(i, &leg, noise.kinematics_velocity, &noise);
+                count += 1;
+            }
+        }
+        let mean = sum / count as f64;
+        eprintln!("mean NIS {mean:.3} over {count} updates");
+        assert!(
+            (mean - 6.0).abs() < 0.3,
+            "mean NIS {mean:.3} over {count} updates (χ²(6): 6)"
+        );
     }
 }

@@ -129,6 +129,7 @@ impl Default for EstimatorConfig {
             noise: ContactNoise {
                 acceleration: 0.05,
                 acceleration_bias: 1e-4,
+                initial_acceleration_bias: 0.02,
                 foot_slip: 0.005,
                 foot_swing: 10.0,
                 kinematics_position: 0.005,
@@ -280,15 +281,20 @@ impl StateEstimator {
         }
         let dt = self.last_t.map(|l| reading.t - l);
         self.last_t = Some(reading.t);
-        let omega = self.attitude.update(
+        let previous_attitude = *self.attitude.orientation();
+        let imu_rate = self.attitude.update(
             dt.unwrap_or(0.0),
             &reading.imu_angular_velocity,
             &reading.imu_orientation,
         );
+        // The specific force is the period's mean in the IMU frame, which turned
+        // by ω dt over the period: it goes to the world at the mid-period attitude
+        // (at the end one, a 1 rad/s pelvis turn at 1 kHz leaks 5 mm/s² of gravity).
+        let mid_period = previous_attitude * UnitQuaternion::from_scaled_axis(imu_rate * (0.5 * dt.unwrap_or(0.0)));
         // The base's orientation and angular velocity (base frame) from the IMU's.
         let imu_rotation = self.attitude.orientation().to_rotation_matrix();
         let rotation = imu_rotation * nalgebra::Rotation3::from_matrix_unchecked(self.imu.rotation.transpose());
-        let omega = self.imu.rotation * omega;
+        let omega = self.imu.rotation * imu_rate;
         let imu_offset = self.imu.translation;
         // The legs relative to the base: each contact point and its velocity
         // due to the joints (base frame).
@@ -351,13 +357,17 @@ impl StateEstimator {
                     n += 1.0;
                 }
                 let velocity = if n > 0.0 { sum / n } else { Vector3::zeros() };
-                self.filter
-                    .reset(&(self.initial_position + rotation * imu_offset), &velocity, &offsets)
+                self.filter.reset(
+                    &(self.initial_position + rotation * imu_offset),
+                    &velocity,
+                    &offsets,
+                    &self.config.noise,
+                )
             }
             Some(dt) => {
                 self.filter.predict(
                     dt,
-                    imu_rotation.matrix(),
+                    mid_period.to_rotation_matrix().matrix(),
                     &reading.imu_specific_force,
                     &self.model.gravity,
                     self.stance,

@@ -11,8 +11,9 @@
 use poise_mpc_core::Output;
 
 use super::scenario::{HumanoidScenario, PelvisPush};
-use super::walk::{run_walk, FallReason, NoWalkObserver, WalkConfig, WalkError, WalkOutcome};
+use super::walk::{run_walk, FallReason, NoWalkObserver, StateSource, WalkConfig, WalkError, WalkOutcome};
 use crate::benchmark::{max_rejectable, SearchSettings};
+use crate::multibody::SensorPreset;
 use poise_humanoid::Scheme;
 
 /// Standing or walking.
@@ -119,7 +120,8 @@ impl clap::ValueEnum for BenchColumn {
 
 poise_settings::settings! {
     /// What the benchmark runs. `Default`: C, D, E and E clip, COP and CP, all four
-    /// columns, 0.1 s pushes, a 2 N·s grid bisected to 0.25 N·s, up to 40 N·s. Each cell
+    /// columns, 0.1 s pushes, a 2 N·s grid bisected to 0.25 N·s, up to 40 N·s, on
+    /// the ground truth. Each cell
     /// builds its own walks, so no field is fixed at setup.
     #[derive(Debug, Clone, serde::Serialize)]
     pub struct HumanoidBenchConfig => WalkError {
@@ -139,6 +141,11 @@ poise_settings::settings! {
             resolution: 0.25,
             max: 40.0,
         },
+        /// What the controller reads (DESIGN §13): the truth, or the sensors
+        /// (`sensors`, seeded with `sensor_seed`) through the state estimator.
+        pub state: StateSource = StateSource::Truth,
+        pub sensors: SensorPreset = SensorPreset::Realistic,
+        pub sensor_seed: u64 = 1,
     }
 }
 
@@ -183,6 +190,9 @@ pub fn bench_humanoid(
                 let mut walk = WalkConfig::new(column.scenario(impulse, config.push_duration));
                 walk.scheme = scheme;
                 walk.objective = objective;
+                walk.state = config.state;
+                walk.sensors = config.sensors;
+                walk.sensor_seed = config.sensor_seed;
                 match run_walk(&walk, &mut NoWalkObserver) {
                     Ok(r) => match r.outcome {
                         WalkOutcome::Survived => Ok(()),

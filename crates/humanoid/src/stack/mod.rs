@@ -18,7 +18,8 @@
 //!   continues from where it is, at the new rate (no jump);
 //! - between MPC ticks the commanded COP p_cmd ramps at that rate; the WBC's COM
 //!   acceleration reference is the cart-table ω²(x − p_cmd), with the MPC's
-//!   predicted COM as the COM feedback reference, and each stance foot gets its
+//!   predicted motion of the COM as the COM feedback reference (`com_reference`),
+//!   and each stance foot gets its
 //!   share of p_cmd as a COP reference; the WBC's angular-momentum task ties the
 //!   COP it produces to p_cmd;
 //! - the contact set follows the gait schedule, corrected by the measured foot
@@ -42,6 +43,10 @@ use poise_mpc_core::{FootstepPlan, Measurement, TickProgress};
 use poise_rbd::spatial::join;
 use poise_rbd::{Data, Model, Se3};
 use poise_wbc::{ContactSet, FootReference, WbcConfig, WbcError, WbcReference, WholeBodyController};
+
+mod com_reference;
+
+use com_reference::ComSegment;
 
 use crate::footsteps::empty_plan;
 use crate::gait::{GaitError, GaitPlan, Phase, Side};
@@ -263,14 +268,13 @@ pub struct HumanoidStack {
     mpc_dt: f64,
     mpc_every: usize,
     tick: usize,
-    /// Per axis at the last MPC tick: the commanded COP there, its rate, the COM
-    /// there and the predicted COM one period later.
+    /// Per axis at the last MPC tick: the commanded COP there, its rate, and the
+    /// COM reference until the next one.
     cop_at_tick: [f64; 2],
     cop_rate: [f64; 2],
-    com_at_tick: [f64; 2],
-    com_next: [f64; 2],
+    com_segment: [ComSegment; 2],
     /// Per axis, when the last applied command's measurement was taken (the COM
-    /// reference interpolates from there) and when it was applied (the COP ramp
+    /// reference's segment starts there) and when it was applied (the COP ramp
     /// starts there), s.
     t_measured: [f64; 2],
     t_applied: [f64; 2],
@@ -302,7 +306,8 @@ pub struct HumanoidStack {
 struct AxisSolve {
     axis: usize,
     p: f64,
-    com: f64,
+    /// The measurement's COM position, velocity and acceleration.
+    com: [f64; 3],
     t: f64,
 }
 
@@ -364,8 +369,7 @@ impl HumanoidStack {
             tick: 0,
             cop_at_tick: [0.0; 2],
             cop_rate: [0.0; 2],
-            com_at_tick: [0.0; 2],
-            com_next: [0.0; 2],
+            com_segment: [ComSegment::default(); 2],
             t_measured: [0.0; 2],
             t_applied: [0.0; 2],
             mpc_slice: config.mpc_iterations_per_tick.unwrap_or(u32::MAX),
@@ -396,6 +400,11 @@ impl HumanoidStack {
     /// The gait the stack walks.
     pub fn gait(&self) -> &GaitPlan {
         &self.gait
+    }
+
+    /// The WBC reference of the last tick.
+    pub fn reference(&self) -> &WbcReference {
+        &self.reference
     }
 
     /// The COP commanded at the last tick, per axis (world x, y), m.
@@ -527,6 +536,7 @@ impl HumanoidStack {
         // Before the first MPC tick there is no command yet: start from the measurement.
         if self.tick == 0 {
             self.cop_cmd = [measured.x, measured.y];
+            self.com_segment = [0, 1].map(|axis| ComSegment::at_rest(s.com[axis]));
         }
         let p_state = match self.cop_state {
             CopState::Commanded => self.cop_cmd,
@@ -548,17 +558,13 @@ impl HumanoidStack {
         let t_plan = s.t - self.plan_t0;
         self.last_plan_t = t_plan;
         for axis in 0..2 {
-            let since = s.t - self.t_measured[axis];
-            let tau = (since / self.mpc_dt).clamp(0.0, 1.0);
             let p_cmd = self.cop_at_tick[axis] + self.cop_rate[axis] * (s.t - self.t_applied[axis]);
             self.cop_cmd[axis] = p_cmd;
             let r = &mut self.reference;
             // The cart-table acceleration of p_cmd: what the contact forces must
             // produce (a push adds its own, which the WBC must not copy).
             r.com_acc[axis] = self.omega2 * (s.com[axis] - p_cmd);
-            let (x0, x1) = (self.com_at_tick[axis], self.com_next[axis]);
-            r.com_pos[axis] = x0 + (x1 - x0) * tau;
-            r.com_vel[axis] = (x1 - x0) / self.mpc_dt;
+            (r.com_pos[axis], r.com_vel[axis]) = self.com_segment[axis].sample(s.t - self.t_measured[axis]);
         }
         let r = &mut self.reference;
         r.com_acc.z = 0.0;
@@ -600,7 +606,7 @@ impl HumanoidStack {
                 let solve = AxisSolve {
                     axis,
                     p,
-                    com: s.com[axis],
+                    com: [m.x, m.xd, m.xdd],
                     t: s.t,
                 };
                 (solve, progress, true)
@@ -618,8 +624,11 @@ impl HumanoidStack {
             // given. Later: from where the COP command is now, so it does not jump.
             self.cop_at_tick[axis] = if begun_now { solve.p } else { self.cop_cmd[axis] };
             self.cop_rate[axis] = cmd.cop_rate_cmd.clamp(-self.pd_max, self.pd_max);
-            self.com_at_tick[axis] = solve.com;
-            self.com_next[axis] = self.mpc.predicted_com(axis).first().copied().unwrap_or(solve.com);
+            // The COM reference: the plan from the measurement to its COM one
+            // MPC period later (com_reference).
+            let [x0, v0, a0] = solve.com;
+            let x1 = self.mpc.predicted_com(axis).first().copied().unwrap_or(x0);
+            self.com_segment[axis] = ComSegment::constant_jerk(x0, v0, a0, x1, self.mpc_dt);
             self.t_measured[axis] = solve.t;
             self.t_applied[axis] = s.t;
         }
