@@ -7,6 +7,7 @@ use std::num::NonZeroUsize;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
+use poise::log::EstimateSample;
 use poise::sim::multibody::MultibodyPlant;
 
 /// The log the flags asked for (none: records nothing).
@@ -28,10 +29,11 @@ impl PlantLog {
         })))
     }
 
-    /// Call after every plant step.
-    pub fn record(&mut self, plant: &MultibodyPlant) {
+    /// Call after every plant step, with the state estimator's view of it when
+    /// the controller reads its sensors.
+    pub fn record(&mut self, plant: &MultibodyPlant, estimate: Option<EstimateSample>) {
         if let Some(log) = &mut self.0 {
-            log.record(plant);
+            log.record_with_estimate(plant, estimate);
         }
     }
 

@@ -71,7 +71,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .into();
     let mut log = PlantLog::new(args.log.clone(), robot.urdf(), args.log_every, records, metadata)?;
-    let (plant, r) = drop_test(&test, |plant| log.record(plant))?;
+    let (plant, r) = drop_test(&test, |plant| log.record(plant, None))?;
     log.check()?;
     print_summary(args, &plant, &r);
     log.finish(args.dt)?;

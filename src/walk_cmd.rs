@@ -9,9 +9,11 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::humanoid::HumanoidStack;
+use poise::humanoid::WalkingController;
 use poise::mpc::{BackendKind, Output};
-use poise::sim::humanoid::{run_walk, HumanoidScenario, PelvisPush, StateSource, WalkConfig, WalkObserver, WalkResult};
+use poise::sim::humanoid::{
+    estimate_sample, run_walk, HumanoidScenario, PelvisPush, StateSource, WalkConfig, WalkObserver, WalkResult,
+};
 use poise::sim::multibody::{MultibodyPlant, Robot, SensorPreset};
 use poise::sim::Scheme;
 
@@ -126,12 +128,17 @@ impl WalkArgs {
     }
 }
 
-/// Records the robot into the MCAP, if asked for.
-struct McapObserver(PlantLog);
+/// Records the robot into the MCAP, if asked for, with the estimate beside the
+/// truth when the controller reads its sensors.
+struct McapObserver {
+    log: PlantLog,
+    estimated: bool,
+}
 
 impl WalkObserver for McapObserver {
-    fn on_step(&mut self, plant: &MultibodyPlant, _stack: &HumanoidStack) {
-        self.0.record(plant);
+    fn on_step(&mut self, plant: &MultibodyPlant, controller: &WalkingController) {
+        let estimate = self.estimated.then(|| estimate_sample(plant, controller));
+        self.log.record(plant, estimate);
     }
 }
 
@@ -145,11 +152,14 @@ pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .into();
     let log = PlantLog::new(args.log.clone(), Robot::G1.urdf(), args.log_every, 20_000, metadata)?;
-    let mut observer = McapObserver(log);
+    let mut observer = McapObserver {
+        log,
+        estimated: config.state == StateSource::Estimated,
+    };
     let result = run_walk(&config, &mut observer)?;
-    observer.0.check()?;
+    observer.log.check()?;
     print_summary(&result);
-    observer.0.finish(config.plant_dt)?;
+    observer.log.finish(config.plant_dt)?;
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("walk.svg");

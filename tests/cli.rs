@@ -312,7 +312,9 @@ fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
     // A fall is an outcome, reported with its reason, not an error.
     let out = poise(&["walk", "--scenario", "g1-stand", "--push", "400N:1.0:0.1:x"]);
     assert!(out.contains("FAILED at t = "), "{out}");
-    // From the sensors through the state estimator: said in the header, and G1 stands.
+    // From the sensors through the state estimator: said in the header, G1 stands,
+    // and the log has the estimate beside the truth at every record.
+    let estimated = dir.join("estimated.mcap");
     let out = poise(&[
         "walk",
         "--scenario",
@@ -321,9 +323,37 @@ fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
         "estimated",
         "--sensors",
         "realistic",
+        "--log",
+        estimated.to_str().unwrap(),
+        "--log-every",
+        "40",
     ]);
     assert!(out.contains("from realistic sensors (estimated state)"), "{out}");
     assert!(out.contains("SURVIVED"), "{out}");
+    let bytes = std::fs::read(&estimated).unwrap();
+    let (mut records, mut estimates) = (0, 0);
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        match message.channel.topic.as_str() {
+            "/contact_forces" => records += 1,
+            "/estimate" => {
+                estimates += 1;
+                let m: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+                let (e, t) = (&m["estimated"]["com"], &m["truth"]["com"]);
+                let error = e[0].as_f64().unwrap() - t[0].as_f64().unwrap();
+                assert!((m["error"]["com"][0].as_f64().unwrap() - error).abs() < 1e-12, "{m}");
+                assert!(
+                    error.abs() < 0.02,
+                    "standing, the COM estimate is off by {error} m: {m}"
+                );
+            }
+            _ => {}
+        }
+    }
+    assert!(
+        records > 50 && estimates == records,
+        "{records} records, {estimates} estimates"
+    );
 }
 
 #[test]

@@ -485,7 +485,11 @@ fn malformed_commands_are_rejected_counted_and_never_acted_on() {
 struct Torques(Vec<Vec<f64>>);
 
 impl poise::sim::humanoid::WalkObserver for Torques {
-    fn on_step(&mut self, plant: &poise::sim::multibody::MultibodyPlant, _stack: &poise::humanoid::HumanoidStack) {
+    fn on_step(
+        &mut self,
+        plant: &poise::sim::multibody::MultibodyPlant,
+        _controller: &poise::humanoid::WalkingController,
+    ) {
         self.0.push(plant.applied_torque().as_slice().to_vec());
     }
 }

@@ -46,6 +46,7 @@
 //! # }
 //! ```
 
+mod estimate;
 mod interrupt;
 mod pool;
 mod reader;
@@ -55,6 +56,7 @@ mod sample;
 mod schema;
 mod writer;
 
+pub use estimate::{EstimateSample, StateSummary};
 pub use interrupt::install_interrupt_flag;
 pub use reader::{read_log, ChannelData, Column, LogData};
 pub use robot::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotLogger, RobotSample};

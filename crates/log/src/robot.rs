@@ -15,6 +15,8 @@
 //! - `/contact_forces` (`poise.ContactForces`): the same numbers for plots: per point
 //!   position and force, per foot COP and normal force, the overall COP, the COM and
 //!   the non-foot-contact flag.
+//! - `/estimate` (`poise.StateEstimate`), in records that carry one: the state
+//!   estimator's base and COM beside the truth, and the error ([`EstimateSample`]).
 //!
 //! ```no_run
 //! # use poise_log::{RobotLogConfig, RobotLogger};
@@ -45,6 +47,7 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use poise_rbd::{Data, FrameKind, JointKind, Model, Se3};
 use serde_json::{json, Value};
 
+use super::estimate::EstimateSample;
 use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WriteCount};
 use super::robot_display::{display_urdf, LinkTree};
 use super::schema::time_ns;
@@ -240,6 +243,8 @@ pub struct RobotSample {
     pub cop: [f64; 3],
     /// Whether any link other than a foot touches the terrain.
     pub non_foot_contact: bool,
+    /// The state estimator's view beside the truth, when the run has one.
+    pub estimate: Option<EstimateSample>,
 }
 
 impl RobotSample {
@@ -258,6 +263,7 @@ impl RobotSample {
             feet: vec![FootSample::default(); layout.foot_names.len()],
             cop: [0.0; 3],
             non_foot_contact: false,
+            estimate: None,
         }
     }
 
@@ -316,6 +322,7 @@ pub(crate) struct RobotChannels {
     joint_states: u16,
     scene: u16,
     forces: u16,
+    estimate: u16,
     display_urdf: String,
     world_frame: String,
     force_scale: f64,
@@ -342,6 +349,7 @@ impl RobotLogger {
         let joint_states = channel("/joint_states", "sensor_msgs/msg/JointState", joint_state_schema())?;
         let scene = channel("/contacts", "foxglove.SceneUpdate", scene_update_schema())?;
         let forces = channel("/contact_forces", "poise.ContactForces", contact_forces_schema())?;
+        let estimate = channel("/estimate", "poise.StateEstimate", super::estimate::schema())?;
         writer.attach(&mcap::Attachment {
             log_time: 0,
             create_time: 0,
@@ -362,6 +370,7 @@ impl RobotLogger {
             joint_states,
             scene,
             forces,
+            estimate,
             display_urdf: display,
             world_frame: config.world_frame.clone(),
             force_scale: config.force_scale,
@@ -433,6 +442,9 @@ impl PooledRecord for RobotSample {
         )?;
         put(writer, &mut buf, ch.scene, &self.scene(ch, &stamp))?;
         put(writer, &mut buf, ch.forces, &self.forces(&ch.layout))?;
+        if let Some(estimate) = &self.estimate {
+            put(writer, &mut buf, ch.estimate, &estimate.message(self.t))?;
+        }
         ch.buf = buf;
         Ok(count)
     }

@@ -5,8 +5,8 @@
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use poise_sim::humanoid::{
-    run_walk, HumanoidScenario, NoWalkObserver, PelvisPush, StateSource, WalkConfig, WalkObserver, WalkOutcome,
-    WalkResult,
+    estimate_sample, run_walk, HumanoidScenario, NoWalkObserver, PelvisPush, StateSource, WalkConfig, WalkObserver,
+    WalkOutcome, WalkResult,
 };
 use poise_sim::multibody::{MultibodyPlant, PlantLog, SensorPreset};
 use poise_sim::runner::Percentiles;
@@ -17,12 +17,17 @@ use pyo3::types::PyDict;
 
 use crate::convert;
 
-/// Records every plant step of a walk into the MCAP robot log.
-struct LogObserver(PlantLog);
+/// Records every plant step of a walk into the MCAP robot log, with the estimate
+/// beside the truth when the controller reads its sensors.
+struct LogObserver {
+    log: PlantLog,
+    estimated: bool,
+}
 
 impl WalkObserver for LogObserver {
-    fn on_step(&mut self, plant: &MultibodyPlant, _stack: &poise_humanoid::HumanoidStack) {
-        self.0.record(plant);
+    fn on_step(&mut self, plant: &MultibodyPlant, controller: &poise_humanoid::WalkingController) {
+        let estimate = self.estimated.then(|| estimate_sample(plant, controller));
+        self.log.record_with_estimate(plant, estimate);
     }
 }
 
@@ -196,7 +201,10 @@ pub fn walk<'py>(
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .into();
         let records = PlantLog::records_for(30.0, config.plant_dt, every);
-        LogObserver(PlantLog::new(path, config.robot.urdf(), every, records, metadata))
+        LogObserver {
+            log: PlantLog::new(path, config.robot.urdf(), every, records, metadata),
+            estimated: config.state == StateSource::Estimated,
+        }
     });
     let result = py
         .detach(|| match &mut observer {
@@ -205,7 +213,7 @@ pub fn walk<'py>(
         })
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let d = result_dict(py, &result)?;
-    if let Some(LogObserver(log)) = observer {
+    if let Some(LogObserver { log, .. }) = observer {
         let summary = log
             .finish()
             .map_err(|e| PyRuntimeError::new_err(format!("cannot write the MCAP log: {e}")))?;

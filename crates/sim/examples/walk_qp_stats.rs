@@ -8,7 +8,7 @@
 //! SCENARIO defaults to g1-walk; the second argument is the stack's MPC iterations per
 //! WBC tick (default 3).
 
-use poise_humanoid::HumanoidStack;
+use poise_humanoid::WalkingController;
 use poise_sim::humanoid::{run_walk, HumanoidScenario, WalkConfig, WalkObserver};
 use poise_sim::multibody::MultibodyPlant;
 
@@ -20,8 +20,8 @@ struct QpLog {
 }
 
 impl WalkObserver for QpLog {
-    fn on_step(&mut self, _plant: &MultibodyPlant, stack: &HumanoidStack) {
-        for (axis, c) in stack.mpc_commands().iter().enumerate() {
+    fn on_step(&mut self, _plant: &MultibodyPlant, controller: &WalkingController) {
+        for (axis, c) in controller.stack().mpc_commands().iter().enumerate() {
             // A new command shows as a new (iterations, time) pair; the solve time of
             // two QPs is never bit-identical in practice.
             let key = (c.iterations, c.solve_time_us);

@@ -16,7 +16,7 @@ use poise_sim::multibody::MultibodyPlant;
 /// Every torque the plant applied, step by step.
 struct Torques(Vec<DVector<f64>>);
 impl WalkObserver for Torques {
-    fn on_step(&mut self, plant: &MultibodyPlant, _stack: &poise_humanoid::HumanoidStack) {
+    fn on_step(&mut self, plant: &MultibodyPlant, _controller: &poise_humanoid::WalkingController) {
         self.0.push(plant.applied_torque().clone());
     }
 }

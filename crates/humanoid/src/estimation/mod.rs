@@ -22,9 +22,11 @@
 //! IMU's placement in the base frame. Allocation-free after [`StateEstimator::new`].
 
 mod attitude;
+mod com_filter;
 mod contact_filter;
 
 pub use attitude::AttitudeFilter;
+pub use com_filter::{ComEstimate, ComFilter, ComFilterNoise};
 pub use contact_filter::{ContactFilter, ContactNoise, LegMeasurement};
 
 use nalgebra::{DVector, UnitQuaternion, Vector3};
@@ -119,6 +121,10 @@ pub struct EstimatorConfig {
     pub contact_off: f64,
     /// Time constant of the foot sensors' offset estimate, learnt in swing, s.
     pub offset_time_constant: f64,
+    /// The LIPM-level filter ([`ComFilter`]) the walking controller runs between
+    /// this estimate and the MPC; `None`: the MPC takes the estimate's COM as it
+    /// is, the COM acceleration from the foot wrenches and the push observer.
+    pub com_filter: Option<ComFilterNoise>,
 }
 
 impl Default for EstimatorConfig {
@@ -140,6 +146,7 @@ impl Default for EstimatorConfig {
             contact_on: 0.15,
             contact_off: 0.08,
             offset_time_constant: 0.05,
+            com_filter: Some(ComFilterNoise::default()),
         }
     }
 }

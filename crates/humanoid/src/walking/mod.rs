@@ -41,7 +41,7 @@ use nalgebra::{DVector, Vector3};
 use poise_rbd::{Data, Force};
 use poise_wbc::WbcConfig;
 
-use crate::estimation::StateEstimator;
+use crate::estimation::{ComFilter, StateEstimator};
 use crate::gait::{GaitPlan, Side};
 use crate::robot::RobotDescription;
 use crate::stack::{sole_centers, HumanoidStack, RobotState, StackConfig};
@@ -86,6 +86,11 @@ pub struct WalkingController {
     estimator: StateEstimator,
     estimated_q: DVector<f64>,
     estimated_v: DVector<f64>,
+    /// The LIPM-level filter on the estimated COM and the measured COP
+    /// ([`crate::estimation::EstimatorConfig::com_filter`]), and whether this
+    /// tick's observation came from the estimator.
+    com_filter: ComFilter,
+    from_sensors: bool,
 }
 
 impl WalkingController {
@@ -151,6 +156,8 @@ impl WalkingController {
             config.estimator,
         );
         Ok(Self {
+            com_filter: ComFilter::new(config.estimator.com_filter.unwrap_or_default()),
+            from_sensors: false,
             estimator,
             estimated_q: standing.clone(),
             estimated_v: DVector::zeros(model.nv),
@@ -293,7 +300,7 @@ impl WalkingController {
                 (cop, planned.map(|on| if on { self.weight } else { 0.0 }))
             }
         };
-        let com_acceleration = match obs.foot_wrenches {
+        let mut com_acceleration = match obs.foot_wrenches {
             Some(w) => {
                 // Newton on the contact forces, plus the push observer: what the COM
                 // velocity's change over the tick holds beyond the contact forces'
@@ -316,6 +323,23 @@ impl WalkingController {
             }
             None => (com_velocity - self.last_com_velocity) / (obs.t - self.last_t),
         };
+        let (mut com, mut com_velocity, mut cop) = (com, com_velocity, cop);
+        if self.from_sensors && self.config.estimator.com_filter.is_some() {
+            // DESIGN §13's LIPM-level filter between the estimate and the MPC: the
+            // COM, its velocity and the COP smoothed on the pendulum, and the COM
+            // acceleration the pendulum's with the offset it finds.
+            let dt = if first { 0.0 } else { obs.t - self.last_t };
+            let omega2 = self.stack.omega2();
+            let e = self.com_filter.update(dt, omega2, &com, &com_velocity, cop.as_ref());
+            for i in 0..2 {
+                com[i] = e.com[i];
+                com_velocity[i] = e.com_velocity[i];
+                if let Some(p) = cop.as_mut() {
+                    p[i] = e.cop[i];
+                }
+                com_acceleration[i] = omega2 * (e.com[i] - e.cop[i]) + e.offset[i];
+            }
+        }
         self.last_t = obs.t;
         self.last_com_velocity = com_velocity;
         self.com = com;

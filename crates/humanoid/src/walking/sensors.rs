@@ -33,7 +33,10 @@ impl WalkingController {
                     v: &v,
                     foot_wrenches: reading.foot_wrenches.map(|_| &wrenches),
                 };
-                self.step(&observation).map(|_| ())
+                self.from_sensors = true;
+                let stepped = self.step(&observation).map(|_| ());
+                self.from_sensors = false;
+                stepped
             });
         self.estimated_q = q;
         self.estimated_v = v;

@@ -9,7 +9,7 @@ pub mod walk;
 pub use bench::{bench_humanoid, BenchColumn, BenchMode, HumanoidBenchConfig, HumanoidCell, PushAxis};
 pub use scenario::{HumanoidScenario, PelvisPush};
 pub use walk::{
-    pelvis_height, run_walk, settled, settled_g1, start_walk, walking_controller, walking_controller_at, FallReason,
-    Landing, NoWalkObserver, PlantReadout, StateSource, WalkConfig, WalkError, WalkObserver, WalkOutcome, WalkResult,
-    WalkRules, WalkStart, WalkTrace,
+    estimate_sample, pelvis_height, run_walk, settled, settled_g1, start_walk, walking_controller,
+    walking_controller_at, FallReason, Landing, NoWalkObserver, PlantReadout, StateSource, WalkConfig, WalkError,
+    WalkObserver, WalkOutcome, WalkResult, WalkRules, WalkStart, WalkTrace,
 };

@@ -12,13 +12,14 @@
 
 use std::time::Instant;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DVector, Quaternion, UnitQuaternion, Vector3};
+use poise_log::{EstimateSample, StateSummary};
 use poise_mpc_core::Output;
 use poise_wbc::WbcStatus;
 
 use poise_humanoid::{
-    GaitPlan, HumanoidStack, Observation, PdPosture, RobotDescription, Side, StackConfig, WalkingConfig,
-    WalkingController, WalkingError,
+    GaitPlan, Observation, PdPosture, RobotDescription, Side, StackConfig, WalkingConfig, WalkingController,
+    WalkingError,
 };
 use poise_rbd::Force;
 
@@ -394,7 +395,44 @@ fn sole_positions(plant: &MultibodyPlant, local: &[Vector3<f64>; 2]) -> [Vector3
 
 /// Called after every plant step (for logging; the default does nothing).
 pub trait WalkObserver {
-    fn on_step(&mut self, _plant: &MultibodyPlant, _stack: &HumanoidStack) {}
+    fn on_step(&mut self, _plant: &MultibodyPlant, _controller: &WalkingController) {}
+}
+
+/// The walking controller's estimate of the robot beside the plant's truth (the
+/// MCAP log's `/estimate`): the base from the state estimator's q and v, the COM
+/// the controller used (after its LIPM-level filter), the estimator's stance and
+/// the offset the MPC was given. Meaningful after a
+/// [`WalkingController::step_sensors`].
+pub fn estimate_sample(plant: &MultibodyPlant, controller: &WalkingController) -> EstimateSample {
+    let base = |q: &DVector<f64>, v: &DVector<f64>| {
+        let orientation = UnitQuaternion::from_quaternion(Quaternion::new(q[6], q[3], q[4], q[5]));
+        let velocity = orientation * Vector3::new(v[0], v[1], v[2]);
+        ([q[0], q[1], q[2]], [q[3], q[4], q[5], q[6]], velocity.into())
+    };
+    let (q, v) = controller.estimated_state();
+    let (base_position, base_orientation, base_velocity) = base(q, v);
+    let (com, com_velocity) = controller.com();
+    let estimated = StateSummary {
+        base_position,
+        base_orientation,
+        base_velocity,
+        com: com.into(),
+        com_velocity: com_velocity.into(),
+    };
+    let (base_position, base_orientation, base_velocity) = base(plant.q(), plant.v());
+    let truth = StateSummary {
+        base_position,
+        base_orientation,
+        base_velocity,
+        com: plant.com().into(),
+        com_velocity: plant.com_velocity().into(),
+    };
+    EstimateSample {
+        estimated,
+        truth,
+        stance: controller.estimator().stance(),
+        offset: controller.stack().disturbance(),
+    }
 }
 
 /// No observer.
@@ -655,8 +693,8 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
             break;
         }
         plant_us.push(started.elapsed().as_secs_f64() * 1e6);
+        observer.on_step(&plant, &controller);
         let stack = controller.stack();
-        observer.on_step(&plant, stack);
         let t = plant.time() - t_start;
         let rule = rules.after_step(
             &plant,

@@ -10,7 +10,8 @@ use std::num::NonZeroUsize;
 use std::path::PathBuf;
 
 use poise_log::{
-    ContactSample, FootSample, LogError, LogSummary, RobotLayout, RobotLogConfig, RobotLogger, RobotSample,
+    ContactSample, EstimateSample, FootSample, LogError, LogSummary, RobotLayout, RobotLogConfig, RobotLogger,
+    RobotSample,
 };
 
 use super::plant::MultibodyPlant;
@@ -146,6 +147,12 @@ impl PlantLog {
 
     /// Call after every plant step.
     pub fn record(&mut self, plant: &MultibodyPlant) {
+        self.record_with_estimate(plant, None);
+    }
+
+    /// [`PlantLog::record`] with the state estimator's view of this step beside
+    /// the truth (the `/estimate` channel).
+    pub fn record_with_estimate(&mut self, plant: &MultibodyPlant, estimate: Option<EstimateSample>) {
         if self.log.is_none() && self.error.is_none() {
             let mut config = plant.log_config(self.urdf);
             config.capacity = self.capacity;
@@ -160,7 +167,10 @@ impl PlantLog {
         }
         if let Some((logger, layout)) = &mut self.log {
             if self.step % self.every == 0 {
-                logger.record_with(|s| plant.fill_log_sample(layout, s));
+                logger.record_with(|s| {
+                    plant.fill_log_sample(layout, s);
+                    s.estimate = estimate;
+                });
             }
         }
         self.step += 1;
