@@ -8,10 +8,11 @@ The same vendored URDF (crates/rbd/robots/g1_29dof_rev_1_0.urdf) that poise's
   bottom *is* the corner) and a ground plane, friction 0.8 (poise's plant default);
 - a free joint on the pelvis; one torque (motor) actuator per joint, gear 1,
   ``ctrlrange`` = the URDF effort limit;
-- an ``imu`` site where poise's G1 has its IMU (``imu_in_pelvis``) with MuJoCo's
-  ``framequat``, ``gyro`` and ``accelerometer`` sensors on it: with
+- a ``force`` and a ``torque`` sensor at each foot frame's origin (an ankle F/T
+  sensor), and an ``imu`` site where poise's G1 has its IMU (``imu_in_pelvis``) with
+  MuJoCo's ``framequat``, ``gyro`` and ``accelerometer`` sensors on it: with
   ``--from-sensors`` the walking controller reads those, the joint encoders and the
-  foot wrenches only (``SensorWalkingControllerAdapter``, ``step_sensors``);
+  foot force/torque sensors only (``SensorWalkingControllerAdapter``, ``step_sensors``);
 - no joint armature and no joint damping: poise's own plant (crates/sim,
   ``PlantConfig::joint_damping = 0``) and its rigid-body model (CRBA, ABA) have no
   rotor inertia, so the controller's model and this plant agree on M(q) (checked
@@ -164,8 +165,14 @@ def build_model(urdf_path=URDF, sole_corners=None, dt=5e-4, friction=MU, feet=FE
         body = spec.body(name)
         if body is None:
             raise ValueError(f"no foot link {name!r} in {urdf_path}")
-        # A site at the link frame's origin (mj_objectVelocity of a body is at its COM).
+        # A site at the link frame's origin (mj_objectVelocity of a body is at its COM),
+        # and a six-axis force/torque sensor there: what an ankle F/T sensor reads, the
+        # wrench between the foot and the leg (the ground's wrench less the foot's
+        # weight and inertia).
         body.add_site(name=f"{name}_frame", pos=[0.0, 0.0, 0.0])
+        for suffix, kind in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
+            spec.add_sensor(name=f"{name}_{suffix}", type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                            objname=f"{name}_frame")
         # Sphere bottoms on the corners (the sole's normal is the foot frame's z).
         for c, corner in enumerate(sole_corners[k]):
             body.add_geom(name=f"{name}_corner{c}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -536,20 +543,28 @@ class WalkingControllerAdapter:
 class SensorWalkingControllerAdapter(WalkingControllerAdapter):
     """``WalkingControllerAdapter`` fed MuJoCo's sensors instead of its state, through
     ``WalkingController.step_sensors``: the joint encoders (``qpos[7:]``,
-    ``qvel[6:]``), the IMU site's ``framequat``, ``gyro`` and ``accelerometer`` and the
-    contact wrenches of the feet. The floating base's pose and twist never reach the
-    controller: its state estimator makes them."""
+    ``qvel[6:]``), the IMU site's ``framequat``, ``gyro`` and ``accelerometer``, and
+    the ankle force/torque sensors of the feet. The floating base's pose and twist
+    never reach the controller: its state estimator makes them.
+
+    MuJoCo's force and torque sensors read the wrench the foot exerts on the leg at
+    the foot frame's origin, in the foot frame: the ground's wrench on the foot less
+    the foot's weight and inertia, negated. The adapter passes their negation, as an
+    ankle F/T sensor's driver would; the estimator learns what it reads with the foot
+    in the air (the foot's weight, 6 N) and takes it off in stance."""
 
     reads_sensors = True  # simulate calls step_mujoco with MuJoCo's data
+    uses_foot_wrenches = False  # it reads the F/T sensors itself
 
     def step_mujoco(self, t, m, d, foot_wrenches=None):
         def sensor(name):
             i = m.sensor(name).id
             return d.sensordata[m.sensor_adr[i]:m.sensor_adr[i] + m.sensor_dim[i]]
 
+        ft = np.stack([-np.r_[sensor(f"{foot}_force"), sensor(f"{foot}_torque")] for foot in FEET])
         w, x, y, z = sensor("imu_quat")
         return self.wc.step_sensors(t, d.qpos[7:].copy(), d.qvel[6:].copy(), (x, y, z, w), sensor("imu_gyro").copy(),
-                                    sensor("imu_acc").copy(), foot_wrenches)
+                                    sensor("imu_acc").copy(), ft)
 
 
 # --- simulation --------------------------------------------------------------------

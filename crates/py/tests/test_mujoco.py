@@ -276,10 +276,10 @@ def test_walking_controller_walks_g1_walk_in_mujoco(wim):
 
 def test_walking_controller_walks_g1_walk_in_mujoco_from_its_sensors(wim):
     """The same walk with the controller fed MuJoCo's sensors only (the IMU site's
-    framequat, gyro and accelerometer, the joint encoders, the contact wrenches)
-    through ``step_sensors``: its state estimator makes the floating base. Measured
-    (MuJoCo 4.1, 0d4e4b4 + this): survived, 2.013 m, landings within 1.8 cm, stance
-    slip 6.8 mm."""
+    framequat, gyro and accelerometer, the joint encoders, the ankle force/torque
+    sensors) through ``step_sensors``: its state estimator makes the floating base.
+    Measured (MuJoCo 4.1.0): survived, 2.016 m, landings within 1.6 cm, stance slip
+    10.9 mm."""
     r = wim.simulate(wim.SensorWalkingControllerAdapter(steps=10, step_length=0.2), duration=11.3)
     assert r.survived, r.reason
     assert abs(r.distance - 2.0) < 0.15, r.distance
