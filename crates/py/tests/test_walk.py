@@ -86,6 +86,24 @@ def test_g1_walks_blind_from_realistic_sensors():
     assert truth["survived"] and blind["survived"], blind["failure"]
 
 
+def test_a_log_from_sensors_has_the_estimate_beside_the_truth(tmp_path):
+    """``/estimate``: per record the estimated and true COM (and base), and their
+    difference; standing on realistic sensors the COM estimate stays within 1 cm."""
+    path = tmp_path / "estimated.mcap"
+    r = poise.walk("g1-stand", state="estimated", sensors="realistic", log=str(path))
+    assert r["survived"], r["failure"]
+    e = poise.read_log(str(path))["/estimate"]
+    estimated, truth, error = e["estimated.com"], e["truth.com"], e["error.com"]
+    assert estimated.shape == truth.shape == error.shape == (r["log"]["records"], 3)
+    np.testing.assert_allclose(error, estimated - truth, atol=1e-12)
+    assert np.abs(error[:, :2]).max() < 0.01
+    assert e["error.tilt_deg"].max() < 1.0
+    # On the truth there is no estimate to log.
+    plain = tmp_path / "truth.mcap"
+    poise.walk("g1-stand", log=str(plain))
+    assert "/estimate" not in poise.read_log(str(plain))
+
+
 def test_the_walk_plot_example_runs(tmp_path):
     pytest.importorskip("matplotlib")
     import runpy
