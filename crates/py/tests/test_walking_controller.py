@@ -193,8 +193,8 @@ def test_it_stands_g1_on_poises_plant_from_the_plants_wrenches(g1):
 def test_step_sensors_estimates_a_still_robot_and_refuses_a_bad_reading(g1):
     """A G1 standing still as its sensors tell it (joints at the standing posture,
     the IMU level and at rest, half the weight on each foot): the estimated base
-    stays where the posture puts it, at rest; a NaN gyro and a short joint vector
-    raise, and the next good reading works."""
+    stays where the posture puts it, at rest; a NaN gyro, a short joint vector, a
+    missing or NaN foot wrench raise, and the next good reading works."""
     wc = poise.WalkingController("g1")
     q0 = wc.standing_posture()
     joints, rates = q0[7:].copy(), np.zeros(g1.nv - 6)
@@ -217,4 +217,10 @@ def test_step_sensors_estimates_a_still_robot_and_refuses_a_bad_reading(g1):
         wc.step_sensors(0.051, joints[:-1], rates, level, (0, 0, 0), (0, 0, G), wrenches)
     with pytest.raises(poise.ModelError, match="imu_quat"):
         wc.step_sensors(0.051, joints, rates, (0, 0, 0, 0.5), (0, 0, 0), (0, 0, G), wrenches)
+    with pytest.raises(ValueError, match="foot_wrenches"):
+        wc.step_sensors(0.051, joints, rates, level, (0, 0, 0), (0, 0, G), wrenches[:1])
+    nan_wrench = wrenches.copy()
+    nan_wrench[1, 2] = np.nan
+    with pytest.raises(poise.ModelError, match="foot_wrenches"):
+        wc.step_sensors(0.051, joints, rates, level, (0, 0, 0), (0, 0, G), nan_wrench)
     wc.step_sensors(0.051, joints, rates, level, (0, 0, 0), (0, 0, G), wrenches)

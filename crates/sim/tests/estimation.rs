@@ -54,6 +54,8 @@ struct Tracking {
     standing: [f64; 3],
     walk: [f64; 3],
     walk_rms: [f64; 3],
+    /// The fraction of the walk's ticks whose base velocity is within 1 cm/s.
+    walk_within_1cm_s: f64,
 }
 
 fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
@@ -93,6 +95,9 @@ fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
                     (cv - cvt).norm(),
                 ];
                 ticks += 1.0;
+                if e[0] <= 0.01 {
+                    out.walk_within_1cm_s += 1.0;
+                }
                 for (i, e) in e.iter().enumerate() {
                     out.walk[i] = out.walk[i].max(*e);
                     out.walk_rms[i] += e * e;
@@ -106,14 +111,15 @@ fn track(name: &str, steps: usize, noise: Option<SensorNoise>) -> Tracking {
         step += 1;
     }
     out.walk_rms = out.walk_rms.map(|sum| (sum / ticks).sqrt());
+    out.walk_within_1cm_s /= ticks;
     out
 }
 
-/// Ideal sensors over four steps: the COM within issue 19's 5 mm and the base
-/// velocity within its 1 cm/s in RMS; the largest velocity error is a few ticks
-/// where the plant jolts the pelvis (its angular velocity changes by up to
-/// 1 rad/s within one control period, and the gyro's mean over the period is
-/// then far from the rate at its end).
+/// Ideal sensors over four steps: the COM within issue 19's 5 mm, and the base
+/// velocity within its 1 cm/s in RMS and at 99.5 % of the ticks (7 of 5 700 are
+/// not: the plant jolts the pelvis at a few MPC ticks, its angular velocity
+/// changing by up to 0.9 rad/s within one control period, where the gyro's mean
+/// over the period is far from the rate at its end; 2.7 cm/s at worst).
 #[test]
 fn with_ideal_sensors_the_estimate_tracks_the_truth() {
     let e = track("g1-walk", 4, None);
@@ -134,6 +140,11 @@ fn with_ideal_sensors_the_estimate_tracks_the_truth() {
         e.walk_rms[2] <= 0.01,
         "walking: COM velocity off by {:.4} m/s RMS",
         e.walk_rms[2]
+    );
+    assert!(
+        e.walk_within_1cm_s >= 0.995,
+        "walking: base velocity within 1 cm/s at {:.2} % of the ticks",
+        100.0 * e.walk_within_1cm_s
     );
     assert!(e.walk[0] <= 0.035, "walking: base velocity off by {:.4} m/s", e.walk[0]);
 }
