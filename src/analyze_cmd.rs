@@ -13,16 +13,16 @@ use crate::plot::{Figure, HLine, LineStyle, Panel, Series};
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
     /// Prediction horizons in seconds, comma separated.
-    #[arg(long, value_delimiter = ',', default_values_t = mpc::DEFAULT_HORIZONS)]
+    #[arg(long, value_delimiter = ',', default_values_t = mpc::DEFAULT_HORIZONS, value_parser = crate::limits::positive)]
     horizons: Vec<f64>,
     /// COM height zc, m.
-    #[arg(long, default_value_t = Params::default().zc)]
+    #[arg(long, default_value_t = Params::default().zc, value_parser = crate::limits::positive)]
     zc: f64,
     /// Sampling period T, s.
-    #[arg(long, default_value_t = Params::default().dt)]
+    #[arg(long, default_value_t = Params::default().dt, value_parser = crate::limits::time_step)]
     dt: f64,
     /// Input weight R (Q = 1).
-    #[arg(long, default_value_t = Params::default().r)]
+    #[arg(long, default_value_t = Params::default().r, value_parser = crate::limits::positive)]
     r: f64,
     /// Write the results as JSON to this file.
     #[arg(long, value_name = "FILE")]
@@ -36,11 +36,15 @@ pub struct AnalyzeArgs {
 const FIG5_HORIZON_S: f64 = 5.5;
 
 pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.json.as_deref()], &[args.plot.as_deref()])?;
     let params = Params::default().zc(args.zc).dt(args.dt).r(args.r);
     params.validate().context("invalid parameters")?;
     if args.horizons.is_empty() {
         anyhow::bail!("--horizons needs at least one value");
     }
+    // Each cell condenses an N × N Hessian and decomposes it (a few copies).
+    let longest = args.horizons.iter().fold(0.0f64, |m, &h| m.max(h)) / args.dt;
+    crate::limits::check_memory("the condensed Hessian", "--horizons", longest * longest, 32.0)?;
     let started = Instant::now();
     let cells = mpc::analyze(&params, &args.horizons).context("analysis failed")?;
     let elapsed = started.elapsed();

@@ -58,6 +58,7 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.json.as_deref()], &[args.plot.as_deref()])?;
     let (qp, constraints) = (args.qp, args.constraints);
     let schemes = args.rows.formulations.clone();
     let objectives = args.rows.objectives.clone();

@@ -42,6 +42,7 @@ pub struct BenchHumanoidArgs {
 }
 
 pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.json.as_deref(), args.plot.as_deref()], &[])?;
     let schemes = args.rows.formulations.clone();
     let objectives = args.rows.objectives.clone();
     let columns = args.columns.clone();

@@ -35,10 +35,10 @@ pub struct ControllerCmdArgs {
     #[command(flatten)]
     pub controller: ControllerArgs,
     /// Silence after which the plant's liveness is checked, ms.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, value_parser = crate::limits::positive)]
     pub plant_check_ms: f64,
     /// Exit after this long without a plant, s (0: never).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::limits::non_negative)]
     pub max_idle: f64,
     /// Keep serving after a run ends (default: exit with the plant's last state).
     #[arg(long)]

@@ -10,6 +10,7 @@ mod bench_humanoid_cmd;
 mod choice;
 mod controller_cmd;
 mod figures;
+mod limits;
 mod plan_cmd;
 mod plant_cmd;
 mod plant_log;
@@ -24,7 +25,11 @@ use clap::{Parser, Subcommand};
 #[command(
     name = "poise",
     version,
-    about = "Model-predictive balance and walking control (LIPM formulation D)"
+    about = "Model-predictive balance and walking control (LIPM formulation D)",
+    after_help = "Exit status: 0 when the command did what it was asked (a run or walk survived, a plan \
+                  was solved); 1 when it failed (the robot fell, a plan was not solved, the controller was \
+                  lost, an output could not be written, a run would exceed the memory budget, 2 GiB or \
+                  POISE_MEMORY_BUDGET_GB); 2 for a bad command line (a flag not finite or out of range)."
 )]
 struct Cli {
     /// With no subcommand: the main job, a walk-10s closed loop of D tracking the

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
-use poise::mpc::{self, BackendKind, FootstepPlan, Formulation, Output, Params, Plan, PlannerConfig};
+use poise::mpc::{self, BackendKind, FootstepPlan, Formulation, Output, Params, Plan, PlannerConfig, QpStatus};
 
 use crate::plot::{Figure, LineStyle, Panel, Series};
 
@@ -22,7 +22,7 @@ pub enum QpForm {
 #[derive(Args, Debug)]
 pub struct PlanArgs {
     /// Plan duration, s (the walk-10s pattern is continued to fill it).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, value_parser = crate::limits::positive)]
     duration: f64,
     /// Formulation.
     #[arg(long, value_parser = crate::choice::closed::<Formulation>(), default_value = "D")]
@@ -35,7 +35,7 @@ pub struct PlanArgs {
     #[arg(long, value_enum, default_value_t = QpForm::Sparse)]
     qp: QpForm,
     /// COP-rate limit, m/s (below 1 m/s the double-support ramps make it bind).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = crate::limits::positive)]
     pd_max: f64,
     /// Use Clarabel instead of the Riccati IPM for the sparse form.
     #[arg(long)]
@@ -55,6 +55,7 @@ pub struct PlanArgs {
 }
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.json.as_deref(), args.csv.as_deref()], &[args.plot.as_deref()])?;
     let (formulation, objective) = (args.formulation, args.objective);
     let backend = match (args.qp, args.clarabel) {
         (QpForm::Condensed, _) => BackendKind::ClarabelCondensed,
@@ -70,6 +71,15 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         backend,
         duration: args.duration,
     };
+    // The sparse QP keeps a few 4 × 4 blocks per step; the condensed one an N × N
+    // Hessian and its factor.
+    let n = args.duration / Params::default().dt;
+    match args.qp {
+        QpForm::Sparse => crate::limits::check_memory("the plan's QP", "--duration", n, 4096.0)?,
+        QpForm::Condensed | QpForm::CondensedDas => {
+            crate::limits::check_memory("the plan's condensed QP", "--duration", n * n, 32.0)?
+        }
+    }
     let footsteps = FootstepPlan::walking_for(args.duration);
     let mut plans = vec![mpc::plan(&footsteps, &config).context("planning failed")?];
     let compare = match args.compare {
@@ -105,6 +115,11 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             p.status
         );
     }
+    let unsolved: Vec<String> = plans
+        .iter()
+        .filter(|p| !matches!(p.status, QpStatus::Solved | QpStatus::FastPath))
+        .map(|p| format!("{} {:?}", p.config.formulation.label(), p.status))
+        .collect();
     if let Some(kib) = peak_rss_kib() {
         println!("peak RSS {:.1} MiB", kib as f64 / 1024.0);
     }
@@ -124,6 +139,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             .write(&path)
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("wrote {}", path.display());
+    }
+    if !unsolved.is_empty() {
+        anyhow::bail!("the plan was not solved: {}", unsolved.join(", "));
     }
     Ok(())
 }

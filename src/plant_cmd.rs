@@ -73,15 +73,15 @@ pub struct PlantArgs {
     #[arg(long, value_enum, default_value_t = OnControllerLoss::Wait)]
     pub on_controller_loss: OnControllerLoss,
     /// How long to wait for a controller, at the start and after a loss, s.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = crate::limits::positive)]
     pub connect_timeout: f64,
     /// Lockstep: an answer later than this from a live controller gets the fallback, ms.
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, value_parser = crate::limits::positive)]
     pub answer_timeout_ms: f64,
     /// Lockstep: publish tick k no earlier than k T PACE of wall time after the
     /// start (1: as slow as real time, to watch it; 0: as fast as the controller).
     /// Pacing changes no result.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = pace)]
     pub pace: f64,
     /// Run the plant's loop under SCHED_FIFO at this priority (1-99), as a robot's
     /// low-level loop runs (needs root, CAP_SYS_NICE or an rtprio limit; without
@@ -155,6 +155,7 @@ impl PlantArgs {
 }
 
 pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.log.as_deref(), args.json.as_deref()], &[])?;
     if let Some(robot) = args.robot {
         return run_humanoid(args, robot);
     }
@@ -211,10 +212,11 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
     }
     // A run the plant ended without its controller is a failure (a run that lost its
     // controller and took a new one back ends as it ends).
-    if let Ending::ControllerLost { time } = result.ending {
-        anyhow::bail!("the controller was lost (run ended at t = {time:.3} s)");
+    match result.ending {
+        Ending::ControllerLost { time } => anyhow::bail!("the controller was lost (run ended at t = {time:.3} s)"),
+        Ending::Failed(f) => anyhow::bail!("the run failed at t = {:.3} s: {}", f.time, f.reason.describe()),
+        Ending::Survived | Ending::Interrupted { .. } => Ok(()),
     }
-    Ok(())
 }
 
 /// `poise plant --robot`: the humanoid walk's plant. Exits non-zero (after the
@@ -316,4 +318,15 @@ fn print_summary(scenario: &Scenario, config: &RunConfig, r: &PlantRun) {
     println!("plant: round trip {}", p(&summary.round_trip_us));
     println!("plant: controller compute {}", p(&summary.controller_compute_us));
     println!("plant: IPC overhead {}", p(&summary.overhead_us));
+}
+
+/// A pacing factor: finite, 0 to 1000 (1000 T of wall time per tick is already
+/// 10 s at 100 Hz).
+fn pace(s: &str) -> Result<f64, String> {
+    let x = crate::limits::non_negative(s)?;
+    if x <= 1000.0 {
+        Ok(x)
+    } else {
+        Err(format!("must be at most 1000, got {s}"))
+    }
 }

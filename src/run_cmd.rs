@@ -30,7 +30,7 @@ pub struct ScenarioArgs {
     #[arg(long, default_value = "none")]
     pub push_y: String,
     /// Override the scenario's duration, s.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::limits::positive)]
     pub duration: Option<f64>,
 }
 
@@ -108,11 +108,22 @@ impl RunArgs {
 }
 
 /// Parses the scenario flags into a scenario and one push per axis.
+/// What a run stores per MPC tick and axis (its trace), bytes, rounded up.
+const TRACE_BYTES_PER_TICK: f64 = 192.0;
+
 pub fn setup_scenario(args: &ScenarioArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>)> {
     let mut scenario = Scenario::by_name(&args.scenario)?;
     if let Some(d) = args.duration {
         scenario.duration = d;
     }
+    // Per tick and axis the run keeps its trace (about 20 numbers).
+    let ticks = scenario.duration / poise::mpc::Params::default().dt;
+    crate::limits::check_memory(
+        "the run's trace",
+        "--duration",
+        ticks,
+        TRACE_BYTES_PER_TICK * scenario.axes.len() as f64,
+    )?;
     let mut pushes = vec![args.push.parse::<Disturbance>().context("--push")?];
     if scenario.axes.len() > 1 {
         pushes.push(args.push_y.parse::<Disturbance>().context("--push-y")?);
@@ -140,6 +151,7 @@ pub fn setup(args: &RunArgs) -> anyhow::Result<(Scenario, Vec<Disturbance>, RunC
 }
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.log.as_deref(), args.json.as_deref()], &[args.plot.as_deref()])?;
     let (scenario, pushes, config) = setup(args)?;
     // Ctrl-C ends the run at the next tick; the log is then finalised as usual.
     let stop = install_interrupt_flag()?;
@@ -195,7 +207,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             &[(name, &result, config.controller.objective == Output::Cp)],
         )?;
     }
-    Ok(())
+    match &result.outcome {
+        Outcome::Failed(f) => anyhow::bail!("the run failed at t = {:.3} s: {}", f.time, f.reason.describe()),
+        _ => Ok(()),
+    }
 }
 
 fn print_summary(scenario: &Scenario, pushes: &[Disturbance], config: &RunConfig, r: &RunResult) {

@@ -22,13 +22,13 @@ pub struct SimArgs {
     #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(Terrain::PRESETS), default_value = "flat")]
     pub terrain: String,
     /// Simulated time, s.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = crate::limits::positive)]
     pub duration: f64,
-    /// Time step, s.
-    #[arg(long, default_value_t = 5e-4)]
+    /// Time step, s (1 µs to 1 s).
+    #[arg(long, default_value_t = 5e-4, value_parser = crate::limits::time_step)]
     pub dt: f64,
-    /// Drop height of the lowest contact point above the terrain, m.
-    #[arg(long, default_value_t = 0.02)]
+    /// Drop height of the lowest contact point above the terrain, m (0 to 10).
+    #[arg(long, default_value_t = 0.02, value_parser = drop_height)]
     pub drop: f64,
     /// Write SVG figures into this directory.
     #[arg(long, value_name = "DIR")]
@@ -59,7 +59,10 @@ impl SimArgs {
 }
 
 pub fn run(args: &SimArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.log.as_deref()], &[args.plot.as_deref()])?;
     let robot = args.robot;
+    // The drop test keeps five numbers per plant step.
+    crate::limits::check_memory("the drop test's trace", "--duration", args.duration / args.dt, 40.0)?;
     let test = args.drop_test()?;
     let every = NonZeroUsize::new(args.log_every).unwrap_or(NonZeroUsize::MIN);
     let records = poise::sim::multibody::PlantLog::records_for(args.duration, args.dt, every);
@@ -171,4 +174,15 @@ fn figure(args: &SimArgs, r: &DropResult) -> Figure {
             .with_series(Series::new("largest foot travel", pts(&r.slip, 1e3))),
     )
     .with_panel(Panel::new("COM height", "t (s)", "m").with_series(Series::new("COM z", pts(&r.com_z, 1.0))))
+}
+
+/// A drop height: finite, 0 to 10 m (a negative one starts the robot inside the
+/// ground, and the contact springs throw it up).
+fn drop_height(s: &str) -> Result<f64, String> {
+    let x = crate::limits::non_negative(s)?;
+    if x <= 10.0 {
+        Ok(x)
+    } else {
+        Err(format!("must be at most 10 m, got {s}"))
+    }
 }

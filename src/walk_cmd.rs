@@ -143,6 +143,7 @@ impl WalkObserver for McapObserver {
 }
 
 pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
+    crate::limits::check_outputs(&[args.log.as_deref(), args.json.as_deref()], &[args.plot.as_deref()])?;
     let config = args.config()?;
     let metadata = [
         ("command", "poise walk"),
@@ -173,7 +174,12 @@ pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
         std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
         println!("wrote {}", path.display());
     }
-    Ok(())
+    match &result.outcome {
+        poise::sim::humanoid::WalkOutcome::Fell { time, reason } => {
+            anyhow::bail!("the walk failed at t = {time:.3} s: {}", reason.describe())
+        }
+        _ => Ok(()),
+    }
 }
 
 fn print_summary(r: &WalkResult) {

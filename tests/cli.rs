@@ -15,6 +15,19 @@ fn poise(args: &[&str]) -> String {
     String::from_utf8(out.stdout).expect("utf-8 output")
 }
 
+/// Runs `poise args` expecting it to fail (exit 1): its stdout, and its stderr
+/// (one `error:` line, no panic).
+fn poise_fails(args: &[&str]) -> (String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "poise {args:?}: {err}");
+    assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
+    (String::from_utf8(out.stdout).expect("utf-8 output"), err)
+}
+
 fn temp_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("poise-cli-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -132,8 +145,10 @@ fn run_prints_a_summary_and_writes_json_and_svg() {
     assert_eq!(doc["axes"][0]["x"].as_array().unwrap().len(), 1000);
     assert_svg(&dir.join("run.svg"));
 
-    let failed = poise(&["run", "--formulation", "E", "--push", "imp:2.4:0.05:2.0"]);
+    // A failed run is reported, and exits 1.
+    let (failed, err) = poise_fails(&["run", "--formulation", "E", "--push", "imp:2.4:0.05:2.0"]);
     assert!(failed.contains("FAILED at t = 2.4"), "{failed}");
+    assert!(err.contains("the run failed at t = 2.400 s"), "{err}");
     // Bad flags are one clear error, not a panic.
     let out = Command::new(env!("CARGO_BIN_EXE_poise"))
         .args(["run", "--push", "kick:3"])
@@ -309,9 +324,10 @@ fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
     assert!(v["trace"]["t"].as_array().unwrap().len() > 390);
     assert_svg(&dir.join("walk.svg"));
     assert!(std::fs::metadata(&mcap).unwrap().len() > 100_000);
-    // A fall is an outcome, reported with its reason, not an error.
-    let out = poise(&["walk", "--scenario", "g1-stand", "--push", "400N:1.0:0.1:x"]);
+    // A fall is reported with its reason, and exits 1.
+    let (out, err) = poise_fails(&["walk", "--scenario", "g1-stand", "--push", "400N:1.0:0.1:x"]);
     assert!(out.contains("FAILED at t = "), "{out}");
+    assert!(err.contains("the walk failed at t = "), "{err}");
     // From the sensors through the state estimator: said in the header, G1 stands,
     // and the log has the estimate beside the truth at every record.
     let estimated = dir.join("estimated.mcap");
