@@ -53,6 +53,9 @@ impl LoggerConfig {
     }
 
     /// Checks the settings.
+    /// The most memory the record pool may take, bytes (1 GiB).
+    pub const MAX_POOL_BYTES: f64 = (1u64 << 30) as f64;
+
     pub fn validate(&self) -> Result<(), LogError> {
         let bad = |msg: String| Err(LogError::Config(msg));
         if self.axis_names.is_empty() || self.axis_names.len() > MAX_AXES {
@@ -69,6 +72,17 @@ impl LoggerConfig {
         }
         if self.capacity == 0 {
             return bad("capacity must be >= 1".to_owned());
+        }
+        // The pool holds `capacity` records of `horizon` predicted COPs per axis.
+        let bytes = self.capacity as f64 * self.horizon as f64 * self.axis_names.len() as f64 * 8.0;
+        if bytes > Self::MAX_POOL_BYTES {
+            return bad(format!(
+                "a pool of {} records with a horizon of {} would take {:.1} GB, more than {:.1} GB: lower capacity or horizon",
+                self.capacity,
+                self.horizon,
+                bytes / 1e9,
+                Self::MAX_POOL_BYTES / 1e9
+            ));
         }
         if self.chunk_size == 0 {
             return bad("chunk_size must be >= 1".to_owned());

@@ -18,6 +18,15 @@ pub enum ConfigError {
     /// A horizon in seconds that does not give a whole, positive number of steps.
     #[error("horizon {horizon_s} s is not a positive multiple of dt = {dt} s")]
     BadHorizon { horizon_s: f64, dt: f64 },
+    /// A horizon in seconds of more steps than anything built from it may hold
+    /// ([`crate::Params::MAX_STEPS`]).
+    #[error("horizon {horizon_s} s is {steps:.0} steps of dt = {dt} s, more than the {max} a horizon may have")]
+    TooManySteps {
+        horizon_s: f64,
+        dt: f64,
+        steps: f64,
+        max: usize,
+    },
     /// A stance whose reference lies outside its support, or non-finite.
     #[error("`{name}` must be finite with pmin <= pref <= pmax")]
     BadStance { name: &'static str },

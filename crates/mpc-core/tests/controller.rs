@@ -184,6 +184,18 @@ fn bad_configs_are_rejected() {
     assert!(Mpc::new(MpcConfig::default().params(Params::default().dt(-1.0))).is_err());
     assert!(Mpc::new(MpcConfig::default().constraints(ConstraintSet::SoftZmp { weight: f64::NAN })).is_err());
     assert!(Mpc::new(MpcConfig::default().formulation(Formulation::A).objective(Output::Cop)).is_ok());
+    // A horizon past the backend's limit is refused before anything is allocated.
+    assert!(matches!(
+        Mpc::new(MpcConfig::default().horizon(10_000_000)),
+        Err(MpcSetupError::HorizonTooLong {
+            max: MpcConfig::MAX_HORIZON,
+            ..
+        })
+    ));
+    assert!(matches!(
+        Mpc::new(MpcConfig::default().horizon(3_000).backend(BackendKind::DualActiveSet)),
+        Err(MpcSetupError::HorizonTooLong { max: 2_000, .. })
+    ));
 }
 
 /// What shapes the QP is fixed once an `Mpc` is built; the backends' settings are not.

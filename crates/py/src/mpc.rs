@@ -204,6 +204,12 @@ pub fn walk_timeline<'py>(
     params: Option<PyParams>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = params_or_default(params);
+    if padding > core::Params::MAX_STEPS {
+        return Err(PyValueError::new_err(format!(
+            "padding must be at most {} samples, got {padding}",
+            core::Params::MAX_STEPS
+        )));
+    }
     let samples = p.steps_for(seconds).map_err(|e| PyValueError::new_err(e.to_string()))? + padding + 1;
     let tl = core::FootstepPlan::walk_10s().sample(p.dt, samples, p.omega());
     let t: Vec<f64> = (0..samples).map(|i| i as f64 * p.dt).collect();

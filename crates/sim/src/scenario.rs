@@ -25,6 +25,8 @@ pub enum ScenarioError {
     Unknown(String),
     #[error("duration must be finite and > 0, got {0}")]
     BadDuration(f64),
+    #[error("duration {duration} s is longer than a run may be ({max} s: its trace would not fit in memory)")]
+    TooLong { duration: f64, max: f64 },
     #[error("a scenario has one or two axes, got {0}")]
     AxisCount(usize),
     #[error(transparent)]
@@ -91,10 +93,19 @@ impl Scenario {
         self
     }
 
-    /// Checks the duration and every axis plan.
+    /// The longest run, s: 10⁶ MPC ticks at 100 Hz, a trace of about 400 MB.
+    pub const MAX_DURATION: f64 = 10_000.0;
+
+    /// Checks the duration (at most [`Scenario::MAX_DURATION`]) and every axis plan.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         if !(self.duration.is_finite() && self.duration > 0.0) {
             return Err(ScenarioError::BadDuration(self.duration));
+        }
+        if self.duration > Self::MAX_DURATION {
+            return Err(ScenarioError::TooLong {
+                duration: self.duration,
+                max: Self::MAX_DURATION,
+            });
         }
         if !(1..=2).contains(&self.axes.len()) {
             return Err(ScenarioError::AxisCount(self.axes.len()));

@@ -120,9 +120,28 @@ impl MpcConfig {
             }
         }
         self.params.validate().map_err(ModelError::from)?;
+        let max = if self.backend.is_condensed() {
+            Self::MAX_CONDENSED_HORIZON
+        } else {
+            Self::MAX_HORIZON
+        };
+        if self.params.n > max {
+            return Err(MpcSetupError::HorizonTooLong {
+                n: self.params.n,
+                max,
+                backend: self.backend,
+            });
+        }
         self.backend_settings.validate().map_err(BackendSetupError::from)?;
         Ok(())
     }
+
+    /// The longest horizon an [`Mpc`] is built for on a stage-wise backend: 100 s
+    /// at T = 10 ms (its workspace grows as N; the long plans of DESIGN §6 go
+    /// through `plan`, not a real-time `Mpc`).
+    pub const MAX_HORIZON: usize = 10_000;
+    /// On a condensed backend, whose Hessian is N × N: the planner's limit too.
+    pub const MAX_CONDENSED_HORIZON: usize = crate::plan::MAX_CONDENSED_STEPS;
 }
 
 /// Errors building an [`Mpc`].
@@ -136,6 +155,9 @@ pub enum MpcSetupError {
     BadPdMax(f64),
     #[error("soft ZMP weight must be finite and > 0, got {0}")]
     BadSoftWeight(f64),
+    /// A horizon longer than the backend's limit ([`MpcConfig::MAX_HORIZON`]).
+    #[error("horizon N = {n} is longer than the {max} steps an MPC on {backend:?} is built for")]
+    HorizonTooLong { n: usize, max: usize, backend: BackendKind },
     #[error(transparent)]
     Backend(#[from] BackendSetupError),
     /// An update changed a field fixed at [`Mpc::new`] (`MpcConfig::validate_as_update`).

@@ -79,15 +79,21 @@ impl FootstepPlan {
         }
     }
 
+    /// The most steps [`FootstepPlan::walking_for`] makes (a walk of about 8 × 10⁴
+    /// s; a plan that long is refused by its horizon, `Params::MAX_STEPS`).
+    pub const MAX_WALKING_STEPS: usize = 100_000;
+
     /// The walk-10s pattern continued to fill `duration` seconds, keeping its final
-    /// 2.6 s of standing (the 100 s plan of DESIGN §6 uses this).
+    /// 2.6 s of standing (the 100 s plan of DESIGN §6 uses this); at least one step,
+    /// at most [`FootstepPlan::MAX_WALKING_STEPS`] (a non-finite duration gets one
+    /// or the most).
     pub fn walking_for(duration: f64) -> Self {
         let base = Self::walk_10s();
         let cycle = base.single_support + base.double_support;
         let standing = 10.0 - base.end_of_walk();
         let steps = ((duration - base.initial_double_support - standing) / cycle)
             .floor()
-            .max(1.0) as usize;
+            .clamp(1.0, Self::MAX_WALKING_STEPS as f64) as usize;
         Self::straight(steps, 0.2)
     }
 

@@ -65,11 +65,24 @@ impl Params {
         self.r / self.q
     }
 
-    /// Number of steps for a horizon given in seconds, `round(horizon_s / dt)`.
+    /// The most steps a horizon in seconds may have ([`Params::steps_for`]): a
+    /// 10 000 s plan at 100 Hz, about 2 GB of stage-wise QP.
+    pub const MAX_STEPS: usize = 1_000_000;
+
+    /// Number of steps for a horizon given in seconds, `round(horizon_s / dt)`, at
+    /// most [`Params::MAX_STEPS`].
     pub fn steps_for(&self, horizon_s: f64) -> Result<usize, ConfigError> {
         let steps = (horizon_s / self.dt).round();
         if !(steps.is_finite() && steps >= 1.0) {
             return Err(ConfigError::BadHorizon { horizon_s, dt: self.dt });
+        }
+        if steps > Self::MAX_STEPS as f64 {
+            return Err(ConfigError::TooManySteps {
+                horizon_s,
+                dt: self.dt,
+                steps,
+                max: Self::MAX_STEPS,
+            });
         }
         Ok(steps as usize)
     }
@@ -125,5 +138,7 @@ mod tests {
         assert_eq!(p.steps_for(5.5).unwrap(), 550);
         assert!(p.steps_for(0.001).is_err());
         assert!(p.steps_for(f64::INFINITY).is_err());
+        assert_eq!(p.steps_for(1e4).unwrap(), Params::MAX_STEPS);
+        assert!(matches!(p.steps_for(1e7), Err(ConfigError::TooManySteps { .. })));
     }
 }

@@ -1,0 +1,55 @@
+"""Issue 21's hostile inputs from Python: each call that used to kill the
+interpreter (an allocation abort, a capacity-overflow panic) raises ValueError
+with a message naming what is too large, and the interpreter lives on.
+
+Each call runs in a child interpreter with its address space capped at 4 GB and
+a timeout, so a regression shows up as a failed test, not a dead test run.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+CHILD = textwrap.dedent(
+    """
+    import resource, sys
+    resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+    import poise
+    try:
+        {call}
+    except ValueError as e:
+        print("ValueError:", e)
+        # The module still works after the refusal.
+        poise.walk_timeline(1.0)
+        sys.exit(0)
+    print("no error")
+    sys.exit(3)
+    """
+)
+
+
+@pytest.mark.parametrize(
+    ("call", "says"),
+    [
+        ("poise.plan(duration=1e7)", "steps"),
+        ("poise.plan(duration=float('inf'))", "horizon"),
+        ("poise.run(duration=1e8)", "longer than a run may be"),
+        ("poise.walk_timeline(1e9)", "steps"),
+        ("poise.walk_timeline(1.0, padding=10**12)", "padding"),
+        ("poise.Mpc(params=poise.Params(n=10**7))", "horizon"),
+        ("poise.write_synthetic_log('/tmp/poise-hostile.mcap', samples=10, horizon=10**9)", "GB"),
+    ],
+)
+def test_too_large_a_request_is_a_value_error_not_a_crash(call, says):
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD.format(call=call)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, f"{call}: exit {out.returncode}\n{out.stdout}\n{out.stderr[-2000:]}"
+    assert "ValueError:" in out.stdout and says in out.stdout, out.stdout
