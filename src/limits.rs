@@ -37,14 +37,19 @@ pub fn non_negative(s: &str) -> Result<f64, String> {
     }
 }
 
-/// A time step: finite, in [1 µs, 1 s].
-pub fn time_step(s: &str) -> Result<f64, String> {
+/// A finite number in [lo, hi].
+pub fn in_range(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
     let x = number(s)?;
-    if (1e-6..=1.0).contains(&x) {
+    if (lo..=hi).contains(&x) {
         Ok(x)
     } else {
-        Err(format!("must be in [1e-6, 1] s, got {s}"))
+        Err(format!("must be in [{lo}, {hi}], got {s}"))
     }
+}
+
+/// A time step, s: in [1 µs, 1 s].
+pub fn time_step(s: &str) -> Result<f64, String> {
+    in_range(s, 1e-6, 1.0)
 }
 
 /// The budget in bytes: [`DEFAULT_MEMORY_BUDGET`] unless `POISE_MEMORY_BUDGET_GB`

@@ -323,10 +323,5 @@ fn print_summary(scenario: &Scenario, config: &RunConfig, r: &PlantRun) {
 /// A pacing factor: finite, 0 to 1000 (1000 T of wall time per tick is already
 /// 10 s at 100 Hz).
 fn pace(s: &str) -> Result<f64, String> {
-    let x = crate::limits::non_negative(s)?;
-    if x <= 1000.0 {
-        Ok(x)
-    } else {
-        Err(format!("must be at most 1000, got {s}"))
-    }
+    crate::limits::in_range(s, 0.0, 1000.0)
 }

@@ -179,10 +179,5 @@ fn figure(args: &SimArgs, r: &DropResult) -> Figure {
 /// A drop height: finite, 0 to 10 m (a negative one starts the robot inside the
 /// ground, and the contact springs throw it up).
 fn drop_height(s: &str) -> Result<f64, String> {
-    let x = crate::limits::non_negative(s)?;
-    if x <= 10.0 {
-        Ok(x)
-    } else {
-        Err(format!("must be at most 10 m, got {s}"))
-    }
+    crate::limits::in_range(s, 0.0, 10.0)
 }
