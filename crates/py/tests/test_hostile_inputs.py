@@ -1,6 +1,7 @@
 """Issue 21's hostile inputs from Python: each call that used to kill the
-interpreter (an allocation abort, a capacity-overflow panic) raises ValueError
-with a message naming what is too large, and the interpreter lives on.
+interpreter (an allocation abort, a capacity-overflow panic) or answer nonsense
+raises ValueError with a message naming what is wrong, and the interpreter lives
+on.
 
 Each call runs in a child interpreter with its address space capped at 4 GB and
 a timeout, so a regression shows up as a failed test, not a dead test run.
@@ -42,6 +43,10 @@ CHILD = textwrap.dedent(
         ("poise.walk_timeline(1.0, padding=10**12)", "padding"),
         ("poise.Mpc(params=poise.Params(n=10**7))", "horizon"),
         ("poise.write_synthetic_log('/tmp/poise-hostile.mcap', samples=10, horizon=10**9)", "GB"),
+        # Silent wrong answers before: a drop from 1 m inside the ground threw G1 28 m
+        # up, a push of negative duration was accepted.
+        ("poise.MultibodyPlant('g1', drop=-1.0)", "clearance"),
+        ("poise.MultibodyPlant('g1').add_push('pelvis', (10, 0, 0), start=0.1, duration=-1)", "push"),
     ],
 )
 def test_too_large_a_request_is_a_value_error_not_a_crash(call, says):

@@ -541,3 +541,35 @@ fn sensors_read_the_truth_and_seeded_noise() {
         "std {std}"
     );
 }
+
+/// A drop from inside the ground or from orbit, and a push that ends before it
+/// starts or starts before the run, are refused, and the plant is as it was.
+#[test]
+fn a_bad_drop_or_push_is_refused_and_the_plant_still_works() {
+    let mut plant = box_on_slope(0.0, 0.8);
+    let q = plant.q().clone();
+    for clearance in [-1.0, 11.0, f64::NAN] {
+        assert!(
+            matches!(
+                plant.reset_above_terrain(&q, clearance),
+                Err(PlantError::BadSetting { name: "clearance", .. })
+            ),
+            "{clearance}"
+        );
+    }
+    assert_eq!(plant.q(), &q);
+    // Past friction's 78 N on the 10 kg box.
+    let f = Vector3::new(300.0, 0.0, 0.0);
+    for (start, duration) in [(0.1, -1.0), (0.1, 0.0), (-0.5, 0.1)] {
+        assert!(
+            plant.add_push("box", f, Vector3::zeros(), start, duration).is_err(),
+            "{start} {duration}"
+        );
+    }
+    plant.add_push("box", f, Vector3::zeros(), 0.0, 0.01).unwrap();
+    let tau: Vec<f64> = Vec::new();
+    for _ in 0..40 {
+        plant.step(&tau).unwrap();
+    }
+    assert!(plant.v()[0] > 0.0, "the push moved the box: {}", plant.v()[0]);
+}

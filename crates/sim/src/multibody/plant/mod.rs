@@ -358,8 +358,18 @@ impl MultibodyPlant {
     }
 
     /// Restart at rest at `q` with the base shifted vertically so the lowest contact
-    /// point is `clearance` above the terrain (negative: that deep below it).
+    /// point is `clearance` above the terrain (negative: that deep below it, at most
+    /// 1 cm; at most 10 m above).
     pub fn reset_above_terrain(&mut self, q: &DVector<f64>, clearance: f64) -> Result<(), PlantError> {
+        // Deeper than 1 cm the contact springs would throw the robot up (a drop of
+        // −1 m sent G1 28 m high); higher than 10 m is no drop test.
+        if !(clearance.is_finite() && (-0.01..=10.0).contains(&clearance)) {
+            return Err(PlantError::BadSetting {
+                name: "clearance",
+                value: clearance,
+                reason: "must be finite, from -0.01 m (into the ground) to 10 m",
+            });
+        }
         if self.v0 != 6 {
             return Err(PlantError::BadSetting {
                 name: "reset_above_terrain",
@@ -430,6 +440,13 @@ impl MultibodyPlant {
                 name: "push",
                 value: f64::NAN,
                 reason: "force, torque and times must be finite",
+            });
+        }
+        if start < 0.0 || duration <= 0.0 {
+            return Err(PlantError::BadSetting {
+                name: "push",
+                value: if start < 0.0 { start } else { duration },
+                reason: "a push starts at t >= 0 and lasts > 0 s",
             });
         }
         if self.pushes.len() == MAX_PUSHES {
