@@ -402,11 +402,6 @@ impl HumanoidStack {
         &self.gait
     }
 
-    /// The WBC reference of the last tick.
-    pub fn reference(&self) -> &WbcReference {
-        &self.reference
-    }
-
     /// The COP commanded at the last tick, per axis (world x, y), m.
     pub fn cop_command(&self) -> [f64; 2] {
         self.cop_cmd

@@ -86,11 +86,10 @@ pub struct WalkingController {
     estimator: StateEstimator,
     estimated_q: DVector<f64>,
     estimated_v: DVector<f64>,
-    /// The LIPM-level filter on the estimated COM and the measured COP
-    /// ([`crate::estimation::EstimatorConfig::com_filter`]), and whether this
-    /// tick's observation came from the estimator.
+    /// The LIPM-level filter [`WalkingController::step_sensors`] runs on the
+    /// estimated COM and the measured COP
+    /// ([`crate::estimation::EstimatorConfig::com_filter`]).
     com_filter: ComFilter,
-    from_sensors: bool,
 }
 
 impl WalkingController {
@@ -157,7 +156,6 @@ impl WalkingController {
         );
         Ok(Self {
             com_filter: ComFilter::new(config.estimator.com_filter.unwrap_or_default()),
-            from_sensors: false,
             estimator,
             estimated_q: standing.clone(),
             estimated_v: DVector::zeros(model.nv),
@@ -277,6 +275,12 @@ impl WalkingController {
     /// One control tick: the joint command for the observed state. A rejected
     /// observation ([`WalkingError::Observation`]) leaves the controller as it was.
     pub fn step(&mut self, obs: &Observation<'_>) -> Result<&JointCommand, WalkingError> {
+        self.step_with(obs, false)
+    }
+
+    /// [`WalkingController::step`], with the COM, its velocity, the COP and the
+    /// COM acceleration taken through the LIPM-level filter when `filter_com`.
+    pub(super) fn step_with(&mut self, obs: &Observation<'_>, filter_com: bool) -> Result<&JointCommand, WalkingError> {
         obs.validate(self.robot.model(), self.last_t)?;
         let model = self.robot.model();
         poise_rbd::compute_drift_kinematics(model, &mut self.data, obs.q, obs.v)?;
@@ -323,8 +327,10 @@ impl WalkingController {
             }
             None => (com_velocity - self.last_com_velocity) / (obs.t - self.last_t),
         };
+        // The push observer differences the unfiltered velocity.
+        self.last_com_velocity = com_velocity;
         let (mut com, mut com_velocity, mut cop) = (com, com_velocity, cop);
-        if self.from_sensors && self.config.estimator.com_filter.is_some() {
+        if filter_com {
             // DESIGN §13's LIPM-level filter between the estimate and the MPC: the
             // COM, its velocity and the COP smoothed on the pendulum, and the COM
             // acceleration the pendulum's with the offset it finds.
@@ -341,7 +347,6 @@ impl WalkingController {
             }
         }
         self.last_t = obs.t;
-        self.last_com_velocity = com_velocity;
         self.com = com;
         self.com_velocity = com_velocity;
         self.cop = cop;

@@ -33,10 +33,8 @@ impl WalkingController {
                     v: &v,
                     foot_wrenches: reading.foot_wrenches.map(|_| &wrenches),
                 };
-                self.from_sensors = true;
-                let stepped = self.step(&observation).map(|_| ());
-                self.from_sensors = false;
-                stepped
+                let filter_com = self.config.estimator.com_filter.is_some();
+                self.step_with(&observation, filter_com).map(|_| ())
             });
         self.estimated_q = q;
         self.estimated_v = v;
