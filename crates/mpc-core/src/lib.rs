@@ -44,19 +44,20 @@ pub use analysis::{
 };
 pub use condense::{CondensedOcp, CondensedQp, Condensing, ConstraintSide};
 pub use control::{
-    AxisError, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, TickProgress,
-    TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError, FAST_PATH_TOL,
+    AxisError, Command, CommandSource, Measurement, Mpc, MpcConfig, MpcSetupError, Preview, StepError, SteppingCommand,
+    SteppingConfig, SteppingMpc, TickProgress, TwoAxisCommands, TwoAxisMpc, TwoAxisSettings, TwoAxisSetupError,
+    FAST_PATH_TOL,
 };
 pub use error::{ConfigError, ModelError};
 pub use plan::{
     capture_point_reference, capture_point_reference_into, plan, FootstepPlan, Plan, PlannerConfig, PlannerError,
-    Stance, Support, Timeline, MAX_CONDENSED_STEPS,
+    Stance, StepReach, SteppingTimeline, Support, Timeline, MAX_CONDENSED_STEPS,
 };
 pub use poise_settings::SetupFieldChanged;
 pub use problem::{
     euler, max_violation, objective, per_tick_data_ok, validate_setup, zoh, ConstraintSet, Formulation, LipmModel,
-    MpcStructure, OcpDims, OcpQp, OcpSetupError, Output, Params, ParseError, PredictionMatrices, GRAVITY, RATE_ROW,
-    STUDY_ROWS, ZMP_ROW,
+    MpcStructure, OcpDims, OcpQp, OcpSetupError, Output, Params, ParseError, PredictionMatrices, SteppingPreview,
+    SteppingStructure, SupportOwner, ADAPTED_STEPS, GRAVITY, RATE_ROW, STUDY_ROWS, ZMP_ROW,
 };
 pub use solvers::{
     BackendKind, BackendSettings, BackendSetupError, ClarabelCondensed, ClarabelSettings, ClarabelSparse, DasSettings,

@@ -175,13 +175,14 @@ impl CondensedOcp {
         let OcpDims { nx, n, .. } = qp.dims;
         states.column_mut(0).copy_from(&qp.x0);
         for k in 0..n {
+            let b = qp.b_at(k);
             for i in 0..nx {
                 let mut v = 0.0;
                 for j in 0..nx {
                     v += qp.a[(i, j)] * states[(j, k)];
                 }
                 for j in 0..qp.dims.nu {
-                    v += qp.b[(i, j)] * inputs[(j, k)];
+                    v += b[(i, j)] * inputs[(j, k)];
                 }
                 states[(i, k + 1)] = v;
             }

@@ -155,6 +155,8 @@ pub enum MpcSetupError {
     BadPdMax(f64),
     #[error("soft ZMP weight must be finite and > 0, got {0}")]
     BadSoftWeight(f64),
+    #[error("footstep weight must be finite and > 0, got {0}")]
+    BadStepWeight(f64),
     /// A horizon longer than the backend's limit ([`MpcConfig::MAX_HORIZON`]).
     #[error("horizon N = {n} is longer than the {max} steps an MPC on {backend:?} is built for")]
     HorizonTooLong { n: usize, max: usize, backend: BackendKind },
@@ -181,6 +183,13 @@ pub enum StepError {
     NonFinitePreview { name: &'static str, index: usize },
     #[error("preview bounds inverted at step {index}: pmin {pmin} > pmax {pmax}")]
     InvertedBounds { index: usize, pmin: f64, pmax: f64 },
+    /// A support side owned by a footstep the preview has no reach box for.
+    #[error("preview support owner at step {index} names a footstep without a reach box")]
+    BadOwner { index: usize },
+    /// A footstep's reach box is not finite or inverted, or the second step has one
+    /// and the first not.
+    #[error("reach box of adapted step {step} is invalid: [{lo}, {up}]")]
+    BadReach { step: usize, lo: f64, up: f64 },
 }
 
 /// The measured state of one axis (DESIGN §5: the real acceleration, push included,
@@ -195,6 +204,18 @@ pub struct Measurement {
     pub xdd: f64,
     /// COP, m.
     pub p: f64,
+}
+
+impl Measurement {
+    /// `NonFiniteMeasurement` naming the first of x, xd, xdd, p that is NaN or infinite.
+    pub fn check_finite(&self) -> Result<(), StepError> {
+        for (name, v) in [("x", self.x), ("xd", self.xd), ("xdd", self.xdd), ("p", self.p)] {
+            if !v.is_finite() {
+                return Err(StepError::NonFiniteMeasurement(name));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The reference and support-polygon bounds over the next N steps (i = 1..N), in
@@ -611,11 +632,7 @@ impl Mpc {
     }
 
     fn validate(&self, m: &Measurement, preview: &Preview<'_>) -> Result<(), StepError> {
-        for (name, v) in [("x", m.x), ("xd", m.xd), ("xdd", m.xdd), ("p", m.p)] {
-            if !v.is_finite() {
-                return Err(StepError::NonFiniteMeasurement(name));
-            }
-        }
+        m.check_finite()?;
         let n = self.horizon();
         for (name, buf) in [
             ("reference", preview.reference),

@@ -40,6 +40,10 @@ pub enum OcpSetupError {
         index: usize,
         value: f64,
     },
+    /// The backend cannot take this problem's structure (a condensed backend and a
+    /// stage-0 input matrix of its own, `OcpQp::b_initial`).
+    #[error("this backend does not support {0}")]
+    Unsupported(&'static str),
     /// A solver setting is out of range.
     #[error("setting `{name}` = {value} is invalid: {reason}")]
     BadSetting {
@@ -140,6 +144,9 @@ pub fn validate_setup(qp: &OcpQp) -> Result<(), OcpSetupError> {
         if !all_finite(m) {
             return Err(OcpSetupError::NonFinite(name));
         }
+    }
+    if qp.b_initial.as_ref().is_some_and(|b0| !all_finite(b0)) {
+        return Err(OcpSetupError::NonFinite("b_initial"));
     }
     for (name, w) in [
         ("soft_weight", &qp.soft_weight),
@@ -322,6 +329,10 @@ fn max_violation_sized(qp: &OcpQp, states: &[f64], inputs: &[f64], scratch: &mut
     for k in 0..n {
         let x = &states[k * nx..(k + 1) * nx];
         let u = &inputs[k * nu..(k + 1) * nu];
+        let b = match &qp.b_initial {
+            Some(b0) if k == 0 => b0.as_slice(),
+            _ => b,
+        };
         gemv(a, nx, nx, x, next);
         gemv_add(b, nx, nu, u, next);
         for i in 0..nx {

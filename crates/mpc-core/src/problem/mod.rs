@@ -9,6 +9,7 @@ pub(crate) mod mpc_qp;
 pub(crate) mod ocp_qp;
 pub(crate) mod params;
 pub(crate) mod prediction;
+pub(crate) mod stepping_qp;
 
 pub use checks::{max_violation, objective, per_tick_data_ok, validate_setup, OcpSetupError};
 pub use discretize::{euler, zoh, LipmModel};
@@ -17,3 +18,4 @@ pub use mpc_qp::{ConstraintSet, MpcStructure, RATE_ROW, ZMP_ROW};
 pub use ocp_qp::{OcpDims, OcpQp};
 pub use params::{Params, GRAVITY};
 pub use prediction::PredictionMatrices;
+pub use stepping_qp::{SteppingPreview, SteppingStructure, SupportOwner, ADAPTED_STEPS};

@@ -4,7 +4,7 @@
 //!
 //!   min  Σ_{k=0}^{N−1} [ ½ x_kᵀ Q x_k + u_kᵀ S x_k + ½ u_kᵀ R u_k + q_kᵀ x_k + r_kᵀ u_k ]
 //!        + ½ x_Nᵀ Q_N x_N + q_Nᵀ x_N
-//!   s.t. x_{k+1} = A x_k + B u_k                       k = 0..N−1
+//!   s.t. x_{k+1} = A x_k + B_k u_k                     k = 0..N−1
 //!        lower_k ≤ D x_k + E u_k ≤ upper_k             k = 0..N−1   (ng rows)
 //!        lower_N ≤ D_N x_N ≤ upper_N                              (ng_terminal rows)
 //!
@@ -14,7 +14,11 @@
 //! exists, and always has a solution. The state terms at stage 0 are constants (x_0
 //! is fixed) and only their coupling S x_0 to u_0 matters.
 //!
-//! Matrices are time-invariant; vectors (x0, linear costs, bounds) change per tick.
+//! Matrices are time-invariant but for one exception, B_0: the first stage may have an
+//! input matrix of its own (`b_initial`; B_k = B for k ≥ 1). That is what lets a few
+//! decision variables that stay constant over the horizon (the adapted footsteps of
+//! DESIGN §14) be states with identity dynamics set by inputs that act at stage 0 only,
+//! keeping the stage-wise structure. Vectors (x0, linear costs, bounds) change per tick.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -42,8 +46,11 @@ pub struct OcpQp {
     pub dims: OcpDims,
     /// nx × nx.
     pub a: DMatrix<f64>,
-    /// nx × nu.
+    /// nx × nu: B_k for every stage, or for k ≥ 1 when `b_initial` is set.
     pub b: DMatrix<f64>,
+    /// nx × nu: B_0, the first stage's input matrix; `None` is `b`. Only the
+    /// stage-wise backends (Riccati, Clarabel sparse) take one.
+    pub b_initial: Option<DMatrix<f64>>,
     /// Stage state Hessian, nx × nx, symmetric PSD.
     pub q: DMatrix<f64>,
     /// Stage cross term, nu × nx.
@@ -90,6 +97,7 @@ impl OcpQp {
             dims,
             a: DMatrix::zeros(nx, nx),
             b: DMatrix::zeros(nx, nu),
+            b_initial: None,
             q: DMatrix::zeros(nx, nx),
             s: DMatrix::zeros(nu, nx),
             r: DMatrix::identity(nu, nu),
@@ -140,6 +148,11 @@ impl OcpQp {
                 return Err(format!("{name} is {got:?}, expected {want:?}"));
             }
         }
+        if let Some(b0) = &self.b_initial {
+            if b0.shape() != (nx, nu) {
+                return Err(format!("b_initial is {:?}, expected {:?}", b0.shape(), (nx, nu)));
+            }
+        }
         for (name, len) in [
             ("lower_terminal", self.lower_terminal.len()),
             ("upper_terminal", self.upper_terminal.len()),
@@ -150,6 +163,14 @@ impl OcpQp {
             }
         }
         Ok(())
+    }
+
+    /// B_k, the input matrix of stage k.
+    pub fn b_at(&self, k: usize) -> &DMatrix<f64> {
+        match &self.b_initial {
+            Some(b0) if k == 0 => b0,
+            _ => &self.b,
+        }
     }
 
     /// Objective of a candidate (states nx × (N+1), inputs nu × N), constants of
@@ -187,7 +208,7 @@ impl OcpQp {
         for k in 0..n {
             let x = states.column(k);
             let u = inputs.column(k);
-            let next = &self.a * x + &self.b * u;
+            let next = &self.a * x + self.b_at(k) * u;
             worst = worst.max((next - states.column(k + 1)).amax());
             let g = &self.d * x + &self.e * u;
             for i in 0..self.dims.ng {

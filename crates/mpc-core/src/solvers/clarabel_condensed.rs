@@ -5,6 +5,7 @@ use clarabel::solver::{DefaultSolver, IPSolver, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
 
 use crate::condense::CondensedOcp;
+use crate::problem::OcpSetupError;
 use crate::problem::{OcpDims, OcpQp};
 use crate::solvers::backend::{BackendSetupError, QpBackend, QpStatus, SolveInfo};
 use crate::solvers::clarabel_settings::ClarabelSettings;
@@ -29,6 +30,9 @@ pub struct ClarabelCondensed {
 impl ClarabelCondensed {
     pub fn new(qp: &OcpQp, settings: ClarabelSettings) -> Result<Self, BackendSetupError> {
         qp.check_dims().map_err(BackendSetupError::Dims)?;
+        if qp.b_initial.is_some() {
+            return Err(OcpSetupError::Unsupported("a stage-0 input matrix (b_initial)").into());
+        }
         let cond = CondensedOcp::new(qp);
         let OcpDims { nx, nu, n, .. } = qp.dims;
         let nv = nu * n;

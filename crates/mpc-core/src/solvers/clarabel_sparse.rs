@@ -188,9 +188,10 @@ impl ClarabelSparse {
                         }
                     }
                 }
+                let b = qp.b_at(k);
                 for j in 0..nu {
-                    if qp.b[(i, j)] != 0.0 {
-                        at.push((row0 + i, lay.u(k) + j, -qp.b[(i, j)], 0));
+                    if b[(i, j)] != 0.0 {
+                        at.push((row0 + i, lay.u(k) + j, -b[(i, j)], 0));
                     }
                 }
             }

@@ -28,6 +28,7 @@ pub use settings::{DasSettings, WarmStart};
 use nalgebra::DMatrix;
 
 use crate::condense::CondensedOcp;
+use crate::problem::OcpSetupError;
 use crate::problem::{max_violation, objective, per_tick_data_ok, validate_setup, OcpDims, OcpQp};
 use crate::solvers::backend::{BackendSetupError, QpBackend, QpStatus, SolveInfo};
 
@@ -62,6 +63,9 @@ impl DualActiveSet {
     pub fn new(qp: &OcpQp, settings: DasSettings) -> Result<Self, BackendSetupError> {
         validate_setup(qp)?;
         settings.validate()?;
+        if qp.b_initial.is_some() {
+            return Err(OcpSetupError::Unsupported("a stage-0 input matrix (b_initial)").into());
+        }
         let cond = CondensedOcp::new(qp);
         let sides = Sides::new(&cond, qp, settings.pd_tol)?;
         let OcpDims { nx, nu, n, .. } = qp.dims;

@@ -326,7 +326,7 @@ fn row_response<S: Sz>(sz: S, m: &Model, w: &mut Work, r: usize) {
     for k in (0..top).rev() {
         y.copy_from_slice(p);
         qu.fill(0.0);
-        gemv_t_add(&m.b, nx, nu, y, qu);
+        gemv_t_add(m.b_at(k), nx, nu, y, qu);
         let here = k == stage && stage < n;
         if here {
             for (q, &e) in qu.iter_mut().zip(&m.erow[row * nu..(row + 1) * nu]) {
@@ -364,7 +364,7 @@ fn row_response<S: Sz>(sz: S, m: &Model, w: &mut Work, r: usize) {
         }
         dxn.fill(0.0);
         gemv_add(&m.a, nx, nx, dx, dxn);
-        gemv_add(&m.b, nx, nu, du, dxn);
+        gemv_add(m.b_at(k), nx, nu, du, dxn);
         dx.copy_from_slice(dxn);
     }
     for i in 0..ngt {

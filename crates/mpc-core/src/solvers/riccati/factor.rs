@@ -56,7 +56,6 @@ pub(super) fn factor<S: Sz>(sz: S, m: &Model, w: &mut Work) -> bool {
     // Stages from `top` on carry no row weight: theirs are the unconstrained factors.
     let top = restore_unconstrained(m, w);
     let a = &m.a[..nxx];
-    let b = &m.b[..nx * nu];
     // Temporaries on the stack when they fit (see `solve_step`); P_{k+1} is carried from
     // stage to stage in `pn`.
     const LM: usize = LOC * LOC;
@@ -118,6 +117,7 @@ pub(super) fn factor<S: Sz>(sz: S, m: &Model, w: &mut Work) -> bool {
             }
         }
         // PB = P B; Quu += Bᵀ P B.
+        let b = &m.b_at(k)[..nx * nu];
         for c in 0..nu {
             gemv(pn, nx, nx, &b[c * nx..(c + 1) * nx], &mut pbm[c * nx..(c + 1) * nx]);
         }

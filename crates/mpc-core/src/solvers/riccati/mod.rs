@@ -198,6 +198,7 @@ impl RiccatiIpm {
             ngt,
             a: qp.a.as_slice().to_vec(),
             b: qp.b.as_slice().to_vec(),
+            b0: qp.b_at(0).as_slice().to_vec(),
             q: qp.q.as_slice().to_vec(),
             s: qp.s.as_slice().to_vec(),
             r: qp.r.as_slice().to_vec(),

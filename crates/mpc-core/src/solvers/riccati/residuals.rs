@@ -112,7 +112,7 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
             hx[j] = -xk1[j];
         }
         gemv_add(&m.a, nx, nx, xk, hx);
-        gemv_add(&m.b, nx, nu, uk, hx);
+        gemv_add(m.b_at(k), nx, nu, uk, hx);
         for j in 0..nx {
             rp = amax(rp, hx[j]);
             pi_max = amax(pi_max, pik1[j]);
@@ -126,7 +126,7 @@ pub(super) fn residuals<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp) -> Re
         w.gu[k * nu..(k + 1) * nu].copy_from_slice(gul);
         // Homogeneous stationarity in u: Bᵀ π_{k+1} − Σ e (λ_l − λ_u).
         hu.fill(0.0);
-        gemv_t_add(&m.b, nx, nu, pik1, hu);
+        gemv_t_add(m.b_at(k), nx, nu, pik1, hu);
         sub_net_rows(&m.erow, &w.lam, k * ng, ng, Some(&m.has_e), hu);
         fold_stationarity(gul, hu, &mut grad_norm, &mut homog, &mut rd);
         if k >= 1 {

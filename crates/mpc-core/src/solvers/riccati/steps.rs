@@ -220,7 +220,7 @@ pub(super) fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
         }
         // q_u = ∇_u J + Σ c e + Bᵀ y.
         qu.copy_from_slice(&w.gu[k * nu..(k + 1) * nu]);
-        gemv_t_add(&m.b, nx, nu, y, qu);
+        gemv_t_add(m.b_at(k), nx, nu, y, qu);
         add_scaled_rows(&m.erow, &w.cagg[k * ng..(k + 1) * ng], qu);
         // k_k = −Q_uu⁻¹ q_u.
         feedforward(
@@ -259,7 +259,7 @@ pub(super) fn solve_step<S: Sz>(sz: S, m: &Model, w: &mut Work, duals: bool) {
         }
         dxn.copy_from_slice(&w.bres[k * nx..(k + 1) * nx]);
         gemv_add(&m.a, nx, nx, dx, dxn);
-        gemv_add(&m.b, nx, nu, du, dxn);
+        gemv_add(m.b_at(k), nx, nu, du, dxn);
         w.dx[(k + 1) * nx..(k + 2) * nx].copy_from_slice(dxn);
         if duals {
             // π⁺_{k+1} = P_{k+1} Δx_{k+1} + p_{k+1}; store Δπ = π⁺ − π.

@@ -30,6 +30,8 @@ pub(super) struct Model {
     pub(super) ngt: usize,
     pub(super) a: Vec<f64>,
     pub(super) b: Vec<f64>,
+    /// B_0 (`OcpQp::b_initial`, else B).
+    pub(super) b0: Vec<f64>,
     pub(super) q: Vec<f64>,
     pub(super) s: Vec<f64>,
     pub(super) r: Vec<f64>,
@@ -50,6 +52,18 @@ pub(super) struct Model {
     /// The factorisation with no row weights (see `restore_unconstrained`); None while
     /// `new` computes it.
     pub(super) free: Option<Factors>,
+}
+
+impl Model {
+    /// B_k, column-major.
+    #[inline(always)]
+    pub(super) fn b_at(&self, k: usize) -> &[f64] {
+        if k == 0 {
+            &self.b0
+        } else {
+            &self.b
+        }
+    }
 }
 
 /// A Riccati factorisation: P_k, K_k, the LDLᵀ factors of Q_uu and their 1 / D.

@@ -1,0 +1,259 @@
+//! Formulation D's MPC QP with the next two footsteps as decision variables (DESIGN
+//! §14), in the stage-wise form every Riccati step keeps.
+//!
+//! Stage state x̃ = [x, ẋ, ẍ, p, δ₁, δ₂]: D's state and the offsets of the next two
+//! footsteps from their nominal positions along this axis. Input ũ = [x⃛, w₁, w₂].
+//! The offsets have identity dynamics, and the w act at stage 0 only (B_0 of
+//! [`OcpQp::b_initial`]): δ_j = w_{j,0} over the whole horizon. So the footsteps are
+//! decision variables of the one QP while A, B (k ≥ 1), Q, R, D and E stay
+//! time-invariant and the Riccati recursion runs per stage as for fixed footsteps (an
+//! augmented state, nx = 6, nu = 3). For k ≥ 1 the w act on nothing and cost
+//! ½ W w², so they are zero; at stage 0 that same term is the cost toward the
+//! nominal footsteps, ½ W δ_j².
+//!
+//! Rows per stage (on x̃_k, ũ_k):
+//! - [`FIXED_ZMP_ROW`]: p, the support sides of feet that do not move (the stance
+//!   foot, the steps after the second);
+//! - [`RATE_ROW`]: the COP rate of D, ẋ − (z_c/g) x⃛;
+//! - [`STEP_ZMP_ROWS`]: p − δ_j, the support sides of step j, which move with it;
+//! - [`REACH_ROWS`]: δ₁ and δ₂ − δ₁, each step's reachability box relative to the foot
+//!   before it (at stage 1 only: the offsets are constant);
+//!
+//! and on x̃_N the three ZMP rows. Each side of the support interval at a stage has an
+//! owner, the foot that makes it ([`SupportOwner`]): in single support both sides are
+//! the stance foot's; in double support the lower side is the foot further back along
+//! the axis and the upper side the other. A side goes on its owner's row, the other
+//! rows of the stage have it at ±∞. The ZMP rows are soft (exact L1 penalty) or hard,
+//! the rate and reach rows hard.
+//!
+//! The tracking cost is D's on the nominal reference: the reference does not follow the
+//! adapted footsteps (that would make the cost's p–δ coupling change from stage to
+//! stage). The adaptation is therefore driven by the support constraints: a footstep
+//! moves when, and as far as, the COP the balance needs leaves its nominal polygon,
+//! against W. With no push and no binding support side, δ = 0 exactly.
+
+use nalgebra::RowDVector;
+
+use crate::error::ModelError;
+use crate::problem::discretize::LipmModel;
+use crate::problem::model::{Formulation, Output};
+use crate::problem::mpc_qp::ConstraintSet;
+use crate::problem::params::Params;
+use crate::problem::{OcpDims, OcpQp};
+
+/// Footsteps adapted per axis.
+pub const ADAPTED_STEPS: usize = 2;
+/// Row of the ZMP sides of the feet that stay where they are.
+pub const FIXED_ZMP_ROW: usize = 0;
+/// Row of the COP-rate limit.
+pub const RATE_ROW: usize = 1;
+/// Rows of the ZMP sides of the next and the second footstep.
+pub const STEP_ZMP_ROWS: [usize; ADAPTED_STEPS] = [2, 3];
+/// Rows of the reachability boxes of the next and the second footstep.
+pub const REACH_ROWS: [usize; ADAPTED_STEPS] = [4, 5];
+
+/// Index of δ_j in the stage state.
+const OFFSET_STATES: [usize; ADAPTED_STEPS] = [4, 5];
+
+/// Which foot makes one side of the support interval at one stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SupportOwner {
+    /// A foot that does not move in this QP: on the ground, or later than the
+    /// adapted steps.
+    #[default]
+    Fixed,
+    /// Adapted step j (0: the next footstep, 1: the one after).
+    Step(usize),
+}
+
+impl SupportOwner {
+    fn row(self) -> usize {
+        match self {
+            SupportOwner::Fixed => FIXED_ZMP_ROW,
+            SupportOwner::Step(j) => STEP_ZMP_ROWS[j],
+        }
+    }
+}
+
+/// One tick's data of a [`SteppingStructure`]: the nominal plan over stages 1..N (each
+/// slice of length N) and the adapted steps' boxes.
+#[derive(Debug, Clone, Copy)]
+pub struct SteppingPreview<'a> {
+    /// Reference of the tracked output (COP or CP) of the nominal plan, m.
+    pub reference: &'a [f64],
+    /// Support bounds of the nominal footsteps, m.
+    pub pmin: &'a [f64],
+    pub pmax: &'a [f64],
+    /// The owner of each stage's lower and upper side.
+    pub lower_owner: &'a [SupportOwner],
+    pub upper_owner: &'a [SupportOwner],
+    /// Bounds on δ₁ and on δ₂ − δ₁ (the change of step j's offset from the foot
+    /// before it), m; `None`: the step is not in the horizon, its offset stays 0.
+    pub reach: [Option<(f64, f64)>; ADAPTED_STEPS],
+}
+
+/// The constant structure of one axis' footstep-adapting QP (module docs).
+#[derive(Debug, Clone)]
+pub struct SteppingStructure {
+    pub objective: Output,
+    pub params: Params,
+    pub pd_max: f64,
+    pub constraints: ConstraintSet,
+    /// W, the cost of a footstep offset: ½ W δ² (scaled as the tracking cost, 1/m²).
+    pub step_weight: f64,
+    pub model: LipmModel,
+    /// COP of a stage state.
+    pub cop_row: RowDVector<f64>,
+    /// Tracked output of a stage state.
+    pub track_row: RowDVector<f64>,
+    /// The QP with zero vectors; `fill` writes the per-tick ones.
+    pub template: OcpQp,
+}
+
+impl SteppingStructure {
+    /// Stage state size (D's four and the two offsets) and input size.
+    pub const NX: usize = 6;
+    pub const NU: usize = 1 + ADAPTED_STEPS;
+
+    /// Formulation D's model with `objective` (COP or CP), the rate limit `pd_max`,
+    /// ZMP rows as `constraints` says (the reach and rate rows are always hard) and the
+    /// footstep weight `step_weight` (> 0).
+    pub fn new(
+        objective: Output,
+        params: &Params,
+        pd_max: f64,
+        constraints: ConstraintSet,
+        step_weight: f64,
+    ) -> Result<Self, ModelError> {
+        let model = LipmModel::new(Formulation::D, params)?;
+        let (nx, nu, n) = (Self::NX, Self::NU, params.n);
+        let dims = OcpDims {
+            nx,
+            nu,
+            n,
+            ng: 6,
+            ng_terminal: 3,
+        };
+        let mut qp = OcpQp::zeros(dims);
+        qp.a.view_mut((0, 0), (4, 4)).copy_from(&model.ad);
+        for j in OFFSET_STATES {
+            qp.a[(j, j)] = 1.0;
+        }
+        qp.b.view_mut((0, 0), (4, 1)).copy_from(&model.bd);
+        let mut b0 = qp.b.clone();
+        for (j, &state) in OFFSET_STATES.iter().enumerate() {
+            b0[(state, 1 + j)] = 1.0;
+        }
+        qp.b_initial = Some(b0);
+        let mut cop_row = RowDVector::zeros(nx);
+        cop_row.columns_mut(0, 4).copy_from(&model.output_row(Output::Cop)?);
+        let mut track_row = RowDVector::zeros(nx);
+        track_row.columns_mut(0, 4).copy_from(&model.output_row(objective)?);
+        let ctc = track_row.transpose() * &track_row;
+        qp.q.copy_from(&ctc);
+        qp.q_terminal.copy_from(&ctc);
+        qp.r[(0, 0)] = params.input_weight_ratio();
+        for j in 0..ADAPTED_STEPS {
+            qp.r[(1 + j, 1 + j)] = step_weight;
+        }
+        qp.d.row_mut(FIXED_ZMP_ROW).copy_from(&cop_row);
+        qp.d_terminal.row_mut(0).copy_from(&cop_row);
+        for (j, (&row, &state)) in STEP_ZMP_ROWS.iter().zip(&OFFSET_STATES).enumerate() {
+            qp.d.row_mut(row).copy_from(&cop_row);
+            qp.d[(row, state)] = -1.0;
+            qp.d_terminal.row_mut(1 + j).copy_from(&cop_row);
+            qp.d_terminal[(1 + j, state)] = -1.0;
+        }
+        qp.d[(REACH_ROWS[0], OFFSET_STATES[0])] = 1.0;
+        qp.d[(REACH_ROWS[1], OFFSET_STATES[1])] = 1.0;
+        qp.d[(REACH_ROWS[1], OFFSET_STATES[0])] = -1.0;
+        qp.d[(RATE_ROW, 1)] = 1.0;
+        qp.e[(RATE_ROW, 0)] = -params.zc_over_g();
+        for col in 0..n {
+            qp.lower[(RATE_ROW, col)] = -pd_max;
+            qp.upper[(RATE_ROW, col)] = pd_max;
+        }
+        if let ConstraintSet::SoftZmp { weight } = constraints {
+            for row in [FIXED_ZMP_ROW, STEP_ZMP_ROWS[0], STEP_ZMP_ROWS[1]] {
+                qp.soft_weight[row] = weight;
+            }
+            qp.soft_weight_terminal.fill(weight);
+        }
+        Ok(Self {
+            objective,
+            params: *params,
+            pd_max,
+            constraints,
+            step_weight,
+            model,
+            cop_row,
+            track_row,
+            template: qp,
+        })
+    }
+
+    pub fn dims(&self) -> OcpDims {
+        self.template.dims
+    }
+
+    /// Writes the per-tick vectors: D's measured state `x0` (4 values; the offsets
+    /// start at 0) and the preview. Allocation-free; the caller checks the lengths.
+    pub fn fill(&self, qp: &mut OcpQp, x0: &[f64], preview: &SteppingPreview<'_>) {
+        let n = self.params.n;
+        qp.x0.fill(0.0);
+        qp.x0.rows_mut(0, 4).copy_from_slice(&x0[..4]);
+        // q_i = −cᵀ zref_i.
+        let row = &self.track_row;
+        qp.q_lin.column_mut(0).fill(0.0);
+        for i in 1..=n {
+            let z = preview.reference[i - 1];
+            for (j, c) in row.iter().enumerate() {
+                qp.q_lin[(j, i)] = -c * z;
+            }
+        }
+        let zmp = self.constraints.has_zmp();
+        let rows = [FIXED_ZMP_ROW, STEP_ZMP_ROWS[0], STEP_ZMP_ROWS[1]];
+        for (terminal_row, &row) in rows.iter().enumerate() {
+            for k in 0..n {
+                qp.lower[(row, k)] = f64::NEG_INFINITY;
+                qp.upper[(row, k)] = f64::INFINITY;
+            }
+            qp.lower_terminal[terminal_row] = f64::NEG_INFINITY;
+            qp.upper_terminal[terminal_row] = f64::INFINITY;
+        }
+        if zmp {
+            // Stage i's bounds: stage rows for i < N, terminal rows at N.
+            for i in 1..=n {
+                let (lo, up) = (preview.pmin[i - 1], preview.pmax[i - 1]);
+                let (lo_row, up_row) = (preview.lower_owner[i - 1].row(), preview.upper_owner[i - 1].row());
+                if i < n {
+                    qp.lower[(lo_row, i)] = lo;
+                    qp.upper[(up_row, i)] = up;
+                } else {
+                    let terminal = |row: usize| rows.iter().position(|&r| r == row).unwrap_or(0);
+                    qp.lower_terminal[terminal(lo_row)] = lo;
+                    qp.upper_terminal[terminal(up_row)] = up;
+                }
+            }
+        }
+        for (j, &row) in REACH_ROWS.iter().enumerate() {
+            for k in 0..n {
+                qp.lower[(row, k)] = f64::NEG_INFINITY;
+                qp.upper[(row, k)] = f64::INFINITY;
+            }
+            // A step outside the horizon has no rows: only W sees its offset, which
+            // is then 0.
+            if let Some((lo, up)) = preview.reach[j] {
+                if n > 1 {
+                    qp.lower[(row, 1)] = lo;
+                    qp.upper[(row, 1)] = up;
+                }
+            }
+        }
+    }
+
+    /// COP rate of a stage (state, jerk) as the rate row defines it.
+    pub fn cop_rate(&self, x: &[f64], jerk: f64) -> f64 {
+        x[1] - self.params.zc_over_g() * jerk
+    }
+}
