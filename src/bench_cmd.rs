@@ -8,7 +8,7 @@ use anyhow::Context as _;
 use clap::Args;
 use poise::humanoid::LipmConfig;
 use poise::mpc::{BackendKind, Formulation, Output};
-use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell, PushShape};
+use poise::sim::benchmark::{bench_disturbance, BenchConfig, BenchReport, Cell, Footsteps, PushShape};
 use poise::sim::{ConstraintMode, Disturbance, NoObserver, QpForm, RunConfig, Scenario, Scheme};
 
 use crate::figures;
@@ -46,6 +46,16 @@ pub struct BenchArgs {
         default_value = "const,imp2.40,imp2.60,imp2.80",
     )]
     pushes: Vec<PushShape>,
+    /// Also run C, D and E with the next two footsteps as QP decision variables
+    /// (DESIGN §14), in rows of their own next to the fixed-footstep ones ("step"),
+    /// and the same controller with the footsteps pinned ("pinned": what the stepping
+    /// controller does without adapting). Those rows are solved by the Riccati IPM
+    /// (sparse), whatever `--qp` says.
+    #[arg(long)]
+    stepping: bool,
+    /// The footstep cost W of the adaptive rows (½ W δ², 1/m²).
+    #[arg(long, default_value_t = 1.0, value_parser = step_weight)]
+    step_weight: f64,
     /// Write the table as JSON.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -71,19 +81,27 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         pushes,
         ..BenchConfig::default()
     };
+    if args.stepping {
+        config.footsteps = vec![Footsteps::Fixed, Footsteps::Pinned, Footsteps::Adaptive];
+        config.stepping.step_weight = args.step_weight;
+    }
     if let Some(backend) = args.backend {
         config.base.controller.backend = backend;
     }
-    let total = config.schemes.len() * config.objectives.len() * config.pushes.len();
+    let rows: usize = config
+        .footsteps
+        .iter()
+        .map(|f| config.schemes.iter().filter(|&&s| f.applies_to(s)).count())
+        .sum();
+    let total = rows * config.objectives.len() * config.pushes.len();
     let bar = progress_bar(total, args.quiet);
     let done = AtomicUsize::new(0);
     let report = bench_disturbance(&config, &|cell: &Cell| {
         done.fetch_add(1, Ordering::Relaxed);
         bar.inc(1);
         bar.set_message(format!(
-            "{} {} {}: {}",
-            cell.formulation,
-            cell.objective.label(),
+            "{} {}: {}",
+            row_label(cell),
             cell.disturbance,
             fmt_accel(cell.max_accel)
         ));
@@ -116,6 +134,25 @@ pub fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
     bar
 }
 
+/// A footstep weight in [1e-6, 1e6].
+fn step_weight(s: &str) -> Result<f64, String> {
+    crate::limits::in_range(s, 1e-6, 1e6)
+}
+
+/// "D COP", or "D COP step" for an adaptive-footstep row.
+fn label_of(footsteps: Footsteps, scheme: Scheme, objective: Output) -> String {
+    let step = match footsteps {
+        Footsteps::Fixed => "",
+        Footsteps::Adaptive => " step",
+        Footsteps::Pinned => " pinned",
+    };
+    format!("{scheme} {}{step}", objective.label().to_uppercase())
+}
+
+fn row_label(c: &Cell) -> String {
+    label_of(c.footsteps, c.formulation, c.objective)
+}
+
 fn fmt_accel(a: Option<f64>) -> String {
     a.map_or_else(|| "fails unpushed".into(), |a| format!("{a:.2} m/s²"))
 }
@@ -132,27 +169,26 @@ pub fn render_table(report: &BenchReport) -> String {
         p.scenario, p.qp.label(), p.backend, p.constraints.label(), p.n, p.q, p.r, p.pd_max, report.elapsed_s
     );
     let mut columns: Vec<&str> = Vec::new();
-    let mut rows: Vec<(Scheme, Output)> = Vec::new();
+    let mut rows: Vec<(Footsteps, Scheme, Output)> = Vec::new();
     for c in &report.cells {
         if !columns.contains(&c.disturbance.as_str()) {
             columns.push(&c.disturbance);
         }
-        if !rows.contains(&(c.formulation, c.objective)) {
-            rows.push((c.formulation, c.objective));
+        if !rows.contains(&(c.footsteps, c.formulation, c.objective)) {
+            rows.push((c.footsteps, c.formulation, c.objective));
         }
     }
-    let _ = write!(out, "{:<12}", "");
+    let _ = write!(out, "{:<16}", "");
     for col in &columns {
         let _ = write!(out, "{col:>16}");
     }
     out.push('\n');
-    for &(scheme, objective) in &rows {
-        let _ = write!(out, "{:<12}", format!("{scheme} {}", objective.label().to_uppercase()));
+    for &(footsteps, scheme, objective) in &rows {
+        let _ = write!(out, "{:<16}", label_of(footsteps, scheme, objective));
         for col in &columns {
-            let cell = report
-                .cells
-                .iter()
-                .find(|c| c.formulation == scheme && c.objective == objective && c.disturbance == *col);
+            let cell = report.cells.iter().find(|c| {
+                c.footsteps == footsteps && c.formulation == scheme && c.objective == objective && c.disturbance == *col
+            });
             let text = match cell {
                 Some(Cell {
                     max_accel: Some(a),
@@ -171,8 +207,8 @@ pub fn render_table(report: &BenchReport) -> String {
         if let (Some(a), Some(t), Some(reason)) = (c.fail_accel, c.fail_time, &c.fail_reason) {
             let _ = writeln!(
                 out,
-                "  {:<12} {:<8} {a:>5.2} m/s² at t = {t:.2} s: {reason}",
-                format!("{} {}", c.formulation, c.objective.label().to_uppercase()),
+                "  {:<16} {:<8} {a:>5.2} m/s² at t = {t:.2} s: {reason}",
+                row_label(c),
                 c.disturbance
             );
         }

@@ -194,6 +194,47 @@ fn bench_disturbance_writes_the_table_json() {
     assert_eq!(best, 1, "exactly one row is the column's best");
 }
 
+/// `--stepping` adds pinned and adaptive rows for the formulations that have them (not
+/// E clip), each group ranked on its own.
+#[test]
+fn bench_disturbance_with_stepping_adds_its_rows() {
+    let dir = temp_dir("bench-stepping");
+    let json = dir.join("table.json");
+    let out = poise(&[
+        "bench-disturbance",
+        "--qp",
+        "sparse",
+        "--formulations",
+        "D,Eclip",
+        "--objectives",
+        "cop",
+        "--pushes",
+        "const",
+        "--stepping",
+        "--quiet",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    for row in ["D COP ", "D COP pinned", "D COP step", "E clip COP"] {
+        assert!(out.contains(row), "no `{row}` row: {out}");
+    }
+    assert!(!out.contains("E clip COP step"), "{out}");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let cells = doc["cells"].as_array().unwrap();
+    let groups: Vec<&str> = cells.iter().map(|c| c["footsteps"].as_str().unwrap()).collect();
+    assert_eq!(groups, ["fixed", "fixed", "pinned", "adaptive"]);
+    // Each group's best is 1: the lone pinned and adaptive rows are their own best.
+    assert_eq!(cells[2]["ratio"], 1.0);
+    assert_eq!(cells[3]["ratio"], 1.0);
+    let err = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(["bench-disturbance", "--stepping", "--step-weight", "nan"])
+        .output()
+        .unwrap();
+    assert!(!err.status.success());
+    let text = String::from_utf8_lossy(&err.stderr);
+    assert!(text.contains("--step-weight") && !text.contains("panicked"), "{text}");
+}
+
 #[test]
 fn no_arguments_runs_the_main_job() {
     let dir = temp_dir("main-job");

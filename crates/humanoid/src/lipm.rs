@@ -62,6 +62,9 @@ pub enum LipmError {
     Plan(#[from] ConfigError),
     #[error("the references must run for a finite duration > 0 s, got {0}")]
     BadDuration(f64),
+    /// Footstep adaptation needs a COP state or output to move with the feet.
+    #[error("{0} has no footstep-adapting form (C, D', D and E have)")]
+    NoSteppingForm(&'static str),
     #[error("a LIPM controller has one or two axes, got {0}")]
     AxisCount(usize),
     #[error("a plan of {ticks} MPC ticks exceeds the {capacity} the controller was built for")]

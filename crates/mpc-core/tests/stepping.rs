@@ -114,7 +114,7 @@ fn walk(mut plan: FootstepPlan, config: SteppingConfig, ticks: usize, push: Opti
         last_offsets = cmd.offsets;
         run.offsets.push(cmd.offsets);
         run.reach.push(timeline.reach);
-        plant.step(cmd.jerk);
+        plant.step(cmd.u0);
         let s = plan.support_at(t + params.dt);
         let p = plant.x[3];
         run.worst_violation = run.worst_violation.max(s.pmin - p).max(p - s.pmax);
@@ -177,32 +177,46 @@ fn a_footstep_never_leaves_its_reach_box() {
     }
 }
 
-/// The stepping QP of a pushed tick, hard and soft: the Riccati IPM's solution is
-/// Clarabel's on the sparse form.
+/// The stepping QP of a pushed tick, hard and soft, for D and for C and E: the Riccati
+/// IPM's solution is Clarabel's on the sparse form.
 #[test]
 fn the_riccati_optimum_of_the_stepping_qp_is_clarabels() {
     let params = Params::default();
     let plan = lateral_plan(6);
     let mut timeline = SteppingTimeline::with_capacity(params.n);
-    for (constraints, t, dv) in [
-        (ConstraintSet::soft(), 1.1, -0.3),
-        (ConstraintSet::ZmpAndRate, 1.1, -0.15),
-        (ConstraintSet::soft(), 1.65, 0.2),
-        (ConstraintSet::ZmpAndRate, 0.5, 0.0),
-    ] {
-        let structure = SteppingStructure::new(Output::Cop, &params, 2.0, constraints, 1.0).unwrap();
+    let cases = [
+        (Formulation::D, ConstraintSet::soft(), 1.1, -0.3),
+        (Formulation::D, ConstraintSet::ZmpAndRate, 1.1, -0.15),
+        (Formulation::D, ConstraintSet::soft(), 1.65, 0.2),
+        (Formulation::D, ConstraintSet::ZmpAndRate, 0.5, 0.0),
+        (Formulation::C, ConstraintSet::soft(), 1.1, -0.3),
+        (Formulation::C, ConstraintSet::ZmpAndRate, 1.1, -0.1),
+        (Formulation::E, ConstraintSet::soft(), 1.1, -0.3),
+        (Formulation::E, ConstraintSet::ZmpAndRate, 1.65, 0.05),
+    ];
+    for (formulation, constraints, t, dv) in cases {
+        let structure = SteppingStructure::new(formulation, Output::Cop, &params, 2.0, constraints, 1.0).unwrap();
         let mut qp: OcpQp = structure.template.clone();
         plan.stepping_into(t, params.dt, params.n, &StepReach::lateral(), &mut timeline);
         let s = plan.support_at(t);
-        structure.fill(&mut qp, &[s.pref, dv, 0.0, s.pref], &timeline.preview());
+        let m = Measurement {
+            x: s.pref,
+            xd: dv,
+            xdd: 0.0,
+            p: s.pref,
+        };
+        structure.fill(&mut qp, &m.state_of(formulation), &timeline.preview());
         let mut ipm = RiccatiIpm::new(&qp, Default::default()).unwrap();
         let mut clarabel = ClarabelSparse::new(&qp, ClarabelSettings::default()).unwrap();
         let (a, b) = (ipm.solve(&qp), clarabel.solve(&qp));
-        assert!(a.status.is_optimal() && b.status.is_optimal(), "{a:?} {b:?}");
+        assert!(
+            a.status.is_optimal() && b.status.is_optimal(),
+            "{formulation:?}: {a:?} {b:?}"
+        );
         let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).amax() <= 1e-5 * (1.0 + y.amax());
         assert!(
             close(ipm.states(), clarabel.states()),
-            "{constraints:?} at {t}: states differ by {:.2e}",
+            "{formulation:?} {constraints:?} at {t}: states differ by {:.2e}",
             (ipm.states() - clarabel.states()).amax()
         );
         let (ja, jb) = (
@@ -211,12 +225,13 @@ fn the_riccati_optimum_of_the_stepping_qp_is_clarabels() {
         );
         assert!((ja - jb).abs() <= 1e-6 * (1.0 + jb.abs()), "objective {ja} vs {jb}");
         // The offsets are constant over the horizon.
+        let row = structure.offset_states[0];
         let d = ipm
             .states()
-            .row(4)
+            .row(row)
             .columns(1, params.n)
             .iter()
-            .fold(0.0f64, |m, v| m.max((v - ipm.states()[(4, 1)]).abs()));
+            .fold(0.0f64, |m, v| m.max((v - ipm.states()[(row, 1)]).abs()));
         assert!(d < 1e-12, "the first offset changes along the horizon by {d:.2e}");
     }
 }
@@ -285,6 +300,9 @@ fn the_owners_follow_the_plan() {
     // Step 2 (left again) from 2.4 s.
     assert_eq!(timeline.upper_owner[150], SupportOwner::Step(1));
     assert_eq!(timeline.lower_owner[150], SupportOwner::Step(0));
+    // Step 3 (right) lands at 3.2 s and moves with step 2, as its commit will move it.
+    assert_eq!(timeline.lower_owner[229], SupportOwner::Step(1));
+    assert_eq!(timeline.upper_owner[229], SupportOwner::Step(1));
     assert_eq!(plan.landed_at(1.7), 1);
     // Each box is the lateral reach about the nominal step: the right foot 0.10–0.40 m
     // right of the left one, nominally 0.2 m.
@@ -314,9 +332,31 @@ fn the_stepping_tick_never_allocates() {
             plan.stepping_into(t, params.dt, params.n, &StepReach::lateral(), &mut timeline);
             assert!(mpc.step(&bad, &timeline.preview()).is_err());
             let cmd = mpc.step(&plant.measure(), &timeline.preview()).unwrap();
-            let jerk = cmd.jerk;
+            let jerk = cmd.u0;
             plant.step(jerk);
         }
     });
     assert_eq!(allocations, 0, "the stepping tick allocated {allocations} times");
+}
+
+/// The horizon's CP reference equals the window of the whole plan's sampled one
+/// (`FootstepPlan::sample`, integrated backward from the plan's end), at ticks before,
+/// during and after the walk, and after a committed step.
+#[test]
+fn the_horizon_cp_reference_is_the_plans() {
+    let params = Params::default();
+    let (dt, n, omega) = (params.dt, params.n, params.omega());
+    let mut plan = FootstepPlan::walk_10s();
+    let mut out = SteppingTimeline::with_capacity(n);
+    for commit in [None, Some((3, 0.07))] {
+        if let Some((j, d)) = commit {
+            plan.commit_step(j, d);
+        }
+        let whole = plan.sample(dt, 1500, omega);
+        for k in [0, 100, 250, 333, 600, 740, 900, 1100] {
+            plan.cp_reference_into(k as f64 * dt, dt, n, omega, &mut out);
+            let worst = (1..=n).fold(0.0f64, |m, i| m.max((out.cp_ref[i - 1] - whole.cp_ref[k + i]).abs()));
+            assert!(worst < 1e-9, "tick {k}, commit {commit:?}: {worst:.2e} m");
+        }
+    }
 }

@@ -5,7 +5,7 @@ use numpy::PyReadonlyArray1;
 use poise_humanoid::LipmConfig;
 use poise_log::McapLogger;
 use poise_mpc_core as core;
-use poise_sim::benchmark::{bench_disturbance as bench, BenchConfig};
+use poise_sim::benchmark::{bench_disturbance as bench, BenchConfig, Footsteps};
 use poise_sim::runner::{AxisTrace, AXIS_NAMES};
 use poise_sim::{run_logger_config, LogObserver};
 use poise_sim::{ConstraintMode, Disturbance, NoObserver, Outcome, QpForm, RunConfig, RunResult, Scenario, Scheme};
@@ -208,8 +208,9 @@ pub fn run<'py>(
 #[pyfunction]
 #[pyo3(signature = (
     qp = "condensed", constraints = "hard", formulations = vec!["C".to_string(), "D".into(), "E".into(), "Eclip".into()],
-    objectives = vec!["cop".to_string(), "cp".into()], backend = None
+    objectives = vec!["cop".to_string(), "cp".into()], backend = None, stepping = false, step_weight = 1.0
 ))]
+#[allow(clippy::too_many_arguments)]
 pub fn bench_disturbance<'py>(
     py: Python<'py>,
     qp: &str,
@@ -217,7 +218,14 @@ pub fn bench_disturbance<'py>(
     formulations: Vec<String>,
     objectives: Vec<String>,
     backend: Option<&str>,
+    stepping: bool,
+    step_weight: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
+    if !(1e-6..=1e6).contains(&step_weight) {
+        return Err(PyValueError::new_err(format!(
+            "step_weight must be in [1e-6, 1e6], got {step_weight}"
+        )));
+    }
     let mut config = BenchConfig {
         qp: qp.parse().map_err(PyValueError::new_err)?,
         constraints: constraints.parse().map_err(PyValueError::new_err)?,
@@ -235,6 +243,10 @@ pub fn bench_disturbance<'py>(
     };
     if let Some(name) = backend {
         config.base.controller.backend = backend_kind(name)?;
+    }
+    if stepping {
+        config.footsteps = vec![Footsteps::Fixed, Footsteps::Pinned, Footsteps::Adaptive];
+        config.stepping.step_weight = step_weight;
     }
     let report = py.detach(|| bench(&config, &|_| {})).map_err(value_error)?;
     let text = serde_json::to_string(&report).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

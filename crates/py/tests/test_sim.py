@@ -80,6 +80,26 @@ def test_bench_disturbance_one_row():
     assert not poise.run(push=f"const:{const + 0.01}")["survived"]
 
 
+def test_bench_disturbance_with_stepping_adds_pinned_and_adaptive_rows():
+    rep = poise.bench_disturbance(
+        formulations=["D", "Eclip"], objectives=["cop"], qp="sparse", constraints="soft", stepping=True
+    )
+    cells = rep["cells"]
+    by = {(c["formulation"], c["footsteps"], c["disturbance"]): c for c in cells}
+    # E clip has no footstep-adapting form: fixed rows only.
+    assert {f for (s, f, _) in by if s == "E clip"} == {"fixed"}
+    assert {f for (s, f, _) in by if s == "D"} == {"fixed", "pinned", "adaptive"}
+    for push in ("imp2.40", "imp2.60"):
+        pinned, adaptive = by[("D", "pinned", push)], by[("D", "adaptive", push)]
+        # Adapting the footsteps never loses to pinning them, and the ratio is
+        # within the group (the only adaptive row is its column's best).
+        assert adaptive["max_accel"] >= pinned["max_accel"]
+        assert adaptive["ratio"] == 1.0
+    assert rep["params"]["footsteps"] == ["fixed", "pinned", "adaptive"]
+    with pytest.raises(ValueError, match="step_weight"):
+        poise.bench_disturbance(formulations=["D"], stepping=True, step_weight=0.0)
+
+
 def test_the_figure_example_runs(tmp_path):
     pytest.importorskip("matplotlib")
     import runpy

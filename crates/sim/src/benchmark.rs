@@ -4,13 +4,46 @@
 //! For each scheme × objective × push shape, the magnitude is searched on a
 //! 0.1 m/s² grid from 0 up to the first failure, then bisected to 0.01 m/s². A
 //! scheme that fails with no push reports `None`. Cells run in parallel (rayon).
+//!
+//! With [`Footsteps::Adaptive`] rows (DESIGN §14, `--stepping`), C, D and E also run
+//! with the next two footsteps as decision variables ([`run_stepping`]); their ratios
+//! are to the best adaptive row of the column, so each group keeps its own ranking.
 
 use poise_mpc_core::Output;
 
 use crate::disturbance::Disturbance;
-use crate::runner::{run, NoObserver, RunConfig, RunError};
+use crate::runner::{run, run_stepping, NoObserver, RunConfig, RunError};
 use crate::scenario::Scenario;
-use poise_humanoid::{ConstraintMode, LipmConfig, QpForm, Scheme};
+use poise_humanoid::{ConstraintMode, LipmConfig, QpForm, Scheme, SteppingLipmConfig};
+
+/// Where the feet go: the plan's footsteps, or footsteps the MPC adapts (DESIGN §14).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Footsteps {
+    #[default]
+    Fixed,
+    Adaptive,
+    /// The adaptive rows' controller with every footstep held at its nominal place
+    /// ([`SteppingLipmConfig::pin_footsteps`]): the control for what adaptation adds,
+    /// apart from the stepping controller's support sampling at touchdowns.
+    Pinned,
+}
+
+impl Footsteps {
+    pub fn label(self) -> &'static str {
+        match self {
+            Footsteps::Fixed => "fixed",
+            Footsteps::Adaptive => "adaptive",
+            Footsteps::Pinned => "pinned",
+        }
+    }
+
+    /// Whether `scheme` has rows of this kind: E clip clips the COP outside its QP,
+    /// so it has no footstep-adapting form.
+    pub fn applies_to(self, scheme: Scheme) -> bool {
+        self == Footsteps::Fixed || !scheme.clips()
+    }
+}
 
 poise_settings::settings! {
     /// The magnitude search: grid, then bisection, over [0, max]. `Default` is DESIGN
@@ -178,6 +211,10 @@ poise_settings::settings! {
         pub objectives: Vec<Output> = vec![Output::Cop, Output::Cp],
         pub pushes: Vec<PushShape> = PushShape::TABLE_III.to_vec(),
         pub search: SearchSettings = SearchSettings::default(),
+        /// Fixed rows, adaptive-footstep rows or both.
+        pub footsteps: Vec<Footsteps> = vec![Footsteps::Fixed],
+        /// The adaptive rows' footstep weight and reach (its `lipm` is set per cell).
+        pub stepping: SteppingLipmConfig = SteppingLipmConfig::default(),
     }
 }
 
@@ -193,11 +230,13 @@ impl BenchConfig {
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Cell {
     pub formulation: Scheme,
+    pub footsteps: Footsteps,
     pub objective: Output,
     pub disturbance: String,
     /// Largest survived push, m/s²; `None` when the scheme fails unpushed.
     pub max_accel: Option<f64>,
-    /// `max_accel` over the best of its column (same push, any row).
+    /// `max_accel` over the best of its column (same push, any row with the same
+    /// footsteps).
     pub ratio: Option<f64>,
     /// Why the smallest failing magnitude failed (`None` if `max` passed).
     pub fail_reason: Option<String>,
@@ -239,6 +278,9 @@ poise_settings::settings! {
         pub zc: f64,
         pub pd_max: f64,
         pub search: SearchSettings,
+        pub footsteps: Vec<Footsteps>,
+        /// W of the adaptive rows' footstep cost.
+        pub step_weight: f64,
     }
 }
 
@@ -255,22 +297,39 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
     use rayon::prelude::*;
     let started = std::time::Instant::now();
     let backend = config.qp.backend();
-    let jobs: Vec<(Scheme, Output, PushShape)> = config
-        .schemes
+    let jobs: Vec<(Footsteps, Scheme, Output, PushShape)> = config
+        .footsteps
         .iter()
-        .flat_map(|&s| {
+        .flat_map(|&f| {
             config
-                .objectives
+                .schemes
                 .iter()
-                .flat_map(move |&o| config.pushes.iter().map(move |&p| (s, o, p)))
+                .filter(move |&&s| f.applies_to(s))
+                .flat_map(move |&s| {
+                    config
+                        .objectives
+                        .iter()
+                        .flat_map(move |&o| config.pushes.iter().map(move |&p| (f, s, o, p)))
+                })
         })
         .collect();
     let mut cells = jobs
         .into_par_iter()
-        .map(|(scheme, objective, push)| {
+        .map(|(footsteps, scheme, objective, push)| {
             let rc = cell_config(config, scheme, objective, backend);
             let search = max_rejectable(&config.search, |a| {
-                match run(&config.scenario, &[push.at(a)], &rc, &mut NoObserver, None) {
+                let pushes = [push.at(a)];
+                let result = match footsteps {
+                    Footsteps::Fixed => run(&config.scenario, &pushes, &rc, &mut NoObserver, None),
+                    Footsteps::Adaptive | Footsteps::Pinned => {
+                        let stepping = SteppingLipmConfig {
+                            pin_footsteps: footsteps == Footsteps::Pinned,
+                            ..config.stepping
+                        };
+                        run_stepping(&config.scenario, &pushes, &rc, &stepping, &mut NoObserver, None)
+                    }
+                };
+                match result {
                     Ok(r) => r
                         .failure()
                         .map_or(Ok((r.saturated_ticks, r.unsolved_ticks)), |f| Err(Err(f))),
@@ -285,6 +344,7 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
             };
             let cell = Cell {
                 formulation: scheme,
+                footsteps,
                 objective,
                 disturbance: push.label(),
                 max_accel: search.max_accel,
@@ -316,6 +376,8 @@ pub fn bench_disturbance(config: &BenchConfig, on_cell: &(dyn Fn(&Cell) + Sync))
             zc: p.zc,
             pd_max: config.base.controller.pd_max,
             search: config.search,
+            footsteps: config.footsteps.clone(),
+            step_weight: config.stepping.step_weight,
         },
         cells,
         elapsed_s: started.elapsed().as_secs_f64(),
@@ -341,17 +403,18 @@ fn cell_config(
     }
 }
 
-/// Ratio of each cell to the best of its column (the same push over all rows).
+/// Ratio of each cell to the best of its column (the same push over all rows with the
+/// same footsteps).
 pub fn fill_ratios(cells: &mut [Cell]) {
-    let best = |column: &str, cells: &[Cell]| {
+    let best = |column: &str, footsteps: Footsteps, cells: &[Cell]| {
         cells
             .iter()
-            .filter(|c| c.disturbance == column)
+            .filter(|c| c.disturbance == column && c.footsteps == footsteps)
             .filter_map(|c| c.max_accel)
             .fold(0.0f64, f64::max)
     };
-    let columns: Vec<String> = cells.iter().map(|c| c.disturbance.clone()).collect();
-    let bests: Vec<f64> = columns.iter().map(|col| best(col, cells)).collect();
+    let columns: Vec<(String, Footsteps)> = cells.iter().map(|c| (c.disturbance.clone(), c.footsteps)).collect();
+    let bests: Vec<f64> = columns.iter().map(|(col, f)| best(col, *f, cells)).collect();
     for (cell, b) in cells.iter_mut().zip(bests) {
         cell.ratio = cell.max_accel.map(|a| if b > 0.0 { a / b } else { 0.0 });
     }
@@ -404,6 +467,7 @@ mod tests {
     fn ratios_are_per_column() {
         let cell = |f, d: &str, a| Cell {
             formulation: f,
+            footsteps: Footsteps::Fixed,
             objective: Output::Cop,
             disturbance: d.into(),
             max_accel: a,
@@ -422,8 +486,19 @@ mod tests {
             cell(Scheme::EClip, "const", Some(0.2)),
             cell(d, "imp2.40", Some(1.0)),
             cell(Scheme::EClip, "imp2.40", None),
+            Cell {
+                footsteps: Footsteps::Adaptive,
+                ..cell(d, "const", Some(0.8))
+            },
+            Cell {
+                footsteps: Footsteps::Adaptive,
+                ..cell(Scheme::Formulation(poise_mpc_core::Formulation::C), "const", Some(0.2))
+            },
         ];
         fill_ratios(&mut cells);
+        // The adaptive rows are their own group: D's 0.8 does not lower the fixed ratios.
+        assert_eq!(cells[4].ratio, Some(1.0));
+        assert_eq!(cells[5].ratio, Some(0.25));
         assert_eq!(cells[0].ratio, Some(1.0));
         assert_eq!(cells[1].ratio, Some(0.5));
         assert_eq!(cells[2].ratio, Some(1.0));

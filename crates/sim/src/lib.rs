@@ -31,5 +31,8 @@ pub use lipm_world::LipmWorld;
 pub use log_observer::{fill_sample, run_logger_config, LogObserver};
 pub use multibody::{ContactGeometry, MultibodyPlant, PlantConfig, PlantError, Terrain};
 pub use poise_humanoid::{ConstraintMode, QpForm, Scheme};
-pub use runner::{run, FailReason, Failure, NoObserver, Outcome, RunConfig, RunError, RunResult, TickObserver};
+pub use runner::{
+    run, run_stepping, AxisLanding, FailReason, Failure, LoopController, NoObserver, Outcome, RunConfig, RunError,
+    RunResult, TickObserver,
+};
 pub use scenario::Scenario;

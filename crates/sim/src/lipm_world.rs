@@ -75,6 +75,12 @@ impl LipmWorld {
         self.axes.len()
     }
 
+    /// Moves footstep `step` of `axis` and every later one by `offset`
+    /// ([`FootstepPlan::commit_step`]): a foot that landed off its nominal place.
+    pub fn commit_step(&mut self, axis: usize, step: usize, offset: f64) {
+        self.axes[axis].plan.commit_step(step, offset);
+    }
+
     /// The push on `axis` at time t.
     pub fn push_at(&self, axis: usize, t: f64) -> f64 {
         self.axes[axis].push.accel_at(t)

@@ -14,8 +14,11 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use poise_humanoid::{AxisCommand, ConstraintMode, LipmConfig, LipmController, LipmError};
-use poise_mpc_core::{CommandSource, Measurement, MpcConfig, MpcSetupError, QpStatus};
+use poise_humanoid::{
+    AxisCommand, ConstraintMode, Landing, LipmConfig, LipmController, LipmError, SteppingLipmConfig,
+    SteppingLipmController,
+};
+use poise_mpc_core::{CommandSource, Measurement, MpcConfig, MpcSetupError, QpStatus, StepError, Support};
 
 use crate::disturbance::{Disturbance, DisturbanceError};
 use crate::lipm_world::LipmWorld;
@@ -117,7 +120,7 @@ impl From<LipmError> for RunError {
             LipmError::BadDuration(d) => RunError::Scenario(ScenarioError::BadDuration(d)),
             LipmError::AxisCount(n) => RunError::Scenario(ScenarioError::AxisCount(n)),
             LipmError::SetupFieldChanged(e) => RunError::SetupFieldChanged(e),
-            e @ LipmError::PlanTooLong { .. } => RunError::Controller(e),
+            e @ (LipmError::PlanTooLong { .. } | LipmError::NoSteppingForm(_)) => RunError::Controller(e),
         }
     }
 }
@@ -345,6 +348,17 @@ pub struct RunResult {
     pub axes: Vec<AxisTrace>,
     /// Wall time of each tick, µs.
     pub tick_times_us: Vec<f64>,
+    /// Adaptive footsteps only: each foot committed where it landed, in order.
+    pub landings: Vec<AxisLanding>,
+}
+
+/// A footstep of one axis committed at time t ([`run_stepping`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AxisLanding {
+    pub time: f64,
+    pub axis: usize,
+    #[serde(flatten)]
+    pub landing: Landing,
 }
 
 impl RunResult {
@@ -357,6 +371,70 @@ impl RunResult {
             Outcome::Failed(f) => Some(f),
             _ => None,
         }
+    }
+}
+
+/// The controllers a closed-loop run drives, one per axis: the fixed-footstep
+/// [`LipmController`] or the footstep-adapting [`SteppingLipmController`].
+pub trait LoopController {
+    /// Ticks in the run.
+    fn ticks(&self) -> usize;
+    /// At the start of tick time t, before any axis measures: a controller that adapts
+    /// its footsteps commits the feet that have just landed and says which.
+    fn land(&mut self, _t: f64) -> [Option<Landing>; 2] {
+        [None; 2]
+    }
+    /// Tick k (time t) of `axis` from its measurement.
+    fn step(&mut self, axis: usize, k: usize, t: f64, m: &Measurement) -> Result<AxisCommand, StepError>;
+    /// `axis`'s support and CP reference at its tick k (the one just stepped).
+    fn reference(&self, axis: usize, k: usize) -> (Support, f64);
+    /// The COP `axis`'s last tick predicted over the horizon.
+    fn predicted_cop(&self, axis: usize) -> &[f64];
+}
+
+impl LoopController for LipmController {
+    fn ticks(&self) -> usize {
+        LipmController::ticks(self)
+    }
+
+    fn step(&mut self, axis: usize, k: usize, _t: f64, m: &Measurement) -> Result<AxisCommand, StepError> {
+        LipmController::step(self, axis, k, m)
+    }
+
+    fn reference(&self, axis: usize, k: usize) -> (Support, f64) {
+        let tl = self.timeline(axis);
+        let support = Support {
+            pref: tl.pref[k],
+            pmin: tl.pmin[k],
+            pmax: tl.pmax[k],
+        };
+        (support, tl.cp_ref[k])
+    }
+
+    fn predicted_cop(&self, axis: usize) -> &[f64] {
+        LipmController::predicted_cop(self, axis)
+    }
+}
+
+impl LoopController for SteppingLipmController {
+    fn ticks(&self) -> usize {
+        SteppingLipmController::ticks(self)
+    }
+
+    fn land(&mut self, t: f64) -> [Option<Landing>; 2] {
+        SteppingLipmController::land(self, t)
+    }
+
+    fn step(&mut self, axis: usize, _k: usize, t: f64, m: &Measurement) -> Result<AxisCommand, StepError> {
+        SteppingLipmController::step(self, axis, t, m)
+    }
+
+    fn reference(&self, axis: usize, _k: usize) -> (Support, f64) {
+        SteppingLipmController::reference(self, axis)
+    }
+
+    fn predicted_cop(&self, axis: usize) -> &[f64] {
+        SteppingLipmController::predicted_cop(self, axis)
     }
 }
 
@@ -374,6 +452,38 @@ pub fn run(
 ) -> Result<RunResult, RunError> {
     let mut world = LipmWorld::new(scenario, pushes, config)?;
     let mut controller = LipmController::new(&scenario.axes, scenario.duration, &config.controller)?;
+    Ok(run_loop(&mut world, &mut controller, config, observer, stop))
+}
+
+/// [`run`] with adaptive footsteps (DESIGN §14): a [`SteppingLipmController`] built
+/// from `config.controller` and `stepping`'s weight and reach; each foot that lands
+/// is committed in the controller's plan and the world's alike, so the support the
+/// plant is judged on is where the feet are.
+pub fn run_stepping(
+    scenario: &Scenario,
+    pushes: &[Disturbance],
+    config: &RunConfig,
+    stepping: &SteppingLipmConfig,
+    observer: &mut dyn TickObserver,
+    stop: Option<&AtomicBool>,
+) -> Result<RunResult, RunError> {
+    let mut world = LipmWorld::new(scenario, pushes, config)?;
+    let stepping = SteppingLipmConfig {
+        lipm: config.controller,
+        ..*stepping
+    };
+    let mut controller = SteppingLipmController::new(&scenario.axes, scenario.duration, &stepping)?;
+    Ok(run_loop(&mut world, &mut controller, config, observer, stop))
+}
+
+/// The closed loop of the module docs over any [`LoopController`].
+fn run_loop(
+    world: &mut LipmWorld,
+    controller: &mut dyn LoopController,
+    config: &RunConfig,
+    observer: &mut dyn TickObserver,
+    stop: Option<&AtomicBool>,
+) -> RunResult {
     let ticks = controller.ticks();
     let axis_count = world.axis_count();
     let omega = config.controller.params.omega();
@@ -381,6 +491,7 @@ pub fn run(
     let mut traces: Vec<AxisTrace> = (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect();
     let mut t_trace = Vec::with_capacity(ticks);
     let mut tick_times = Vec::with_capacity(ticks);
+    let mut landings = Vec::new();
     let mut measured = [Measurement::default(); 2];
     let mut commands = [AxisCommand::default(); 2];
     let mut applied = [0.0; 2];
@@ -395,9 +506,15 @@ pub fn run(
             break;
         }
         let started = Instant::now();
+        for (axis, landing) in controller.land(t).into_iter().enumerate() {
+            if let Some(landing) = landing {
+                world.commit_step(axis, landing.step, landing.offset);
+                landings.push(AxisLanding { time: t, axis, landing });
+            }
+        }
         for i in 0..axis_count {
             measured[i] = world.measure(i, t);
-            match controller.step(i, k, &measured[i]) {
+            match controller.step(i, k, t, &measured[i]) {
                 Ok(cmd) => commands[i] = cmd,
                 Err(_) => {
                     outcome = Outcome::Failed(Failure {
@@ -413,14 +530,15 @@ pub fn run(
 
         // Observe and record this tick before judging it, so the trace shows the failure.
         let view = |i: usize| {
-            let (m, c, tl) = (measured[i], commands[i], controller.timeline(i));
+            let (m, c) = (measured[i], commands[i]);
+            let (support, cp_ref) = controller.reference(i, k);
             AxisTick {
                 measurement: m,
                 cp: m.x + m.xd / omega,
-                pref: tl.pref[k],
-                cp_ref: tl.cp_ref[k],
-                pmin: tl.pmin[k],
-                pmax: tl.pmax[k],
+                pref: support.pref,
+                cp_ref,
+                pmin: support.pmin,
+                pmax: support.pmax,
                 a_ext: world.push_at(i, t),
                 u0: c.u0,
                 cop_rate_cmd: c.cop_rate_cmd,
@@ -470,7 +588,7 @@ pub fn run(
         }
     }
 
-    Ok(RunResult {
+    RunResult {
         outcome,
         saturated_ticks,
         unsolved_ticks,
@@ -479,5 +597,6 @@ pub fn run(
         t: t_trace,
         axes: traces,
         tick_times_us: tick_times,
-    })
+        landings,
+    }
 }

@@ -207,6 +207,18 @@ pub struct Measurement {
 }
 
 impl Measurement {
+    /// `formulation`'s state, in the first `formulation.state_dim()` entries (the rest
+    /// 0): [x, ẋ, p] for A, B (p the previous input) and C, [x, ẋ, ẍ, p] for D', D,
+    /// [x, ẋ, ẍ] for E.
+    pub fn state_of(&self, formulation: Formulation) -> [f64; 4] {
+        let m = self;
+        match formulation {
+            Formulation::A | Formulation::B | Formulation::C => [m.x, m.xd, m.p, 0.0],
+            Formulation::DPrime | Formulation::D => [m.x, m.xd, m.xdd, m.p],
+            Formulation::E => [m.x, m.xd, m.xdd, 0.0],
+        }
+    }
+
     /// `NonFiniteMeasurement` naming the first of x, xd, xdd, p that is NaN or infinite.
     pub fn check_finite(&self) -> Result<(), StepError> {
         for (name, v) in [("x", self.x), ("xd", self.xd), ("xdd", self.xdd), ("p", self.p)] {
@@ -660,12 +672,8 @@ impl Mpc {
 
     /// The stage state x0 from the measurement (A/B: [x, xd, p] with p the previous input).
     fn write_state(&mut self, m: &Measurement) {
-        let values: &[f64] = match self.config.formulation {
-            Formulation::A | Formulation::B | Formulation::C => &[m.x, m.xd, m.p],
-            Formulation::DPrime | Formulation::D => &[m.x, m.xd, m.xdd, m.p],
-            Formulation::E => &[m.x, m.xd, m.xdd],
-        };
-        self.x0.copy_from_slice(values);
+        let n = self.x0.len();
+        self.x0.copy_from_slice(&m.state_of(self.config.formulation)[..n]);
     }
 
     /// Unconstrained optimum and the exactness check; on success it is the plan.

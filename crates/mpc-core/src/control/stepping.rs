@@ -1,6 +1,6 @@
-//! The footstep-adapting MPC of one axis (DESIGN §14): formulation D with the next two
-//! footsteps as decision variables ([`SteppingStructure`]), solved by the Riccati IPM
-//! every tick without allocating.
+//! The footstep-adapting MPC of one axis (DESIGN §14): formulation D (or C, D', E, for
+//! comparison) with the next two footsteps as decision variables
+//! ([`SteppingStructure`]), solved by the Riccati IPM every tick without allocating.
 //!
 //! Per tick: validate the measurement and the preview (typed errors, nothing changed),
 //! write the QP's vectors and solve. The solver's own fast path returns the
@@ -19,7 +19,7 @@ use nalgebra::DMatrix;
 
 use crate::condense::CondensedOcp;
 use crate::control::mpc::{CommandSource, Measurement, MpcSetupError, StepError};
-use crate::problem::model::Output;
+use crate::problem::model::{Formulation, Output};
 use crate::problem::mpc_qp::ConstraintSet;
 use crate::problem::params::Params;
 use crate::problem::stepping_qp::{SteppingPreview, SteppingStructure, ADAPTED_STEPS};
@@ -27,10 +27,13 @@ use crate::problem::OcpQp;
 use crate::solvers::backend::{QpBackend, QpStatus};
 use crate::solvers::{IpmSettings, RiccatiIpm};
 
-/// What a [`SteppingMpc`] is built from. Defaults: DESIGN's parameters, COP tracking,
-/// soft ZMP rows at [`ConstraintSet::DEFAULT_SOFT_WEIGHT`], a footstep weight of 1.
+/// What a [`SteppingMpc`] is built from. Defaults: formulation D, DESIGN's parameters,
+/// COP tracking, soft ZMP rows at [`ConstraintSet::DEFAULT_SOFT_WEIGHT`], a footstep
+/// weight of 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SteppingConfig {
+    /// C, D', D or E (A and B have no COP state for a footstep to move).
+    pub formulation: Formulation,
     pub params: Params,
     /// The tracked output: the COP or the CP.
     pub objective: Output,
@@ -48,6 +51,7 @@ pub struct SteppingConfig {
 impl Default for SteppingConfig {
     fn default() -> Self {
         Self {
+            formulation: Formulation::D,
             params: Params::default(),
             objective: Output::Cop,
             pd_max: 2.0,
@@ -67,8 +71,20 @@ impl SteppingConfig {
         self
     }
 
+    pub fn formulation(mut self, formulation: Formulation) -> Self {
+        self.formulation = formulation;
+        self
+    }
+
     pub fn validate(&self) -> Result<(), MpcSetupError> {
         self.params.validate().map_err(crate::ModelError::from)?;
+        if matches!(self.formulation, Formulation::A | Formulation::B) {
+            return Err(crate::ModelError::OutputUnavailable {
+                formulation: self.formulation,
+                output: Output::Cop,
+            }
+            .into());
+        }
         if !matches!(self.objective, Output::Cop | Output::Cp) {
             return Err(MpcSetupError::BadObjective(self.objective));
         }
@@ -97,10 +113,13 @@ impl SteppingConfig {
 /// One tick's result. Trajectories borrow the controller's buffers.
 #[derive(Debug, Clone, Copy)]
 pub struct SteppingCommand<'a> {
-    /// The jerk u_0.
-    pub jerk: f64,
-    /// COP-rate command, D's ẋ₀ − (z_c/g) u_0.
+    /// The input u_0 (D, E: the jerk; C, D': the COP rate).
+    pub u0: f64,
+    /// COP-rate command: D's ẋ₀ − (z_c/g) u_0, u_0 for C and D', and for E (DESIGN §5)
+    /// (COP(t_{k+1}) − p) / T, the rate to the COP the CTM predicts.
     pub cop_rate: f64,
+    /// The COP predicted for t_{k+1}.
+    pub next_cop: f64,
     /// Each adapted footstep's offset from its nominal position, m (0 for a step
     /// the preview did not have).
     pub offsets: [f64; ADAPTED_STEPS],
@@ -119,7 +138,9 @@ pub struct SteppingMpc {
     structure: SteppingStructure,
     qp: OcpQp,
     solver: RiccatiIpm,
+    /// The formulation's measured state (its first `model_states` entries) and COP.
     x0: [f64; 4],
+    measured_cop: f64,
     inputs: DMatrix<f64>,
     states: DMatrix<f64>,
     have_plan: bool,
@@ -132,6 +153,7 @@ impl SteppingMpc {
     pub fn new(config: SteppingConfig) -> Result<Self, MpcSetupError> {
         config.validate()?;
         let structure = SteppingStructure::new(
+            config.formulation,
             config.objective,
             &config.params,
             config.pd_max,
@@ -150,6 +172,7 @@ impl SteppingMpc {
             com: vec![0.0; dims.n],
             last: None,
             x0: [0.0; 4],
+            measured_cop: 0.0,
             structure,
             qp,
             solver,
@@ -180,7 +203,8 @@ impl SteppingMpc {
     pub fn step(&mut self, m: &Measurement, preview: &SteppingPreview<'_>) -> Result<SteppingCommand<'_>, StepError> {
         self.validate(m, preview)?;
         let started = Instant::now();
-        self.x0 = [m.x, m.xd, m.xdd, m.p];
+        self.x0 = m.state_of(self.config.formulation);
+        self.measured_cop = m.p;
         self.structure.fill(&mut self.qp, &self.x0, preview);
         let info = self.solver.solve(&self.qp);
         let source = if info.status.is_optimal() {
@@ -210,11 +234,17 @@ impl SteppingMpc {
         let (status, source, iterations, solve_time) =
             self.last
                 .unwrap_or((QpStatus::NotSolved, CommandSource::Hold, 0, Duration::ZERO));
-        let jerk = self.inputs[(0, 0)];
-        let offsets = [1, 2].map(|j| self.states[(3 + j, 1)]);
+        let u0 = self.inputs[(0, 0)];
+        let offsets = self.structure.offset_states.map(|j| self.states[(j, 1)]);
+        let next_cop = self.cop[0];
+        let cop_rate = match self.config.formulation {
+            Formulation::E => (next_cop - self.measured_cop) / self.config.params.dt,
+            _ => self.structure.cop_rate(&self.x0, u0),
+        };
         SteppingCommand {
-            jerk,
-            cop_rate: self.structure.cop_rate(&self.x0, jerk),
+            u0,
+            cop_rate,
+            next_cop,
             offsets,
             predicted_cop: &self.cop,
             predicted_com: &self.com,
@@ -294,7 +324,7 @@ impl SteppingMpc {
             CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
             return CommandSource::Hold;
         }
-        let offsets = [1, 2].map(|j| self.states[(3 + j, 1)]);
+        let offsets = self.structure.offset_states.map(|j| self.states[(j, 1)]);
         for k in 0..n - 1 {
             self.inputs[(0, k)] = self.inputs[(0, k + 1)];
         }

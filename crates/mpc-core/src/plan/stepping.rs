@@ -3,7 +3,7 @@
 //! step's reachability box, and the commit of a step where it landed.
 
 use crate::plan::footsteps::FootstepPlan;
-use crate::problem::{SteppingPreview, SupportOwner, ADAPTED_STEPS};
+use crate::problem::{Output, SteppingPreview, SupportOwner, ADAPTED_STEPS};
 
 /// The reachability of a step along one axis: bounds on c_j − c_{j−1}, the step from
 /// the foot before it. `mirrored`: a step in the negative direction has the bounds
@@ -51,6 +51,9 @@ impl StepReach {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SteppingTimeline {
     pub pref: Vec<f64>,
+    /// The capture-point reference of the nominal plan (filled by
+    /// [`FootstepPlan::cp_reference_into`] for an MPC that tracks the CP).
+    pub cp_ref: Vec<f64>,
     pub pmin: Vec<f64>,
     pub pmax: Vec<f64>,
     pub lower_owner: Vec<SupportOwner>,
@@ -66,6 +69,7 @@ impl SteppingTimeline {
     pub fn with_capacity(n: usize) -> Self {
         Self {
             pref: Vec::with_capacity(n),
+            cp_ref: Vec::with_capacity(n),
             pmin: Vec::with_capacity(n),
             pmax: Vec::with_capacity(n),
             lower_owner: Vec::with_capacity(n),
@@ -77,8 +81,18 @@ impl SteppingTimeline {
 
     /// The preview of an MPC tracking the COP reference.
     pub fn preview(&self) -> SteppingPreview<'_> {
+        self.preview_for(Output::Cop)
+    }
+
+    /// The preview of an MPC tracking `objective`: the CP reference for
+    /// [`Output::Cp`], the COP reference otherwise.
+    pub fn preview_for(&self, objective: Output) -> SteppingPreview<'_> {
+        let reference = match objective {
+            Output::Cp => &self.cp_ref,
+            _ => &self.pref,
+        };
         SteppingPreview {
-            reference: &self.pref,
+            reference,
             pmin: &self.pmin,
             pmax: &self.pmax,
             lower_owner: &self.lower_owner,
@@ -113,9 +127,11 @@ impl FootstepPlan {
     /// The feet owning the lower and upper support side at `s`, the adapted steps
     /// being the two after `landed`.
     fn owners_at(&self, s: f64, landed: usize) -> (SupportOwner, SupportOwner) {
+        // Feet after the second adapted step move with it: committing step j moves
+        // every later foot by its offset (`commit_step`).
         let owner = |j: usize| match j.checked_sub(landed + 1) {
-            Some(m) if m < ADAPTED_STEPS => SupportOwner::Step(m),
-            _ => SupportOwner::Fixed,
+            Some(m) => SupportOwner::Step(m.min(ADAPTED_STEPS - 1)),
+            None => SupportOwner::Fixed,
         };
         let c = &self.positions;
         let last = c.len() - 1;
@@ -148,7 +164,9 @@ impl FootstepPlan {
 
     /// The horizon of an MPC tick at `t`: stages t + dt, …, t + n dt of the nominal
     /// plan, the owners of their support sides, and the reach of the two steps after
-    /// the last landed foot. Reuses `out`'s buffers (no allocation once they hold n).
+    /// the last landed foot. A stage's support is the intersection of the supports
+    /// just before and at its time, so that the COP's linear path between stages
+    /// stays in the support the plant judges it on (at a touchdown: the stance foot). Reuses `out`'s buffers (no allocation once they hold n).
     pub fn stepping_into(&self, t: f64, dt: f64, n: usize, reach: &StepReach, out: &mut SteppingTimeline) {
         let landed = self.landed_at(t);
         for v in [&mut out.pref, &mut out.pmin, &mut out.pmax] {
@@ -159,12 +177,27 @@ impl FootstepPlan {
         for i in 1..=n {
             let s = t + i as f64 * dt;
             let support = self.support_at(s);
+            let (mut lo_owner, mut up_owner) = self.owners_at(s, landed);
+            // The COP moves linearly between stages, so stage i's COP ends the segment
+            // before it and starts the one after: it must lie in the support of both.
+            // That differs from SP(s) at a touchdown, where the foot lands at s and the
+            // segment before is still single support.
+            let (mut pmin, mut pmax) = (support.pmin, support.pmax);
+            let before = self.support_at(s - Self::JUST_BEFORE);
+            let (before_lo, before_up) = self.owners_at(s - Self::JUST_BEFORE, landed);
+            if before.pmin.max(pmin) <= before.pmax.min(pmax) {
+                if before.pmin > pmin {
+                    (pmin, lo_owner) = (before.pmin, before_lo);
+                }
+                if before.pmax < pmax {
+                    (pmax, up_owner) = (before.pmax, before_up);
+                }
+            }
             out.pref.push(support.pref);
-            out.pmin.push(support.pmin);
-            out.pmax.push(support.pmax);
-            let (lo, up) = self.owners_at(s, landed);
-            out.lower_owner.push(lo);
-            out.upper_owner.push(up);
+            out.pmin.push(pmin);
+            out.pmax.push(pmax);
+            out.lower_owner.push(lo_owner);
+            out.upper_owner.push(up_owner);
         }
         for m in 0..ADAPTED_STEPS {
             let j = landed + 1 + m;
@@ -177,6 +210,42 @@ impl FootstepPlan {
             });
         }
     }
+
+    /// The capture-point reference at t + dt, …, t + n dt into `out.cp_ref`: the
+    /// bounded solution of ξ̇ = ω (ξ − pref) of [`crate::capture_point_reference`],
+    /// integrated backward on the dt grid from a standstill after the walk ends, and
+    /// at most [`Self::CP_LOOKAHEAD`] / ω beyond the horizon (the influence of what
+    /// lies further decays as e^{−ω s}: below 2·10⁻⁹ of it). No allocation once
+    /// `out.cp_ref` holds n.
+    pub fn cp_reference_into(&self, t: f64, dt: f64, n: usize, omega: f64, out: &mut SteppingTimeline) {
+        let to_end = ((self.end_of_walk() - t) / dt).ceil().max(0.0) as usize + 1;
+        let cap = n + (Self::CP_LOOKAHEAD / (omega * dt)).ceil() as usize;
+        let last = to_end.clamp(n, cap.max(n));
+        let decay = (-omega * dt).exp();
+        out.cp_ref.clear();
+        out.cp_ref.resize(n, 0.0);
+        let mut b = self.support_at(t + last as f64 * dt).pref;
+        let mut xi = b;
+        if last <= n {
+            out.cp_ref[last - 1] = xi;
+        }
+        for i in (1..last).rev() {
+            let a = self.support_at(t + i as f64 * dt).pref;
+            let m = (b - a) / dt;
+            xi = a + m / omega + (xi - b - m / omega) * decay;
+            if i <= n {
+                out.cp_ref[i - 1] = xi;
+            }
+            b = a;
+        }
+    }
+
+    /// ω times the look-ahead beyond the horizon of [`Self::cp_reference_into`].
+    pub const CP_LOOKAHEAD: f64 = 20.0;
+
+    /// How far before a stage [`Self::stepping_into`] looks for the support of the
+    /// segment that ends there, s (well below any phase length, above round-off).
+    pub const JUST_BEFORE: f64 = 1e-7;
 
     /// Moves footstep `j` and every later one by `offset` (the step landed off its
     /// nominal place; the rest of the plan keeps its steps relative to it). A final

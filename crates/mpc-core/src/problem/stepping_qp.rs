@@ -1,21 +1,25 @@
-//! Formulation D's MPC QP with the next two footsteps as decision variables (DESIGN
-//! §14), in the stage-wise form every Riccati step keeps.
+//! The MPC QP of a formulation with a COP state or output (C, D', D, E) with the next
+//! two footsteps as decision variables (DESIGN §14), in the stage-wise form every
+//! Riccati step keeps. Formulation D is the one §14 asks for; C and E are built the
+//! same way so the benchmark can compare them.
 //!
-//! Stage state x̃ = [x, ẋ, ẍ, p, δ₁, δ₂]: D's state and the offsets of the next two
-//! footsteps from their nominal positions along this axis. Input ũ = [x⃛, w₁, w₂].
-//! The offsets have identity dynamics, and the w act at stage 0 only (B_0 of
-//! [`OcpQp::b_initial`]): δ_j = w_{j,0} over the whole horizon. So the footsteps are
-//! decision variables of the one QP while A, B (k ≥ 1), Q, R, D and E stay
-//! time-invariant and the Riccati recursion runs per stage as for fixed footsteps (an
-//! augmented state, nx = 6, nu = 3). For k ≥ 1 the w act on nothing and cost
-//! ½ W w², so they are zero; at stage 0 that same term is the cost toward the
-//! nominal footsteps, ½ W δ_j².
+//! Stage state x̃ = [x_f, δ₁, δ₂]: the formulation's state x_f (D: [x, ẋ, ẍ, p]) and the
+//! offsets of the next two footsteps from their nominal positions along this axis.
+//! Input ũ = [u, w₁, w₂] (D: u = x⃛). The offsets have identity dynamics, and the w
+//! act at stage 0 only (B_0 of [`OcpQp::b_initial`]): δ_j = w_{j,0} over the whole
+//! horizon. So the footsteps are decision variables of the one QP while A, B (k ≥ 1),
+//! Q, R, D and E stay time-invariant and the Riccati recursion runs per stage as for
+//! fixed footsteps (an augmented state, nx = n_f + 2, nu = 3; D: 6 and 3). For k ≥ 1
+//! the w act on nothing and cost ½ W w², so they are zero; at stage 0 that same term
+//! is the cost toward the nominal footsteps, ½ W δ_j².
 //!
-//! Rows per stage (on x̃_k, ũ_k):
-//! - [`FIXED_ZMP_ROW`]: p, the support sides of feet that do not move (the stance
-//!   foot, the steps after the second);
-//! - [`RATE_ROW`]: the COP rate of D, ẋ − (z_c/g) x⃛;
-//! - [`STEP_ZMP_ROWS`]: p − δ_j, the support sides of step j, which move with it;
+//! Rows per stage (on x̃_k, ũ_k), with COP(x_f) the formulation's COP (D: p; E:
+//! x − (z_c/g) ẍ):
+//! - [`FIXED_ZMP_ROW`]: COP(x_f), the support sides of the feet on the ground;
+//! - [`RATE_ROW`]: the COP rate, ẋ − (z_c/g) u for D and E, u for C and D';
+//! - [`STEP_ZMP_ROWS`]: COP(x_f) − δ_j, the support sides of step j, which move with it
+//!   (those of the feet after the second step too: a landed step moves every later
+//!   foot by its offset, [`crate::FootstepPlan::commit_step`]);
 //! - [`REACH_ROWS`]: δ₁ and δ₂ − δ₁, each step's reachability box relative to the foot
 //!   before it (at stage 1 only: the offsets are constant);
 //!
@@ -52,17 +56,14 @@ pub const STEP_ZMP_ROWS: [usize; ADAPTED_STEPS] = [2, 3];
 /// Rows of the reachability boxes of the next and the second footstep.
 pub const REACH_ROWS: [usize; ADAPTED_STEPS] = [4, 5];
 
-/// Index of δ_j in the stage state.
-const OFFSET_STATES: [usize; ADAPTED_STEPS] = [4, 5];
-
 /// Which foot makes one side of the support interval at one stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SupportOwner {
-    /// A foot that does not move in this QP: on the ground, or later than the
-    /// adapted steps.
+    /// A foot on the ground, which does not move in this QP.
     #[default]
     Fixed,
-    /// Adapted step j (0: the next footstep, 1: the one after).
+    /// Adapted step j (0: the next footstep, 1: the one after and every later foot,
+    /// which move with it).
     Step(usize),
 }
 
@@ -95,6 +96,7 @@ pub struct SteppingPreview<'a> {
 /// The constant structure of one axis' footstep-adapting QP (module docs).
 #[derive(Debug, Clone)]
 pub struct SteppingStructure {
+    pub formulation: Formulation,
     pub objective: Output,
     pub params: Params,
     pub pd_max: f64,
@@ -102,31 +104,37 @@ pub struct SteppingStructure {
     /// W, the cost of a footstep offset: ½ W δ² (scaled as the tracking cost, 1/m²).
     pub step_weight: f64,
     pub model: LipmModel,
-    /// COP of a stage state.
+    /// COP of a stage state (of its formulation part: the offsets enter the step rows).
     pub cop_row: RowDVector<f64>,
     /// Tracked output of a stage state.
     pub track_row: RowDVector<f64>,
+    /// Index of δ_j in the stage state.
+    pub offset_states: [usize; ADAPTED_STEPS],
     /// The QP with zero vectors; `fill` writes the per-tick ones.
     pub template: OcpQp,
 }
 
 impl SteppingStructure {
-    /// Stage state size (D's four and the two offsets) and input size.
-    pub const NX: usize = 6;
+    /// Input size: the formulation's input and one per adapted step.
     pub const NU: usize = 1 + ADAPTED_STEPS;
 
-    /// Formulation D's model with `objective` (COP or CP), the rate limit `pd_max`,
-    /// ZMP rows as `constraints` says (the reach and rate rows are always hard) and the
-    /// footstep weight `step_weight` (> 0).
+    /// `formulation`'s model (C, D', D or E: A and B have no COP state to move with a
+    /// footstep, [`ModelError::OutputUnavailable`]) with `objective` (COP or CP), the
+    /// rate limit `pd_max`, ZMP rows as `constraints` says (the reach and rate rows are
+    /// always hard) and the footstep weight `step_weight` (> 0).
     pub fn new(
+        formulation: Formulation,
         objective: Output,
         params: &Params,
         pd_max: f64,
         constraints: ConstraintSet,
         step_weight: f64,
     ) -> Result<Self, ModelError> {
-        let model = LipmModel::new(Formulation::D, params)?;
-        let (nx, nu, n) = (Self::NX, Self::NU, params.n);
+        let model = LipmModel::new(formulation, params)?;
+        let base = model.state_dim();
+        let cop_base = model.output_row(Output::Cop)?;
+        let offset_states = [base, base + 1];
+        let (nx, nu, n) = (base + ADAPTED_STEPS, Self::NU, params.n);
         let dims = OcpDims {
             nx,
             nu,
@@ -135,20 +143,20 @@ impl SteppingStructure {
             ng_terminal: 3,
         };
         let mut qp = OcpQp::zeros(dims);
-        qp.a.view_mut((0, 0), (4, 4)).copy_from(&model.ad);
-        for j in OFFSET_STATES {
+        qp.a.view_mut((0, 0), (base, base)).copy_from(&model.ad);
+        for j in offset_states {
             qp.a[(j, j)] = 1.0;
         }
-        qp.b.view_mut((0, 0), (4, 1)).copy_from(&model.bd);
+        qp.b.view_mut((0, 0), (base, 1)).copy_from(&model.bd);
         let mut b0 = qp.b.clone();
-        for (j, &state) in OFFSET_STATES.iter().enumerate() {
+        for (j, &state) in offset_states.iter().enumerate() {
             b0[(state, 1 + j)] = 1.0;
         }
         qp.b_initial = Some(b0);
         let mut cop_row = RowDVector::zeros(nx);
-        cop_row.columns_mut(0, 4).copy_from(&model.output_row(Output::Cop)?);
+        cop_row.columns_mut(0, base).copy_from(&cop_base);
         let mut track_row = RowDVector::zeros(nx);
-        track_row.columns_mut(0, 4).copy_from(&model.output_row(objective)?);
+        track_row.columns_mut(0, base).copy_from(&model.output_row(objective)?);
         let ctc = track_row.transpose() * &track_row;
         qp.q.copy_from(&ctc);
         qp.q_terminal.copy_from(&ctc);
@@ -158,17 +166,23 @@ impl SteppingStructure {
         }
         qp.d.row_mut(FIXED_ZMP_ROW).copy_from(&cop_row);
         qp.d_terminal.row_mut(0).copy_from(&cop_row);
-        for (j, (&row, &state)) in STEP_ZMP_ROWS.iter().zip(&OFFSET_STATES).enumerate() {
+        for (j, (&row, &state)) in STEP_ZMP_ROWS.iter().zip(&offset_states).enumerate() {
             qp.d.row_mut(row).copy_from(&cop_row);
             qp.d[(row, state)] = -1.0;
             qp.d_terminal.row_mut(1 + j).copy_from(&cop_row);
             qp.d_terminal[(1 + j, state)] = -1.0;
         }
-        qp.d[(REACH_ROWS[0], OFFSET_STATES[0])] = 1.0;
-        qp.d[(REACH_ROWS[1], OFFSET_STATES[1])] = 1.0;
-        qp.d[(REACH_ROWS[1], OFFSET_STATES[0])] = -1.0;
-        qp.d[(RATE_ROW, 1)] = 1.0;
-        qp.e[(RATE_ROW, 0)] = -params.zc_over_g();
+        qp.d[(REACH_ROWS[0], offset_states[0])] = 1.0;
+        qp.d[(REACH_ROWS[1], offset_states[1])] = 1.0;
+        qp.d[(REACH_ROWS[1], offset_states[0])] = -1.0;
+        match formulation {
+            Formulation::D | Formulation::E => {
+                qp.d[(RATE_ROW, 1)] = 1.0;
+                qp.e[(RATE_ROW, 0)] = -params.zc_over_g();
+            }
+            // C, D' (A and B were refused by their missing COP row).
+            _ => qp.e[(RATE_ROW, 0)] = 1.0,
+        }
         for col in 0..n {
             qp.lower[(RATE_ROW, col)] = -pd_max;
             qp.upper[(RATE_ROW, col)] = pd_max;
@@ -180,6 +194,7 @@ impl SteppingStructure {
             qp.soft_weight_terminal.fill(weight);
         }
         Ok(Self {
+            formulation,
             objective,
             params: *params,
             pd_max,
@@ -188,6 +203,7 @@ impl SteppingStructure {
             model,
             cop_row,
             track_row,
+            offset_states,
             template: qp,
         })
     }
@@ -196,12 +212,19 @@ impl SteppingStructure {
         self.template.dims
     }
 
-    /// Writes the per-tick vectors: D's measured state `x0` (4 values; the offsets
-    /// start at 0) and the preview. Allocation-free; the caller checks the lengths.
+    /// States of the formulation, without the offsets.
+    pub fn model_states(&self) -> usize {
+        self.offset_states[0]
+    }
+
+    /// Writes the per-tick vectors: the formulation's measured state `x0`
+    /// ([`SteppingStructure::model_states`] values; the offsets start at 0) and the
+    /// preview. Allocation-free; the caller checks the lengths.
     pub fn fill(&self, qp: &mut OcpQp, x0: &[f64], preview: &SteppingPreview<'_>) {
         let n = self.params.n;
+        let base = self.model_states();
         qp.x0.fill(0.0);
-        qp.x0.rows_mut(0, 4).copy_from_slice(&x0[..4]);
+        qp.x0.rows_mut(0, base).copy_from_slice(&x0[..base]);
         // q_i = −cᵀ zref_i.
         let row = &self.track_row;
         qp.q_lin.column_mut(0).fill(0.0);
@@ -252,8 +275,13 @@ impl SteppingStructure {
         }
     }
 
-    /// COP rate of a stage (state, jerk) as the rate row defines it.
-    pub fn cop_rate(&self, x: &[f64], jerk: f64) -> f64 {
-        x[1] - self.params.zc_over_g() * jerk
+    /// COP rate of a stage (formulation state, input) as the rate row defines it.
+    pub fn cop_rate(&self, x: &[f64], u: f64) -> f64 {
+        let qp = &self.template;
+        let mut g = qp.e[(RATE_ROW, 0)] * u;
+        for (j, xj) in x.iter().take(self.model_states()).enumerate() {
+            g += qp.d[(RATE_ROW, j)] * xj;
+        }
+        g
     }
 }

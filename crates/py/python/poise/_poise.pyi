@@ -246,6 +246,7 @@ def run(
 
 class BenchCell(TypedDict):
     formulation: str
+    footsteps: Literal["fixed", "adaptive", "pinned"]
     objective: Literal["cop", "cp"]
     disturbance: Literal["const", "imp2.40", "imp2.60", "imp2.80"]
     max_accel: float | None
@@ -337,8 +338,16 @@ def bench_disturbance(
     formulations: Sequence[SchemeLike] = ("C", "D", "E", "Eclip"),
     objectives: Sequence[OutputLike] = ("cop", "cp"),
     backend: BackendLike | None = None,
+    stepping: bool = False,
+    step_weight: float = 1.0,
 ) -> BenchReport:
-    """Maximal rejectable push per controller (paper Table III), as ``poise bench-disturbance --json``."""
+    """Maximal rejectable push per controller (paper Table III), as ``poise bench-disturbance --json``.
+
+    ``stepping=True`` adds, as ``--stepping`` does, rows with adaptive footsteps
+    (``footsteps == "adaptive"``, footstep cost ``step_weight``) and the same controller
+    with its footsteps pinned (``"pinned"``) for C, D and E. Raises ``ValueError`` for an
+    unknown name or a ``step_weight`` outside [1e-6, 1e6].
+    """
 # --- MCAP logs (DESIGN §8) ---------------------------------------------------
 
 def read_log(path: str | os.PathLike[str], strict: bool = False) -> dict[str, dict[str, npt.NDArray[Any]]]:

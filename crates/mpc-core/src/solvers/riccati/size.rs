@@ -1,5 +1,5 @@
-//! Problem sizes at compile time for the common cases (nu = 1, nx = 2..=6), at run
-//! time otherwise: the kernels are written once over [`Sz`] and monomorphised.
+//! Problem sizes at compile time for the common cases (nu = 1, nx = 2..=6, and the
+//! footstep-adapting (5, 3) and (6, 3)), at run time otherwise: the kernels are written once over [`Sz`] and monomorphised.
 
 pub(super) trait Sz: Copy {
     fn nx(self) -> usize;
@@ -59,6 +59,16 @@ macro_rules! with_size {
             }
             (6, 1) => {
                 let $sz = Fixed::<6, 1>;
+                $body
+            }
+            // Footstep-adapting QPs (`SteppingStructure`): C and E with two offsets (5, 3),
+            // D and D' (6, 3).
+            (5, 3) => {
+                let $sz = Fixed::<5, 3>;
+                $body
+            }
+            (6, 3) => {
+                let $sz = Fixed::<6, 3>;
                 $body
             }
             (nx, nu) => {
