@@ -145,6 +145,13 @@ fn every_input_error_is_typed_and_the_next_tick_recovers() {
         mpc.step(&nan, &good).unwrap_err(),
         StepError::NonFiniteMeasurement("xdd")
     );
+    // A finite but absurd measurement (a unit error) is refused, not turned into a
+    // rate command of the same size.
+    let fast = Measurement { xd: 1e300, ..m };
+    assert!(matches!(
+        mpc.step(&fast, &good),
+        Err(StepError::MeasurementOutOfRange { name: "xd", .. })
+    ));
     let short = Preview {
         reference: &tl.pref[..10],
         ..good
@@ -304,6 +311,51 @@ fn infeasible_qp_gets_the_soft_fallback_and_the_controller_recovers() {
     assert_eq!(mpc.step(&runaway, &preview).unwrap().source, CommandSource::Hold);
     mpc.step(&Measurement::default(), &preview).unwrap();
     assert_eq!(mpc.step(&runaway, &preview).unwrap().source, CommandSource::ShiftedPlan);
+}
+
+/// Hold (no QP solved, no previous plan) keeps the COP where it is: its COP-rate
+/// command is 0 for every formulation, even for a COM running at 5 m/s, where a zero
+/// input would command D's rate ẋ = 5 m/s against pd_max = 2 (and A's and B's a jump
+/// of the COP to 0).
+#[test]
+fn hold_commands_a_still_cop() {
+    let params = Params::default();
+    let tl = walk_timeline(&params, 3.0);
+    let w2 = params.omega().powi(2);
+    // The COP 0.18 m outside the support, further than the rate limit lets it come
+    // back in one tick: every formulation's hard QP is infeasible.
+    let runaway = Measurement {
+        x: 0.3,
+        xd: 5.0,
+        xdd: w2 * (0.3 - 0.3),
+        p: 0.3,
+    };
+    for formulation in Formulation::ALL {
+        let objective = if matches!(formulation, Formulation::A | Formulation::B) {
+            Output::Cp
+        } else {
+            Output::Cop
+        };
+        let preview = preview_at(&tl, objective, 0, params.n);
+        let config = MpcConfig::default()
+            .formulation(formulation)
+            .objective(objective)
+            .fallback_soft_weight(None);
+        let mut mpc = Mpc::new(config).unwrap();
+        let cmd = mpc.step(&runaway, &preview).unwrap();
+        assert_eq!(cmd.source, CommandSource::Hold, "{formulation:?}: {:?}", cmd.status);
+        assert!(
+            cmd.cop_rate.abs() < 1e-9,
+            "{formulation:?}: hold commands {} m/s",
+            cmd.cop_rate
+        );
+        // D's rate is the one at t_k: its jerk moves the COP by u T³/6 in the tick.
+        assert!(
+            (cmd.next_cop - runaway.p).abs() < 1e-4,
+            "{formulation:?}: next COP {}",
+            cmd.next_cop
+        );
+    }
 }
 
 /// With soft ZMP constraints the same state is simply solved.

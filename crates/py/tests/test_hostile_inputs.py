@@ -47,6 +47,11 @@ CHILD = textwrap.dedent(
         # up, a push of negative duration was accepted.
         ("poise.MultibodyPlant('g1', drop=-1.0)", "clearance"),
         ("poise.MultibodyPlant('g1').add_push('pelvis', (10, 0, 0), start=0.1, duration=-1)", "push"),
+        # xd = 1e300 answered cop_rate = 1e300.
+        (
+            "t = poise.walk_timeline(3.0); poise.Mpc().step(0.0, 1e300, 0.0, 0.0, t['pref'][1:251], t['pmin'][1:251], t['pmax'][1:251])",
+            "beyond",
+        ),
     ],
 )
 def test_too_large_a_request_is_a_value_error_not_a_crash(call, says):

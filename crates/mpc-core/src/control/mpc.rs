@@ -173,6 +173,10 @@ pub enum MpcSetupError {
 pub enum StepError {
     #[error("measurement `{0}` is not finite")]
     NonFiniteMeasurement(&'static str),
+    /// Finite but beyond any robot's ([`Measurement::MAX_MAGNITUDE`]): a sensor or
+    /// unit error, whose command would be as absurd.
+    #[error("measurement `{name}` = {value:e} is beyond ±{max:e} (a sensor or unit error?)")]
+    MeasurementOutOfRange { name: &'static str, value: f64, max: f64 },
     #[error("preview `{name}` has length {got}, expected the horizon {expected}")]
     PreviewLength {
         name: &'static str,
@@ -206,6 +210,33 @@ pub struct Measurement {
     pub p: f64,
 }
 
+/// The input of a Hold command: the one whose COP-rate command, `rate(u)` (the
+/// formulation's rule, affine in u), is 0, so that the COP stays where it is and the
+/// command never exceeds pd_max. D: u = ẋ g / z_c; A, B: the previous COP; C, D': 0.
+/// 0 when the rule does not depend on u or the state is not finite.
+pub(crate) fn hold_input(rate: impl Fn(f64) -> f64) -> f64 {
+    let at_zero = rate(0.0);
+    let slope = rate(1.0) - at_zero;
+    let u = -at_zero / slope;
+    if slope != 0.0 && u.is_finite() {
+        u
+    } else {
+        0.0
+    }
+}
+
+/// `row` · x₁ for x₁ = A x₀ + B_0 [u, 0, …]: a stage-1 output of `qp` as a function of
+/// its first input alone (E's predicted COP for t_{k+1}).
+pub(crate) fn next_output(qp: &OcpQp, row: &nalgebra::RowDVector<f64>, u: f64) -> f64 {
+    let b = qp.b_at(0);
+    (0..qp.dims.nx)
+        .map(|i| {
+            let ax: f64 = (0..qp.dims.nx).map(|j| qp.a[(i, j)] * qp.x0[j]).sum();
+            row[i] * (ax + b[(i, 0)] * u)
+        })
+        .sum()
+}
+
 impl Measurement {
     /// `formulation`'s state, in the first `formulation.state_dim()` entries (the rest
     /// 0): [x, ẋ, p] for A, B (p the previous input) and C, [x, ẋ, ẍ, p] for D', D,
@@ -219,11 +250,20 @@ impl Measurement {
         }
     }
 
-    /// `NonFiniteMeasurement` naming the first of x, xd, xdd, p that is NaN or infinite.
-    pub fn check_finite(&self) -> Result<(), StepError> {
-        for (name, v) in [("x", self.x), ("xd", self.xd), ("xdd", self.xdd), ("p", self.p)] {
-            if !v.is_finite() {
+    /// The largest |x|, |p| (m), |ẋ| (m/s) and |ẍ| (m/s²) a controller takes: far
+    /// beyond any walking robot, well inside where the QP's numbers stay meaningful.
+    pub const MAX_MAGNITUDE: [f64; 4] = [1e6, 1e3, 1e4, 1e6];
+
+    /// `NonFiniteMeasurement` naming the first of x, xd, xdd, p that is NaN or
+    /// infinite, `MeasurementOutOfRange` the first beyond [`Self::MAX_MAGNITUDE`].
+    pub fn check(&self) -> Result<(), StepError> {
+        let values = [("x", self.x), ("xd", self.xd), ("xdd", self.xdd), ("p", self.p)];
+        for ((name, value), max) in values.into_iter().zip(Self::MAX_MAGNITUDE) {
+            if !value.is_finite() {
                 return Err(StepError::NonFiniteMeasurement(name));
+            }
+            if value.abs() > max {
+                return Err(StepError::MeasurementOutOfRange { name, value, max });
             }
         }
         Ok(())
@@ -257,7 +297,9 @@ pub enum CommandSource {
     /// No QP could be solved; the previous plan shifted by one step (last input
     /// repeated), re-predicted from the current measurement.
     ShiftedPlan,
-    /// No QP could be solved and there is no previous plan: zero input.
+    /// No QP could be solved and there is no previous plan: the first input keeps
+    /// the COP where it is (a zero COP-rate command, [`hold_input`]), the others are
+    /// zero.
     #[default]
     Hold,
 }
@@ -634,7 +676,7 @@ impl Mpc {
                     self.have_plan = true;
                     (source, info.primal_residual)
                 }
-                None => (self.shift_plan(), f64::NAN),
+                None => (self.shift_plan(pending.measurement.p), f64::NAN),
             };
             let elapsed = pending.spent + started.elapsed();
             self.finish_tick(&pending.measurement, status, source, iterations, elapsed, residual);
@@ -644,7 +686,7 @@ impl Mpc {
     }
 
     fn validate(&self, m: &Measurement, preview: &Preview<'_>) -> Result<(), StepError> {
-        m.check_finite()?;
+        m.check()?;
         let n = self.horizon();
         for (name, buf) in [
             ("reference", preview.reference),
@@ -690,11 +732,21 @@ impl Mpc {
         true
     }
 
-    /// Previous inputs shifted by one step, last repeated, re-predicted from x0.
-    fn shift_plan(&mut self) -> CommandSource {
+    /// Previous inputs shifted by one step, last repeated, re-predicted from x0; with
+    /// no previous plan, the Hold command for the measured COP `p`.
+    fn shift_plan(&mut self, p: f64) -> CommandSource {
         let n = self.horizon();
         if !self.have_plan {
             self.inputs.fill(0.0);
+            let (qp, structure) = (&self.qp, &self.structure);
+            let nx = self.x0.len();
+            self.inputs[0] = match self.config.formulation {
+                Formulation::E => {
+                    let dt = self.config.params.dt;
+                    hold_input(|u| (next_output(qp, &structure.cop_row, u) - p) / dt)
+                }
+                _ => hold_input(|u| structure.cop_rate(&self.x0.as_slice()[..nx], u)),
+            };
             CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
             return CommandSource::Hold;
         }

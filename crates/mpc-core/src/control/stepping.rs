@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use nalgebra::DMatrix;
 
 use crate::condense::CondensedOcp;
-use crate::control::mpc::{CommandSource, Measurement, MpcSetupError, StepError};
+use crate::control::mpc::{hold_input, next_output, CommandSource, Measurement, MpcSetupError, StepError};
 use crate::problem::model::{Formulation, Output};
 use crate::problem::mpc_qp::ConstraintSet;
 use crate::problem::params::Params;
@@ -217,7 +217,7 @@ impl SteppingMpc {
                 CommandSource::Solver
             }
         } else {
-            self.shift_plan()
+            self.shift_plan(m.p)
         };
         let n = self.horizon();
         for i in 1..=n {
@@ -256,7 +256,7 @@ impl SteppingMpc {
     }
 
     fn validate(&self, m: &Measurement, preview: &SteppingPreview<'_>) -> Result<(), StepError> {
-        m.check_finite()?;
+        m.check()?;
         let n = self.horizon();
         for (name, len) in [
             ("reference", preview.reference.len()),
@@ -316,11 +316,20 @@ impl SteppingMpc {
     }
 
     /// Previous inputs shifted by one step (last repeated), re-predicted from x0 with
-    /// the previous footstep offsets.
-    fn shift_plan(&mut self) -> CommandSource {
+    /// the previous footstep offsets; with no previous plan, the Hold command of
+    /// [`crate::CommandSource::Hold`] for the measured COP `p`, the footsteps nominal.
+    fn shift_plan(&mut self, p: f64) -> CommandSource {
         let n = self.horizon();
         if !self.have_plan {
             self.inputs.fill(0.0);
+            let (qp, structure, x0) = (&self.qp, &self.structure, &self.x0);
+            self.inputs[(0, 0)] = match self.config.formulation {
+                Formulation::E => {
+                    let dt = self.config.params.dt;
+                    hold_input(|u| (next_output(qp, &structure.cop_row, u) - p) / dt)
+                }
+                _ => hold_input(|u| structure.cop_rate(x0, u)),
+            };
             CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
             return CommandSource::Hold;
         }
