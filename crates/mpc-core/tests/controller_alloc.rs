@@ -36,6 +36,11 @@ fn closed_loop_allocations(config: MpcConfig, ticks: usize) -> (usize, [usize; 5
                 500..=600 => 0.3, // constant push
                 _ => 0.0,
             };
+            if (plant.x - tl.pref[k]).abs() > 1.0 {
+                // Diverged (DESIGN §5's rule; C tracking the COP does with no push):
+                // restart at rest, before the COM leaves the range a measurement may have.
+                plant = Plant::new(&params);
+            }
             let m = plant.measure(push);
             // Input errors are rejected without allocating.
             if k % 97 == 0 {

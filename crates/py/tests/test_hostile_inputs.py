@@ -47,6 +47,12 @@ CHILD = textwrap.dedent(
         # up, a push of negative duration was accepted.
         ("poise.MultibodyPlant('g1', drop=-1.0)", "clearance"),
         ("poise.MultibodyPlant('g1').add_push('pelvis', (10, 0, 0), start=0.1, duration=-1)", "push"),
+        # A zero or unnormalised base quaternion was accepted (rnea, aba, the mass
+        # matrix, a plant reset), scaling every rotation silently.
+        ("r = poise.Robot.builtin('g1'); q = r.neutral(); q[3:7] = 0.0; r.rnea(q, q[:-1] * 0, q[:-1] * 0)", "norm"),
+        ("r = poise.Robot.builtin('g1'); q = r.neutral(); q[6] = 1.01; r.mass_matrix(q)", "norm"),
+        ("r = poise.Robot.builtin('g1'); q = r.neutral(); q[6] = 1.01; r.aba(q, q[:-1] * 0, q[:-1] * 0)", "norm"),
+        ("p = poise.MultibodyPlant('g1'); q = p.state()['q'].copy(); q[3:7] *= 1.01; p.reset(q)", "norm"),
         # xd = 1e300 answered cop_rate = 1e300.
         (
             "t = poise.walk_timeline(3.0); poise.Mpc().step(0.0, 1e300, 0.0, 0.0, t['pref'][1:251], t['pmin'][1:251], t['pmax'][1:251])",

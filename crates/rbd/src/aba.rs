@@ -8,7 +8,7 @@
 
 use nalgebra::{DVector, Vector6};
 
-use crate::error::{check_len, check_vec, DynamicsError};
+use crate::error::{check_configuration, check_len, check_vec, DynamicsError};
 use crate::joint::JointKind;
 use crate::spatial::{cross_force, cross_motion, Force};
 use crate::{Data, Model};
@@ -21,7 +21,7 @@ pub fn aba<'d>(
     v: &DVector<f64>,
     tau: &DVector<f64>,
 ) -> Result<&'d DVector<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     check_vec("tau", model.nv, tau)?;
     run(model, data, q, v, tau, None)
@@ -41,7 +41,7 @@ pub fn aba_with_forces<'d>(
     tau: &DVector<f64>,
     fext: &[Force],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     check_vec("tau", model.nv, tau)?;
     check_len("fext", model.njoints(), fext.len())?;

@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_configuration, DynamicsError};
 use crate::spatial::{ang, lin};
 use crate::{Data, Model};
 
@@ -24,7 +24,7 @@ pub fn center_of_mass<'d>(
 /// Checks q, then the joint placements and the subtree masses and COMs for it
 /// (`data.com` included).
 fn subtrees_at(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<(), DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     crate::kinematics::placements(model, data, q);
     subtrees(model, data);
     Ok(())

@@ -5,7 +5,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_configuration, DynamicsError};
 use crate::{Data, Model};
 
 /// M(q); writes and returns `data.mass_matrix` (and the world joint Jacobian
@@ -16,7 +16,7 @@ use crate::{Data, Model};
 /// `S_ik` (world) the force `F = oYcrb_i S_ik` pairs with the world columns of
 /// every supporting joint, `M[jr, ik] = S_jr · F`. No 6×6 products per ancestor.
 pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>) -> Result<&'d DMatrix<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     crate::kinematics::placements(model, data, q);
     crate::jacobian::fill_world_columns(model, data);
     for i in 1..model.njoints() {

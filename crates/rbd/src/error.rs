@@ -59,8 +59,34 @@ pub enum DynamicsError {
     UnknownFrame(usize),
     #[error("{0} contains a non-finite value")]
     NonFinite(&'static str),
+    /// A free-flyer's quaternion or an unbounded joint's (cos θ, sin θ) in q is not of
+    /// unit norm (within [`UNIT_NORM_TOLERANCE`]): the algorithms would silently scale
+    /// rotations by it.
+    #[error("q of joint {joint} has norm {norm} (its quaternion or (cos, sin) must have norm 1 within 1e-6)")]
+    NotUnit { joint: usize, norm: f64 },
     #[error("articulated inertia of joint {0} is not positive definite")]
     Singular(usize),
+}
+
+/// How far from 1 the norm of a quaternion or (cos, sin) in q may be.
+pub const UNIT_NORM_TOLERANCE: f64 = 1e-6;
+
+/// `Ok` when `q` is a configuration of `model`: its length, finite values, and every
+/// free-flyer quaternion and unbounded joint's (cos, sin) of unit norm.
+pub fn check_configuration(model: &crate::Model, q: &nalgebra::DVector<f64>) -> Result<(), DynamicsError> {
+    check_vec("q", model.nq, q)?;
+    for (joint, j) in model.joints.iter().enumerate() {
+        let unit = match j.kind {
+            crate::JointKind::FreeFlyer => &q.as_slice()[j.idx_q + 3..j.idx_q + 7],
+            crate::JointKind::RevoluteUnbounded { .. } => &q.as_slice()[j.idx_q..j.idx_q + 2],
+            _ => continue,
+        };
+        let norm = unit.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > UNIT_NORM_TOLERANCE {
+            return Err(DynamicsError::NotUnit { joint, norm });
+        }
+    }
+    Ok(())
 }
 
 /// `Ok` when a length is the expected one, else [`DynamicsError::Dimension`].

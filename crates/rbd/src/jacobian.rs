@@ -6,7 +6,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_configuration, DynamicsError};
 use crate::kinematics::express;
 use crate::model::ReferenceFrame;
 use crate::{Data, Model};
@@ -17,7 +17,7 @@ pub fn compute_joint_jacobians<'d>(
     data: &'d mut Data,
     q: &DVector<f64>,
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     crate::kinematics::placements(model, data, q);
     crate::kinematics::frame_placements(model, data);
     fill_world_columns(model, data);

@@ -8,7 +8,7 @@
 
 use nalgebra::{DVector, Matrix3, Quaternion, Rotation3, Unit, UnitQuaternion, Vector3};
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_configuration, check_vec, DynamicsError};
 use crate::spatial::{join, Motion, Se3};
 use crate::Model;
 
@@ -116,7 +116,7 @@ pub fn integrate(
     dt: f64,
     q_out: &mut DVector<f64>,
 ) -> Result<(), DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     crate::error::check_len("q_out", model.nq, q_out.len())?;
     if !dt.is_finite() {

@@ -5,14 +5,14 @@
 
 use nalgebra::{DVector, Vector3};
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_configuration, check_vec, DynamicsError};
 use crate::model::ReferenceFrame;
 use crate::spatial::{ang, cross_motion, join, lin, Motion, Se3};
 use crate::{Data, Model};
 
 /// Placements `liMi`, `oMi` for configuration q.
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<(), DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     placements(model, data, q);
     Ok(())
 }
@@ -36,7 +36,7 @@ pub fn forward_kinematics_acc(
     v: &DVector<f64>,
     a: &DVector<f64>,
 ) -> Result<(), DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     check_vec("a", model.nv, a)?;
     motion_pass(model, data, q, v, Some(a));
@@ -51,7 +51,7 @@ pub fn compute_drift_kinematics(
     q: &DVector<f64>,
     v: &DVector<f64>,
 ) -> Result<(), DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     motion_pass(model, data, q, v, None);
     frame_placements(model, data);

@@ -39,7 +39,7 @@ pub use com::{
 };
 pub use crba::{crba, effective_joint_inertia};
 pub use data::Data;
-pub use error::{check_len, check_vec, DynamicsError, UrdfError};
+pub use error::{check_configuration, check_len, check_vec, DynamicsError, UrdfError, UNIT_NORM_TOLERANCE};
 pub use jacobian::{compute_joint_jacobians, frame_jacobian};
 pub use joint::{integrate, neutral, random_configuration, JointKind};
 pub use kinematics::{

@@ -7,7 +7,7 @@
 
 use nalgebra::DVector;
 
-use crate::error::{check_vec, DynamicsError};
+use crate::error::{check_configuration, check_vec, DynamicsError};
 use crate::spatial::{cross_force, cross_motion, join, Motion};
 use crate::{Data, Model};
 
@@ -19,7 +19,7 @@ pub fn rnea<'d>(
     v: &DVector<f64>,
     a: &DVector<f64>,
 ) -> Result<&'d DVector<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     check_vec("a", model.nv, a)?;
     pass(model, data, q, Some(v), Some(a), Out::Tau);
@@ -33,7 +33,7 @@ pub fn nonlinear_effects<'d>(
     q: &DVector<f64>,
     v: &DVector<f64>,
 ) -> Result<&'d DVector<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     check_vec("v", model.nv, v)?;
     pass(model, data, q, Some(v), None, Out::Nle);
     Ok(&data.nle)
@@ -45,7 +45,7 @@ pub fn generalized_gravity<'d>(
     data: &'d mut Data,
     q: &DVector<f64>,
 ) -> Result<&'d DVector<f64>, DynamicsError> {
-    check_vec("q", model.nq, q)?;
+    check_configuration(model, q)?;
     pass(model, data, q, None, None, Out::Gravity);
     Ok(&data.g)
 }

@@ -735,5 +735,7 @@ fn check_state(model: &Model, q: &DVector<f64>, v: &DVector<f64>) -> Result<(), 
     if !q.iter().chain(v.iter()).all(|x| x.is_finite()) {
         return Err(PlantError::BadState(poise_rbd::DynamicsError::NonFinite("state")));
     }
-    Ok(())
+    // A base quaternion off unit norm is refused, not normalised: it is a caller's
+    // layout or unit error (a zero one has no direction to normalise to).
+    poise_rbd::check_configuration(model, q).map_err(PlantError::BadState)
 }
