@@ -298,8 +298,8 @@ pub enum CommandSource {
     /// repeated), re-predicted from the current measurement.
     ShiftedPlan,
     /// No QP could be solved and there is no previous plan: the first input keeps
-    /// the COP where it is (a zero COP-rate command, [`hold_input`]), the others are
-    /// zero.
+    /// the COP where it is (a zero COP-rate command: D's jerk ẋ g/z_c, A's and B's
+    /// previous COP, 0 for C and D'), the others are zero.
     #[default]
     Hold,
 }
