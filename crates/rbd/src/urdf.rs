@@ -50,10 +50,29 @@ fn inertial(link: &urdf_rs::Link) -> Result<Inertia, UrdfError> {
     if !m.is_finite() || m < 0.0 {
         return Err(bad("mass must be finite and non-negative"));
     }
+    if m > MAX_LINK_MASS {
+        return Err(bad("mass is beyond 10⁶ kg (a unit error?)"));
+    }
     let t = &i.inertia;
     let ic = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
     if !ic.iter().all(|v| v.is_finite()) {
         return Err(bad("inertia tensor is not finite"));
+    }
+    // A rigid body's principal moments are ≥ 0 and each at most the sum of the other
+    // two (equality for a rod or a plate); the tolerance absorbs the rounding of the
+    // figures a URDF is written with.
+    let mut moments = ic.symmetric_eigenvalues();
+    moments.as_mut_slice().sort_by(f64::total_cmp);
+    let tolerance = INERTIA_TOLERANCE * ic.trace().abs();
+    if moments[0] < -tolerance {
+        return Err(bad(
+            "inertia tensor is not positive semi-definite (a negative principal moment)",
+        ));
+    }
+    if moments[2] > moments[0] + moments[1] + tolerance {
+        return Err(bad(
+            "principal moments violate the triangle inequality (the largest exceeds the sum of the others)",
+        ));
     }
     let origin = pose(&i.origin).ok_or_else(|| bad("inertial origin is not finite"))?;
     Ok(Inertia {
@@ -62,6 +81,11 @@ fn inertial(link: &urdf_rs::Link) -> Result<Inertia, UrdfError> {
         inertia: origin.rotation * ic * origin.rotation.transpose(),
     })
 }
+
+/// The heaviest link a URDF may have, kg.
+pub const MAX_LINK_MASS: f64 = 1e6;
+/// The slack of the inertia checks, relative to the tensor's trace.
+pub const INERTIA_TOLERANCE: f64 = 1e-3;
 
 struct Builder<'a> {
     robot: &'a urdf_rs::Robot,
@@ -165,7 +189,7 @@ fn build(robot: &urdf_rs::Robot, base: BaseKind) -> Result<Model, UrdfError> {
         b.eff.extend([m; 6]);
     }
     let mut visited = 0usize;
-    b.visit(&links, root, attach, Se3::identity(), &mut visited)?;
+    b.walk(&links, root, attach, &mut visited)?;
     if visited != robot.links.len() {
         let lost = robot
             .links
@@ -207,14 +231,36 @@ impl<'a> Builder<'a> {
     }
 
     /// Pre-order walk (Pinocchio's `parseTree`): the link's body, then each child
-    /// joint and its whole subtree before the next sibling.
-    fn visit(
+    /// joint and its whole subtree before the next sibling. Iterative, with the joints
+    /// still to take on a stack (the next sibling below a subtree), so a 10⁴-link chain
+    /// needs no deep call stack.
+    fn walk(
+        &mut self,
+        links: &HashMap<&'a str, &'a urdf_rs::Link>,
+        root: &'a str,
+        joint: usize,
+        visited: &mut usize,
+    ) -> Result<(), UrdfError> {
+        // (URDF joint index, our parent joint, the parent link's placement in it).
+        let mut pending: Vec<(usize, usize, Se3)> = Vec::new();
+        self.add_link(links, root, joint, Se3::identity(), visited, &mut pending)?;
+        while let Some((k, parent, place)) = pending.pop() {
+            let (child, joint, at) = self.add_child_joint(k, parent, place)?;
+            self.add_link(links, child, joint, at, visited, &mut pending)?;
+        }
+        Ok(())
+    }
+
+    /// Link `name`'s body in `joint` at `place`, and its child joints onto `pending`
+    /// (in reverse, so the first is taken next).
+    fn add_link(
         &mut self,
         links: &HashMap<&'a str, &'a urdf_rs::Link>,
         name: &'a str,
         joint: usize,
         place: Se3,
         visited: &mut usize,
+        pending: &mut Vec<(usize, usize, Se3)>,
     ) -> Result<(), UrdfError> {
         *visited += 1;
         let link = links[name];
@@ -226,77 +272,79 @@ impl<'a> Builder<'a> {
             parent_joint: joint,
             placement: place,
         });
-        let kids = self.children.get(name).cloned().unwrap_or_default();
-        for k in kids {
-            let robot = self.robot;
-            let j = &robot.joints[k];
-            let bad = |reason: &str| UrdfError::BadJoint {
-                joint: j.name.clone(),
-                reason: reason.to_string(),
-            };
-            let origin = pose(&j.origin).ok_or_else(|| bad("origin is not finite"))?;
-            let at = place.compose(&origin);
-            use urdf_rs::JointType as T;
-            let axis = || -> Result<Vector3<f64>, UrdfError> {
-                let a = Vector3::from(j.axis.xyz.0);
-                let n = a.norm();
-                if !n.is_finite() || n < 1e-12 {
-                    return Err(bad("axis must be finite and non-zero"));
-                }
-                Ok(a / n)
-            };
-            let kind = match j.joint_type {
-                T::Fixed => None,
-                T::Revolute => Some(JointKind::Revolute { axis: axis()? }),
-                T::Continuous => Some(JointKind::RevoluteUnbounded { axis: axis()? }),
-                T::Prismatic => Some(JointKind::Prismatic { axis: axis()? }),
-                ref other => {
-                    return Err(UrdfError::UnsupportedJoint {
-                        joint: j.name.clone(),
-                        kind: format!("{other:?}").to_lowercase(),
-                    })
-                }
-            };
-            let child = j.child.link.as_str();
-            match kind {
-                None => {
-                    self.frames.push(Frame {
-                        name: j.name.clone(),
-                        kind: FrameKind::FixedJoint,
-                        parent_joint: joint,
-                        placement: at,
-                    });
-                    self.visit(links, child, joint, at, visited)?;
-                }
-                Some(kind) => {
-                    let l = &j.limit;
-                    if ![l.lower, l.upper, l.effort, l.velocity].iter().all(|v| v.is_finite()) {
-                        return Err(bad("limits are not finite"));
-                    }
-                    if let JointKind::RevoluteUnbounded { .. } = kind {
-                        // Pinocchio's bounds on (cos, sin).
-                        self.lower.extend([-1.01, -1.01]);
-                        self.upper.extend([1.01, 1.01]);
-                    } else {
-                        if l.lower > l.upper {
-                            return Err(bad("lower position limit exceeds upper"));
-                        }
-                        self.lower.push(l.lower);
-                        self.upper.push(l.upper);
-                    }
-                    self.vel.push(l.velocity);
-                    self.eff.push(l.effort);
-                    let id = self.add_joint(&j.name, kind, joint, at);
-                    self.frames.push(Frame {
-                        name: j.name.clone(),
-                        kind: FrameKind::Joint,
-                        parent_joint: id,
-                        placement: Se3::identity(),
-                    });
-                    self.visit(links, child, id, Se3::identity(), visited)?;
-                }
-            }
+        if let Some(kids) = self.children.get(name) {
+            pending.extend(kids.iter().rev().map(|&k| (k, joint, place)));
         }
         Ok(())
+    }
+
+    /// URDF joint `k` below `parent` (whose link is at `place`): a fixed joint's frame,
+    /// or a new joint. Returns the child link, the joint it belongs to and its
+    /// placement there.
+    fn add_child_joint(&mut self, k: usize, parent: usize, place: Se3) -> Result<(&'a str, usize, Se3), UrdfError> {
+        let robot = self.robot;
+        let j = &robot.joints[k];
+        let bad = |reason: &str| UrdfError::BadJoint {
+            joint: j.name.clone(),
+            reason: reason.to_string(),
+        };
+        let origin = pose(&j.origin).ok_or_else(|| bad("origin is not finite"))?;
+        let at = place.compose(&origin);
+        use urdf_rs::JointType as T;
+        let axis = || -> Result<Vector3<f64>, UrdfError> {
+            let a = Vector3::from(j.axis.xyz.0);
+            let n = a.norm();
+            if !n.is_finite() || n < 1e-12 {
+                return Err(bad("axis must be finite and non-zero"));
+            }
+            Ok(a / n)
+        };
+        let kind = match j.joint_type {
+            T::Fixed => None,
+            T::Revolute => Some(JointKind::Revolute { axis: axis()? }),
+            T::Continuous => Some(JointKind::RevoluteUnbounded { axis: axis()? }),
+            T::Prismatic => Some(JointKind::Prismatic { axis: axis()? }),
+            ref other => {
+                return Err(UrdfError::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                })
+            }
+        };
+        let child = j.child.link.as_str();
+        let Some(kind) = kind else {
+            self.frames.push(Frame {
+                name: j.name.clone(),
+                kind: FrameKind::FixedJoint,
+                parent_joint: parent,
+                placement: at,
+            });
+            return Ok((child, parent, at));
+        };
+        let l = &j.limit;
+        if ![l.lower, l.upper, l.effort, l.velocity].iter().all(|v| v.is_finite()) {
+            return Err(bad("limits are not finite"));
+        }
+        if let JointKind::RevoluteUnbounded { .. } = kind {
+            // Pinocchio's bounds on (cos, sin).
+            self.lower.extend([-1.01, -1.01]);
+            self.upper.extend([1.01, 1.01]);
+        } else {
+            if l.lower > l.upper {
+                return Err(bad("lower position limit exceeds upper"));
+            }
+            self.lower.push(l.lower);
+            self.upper.push(l.upper);
+        }
+        self.vel.push(l.velocity);
+        self.eff.push(l.effort);
+        let id = self.add_joint(&j.name, kind, parent, at);
+        self.frames.push(Frame {
+            name: j.name.clone(),
+            kind: FrameKind::Joint,
+            parent_joint: id,
+            placement: Se3::identity(),
+        });
+        Ok((child, id, Se3::identity()))
     }
 }

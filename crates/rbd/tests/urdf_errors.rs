@@ -132,3 +132,75 @@ fn wrong_sizes_are_typed_errors_and_data_stays_usable() {
     assert!(poise_rbd::aba(&m, &mut d, &q, &nan, &v).is_err());
     assert!(poise_rbd::rnea(&m, &mut d, &q, &v, &v).is_ok());
 }
+
+fn link_with(name: &str, mass: &str, [ixx, iyy, izz, ixy]: [&str; 4]) -> String {
+    format!(
+        r#"<link name="{name}"><inertial><mass value="{mass}"/><inertia ixx="{ixx}" ixy="{ixy}" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link>"#
+    )
+}
+
+/// Physically impossible inertias and absurd masses are refused with the link named:
+/// a negative principal moment, moments breaking the triangle inequality, a mass of
+/// 1e308 kg. A rod (one moment 0, the others equal) and a massless link load.
+#[test]
+fn impossible_inertias_are_refused_with_the_link_named() {
+    let with = |bad: String| robot(&(link("a") + &bad + &joint("j1", "revolute", "a", "b")));
+    for (l, says) in [
+        (link_with("b", "1", ["-1", "1", "1", "0"]), "negative principal moment"),
+        // Off-diagonal 2 with unit diagonal: eigenvalues −1, 3, 1.
+        (link_with("b", "1", ["1", "1", "1", "2"]), "negative principal moment"),
+        (link_with("b", "1", ["1", "1", "3", "0"]), "triangle inequality"),
+        (link_with("b", "1e308", ["1", "1", "1", "0"]), "10⁶ kg"),
+    ] {
+        match with(l) {
+            Err(UrdfError::BadInertial { link, reason }) => {
+                assert_eq!(link, "b");
+                assert!(reason.contains(says), "{reason}");
+            }
+            other => panic!("{says}: {other:?}"),
+        }
+    }
+    assert!(with(link_with("b", "1", ["0", "1", "1", "0"])).is_ok(), "a rod");
+    assert!(
+        with(link_with("b", "0", ["0", "0", "0", "0"])).is_ok(),
+        "a massless link"
+    );
+}
+
+/// A 10,000-link chain loads (the loader walks the tree with a stack of its own, not
+/// the call stack), in the order a recursive walk gives.
+#[test]
+fn a_very_long_chain_loads() {
+    let n = 10_000;
+    let mut body: String = (0..=n).map(|i| link(&format!("l{i}"))).collect();
+    for i in 0..n {
+        body += &joint(
+            &format!("j{i:05}"),
+            "revolute",
+            &format!("l{i}"),
+            &format!("l{}", i + 1),
+        );
+    }
+    let m = robot(&body).unwrap();
+    assert_eq!(m.njoints(), n + 2);
+    assert_eq!(m.joints[n + 1].name, format!("j{:05}", n - 1));
+    assert_eq!(m.joints[n + 1].parent, n);
+}
+
+/// Siblings and their subtrees come in pre-order, as Pinocchio's parseTree: a's first
+/// child joint (by name) and its whole subtree before the second.
+#[test]
+fn joints_are_numbered_in_pre_order() {
+    let m = robot(
+        &(link("a")
+            + &link("b")
+            + &link("c")
+            + &link("d")
+            + &joint("j1", "revolute", "a", "b")
+            + &joint("j2", "revolute", "a", "c")
+            + &joint("j1a", "revolute", "b", "d")),
+    )
+    .unwrap();
+    let names: Vec<&str> = m.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["universe", "root_joint", "j1", "j1a", "j2"]);
+}
