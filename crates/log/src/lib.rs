@@ -58,7 +58,7 @@ mod writer;
 
 pub use estimate::{EstimateSample, StateSummary};
 pub use interrupt::install_interrupt_flag;
-pub use reader::{read_log, ChannelData, Column, LogData};
+pub use reader::{read_log, ChannelData, Column, LogData, Skipped};
 pub use robot::{ContactSample, FootSample, RobotLayout, RobotLogConfig, RobotLogger, RobotSample};
 pub use robot_display::{display_urdf, LinkEdge, LinkTree};
 pub use sample::{AxisSample, LogSample, MAX_AXES};

@@ -156,6 +156,17 @@ pub struct LogData {
     /// Why reading stopped early: the file is unfinalised or cut (e.g. the process was
     /// killed). `None` for a complete file. Everything before that point was read.
     pub truncated: Option<String>,
+    /// Messages not decoded, by topic: channels of another encoding than JSON, and
+    /// JSON messages that do not parse. The rest of the log is read all the same.
+    pub skipped: BTreeMap<String, Skipped>,
+}
+
+/// The messages of one topic [`read_log`] could not decode.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Skipped {
+    pub count: u64,
+    /// Why the first of them was skipped.
+    pub reason: String,
 }
 
 impl LogData {
@@ -169,9 +180,15 @@ impl LogData {
 ///
 /// Streams the file from the start rather than trusting the summary, so a file whose
 /// writer was killed reads up to its last complete record; the reason it ended early
-/// is in [`LogData::truncated`]. A file that does not start as MCAP, or a message that
-/// is not JSON, is an error.
+/// is in [`LogData::truncated`]. A message it cannot decode (another encoding than
+/// JSON, or JSON that does not parse) is counted in [`LogData::skipped`] and the rest is
+/// read. A path that is not a regular file (a FIFO, a directory, a device: reading it
+/// could block or never end) or a file that does not start as MCAP is an error.
 pub fn read_log(path: impl AsRef<Path>) -> Result<LogData, LogError> {
+    let path = path.as_ref();
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(LogError::Format(format!("{} is not a regular file", path.display())));
+    }
     let bytes = std::fs::read(path)?;
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(LogError::Format("no MCAP magic at the start".to_owned()));
@@ -185,10 +202,31 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogData, LogError> {
                 break;
             }
         };
+        let topic = &message.channel.topic;
+        let mut skip = |reason: String| {
+            let s = data.skipped.entry(topic.clone()).or_default();
+            if s.count == 0 {
+                s.reason = reason;
+            }
+            s.count += 1;
+        };
         if message.channel.message_encoding != "json" {
+            skip(format!(
+                "encoding `{}` is not decoded (JSON only)",
+                message.channel.message_encoding
+            ));
             continue;
         }
-        let value: Value = serde_json::from_slice(&message.data)?;
+        let value: Value = match serde_json::from_slice(&message.data) {
+            Ok(value) => value,
+            Err(err) => {
+                skip(format!(
+                    "the message at log time {} ns is not JSON: {err}",
+                    message.log_time
+                ));
+                continue;
+            }
+        };
         data.channels
             .entry(message.channel.topic.clone())
             .or_default()

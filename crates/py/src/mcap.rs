@@ -46,6 +46,18 @@ pub fn read_log(py: Python<'_>, path: PathBuf, strict: bool) -> PyResult<Bound<'
             path.display()
         )));
     }
+    if !data.skipped.is_empty() {
+        let what: Vec<String> = data
+            .skipped
+            .iter()
+            .map(|(topic, s)| format!("{topic}: {} message(s), {}", s.count, s.reason))
+            .collect();
+        let text = format!("{}: messages not decoded: {}", path.display(), what.join("; "));
+        if strict {
+            return Err(PoiseError::new_err(text));
+        }
+        py.import("warnings")?.call_method1("warn", (text,))?;
+    }
     let out = PyDict::new(py);
     for (topic, channel) in data.channels {
         let fields = PyDict::new(py);

@@ -132,6 +132,44 @@ def test_errors(tmp_path):
         poise.write_synthetic_log(str(tmp_path / "x.mcap"), 1, 10, compression="lzma")
 
 
+def test_a_fifo_or_a_directory_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe.mcap"
+    os.mkfifo(fifo)
+    # Reading a FIFO nobody writes would block for ever; it is refused at once.
+    with pytest.raises(poise.PoiseError, match="not a regular file"):
+        poise.read_log(str(fifo))
+    with pytest.raises(poise.PoiseError, match="not a regular file"):
+        poise.read_log(str(tmp_path))
+
+
+def test_undecodable_messages_are_skipped_and_reported(tmp_path):
+    """A channel of another encoding and a malformed JSON message no longer hide the
+    rest of the log (a protobuf MCAP read as {}, one bad message made the log
+    unreadable): the JSON messages are read, the others reported."""
+    mcap_writer = pytest.importorskip("mcap.writer")
+    path = tmp_path / "mixed.mcap"
+    with open(path, "wb") as f:
+        w = mcap_writer.Writer(f)
+        w.start()
+        js = w.register_schema("s", "jsonschema", b"{}")
+        pb = w.register_schema("p", "protobuf", b"")
+        good = w.register_channel("/state", "json", js)
+        other = w.register_channel("/pose", "protobuf", pb)
+        for k in range(3):
+            w.add_message(good, log_time=k, publish_time=k, data=json.dumps({"t": k * 0.1}).encode())
+            w.add_message(other, log_time=k, publish_time=k, data=b"\x08\x01")
+        w.add_message(good, log_time=9, publish_time=9, data=b"{not json")
+        w.finish()
+    with pytest.warns(UserWarning, match="/pose: 3 message") as caught:
+        log = poise.read_log(str(path))
+    text = str(caught[0].message)
+    assert "protobuf" in text and "/state: 1 message" in text and "not JSON" in text, text
+    np.testing.assert_allclose(log["/state"]["t"], [0.0, 0.1, 0.2])
+    assert "/pose" not in log
+    with pytest.raises(poise.PoiseError, match="not decoded"):
+        poise.read_log(str(path), strict=True)
+
+
 def test_one_axis(tmp_path):
     path = tmp_path / "one.mcap"
     poise.write_synthetic_log(str(path), 5, 3, axes=1, compression="none")

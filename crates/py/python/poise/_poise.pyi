@@ -360,8 +360,11 @@ def read_log(path: str | os.PathLike[str], strict: bool = False) -> dict[str, di
 
     The file is streamed from its start, so a log whose writer was killed reads up to
     its last complete chunk; ``strict=True`` raises ``PoiseError`` for such a file
-    instead. Raises ``OSError`` (e.g. ``FileNotFoundError``) when it cannot be read and
-    ``PoiseError`` when it is not an MCAP log of JSON messages.
+    instead. Messages it cannot decode (a channel of another encoding than JSON, a JSON
+    message that does not parse) are skipped with a ``UserWarning`` naming each topic,
+    the count and the first reason; ``strict=True`` raises ``PoiseError`` for them.
+    Raises ``OSError`` (e.g. ``FileNotFoundError``) when it cannot be read and
+    ``PoiseError`` when it is not a regular file (a FIFO, a directory) or not MCAP.
     """
 
 def log_truncated(path: str | os.PathLike[str]) -> str | None:
