@@ -99,6 +99,10 @@ struct Run<'a> {
     record: bool,
     applied: Vec<f64>,
     holding: Option<Instant>,
+    /// While holding: the first state published after the loss. Only an answer to it
+    /// or a later one takes the robot back; the lost controller's last answers, still
+    /// on their way when it died, are dropped.
+    hold_from_seq: u64,
     /// While holding: when the plant last cleaned up after the lost controller.
     last_cleanup: Instant,
     held_until: Option<f64>,
@@ -162,6 +166,7 @@ pub fn run_humanoid_plant(
         record: record_torques,
         applied: Vec::with_capacity(if record_torques { steps * na } else { 0 }),
         holding: None,
+        hold_from_seq: 0,
         last_cleanup: Instant::now(),
         held_until: None,
         hold: None,
@@ -255,6 +260,7 @@ impl Run<'_> {
         }
         self.connected = false;
         self.holding = Some(Instant::now());
+        self.hold_from_seq = self.ep.seq() + 1;
     }
 
     /// While holding, every 10 ms: the lost controller's stale resources are
@@ -391,7 +397,11 @@ impl Run<'_> {
                     // does not wait for it) takes the robot back from this tick; its
                     // answer, to an older state, is not applied.
                     self.ep.set_accept_late(true);
-                    let answered = self.ep.poll_command(self.ep.seq(), self.tau.len() as u32).is_some();
+                    let from = self.hold_from_seq;
+                    let answered = self
+                        .ep
+                        .poll_command(self.ep.seq(), self.tau.len() as u32)
+                        .is_some_and(|cmd| cmd.seq >= from);
                     self.ep.set_accept_late(false);
                     if answered {
                         self.rejoin();
@@ -499,7 +509,9 @@ impl Run<'_> {
                     self.lose("controller_dead", sent);
                 }
                 if let Some((seq, sent)) = pending {
-                    if let Some(cmd) = self.ep.poll_command(seq, na) {
+                    let (holding, from) = (self.holding.is_some(), self.hold_from_seq);
+                    let answer = self.ep.poll_command(seq, na).filter(|cmd| !holding || cmd.seq >= from);
+                    if let Some(cmd) = answer {
                         if cmd.seq == seq {
                             pending = None;
                         }
