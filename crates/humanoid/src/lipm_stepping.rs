@@ -23,8 +23,8 @@
 //! Allocation-free per tick once built.
 
 use poise_mpc_core::{
-    ConstraintSet, FootstepPlan, Formulation, Measurement, Output, Params, StepError, StepReach, SteppingConfig,
-    SteppingMpc, SteppingTimeline, Support, SupportOwner, ADAPTED_STEPS,
+    capture_point_back, ConstraintSet, FootstepPlan, Formulation, Measurement, Output, Params, StepError, StepReach,
+    SteppingConfig, SteppingMpc, SteppingTimeline, Support, SupportOwner, ADAPTED_STEPS,
 };
 
 use crate::lipm::{AxisCommand, LipmConfig, LipmError};
@@ -237,12 +237,11 @@ impl SteppingLipmController {
             ..a.plan.support_at(t)
         };
         a.cp_now = match objective {
+            // One step of the backward recursion from stage 1 to the tick itself.
             Output::Cp => {
-                // One step of the backward recursion from stage 1 to the tick itself.
                 let (w, h) = (p.omega(), p.dt);
-                let (lo, hi) = (a.now.pref, a.timeline.pref[0]);
-                let slope = (hi - lo) / h;
-                lo + slope / w + (a.timeline.cp_ref[0] - hi - slope / w) * (-w * h).exp()
+                let (now, next) = (a.now.pref, a.timeline.pref[0]);
+                capture_point_back(now, next, a.timeline.cp_ref[0], w, h, (-w * h).exp())
             }
             _ => f64::NAN,
         };

@@ -50,8 +50,8 @@ pub use control::{
 };
 pub use error::{ConfigError, ModelError};
 pub use plan::{
-    capture_point_reference, capture_point_reference_into, plan, FootstepPlan, Plan, PlannerConfig, PlannerError,
-    Stance, StepReach, SteppingTimeline, Support, Timeline, MAX_CONDENSED_STEPS,
+    capture_point_back, capture_point_reference, capture_point_reference_into, plan, FootstepPlan, Plan, PlannerConfig,
+    PlannerError, Stance, StepReach, SteppingTimeline, Support, Timeline, MAX_CONDENSED_STEPS,
 };
 pub use poise_settings::SetupFieldChanged;
 pub use problem::{

@@ -75,6 +75,11 @@ impl LipmWorld {
         self.axes.len()
     }
 
+    /// Footsteps of all axes' plans.
+    pub fn footsteps(&self) -> usize {
+        self.axes.iter().map(|a| a.plan.positions.len()).sum()
+    }
+
     /// Moves footstep `step` of `axis` and every later one by `offset`
     /// ([`FootstepPlan::commit_step`]): a foot that landed off its nominal place.
     pub fn commit_step(&mut self, axis: usize, step: usize, offset: f64) {

@@ -491,7 +491,8 @@ fn run_loop(
     let mut traces: Vec<AxisTrace> = (0..axis_count).map(|_| AxisTrace::with_capacity(ticks)).collect();
     let mut t_trace = Vec::with_capacity(ticks);
     let mut tick_times = Vec::with_capacity(ticks);
-    let mut landings = Vec::new();
+    // At most one landing per footstep and axis: reserved, so the loop never grows it.
+    let mut landings = Vec::with_capacity(world.footsteps());
     let mut measured = [Measurement::default(); 2];
     let mut commands = [AxisCommand::default(); 2];
     let mut applied = [0.0; 2];

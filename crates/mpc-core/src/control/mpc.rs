@@ -210,11 +210,24 @@ pub struct Measurement {
     pub p: f64,
 }
 
-/// The input of a Hold command: the one whose COP-rate command, `rate(u)` (the
-/// formulation's rule, affine in u), is 0, so that the COP stays where it is and the
-/// command never exceeds pd_max. D: u = ẋ g / z_c; A, B: the previous COP; C, D': 0.
-/// 0 when the rule does not depend on u or the state is not finite.
-pub(crate) fn hold_input(rate: impl Fn(f64) -> f64) -> f64 {
+/// The first input of a Hold command: the one whose COP-rate command is 0, so that
+/// the COP stays where it is and the command never exceeds pd_max. The command is the
+/// formulation's rule, affine in u: for E (DESIGN §5) the rate to the COP predicted
+/// for t_{k+1} from `qp`'s x0 (row `cop_row`, measured COP `p`), otherwise `rate_row(u)`.
+/// D: u = ẋ g / z_c; A, B: the previous COP; C, D': 0. 0 when the rule does not depend
+/// on u or the state is not finite.
+pub(crate) fn hold_input(
+    formulation: Formulation,
+    dt: f64,
+    qp: &OcpQp,
+    cop_row: &nalgebra::RowDVector<f64>,
+    rate_row: impl Fn(f64) -> f64,
+    p: f64,
+) -> f64 {
+    let rate = |u: f64| match formulation {
+        Formulation::E => (next_output(qp, cop_row, u) - p) / dt,
+        _ => rate_row(u),
+    };
     let at_zero = rate(0.0);
     let slope = rate(1.0) - at_zero;
     let u = -at_zero / slope;
@@ -227,7 +240,7 @@ pub(crate) fn hold_input(rate: impl Fn(f64) -> f64) -> f64 {
 
 /// `row` · x₁ for x₁ = A x₀ + B_0 [u, 0, …]: a stage-1 output of `qp` as a function of
 /// its first input alone (E's predicted COP for t_{k+1}).
-pub(crate) fn next_output(qp: &OcpQp, row: &nalgebra::RowDVector<f64>, u: f64) -> f64 {
+fn next_output(qp: &OcpQp, row: &nalgebra::RowDVector<f64>, u: f64) -> f64 {
     let b = qp.b_at(0);
     (0..qp.dims.nx)
         .map(|i| {
@@ -280,6 +293,30 @@ pub struct Preview<'a> {
     pub pmin: &'a [f64],
     /// Upper SP bound of the COP, m.
     pub pmax: &'a [f64],
+}
+
+impl Preview<'_> {
+    /// Each buffer of length `n` and finite, and pmin ≤ pmax at every stage.
+    pub fn check(&self, n: usize) -> Result<(), StepError> {
+        for (name, buf) in [("reference", self.reference), ("pmin", self.pmin), ("pmax", self.pmax)] {
+            if buf.len() != n {
+                return Err(StepError::PreviewLength {
+                    name,
+                    expected: n,
+                    got: buf.len(),
+                });
+            }
+            if let Some(index) = buf.iter().position(|v| !v.is_finite()) {
+                return Err(StepError::NonFinitePreview { name, index });
+            }
+        }
+        for (index, (&pmin, &pmax)) in self.pmin.iter().zip(self.pmax).enumerate() {
+            if pmin > pmax {
+                return Err(StepError::InvertedBounds { index, pmin, pmax });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Where a command came from.
@@ -687,29 +724,7 @@ impl Mpc {
 
     fn validate(&self, m: &Measurement, preview: &Preview<'_>) -> Result<(), StepError> {
         m.check()?;
-        let n = self.horizon();
-        for (name, buf) in [
-            ("reference", preview.reference),
-            ("pmin", preview.pmin),
-            ("pmax", preview.pmax),
-        ] {
-            if buf.len() != n {
-                return Err(StepError::PreviewLength {
-                    name,
-                    expected: n,
-                    got: buf.len(),
-                });
-            }
-            if let Some(index) = buf.iter().position(|v| !v.is_finite()) {
-                return Err(StepError::NonFinitePreview { name, index });
-            }
-        }
-        for (index, (&pmin, &pmax)) in preview.pmin.iter().zip(preview.pmax).enumerate() {
-            if pmin > pmax {
-                return Err(StepError::InvertedBounds { index, pmin, pmax });
-            }
-        }
-        Ok(())
+        preview.check(self.horizon())
     }
 
     /// The stage state x0 from the measurement (A/B: [x, xd, p] with p the previous input).
@@ -738,15 +753,10 @@ impl Mpc {
         let n = self.horizon();
         if !self.have_plan {
             self.inputs.fill(0.0);
-            let (qp, structure) = (&self.qp, &self.structure);
-            let nx = self.x0.len();
-            self.inputs[0] = match self.config.formulation {
-                Formulation::E => {
-                    let dt = self.config.params.dt;
-                    hold_input(|u| (next_output(qp, &structure.cop_row, u) - p) / dt)
-                }
-                _ => hold_input(|u| structure.cop_rate(&self.x0.as_slice()[..nx], u)),
-            };
+            let (qp, structure, x0) = (&self.qp, &self.structure, self.x0.as_slice());
+            let rate_row = |u| structure.cop_rate(x0, u);
+            let (formulation, dt) = (self.config.formulation, self.config.params.dt);
+            self.inputs[0] = hold_input(formulation, dt, qp, &structure.cop_row, rate_row, p);
             CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
             return CommandSource::Hold;
         }

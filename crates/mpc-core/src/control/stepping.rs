@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use nalgebra::DMatrix;
 
 use crate::condense::CondensedOcp;
-use crate::control::mpc::{hold_input, next_output, CommandSource, Measurement, MpcSetupError, StepError};
+use crate::control::mpc::{hold_input, CommandSource, Measurement, MpcSetupError, Preview, StepError};
 use crate::problem::model::{Formulation, Output};
 use crate::problem::mpc_qp::ConstraintSet;
 use crate::problem::params::Params;
@@ -258,10 +258,13 @@ impl SteppingMpc {
     fn validate(&self, m: &Measurement, preview: &SteppingPreview<'_>) -> Result<(), StepError> {
         m.check()?;
         let n = self.horizon();
+        Preview {
+            reference: preview.reference,
+            pmin: preview.pmin,
+            pmax: preview.pmax,
+        }
+        .check(n)?;
         for (name, len) in [
-            ("reference", preview.reference.len()),
-            ("pmin", preview.pmin.len()),
-            ("pmax", preview.pmax.len()),
             ("lower_owner", preview.lower_owner.len()),
             ("upper_owner", preview.upper_owner.len()),
         ] {
@@ -271,20 +274,6 @@ impl SteppingMpc {
                     expected: n,
                     got: len,
                 });
-            }
-        }
-        for (name, buf) in [
-            ("reference", preview.reference),
-            ("pmin", preview.pmin),
-            ("pmax", preview.pmax),
-        ] {
-            if let Some(index) = buf.iter().position(|v| !v.is_finite()) {
-                return Err(StepError::NonFinitePreview { name, index });
-            }
-        }
-        for (index, (&pmin, &pmax)) in preview.pmin.iter().zip(preview.pmax).enumerate() {
-            if pmin > pmax {
-                return Err(StepError::InvertedBounds { index, pmin, pmax });
             }
         }
         for (index, owner) in preview.lower_owner.iter().chain(preview.upper_owner).enumerate() {
@@ -323,13 +312,9 @@ impl SteppingMpc {
         if !self.have_plan {
             self.inputs.fill(0.0);
             let (qp, structure, x0) = (&self.qp, &self.structure, &self.x0);
-            self.inputs[(0, 0)] = match self.config.formulation {
-                Formulation::E => {
-                    let dt = self.config.params.dt;
-                    hold_input(|u| (next_output(qp, &structure.cop_row, u) - p) / dt)
-                }
-                _ => hold_input(|u| structure.cop_rate(x0, u)),
-            };
+            let (formulation, dt) = (self.config.formulation, self.config.params.dt);
+            let rate_row = |u| structure.cop_rate(x0, u);
+            self.inputs[(0, 0)] = hold_input(formulation, dt, qp, &structure.cop_row, rate_row, p);
             CondensedOcp::rollout(&self.qp, &self.inputs, &mut self.states);
             return CommandSource::Hold;
         }

@@ -235,10 +235,16 @@ pub fn capture_point_reference_into(pref: &[f64], dt: f64, omega: f64, xi: &mut 
     let n = pref.len();
     xi[n - 1] = last;
     for i in (0..n - 1).rev() {
-        let (a, b) = (pref[i], pref[i + 1]);
-        let m = (b - a) / dt;
-        xi[i] = a + m / omega + (xi[i + 1] - b - m / omega) * decay;
+        xi[i] = capture_point_back(pref[i], pref[i + 1], xi[i + 1], omega, dt, decay);
     }
+}
+
+/// One step of that backward integration: ξ at a sample whose COP reference is `a`,
+/// from ξ = `xi_next` one `dt` later where it is `b` (linear between), `decay` =
+/// e^{−ω dt}.
+pub fn capture_point_back(a: f64, b: f64, xi_next: f64, omega: f64, dt: f64, decay: f64) -> f64 {
+    let m = (b - a) / dt;
+    a + m / omega + (xi_next - b - m / omega) * decay
 }
 
 /// A plan sampled on the MPC grid: t_i = i dt.

@@ -2,7 +2,7 @@
 //! still to come, who owns each side of the support over the horizon, each adapted
 //! step's reachability box, and the commit of a step where it landed.
 
-use crate::plan::footsteps::FootstepPlan;
+use crate::plan::footsteps::{capture_point_back, FootstepPlan};
 use crate::problem::{Output, SteppingPreview, SupportOwner, ADAPTED_STEPS};
 
 /// The reachability of a step along one axis: bounds on c_j − c_{j−1}, the step from
@@ -231,8 +231,7 @@ impl FootstepPlan {
         }
         for i in (1..last).rev() {
             let a = self.support_at(t + i as f64 * dt).pref;
-            let m = (b - a) / dt;
-            xi = a + m / omega + (xi - b - m / omega) * decay;
+            xi = capture_point_back(a, b, xi, omega, dt, decay);
             if i <= n {
                 out.cp_ref[i - 1] = xi;
             }

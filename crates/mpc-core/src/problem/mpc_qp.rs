@@ -62,6 +62,28 @@ impl ConstraintSet {
     }
 }
 
+/// Row [`RATE_ROW`] of `qp`, the COP rate of DESIGN §3 within ±pd_max at every stage:
+/// u for C and D', ẋ − (z_c/g) u for D and E, (u − u_prev) / T for A and B (u_prev the
+/// last entry of their augmented stage state).
+pub(crate) fn write_rate_row(qp: &mut OcpQp, formulation: Formulation, params: &Params, pd_max: f64) {
+    let nx = qp.dims.nx;
+    match formulation {
+        Formulation::C | Formulation::DPrime => qp.e[(RATE_ROW, 0)] = 1.0,
+        Formulation::D | Formulation::E => {
+            qp.d[(RATE_ROW, 1)] = 1.0;
+            qp.e[(RATE_ROW, 0)] = -params.zc_over_g();
+        }
+        Formulation::A | Formulation::B => {
+            qp.d[(RATE_ROW, nx - 1)] = -1.0 / params.dt;
+            qp.e[(RATE_ROW, 0)] = 1.0 / params.dt;
+        }
+    }
+    for col in 0..qp.dims.n {
+        qp.lower[(RATE_ROW, col)] = -pd_max;
+        qp.upper[(RATE_ROW, col)] = pd_max;
+    }
+}
+
 /// The constant structure of one axis' MPC QP: matrices of the `OcpQp` and the rows
 /// that map a stage state to the COP, the COM and the tracked output.
 #[derive(Debug, Clone)]
@@ -131,23 +153,7 @@ impl MpcStructure {
             qp.soft_weight[ZMP_ROW] = weight;
             qp.soft_weight_terminal[0] = weight;
         }
-        // Row 1: COP rate.
-        let k = params.zc_over_g();
-        match formulation {
-            Formulation::C | Formulation::DPrime => qp.e[(RATE_ROW, 0)] = 1.0,
-            Formulation::D | Formulation::E => {
-                qp.d[(RATE_ROW, 1)] = 1.0;
-                qp.e[(RATE_ROW, 0)] = -k;
-            }
-            Formulation::A | Formulation::B => {
-                qp.d[(RATE_ROW, nx - 1)] = -1.0 / params.dt;
-                qp.e[(RATE_ROW, 0)] = 1.0 / params.dt;
-            }
-        }
-        for col in 0..n {
-            qp.lower[(RATE_ROW, col)] = -pd_max;
-            qp.upper[(RATE_ROW, col)] = pd_max;
-        }
+        write_rate_row(&mut qp, formulation, params, pd_max);
         // Finite placeholders mark which ZMP sides exist, so backends with a fixed
         // structure (Clarabel) know their rows at setup; `fill` writes the values.
         if constraints.has_zmp() {

@@ -41,7 +41,7 @@ use nalgebra::RowDVector;
 use crate::error::ModelError;
 use crate::problem::discretize::LipmModel;
 use crate::problem::model::{Formulation, Output};
-use crate::problem::mpc_qp::ConstraintSet;
+use crate::problem::mpc_qp::{write_rate_row, ConstraintSet, RATE_ROW as MPC_RATE_ROW};
 use crate::problem::params::Params;
 use crate::problem::{OcpDims, OcpQp};
 
@@ -49,8 +49,8 @@ use crate::problem::{OcpDims, OcpQp};
 pub const ADAPTED_STEPS: usize = 2;
 /// Row of the ZMP sides of the feet that stay where they are.
 pub const FIXED_ZMP_ROW: usize = 0;
-/// Row of the COP-rate limit.
-pub const RATE_ROW: usize = 1;
+/// Row of the COP-rate limit (the fixed-footstep QP's row).
+pub const RATE_ROW: usize = MPC_RATE_ROW;
 /// Rows of the ZMP sides of the next and the second footstep.
 pub const STEP_ZMP_ROWS: [usize; ADAPTED_STEPS] = [2, 3];
 /// Rows of the reachability boxes of the next and the second footstep.
@@ -175,18 +175,8 @@ impl SteppingStructure {
         qp.d[(REACH_ROWS[0], offset_states[0])] = 1.0;
         qp.d[(REACH_ROWS[1], offset_states[1])] = 1.0;
         qp.d[(REACH_ROWS[1], offset_states[0])] = -1.0;
-        match formulation {
-            Formulation::D | Formulation::E => {
-                qp.d[(RATE_ROW, 1)] = 1.0;
-                qp.e[(RATE_ROW, 0)] = -params.zc_over_g();
-            }
-            // C, D' (A and B were refused by their missing COP row).
-            _ => qp.e[(RATE_ROW, 0)] = 1.0,
-        }
-        for col in 0..n {
-            qp.lower[(RATE_ROW, col)] = -pd_max;
-            qp.upper[(RATE_ROW, col)] = pd_max;
-        }
+        // A and B were refused by their missing COP row.
+        write_rate_row(&mut qp, formulation, params, pd_max);
         if let ConstraintSet::SoftZmp { weight } = constraints {
             for row in [FIXED_ZMP_ROW, STEP_ZMP_ROWS[0], STEP_ZMP_ROWS[1]] {
                 qp.soft_weight[row] = weight;
