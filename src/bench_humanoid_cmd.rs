@@ -6,7 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
+use poise::mpc::Output;
+use poise::sim::benchmark::Footsteps;
 use poise::sim::humanoid::{bench_humanoid, BenchColumn, HumanoidBenchConfig, HumanoidCell, StateSource};
+use poise::sim::Scheme;
 
 use crate::bench_cmd::TableRows;
 use crate::plot::{Figure, Panel, Series};
@@ -36,6 +39,13 @@ pub struct BenchHumanoidArgs {
     plot: Option<PathBuf>,
     #[command(flatten)]
     state: crate::walk_cmd::StateArgs,
+    /// Add adaptive-footstep rows (DESIGN §14) for every formulation with a
+    /// footstep-adapting form (all but E clip), beside the fixed ones.
+    #[arg(long)]
+    stepping: bool,
+    /// The adaptive rows' W of ½ W δ² per adapted footstep (1/m²).
+    #[arg(long, default_value_t = poise::humanoid::StepAdaptation::default().step_weight)]
+    step_weight: f64,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -60,15 +70,29 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
     };
     config.search.grid_step = args.grid;
     config.search.resolution = args.resolution;
-    let total = config.schemes.len() * config.objectives.len() * config.columns.len();
+    if args.stepping {
+        if !(args.step_weight.is_finite() && args.step_weight > 0.0) {
+            anyhow::bail!("--step-weight must be finite and > 0 (got {})", args.step_weight);
+        }
+        config.footsteps = vec![Footsteps::Fixed, Footsteps::Adaptive];
+        config.stepping.step_weight = args.step_weight;
+    }
+    let total: usize = config
+        .footsteps
+        .iter()
+        .map(|f| config.schemes.iter().filter(|&&s| f.applies_to(s)).count())
+        .sum::<usize>()
+        * config.objectives.len()
+        * config.columns.len();
     let bar = crate::bench_cmd::progress_bar(total, args.quiet);
     let started = std::time::Instant::now();
     let cells = bench_humanoid(&config, &|cell: &HumanoidCell| {
         bar.inc(1);
         bar.set_message(format!(
-            "{} {} {}: {}",
+            "{} {} {} {}: {}",
             cell.scheme,
             cell.objective.label(),
+            cell.footsteps.label(),
             cell.column.label(),
             fmt(cell.max_impulse)
         ));
@@ -93,6 +117,12 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// "D COP", or "D COP step" for an adaptive-footstep row.
+fn row_label(scheme: Scheme, objective: Output, footsteps: Footsteps) -> String {
+    let suffix = if footsteps == Footsteps::Adaptive { " step" } else { "" };
+    format!("{scheme} {}{suffix}", objective.label().to_uppercase())
 }
 
 fn fmt(x: Option<f64>) -> String {
@@ -121,20 +151,22 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
         let _ = write!(out, "{:>12}", c.label());
     }
     out.push('\n');
-    for &scheme in &config.schemes {
-        for &objective in &config.objectives {
-            let _ = write!(out, "{:<12}", format!("{scheme} {}", objective.label().to_uppercase()));
-            for col in &config.columns {
-                let cell = cells
-                    .iter()
-                    .find(|c| c.scheme == scheme && c.objective == objective && c.column == *col);
-                let text = match cell.and_then(|c| c.max_impulse) {
-                    Some(x) => format!("{x:.2}"),
-                    None => "falls".into(),
-                };
-                let _ = write!(out, "{text:>12}");
+    for &footsteps in &config.footsteps {
+        for &scheme in config.schemes.iter().filter(|&&s| footsteps.applies_to(s)) {
+            for &objective in &config.objectives {
+                let _ = write!(out, "{:<12}", row_label(scheme, objective, footsteps));
+                for col in &config.columns {
+                    let cell = cells.iter().find(|c| {
+                        c.scheme == scheme && c.objective == objective && c.column == *col && c.footsteps == footsteps
+                    });
+                    let text = match cell.and_then(|c| c.max_impulse) {
+                        Some(x) => format!("{x:.2}"),
+                        None => "falls".into(),
+                    };
+                    let _ = write!(out, "{text:>12}");
+                }
+                out.push('\n');
             }
-            out.push('\n');
         }
     }
     let _ = writeln!(out, "first failures:");
@@ -143,7 +175,7 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
             let _ = writeln!(
                 out,
                 "  {:<12} {:<8} {impulse:>6.2} N·s: {reason}",
-                format!("{} {}", c.scheme, c.objective.label().to_uppercase()),
+                row_label(c.scheme, c.objective, c.footsteps),
                 c.column.label()
             );
         }
@@ -165,7 +197,11 @@ fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
         .with_size(900, 220);
     for col in &config.columns {
         let mut panel = Panel::new(col.label(), x_label.clone(), "N·s");
-        for &objective in &config.objectives {
+        for (&objective, &footsteps) in config
+            .objectives
+            .iter()
+            .flat_map(|o| config.footsteps.iter().map(move |f| (o, f)))
+        {
             let points: Vec<(f64, f64)> = config
                 .schemes
                 .iter()
@@ -173,12 +209,22 @@ fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
                 .filter_map(|(i, &scheme)| {
                     cells
                         .iter()
-                        .find(|c| c.scheme == scheme && c.objective == objective && c.column == *col)
+                        .find(|c| {
+                            c.scheme == scheme
+                                && c.objective == objective
+                                && c.column == *col
+                                && c.footsteps == footsteps
+                        })
                         .map(|c| (i as f64, c.max_impulse.unwrap_or(0.0)))
                 })
                 .collect();
+            let suffix = if footsteps == Footsteps::Adaptive {
+                ", adaptive footsteps"
+            } else {
+                ""
+            };
             panel = panel.with_series(Series::new(
-                format!("{} tracking", objective.label().to_uppercase()),
+                format!("{} tracking{suffix}", objective.label().to_uppercase()),
                 points,
             ));
         }
@@ -204,6 +250,7 @@ mod tests {
                         scheme,
                         objective,
                         column,
+                        footsteps: Footsteps::Fixed,
                         max_impulse: (i > 0).then_some(2.0 * i as f64),
                         first_failure: None,
                         runs: 1,

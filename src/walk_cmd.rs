@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
-use poise::humanoid::WalkingController;
+use poise::humanoid::{StepAdaptation, WalkingController};
 use poise::mpc::{BackendKind, Output};
 use poise::sim::humanoid::{
     estimate_sample, run_walk, HumanoidScenario, PelvisPush, StateSource, WalkConfig, WalkObserver, WalkResult,
@@ -43,6 +43,45 @@ impl StateArgs {
     }
 }
 
+/// Footstep adaptation (`poise walk --stepping`, `poise bench-humanoid --stepping`).
+#[derive(Args, Debug, Clone)]
+pub struct SteppingArgs {
+    /// Footstep adaptation (DESIGN §14): `on` lets the MPC choose the next two
+    /// footsteps and re-targets the swing foot; `off` walks the plan's footsteps.
+    #[arg(long, value_enum, default_value = "off")]
+    pub stepping: OnOff,
+    /// With `--stepping on`: W of ½ W δ² per adapted footstep (1/m²).
+    #[arg(long, default_value_t = StepAdaptation::default().step_weight)]
+    pub step_weight: f64,
+    /// With `--stepping on`: the smallest footstep offset the swing foot follows, m.
+    #[arg(long, default_value_t = StepAdaptation::default().aim_threshold)]
+    pub aim_threshold: f64,
+}
+
+/// A switch.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+impl SteppingArgs {
+    /// The adaptation these flags ask for (`None`: off).
+    pub fn adaptation(&self) -> anyhow::Result<Option<StepAdaptation>> {
+        if !(self.step_weight.is_finite() && self.step_weight > 0.0) {
+            anyhow::bail!("--step-weight must be finite and > 0 (got {})", self.step_weight);
+        }
+        if !(self.aim_threshold.is_finite() && self.aim_threshold >= 0.0) {
+            anyhow::bail!("--aim-threshold must be finite and >= 0 (got {})", self.aim_threshold);
+        }
+        Ok((self.stepping == OnOff::On).then(|| StepAdaptation {
+            step_weight: self.step_weight,
+            aim_threshold: self.aim_threshold,
+            ..StepAdaptation::default()
+        }))
+    }
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct WalkArgs {
     /// Robot (only `g1` walks).
@@ -73,6 +112,8 @@ pub struct WalkArgs {
     pub mpc_iterations: String,
     #[command(flatten)]
     pub state: StateArgs,
+    #[command(flatten)]
+    pub stepping: SteppingArgs,
     /// Pelvis push FORCE[N]:START:DURATION:DIRECTION (x, y, -x, -y or DEGdeg), e.g. 60N:2.6:0.1:x.
     #[arg(long)]
     pub push: Option<String>,
@@ -117,6 +158,7 @@ impl WalkArgs {
         config.backend = self.backend;
         config.horizon = self.horizon;
         self.state.apply(&mut config);
+        config.stepping = self.stepping.adaptation()?;
         config.mpc_iterations_per_tick = match self.mpc_iterations.as_str() {
             "whole" => None,
             n => match n.parse::<u32>() {

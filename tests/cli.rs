@@ -413,6 +413,28 @@ fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
     );
 }
 
+/// `--stepping on`: the standing robot has no footstep to move and stands as without;
+/// the JSON trace carries the footstep offsets (none without the flag).
+#[test]
+fn walk_with_stepping_traces_the_footstep_offsets() {
+    let dir = temp_dir("walk-stepping");
+    let json = dir.join("walk.json");
+    let out = poise(&[
+        "walk",
+        "--scenario",
+        "g1-stand",
+        "--stepping",
+        "on",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.contains("SURVIVED"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let offsets = v["trace"]["footstep_offsets"].as_array().unwrap();
+    assert_eq!(offsets.len(), v["trace"]["t"].as_array().unwrap().len());
+    assert!(v["config"]["stepping"]["step_weight"].as_f64().unwrap() > 0.0);
+}
+
 #[test]
 fn walk_rejects_bad_arguments() {
     for args in [
@@ -424,6 +446,10 @@ fn walk_rejects_bad_arguments() {
         &["walk", "--mpc-iterations", "all"],
         &["walk", "--state", "guessed"],
         &["walk", "--sensors", "perfect"],
+        &["walk", "--stepping", "maybe"],
+        &["walk", "--stepping", "on", "--step-weight", "0"],
+        &["walk", "--stepping", "on", "--aim-threshold", "nan"],
+        &["bench-humanoid", "--stepping", "--step-weight", "-1"],
         &["plant", "--robot", "g1", "--rt-priority", "0"],
         // The humanoid pair's flags: a robot that does not walk, a LIPM scenario for
         // the robot, a pelvis push in the wrong syntax, humanoid flags without a robot.

@@ -230,6 +230,7 @@ impl GaitPlan {
                 duration: t1 - t0,
                 apex,
                 hold: 0.2,
+                replanned: None,
             },
         ))
     }

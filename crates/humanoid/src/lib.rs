@@ -41,6 +41,6 @@ pub use lipm_stepping::{Landing, SteppingLipmConfig, SteppingLipmController};
 pub use posture::{PdPosture, SafeHold};
 pub use robot::{RobotDescription, RobotError};
 pub use scheme::{ConstraintMode, QpForm, Scheme};
-pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError};
-pub use swing::{SwingSample, SwingTrajectory};
+pub use stack::{sole_centers, CopState, HumanoidStack, RobotState, StackConfig, StackError, StepAdaptation};
+pub use swing::{HorizontalReplan, RetargetRefused, SwingSample, SwingTrajectory};
 pub use walking::{JointCommand, Observation, ObservationError, WalkingConfig, WalkingController, WalkingError};

@@ -360,3 +360,43 @@ fn the_horizon_cp_reference_is_the_plans() {
         }
     }
 }
+
+/// A tick split into slices of a few solver iterations (`begin`, then `advance`)
+/// gives the whole tick's answer bit for bit, and `command` reads the finished one.
+#[test]
+fn a_sliced_tick_equals_the_whole_tick() {
+    let config = SteppingConfig {
+        constraints: ConstraintSet::soft(),
+        ..SteppingConfig::default()
+    };
+    let params = config.params;
+    let plan = lateral_plan(6);
+    let reach = StepReach::lateral();
+    let mut timeline = SteppingTimeline::with_capacity(params.n);
+    let (mut whole, mut sliced) = (SteppingMpc::new(config).unwrap(), SteppingMpc::new(config).unwrap());
+    let mut slices_seen = 0;
+    for (k, xd) in [(100, 0.0), (110, -0.3), (111, -0.28), (130, 0.2)] {
+        let t = k as f64 * params.dt;
+        plan.stepping_into(t, params.dt, params.n, &reach, &mut timeline);
+        let m = Measurement {
+            x: 0.05,
+            xd,
+            xdd: 0.0,
+            p: 0.1,
+        };
+        let a = whole.step(&m, &timeline.preview()).unwrap();
+        let (u0, offsets, iterations) = (a.u0, a.offsets, a.iterations);
+        let mut progress = sliced.begin(&m, &timeline.preview(), 2).unwrap();
+        while progress == poise_mpc_core::TickProgress::Running {
+            assert!(sliced.in_progress());
+            slices_seen += 1;
+            progress = sliced.advance(2);
+        }
+        assert!(!sliced.in_progress());
+        let b = sliced.command();
+        assert_eq!(b.u0.to_bits(), u0.to_bits(), "tick {k}");
+        assert_eq!(b.offsets.map(f64::to_bits), offsets.map(f64::to_bits), "tick {k}");
+        assert_eq!(b.iterations, iterations, "tick {k}");
+    }
+    assert!(slices_seen > 0, "no tick needed more than one slice");
+}

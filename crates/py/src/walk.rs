@@ -98,6 +98,13 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
     d.set_item("support_usage", convert::vector(py, &tr.support_usage))?;
     let stance: Vec<[f64; 2]> = tr.stance.iter().map(|s| s.map(|b| f64::from(u8::from(b)))).collect();
     d.set_item("stance", rows(py, &stance))?;
+    // (n, 4): x₁, x₂, y₁, y₂ per MPC tick; (0, 4) without footstep adaptation.
+    let offsets: Vec<[f64; 4]> = tr
+        .footstep_offsets
+        .iter()
+        .map(|[x, y]| [x[0], x[1], y[0], y[1]])
+        .collect();
+    d.set_item("footstep_offsets", rows(py, &offsets))?;
     Ok(d)
 }
 
@@ -117,6 +124,11 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///         "estimated" (its sensors through the state estimator).
 ///     sensors: "ideal", "realistic" or "harsh" (for ``state="estimated"``).
 ///     sensor_seed: the sensors' noise seed.
+///     stepping: footstep adaptation (DESIGN §14): the MPC chooses the next two
+///         footsteps and the swing foot follows them.
+///     step_weight: W of ½ W δ² per adapted footstep (None: the default).
+///     aim_threshold: the smallest offset the swing foot follows, m (None: the
+///         default).
 ///     log: write a Foxglove MCAP of the robot here (``poise walk --log``).
 ///     log_every: record every N-th plant step into it (2 kHz / N).
 ///
@@ -129,12 +141,14 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///     "landings" (foot, time, planned (n, 2), reached (n, 2), error), and the
 ///     100 Hz traces "t", "com" (n, 3), "com_velocity" (n, 3), "cop", "cop_cmd",
 ///     "cp", "pref", "pmin", "pmax" (n, 2; x and y), "pelvis_height", "support_usage",
-///     "stance" (n, 2; 1 = left/right foot in stance).
+///     "stance" (n, 2; 1 = left/right foot in stance), "footstep_offsets" (n, 4:
+///     x₁, x₂, y₁, y₂ of the next two footsteps from nominal, m; (0, 4) without
+///     ``stepping``).
 #[pyfunction]
 #[pyo3(signature = (
     scenario = "g1-walk", formulation = "D", objective = "cop", push = None, *, backend = "riccati",
     horizon = 250, mpc_iterations = Some(3), state = "truth", sensors = "realistic", sensor_seed = 1,
-    log = None, log_every = 20
+    stepping = false, step_weight = None, aim_threshold = None, log = None, log_every = 20
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn walk<'py>(
@@ -149,6 +163,9 @@ pub fn walk<'py>(
     state: &str,
     sensors: &str,
     sensor_seed: u64,
+    stepping: bool,
+    step_weight: Option<f64>,
+    aim_threshold: Option<f64>,
     log: Option<std::path::PathBuf>,
     log_every: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -196,6 +213,7 @@ pub fn walk<'py>(
         }
     };
     config.sensor_seed = sensor_seed;
+    config.stepping = step_adaptation(stepping, step_weight, aim_threshold)?;
     let mut observer = log.map(|path| {
         let metadata = [("command", "poise.walk"), ("scenario", config.scenario.name.as_str())]
             .map(|(k, v)| (k.to_string(), v.to_string()))
@@ -227,4 +245,30 @@ pub fn walk<'py>(
         }
     }
     Ok(d)
+}
+
+/// The footstep adaptation of ``stepping=True`` with the given W and aim threshold
+/// (None: the defaults); a bad value is a ValueError.
+pub fn step_adaptation(
+    stepping: bool,
+    step_weight: Option<f64>,
+    aim_threshold: Option<f64>,
+) -> PyResult<Option<poise_humanoid::StepAdaptation>> {
+    let defaults = poise_humanoid::StepAdaptation::default();
+    let adaptation = poise_humanoid::StepAdaptation {
+        step_weight: step_weight.unwrap_or(defaults.step_weight),
+        aim_threshold: aim_threshold.unwrap_or(defaults.aim_threshold),
+        ..defaults
+    };
+    if let Some((name, value)) = adaptation.bad_setting() {
+        return Err(PyValueError::new_err(format!(
+            "bad {name} = {value} (must be finite and > 0)"
+        )));
+    }
+    if !stepping && (step_weight.is_some() || aim_threshold.is_some()) {
+        return Err(PyValueError::new_err(
+            "step_weight and aim_threshold need stepping=True",
+        ));
+    }
+    Ok(stepping.then_some(adaptation))
 }

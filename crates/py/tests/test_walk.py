@@ -68,11 +68,30 @@ def test_a_huge_push_is_a_fall_with_a_reason():
         {"push": "60N:2.6:0.1:up"},
         {"state": "guessed"},
         {"sensors": "perfect"},
+        {"stepping": True, "step_weight": -1.0},
+        {"stepping": True, "aim_threshold": float("nan")},
+        {"step_weight": 10.0},
     ],
 )
 def test_bad_arguments_raise_value_error(kwargs):
     with pytest.raises(ValueError):
         poise.walk(**kwargs)
+
+
+def test_adapted_footsteps_step_out_of_a_lateral_push():
+    """With footstep adaptation a 4.5 N·s lateral push toward the swing foot moves that
+    foot's landing outward, and the foot lands where it was aimed."""
+    push = "45N:2.6:0.1:y"
+    fixed = poise.walk("g1-walk", push=push)
+    assert fixed["footstep_offsets"].shape == (0, 4)
+    r = poise.walk("g1-walk", push=push, stepping=True)
+    assert r["footstep_offsets"].shape == (len(r["t"]), 4)
+    # The step after the push (the third, the left foot's) aimed and landed outward.
+    nominal = poise.walk("g1-walk")["landings"]["planned"]
+    aimed = r["landings"]["planned"]
+    assert r["landings"]["foot"][2] == 0
+    assert aimed[2, 1] > nominal[2, 1] + 0.05
+    assert r["landings"]["error"][2] < 0.03
 
 
 def test_g1_walks_blind_from_realistic_sensors():

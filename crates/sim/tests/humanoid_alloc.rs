@@ -2,7 +2,8 @@
 //! §9): a counting global allocator around every controller tick (observation,
 //! gait, MPC of both axes, references, WBC, joint command) and every plant step of
 //! G1 walking with a pelvis push in single support, and around the commands given
-//! between ticks (a new walk once the robot stands again).
+//! between ticks (a new walk once the robot stands again); with footstep
+//! adaptation too (the footstep QP, swing re-targets, landings committed).
 
 use poise_sim::humanoid::{settled_g1, walking_controller, HumanoidScenario, PelvisPush, PlantReadout, WalkConfig};
 
@@ -12,10 +13,20 @@ use poise_test_support::{allocations_in, assert_the_counter_counts};
 
 #[test]
 fn a_walk_with_a_push_allocates_nothing_per_tick() {
+    walk_with_a_push(None);
+}
+
+#[test]
+fn a_walk_with_a_push_and_adapted_footsteps_allocates_nothing_per_tick() {
+    walk_with_a_push(Some(poise_humanoid::StepAdaptation::default()));
+}
+
+fn walk_with_a_push(stepping: Option<poise_humanoid::StepAdaptation>) {
     assert_the_counter_counts();
     let mut scenario = HumanoidScenario::preset("g1-walk").unwrap();
     scenario.steps = 2;
-    let config = WalkConfig::new(scenario.clone());
+    let mut config = WalkConfig::new(scenario.clone());
+    config.stepping = stepping;
     let (mut plant, _) = settled_g1(&scenario.terrain, config.settle, config.plant_dt).unwrap();
     let mut controller = walking_controller(&config, &plant).unwrap();
     let mut readout = PlantReadout::new(&plant);
@@ -34,6 +45,7 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
         .unwrap();
     let mut tau = vec![0.0; plant.actuated()];
     let (mut worst, mut ticks, mut solved, mut spread, mut replanned) = (0, 0, 0, 0, false);
+    let mut largest_offset = 0.0f64;
     // 5.5 s: the weight shift, three steps with the push, standing, and a second walk
     // commanded once the robot stands.
     for step in 0..11_000 {
@@ -63,6 +75,9 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
                 .count();
         }
         spread += usize::from(step % 2 == 0 && stack.mpc_in_progress());
+        if let Some(offsets) = stack.footstep_offsets() {
+            largest_offset = offsets.iter().flatten().fold(largest_offset, |m, o| m.max(o.abs()));
+        }
         worst = worst.max(n);
         ticks += usize::from(step % 2 == 0);
         assert_eq!(
@@ -81,6 +96,10 @@ fn a_walk_with_a_push_allocates_nothing_per_tick() {
     assert!(spread > 0, "no MPC QP ran in slices");
     assert!(!plant.non_foot_contact(), "the robot fell during the allocation test");
     assert!(!controller.is_standing(), "the second walk is under way");
+    if stepping.is_some() {
+        // The push moved footsteps: the adaptation ran, not only its nominal plan.
+        assert!(largest_offset > 0.01, "largest footstep offset {largest_offset} m");
+    }
 }
 
 /// The same from the robot's sensors (`step_sensors`: the state estimator in front

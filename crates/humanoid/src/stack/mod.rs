@@ -27,6 +27,18 @@
 //!   becomes a stance foot at once (early touch-down, e.g. uphill), and a foot that
 //!   has not met it at the planned touch-down keeps descending until it does (late).
 //!
+//! **Footstep adaptation** ([`StackConfig::stepping`], DESIGN §14): the MPC chooses
+//! the next two footsteps with its jerk; the swinging foot is re-targeted to the
+//! first one every WBC tick (its horizontal motion re-planned from where it is,
+//! [`crate::SwingTrajectory::retarget`]) when it is at least
+//! [`StepAdaptation::aim_threshold`] off its nominal place, until less than
+//! [`StepAdaptation::min_swing_remaining`] of that motion is left, or it lands early;
+//! from then on the MPC plans with the place the foot will land on. A landed foot
+//! moves the gait's later footsteps with it. A foot that lands early re-times the
+//! walk: gait and MPC plan move ahead to that foot's planned touch-down, so the
+//! double support, in which the COP can reach the new foot, starts at once (with
+//! fixed footsteps the plan keeps its clock, as DESIGN §11 says).
+//!
 //! **Which p the MPC is given** ([`CopState`]). DESIGN §11 says the measured COP.
 //! On G1 that loop is unstable: the measured COP lags the commanded one by a few
 //! WBC ticks, so every change of p_cmd reaches the MPC's next tick as a COP that has
@@ -45,13 +57,17 @@ use poise_rbd::{Data, Model, Se3};
 use poise_wbc::{ContactSet, FootReference, WbcConfig, WbcError, WbcReference, WholeBodyController};
 
 mod com_reference;
+mod mpc;
 
 use com_reference::ComSegment;
+use mpc::StackMpc;
+pub use mpc::StepAdaptation;
 
 use crate::footsteps::empty_plan;
 use crate::gait::{GaitError, GaitPlan, Phase, Side};
-use crate::lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
+use crate::lipm::{AxisCommand, LipmConfig, LipmError};
 use crate::scheme::ConstraintMode;
+use crate::swing::SwingTrajectory;
 
 /// The COP the MPC's state p is set to at each tick (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,6 +133,9 @@ poise_settings::settings! {
         [setup] pub max_steps: usize,
         /// The longest references [`HumanoidStack::replan`] may ask for, s.
         [setup] pub plan_capacity: f64,
+        /// Footstep adaptation (module docs); `None`: the gait's footsteps, fixed.
+        /// Needs a scheme with a COP state or output (C, D', D, E).
+        [setup] pub stepping: Option<StepAdaptation>,
     }
 }
 
@@ -137,6 +156,9 @@ impl StackConfig {
         }
         if self.mpc_iterations_per_tick == Some(0) {
             return Err(StackError::ZeroMpcIterations);
+        }
+        if let Some((name, value)) = self.stepping.as_ref().and_then(StepAdaptation::bad_setting) {
+            return Err(StackError::BadSetting { name, value });
         }
         if !(self.plan_capacity.is_finite() && self.plan_capacity > 0.0) {
             return Err(StackError::BadSetting {
@@ -184,6 +206,7 @@ impl StackConfig {
             mpc_iterations_per_tick: Self::DEFAULT_MPC_ITERATIONS_PER_TICK,
             max_steps: gait.steps.len(),
             plan_capacity: duration,
+            stepping: None,
             gait,
         }
     }
@@ -234,8 +257,9 @@ pub struct RobotState<'a> {
 enum FootState {
     /// On the ground, carrying the robot.
     Stance,
-    /// Swinging in step `step`, from `liftoff` (the sole centre where it left).
-    Swing { step: usize, liftoff: Vector3<f64> },
+    /// Swinging in step `step` on `swing`, from the sole centre where it left (its
+    /// touch-down height is set each tick from the stance sole's plane).
+    Swing { step: usize, swing: SwingTrajectory },
     /// Past its planned touch-down without ground: descending from `from` at `t0`.
     Descending { from: Vector3<f64>, t0: f64 },
 }
@@ -245,7 +269,11 @@ enum FootState {
 pub struct HumanoidStack {
     wbc: WholeBodyController,
     data: Data,
-    mpc: LipmController,
+    mpc: StackMpc,
+    /// The least horizontal swing time a re-target leaves, and the smallest offset
+    /// a swing follows (footstep adaptation).
+    min_swing_remaining: f64,
+    aim_threshold: f64,
     gait: GaitPlan,
     /// The gait's per-axis MPC references, kept so that a re-plan reuses them.
     plans: [FootstepPlan; 2],
@@ -332,7 +360,14 @@ impl HumanoidStack {
         let room = config.max_steps + 2;
         let mut plans = [empty_plan(room), empty_plan(room)];
         config.gait.axis_plans_into(&mut plans).map_err(LipmError::from)?;
-        let mpc = LipmController::with_capacity(&plans, config.duration, config.plan_capacity, &config.mpc)?;
+        let mpc = StackMpc::new(
+            &plans,
+            config.duration,
+            config.plan_capacity,
+            room,
+            &config.mpc,
+            config.stepping.as_ref(),
+        )?;
         let mut gait = config.gait;
         gait.steps.reserve(config.max_steps.saturating_sub(gait.steps.len()));
         let t = config.mpc.params.dt;
@@ -350,6 +385,8 @@ impl HumanoidStack {
             wbc,
             data,
             mpc,
+            min_swing_remaining: config.stepping.map_or(0.0, |s| s.min_swing_remaining),
+            aim_threshold: config.stepping.map_or(0.0, |s| s.aim_threshold),
             omega2: config.mpc.params.g / com_height,
             com_height,
             sole_center,
@@ -425,13 +462,7 @@ impl HumanoidStack {
     /// The MPC's support polygon and COP reference at MPC tick `k`, per axis
     /// (`[pmin, pmax, pref]`).
     pub fn support_at(&self, k: usize) -> [[f64; 3]; 2] {
-        let mut out = [[0.0; 3]; 2];
-        for (axis, o) in out.iter_mut().enumerate() {
-            let tl = self.mpc.timeline(axis);
-            let i = k.saturating_sub(self.mpc.origin()).min(tl.len().saturating_sub(1));
-            *o = [tl.pmin[i], tl.pmax[i], tl.pref[i]];
-        }
-        out
+        [0, 1].map(|axis| self.mpc.support_at(axis, k))
     }
 
     /// [`HumanoidStack::support_at`] the MPC tick of the last tick.
@@ -512,6 +543,21 @@ impl HumanoidStack {
         self.gait.contacts_at(t - self.plan_t0)
     }
 
+    /// With footstep adaptation, each axis's (x, y) offsets of the next two footsteps
+    /// from their nominal places at its last tick, m.
+    pub fn footstep_offsets(&self) -> Option<[[f64; 2]; 2]> {
+        let c = self.mpc.stepping()?;
+        Some([c.offsets(0), c.offsets(1)])
+    }
+
+    /// Where the swing foot `side` is aimed now (its sole centre's x, y), if it swings.
+    pub fn swing_target(&self, side: Side) -> Option<[f64; 2]> {
+        match &self.feet[side.index()] {
+            FootState::Swing { swing, .. } => Some([swing.touchdown.x, swing.touchdown.y]),
+            _ => None,
+        }
+    }
+
     /// The COM the MPC of `axis` predicts over its horizon at its last tick, m.
     pub fn predicted_com(&self, axis: usize) -> &[f64] {
         self.mpc.predicted_com(axis)
@@ -582,6 +628,16 @@ impl HumanoidStack {
         let k = self.tick / self.mpc_every;
         if self.tick % self.mpc_every == 0 {
             self.due = [true; 2];
+            // Feet that landed since the last period are committed where the MPC put
+            // them, and every later footstep of the gait moves with them.
+            for (axis, landing) in self.mpc.land(k).into_iter().enumerate() {
+                if let Some(l) = landing {
+                    let from = l.step.saturating_sub(1).min(self.gait.steps.len());
+                    for place in &mut self.gait.steps[from..] {
+                        place[axis] += l.offset;
+                    }
+                }
+            }
         }
         let (solve, progress, begun_now) = match self.solving {
             Some(solve) => (solve, self.mpc.advance(solve.axis, self.mpc_slice), false),
@@ -640,24 +696,38 @@ impl HumanoidStack {
             let loaded = s.foot_force[k] > self.touchdown_force;
             let sole = self.data.o_m_f[frames[k]].act_point(&self.sole_center[k]);
             // The step this foot swings in, and whether its swing is in its second half.
-            let (swinging, late_half) = match phase {
-                Phase::Single { stance, step, t0, t1 } if stance != side => (Some(step), t >= 0.5 * (t0 + t1)),
-                _ => (None, false),
+            let (swinging, late_half, touchdown) = match phase {
+                Phase::Single { stance, step, t0, t1 } if stance != side => (Some(step), t >= 0.5 * (t0 + t1), t1),
+                _ => (None, false, t),
             };
             self.feet[k] = match swinging {
                 // Touched down early in this step: stance until the step ends.
                 Some(step) if self.landed_early[k] == step => FootState::Stance,
                 Some(step) => match self.feet[k] {
-                    FootState::Swing { step: current, liftoff } if current == step => {
+                    FootState::Swing { step: current, swing } if current == step => {
                         if late_half && loaded {
                             self.landed_early[k] = step;
+                            self.freeze_footstep(step, [sole.x, sole.y]);
+                            if self.mpc.stepping().is_some() {
+                                // Footstep adaptation re-times the plan: the double
+                                // support starts now, not at the planned touch-down.
+                                let early = touchdown - t;
+                                self.plan_t0 -= early;
+                                self.mpc.advance_plan(early);
+                            }
                             FootState::Stance
                         } else {
-                            FootState::Swing { step, liftoff }
+                            FootState::Swing { step, swing }
                         }
                     }
                     // A new swing begins where the foot is.
-                    _ => FootState::Swing { step, liftoff: sole },
+                    _ => match self.gait.swing_at(t, ground, self.swing_apex) {
+                        Some((_, mut swing)) => {
+                            swing.liftoff = sole;
+                            FootState::Swing { step, swing }
+                        }
+                        None => FootState::Stance,
+                    },
                 },
                 None => match self.feet[k] {
                     FootState::Stance => FootState::Stance,
@@ -673,6 +743,7 @@ impl HumanoidStack {
                     state @ FootState::Descending { .. } => state,
                 },
             };
+            self.adapt_swing(k, t);
             if let Some(target) = self.foot_reference(side, t, ground) {
                 self.reference.feet[k] = target;
             }
@@ -709,9 +780,7 @@ impl HumanoidStack {
         };
         let (position, velocity, acceleration) = match self.feet[k] {
             FootState::Stance => return None,
-            FootState::Swing { liftoff, .. } => {
-                let (_, mut swing) = self.gait.swing_at(t, ground, self.swing_apex)?;
-                swing.liftoff = liftoff;
+            FootState::Swing { mut swing, .. } => {
                 swing.touchdown.z = plane_height(swing.touchdown.x, swing.touchdown.y);
                 let w = swing.sample(t);
                 (w.position, w.velocity, w.acceleration)
@@ -728,6 +797,57 @@ impl HumanoidStack {
             velocity: join(&velocity, &Vector3::zeros()),
             acceleration: join(&acceleration, &Vector3::zeros()),
         })
+    }
+
+    /// Footstep adaptation (module docs): aims foot `k`'s swing at the MPC's next
+    /// footstep, or, once too little of its horizontal motion is left, holds the MPC
+    /// to the place the foot is aimed at.
+    fn adapt_swing(&mut self, k: usize, t: f64) {
+        let (min_remaining, threshold) = (self.min_swing_remaining, self.aim_threshold);
+        let FootState::Swing { step, swing } = &mut self.feet[k] else {
+            return;
+        };
+        let Some(c) = self.mpc.stepping_mut() else {
+            return;
+        };
+        if c.next_step_frozen(0) || c.next_step_frozen(1) {
+            return;
+        }
+        let mut target = [0.0; 2];
+        let mut nominal = [0.0; 2];
+        for axis in 0..2 {
+            // The MPC's next foot is this swing's (the same index in gait and plan).
+            match c.next_step(axis) {
+                Some((j, place)) if j == *step => {
+                    nominal[axis] = c.plan(axis).positions[j];
+                    let follows = (place - nominal[axis]).abs() >= threshold;
+                    target[axis] = if follows { place } else { nominal[axis] };
+                }
+                _ => return,
+            }
+        }
+        if swing.horizontal_end() - t < min_remaining || swing.retarget(t, target, min_remaining).is_err() {
+            let aimed = [swing.touchdown.x, swing.touchdown.y];
+            for axis in 0..2 {
+                c.freeze_next_step(axis, aimed[axis] - nominal[axis]);
+            }
+        }
+    }
+
+    /// Holds the MPC's next footstep, step `step` of the gait, at `place` (x, y) (the
+    /// foot landed there early); no effect without footstep adaptation.
+    fn freeze_footstep(&mut self, step: usize, place: [f64; 2]) {
+        let Some(c) = self.mpc.stepping_mut() else {
+            return;
+        };
+        for (axis, p) in place.into_iter().enumerate() {
+            if let Some((j, _)) = c.next_step(axis) {
+                if j == step && !c.next_step_frozen(axis) {
+                    let nominal = c.plan(axis).positions[j];
+                    c.freeze_next_step(axis, p - nominal);
+                }
+            }
+        }
     }
 
     /// DESIGN §11's "each stance foot's COP at the MPC's COP share": p_cmd is split

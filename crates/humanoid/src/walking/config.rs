@@ -58,6 +58,9 @@ poise_settings::settings! {
         /// Gains and noise levels of the state estimator
         /// [`super::WalkingController::step_sensors`] runs.
         [setup] pub estimator: crate::estimation::EstimatorConfig = crate::estimation::EstimatorConfig::default(),
+        /// Footstep adaptation (DESIGN §14, [`StackConfig::stepping`]); `None`: the
+        /// plan's footsteps, fixed.
+        [setup] pub stepping: Option<crate::stack::StepAdaptation> = None,
     }
 }
 

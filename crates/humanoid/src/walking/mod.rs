@@ -136,6 +136,7 @@ impl WalkingController {
         stack_config.swing_apex = config.swing_apex;
         stack_config.max_steps = config.max_steps;
         stack_config.plan_capacity = config.plan_capacity();
+        stack_config.stepping = config.stepping;
         stack_config.wbc = wbc;
         let stack = HumanoidStack::new(model.clone(), &standing, stack_config)?;
         scratch.steps.clear();

@@ -18,13 +18,13 @@ use std::time::{Duration, Instant};
 use nalgebra::DMatrix;
 
 use crate::condense::CondensedOcp;
-use crate::control::mpc::{hold_input, CommandSource, Measurement, MpcSetupError, Preview, StepError};
+use crate::control::mpc::{hold_input, CommandSource, Measurement, MpcSetupError, Preview, StepError, TickProgress};
 use crate::problem::model::{Formulation, Output};
 use crate::problem::mpc_qp::ConstraintSet;
 use crate::problem::params::Params;
 use crate::problem::stepping_qp::{SteppingPreview, SteppingStructure, ADAPTED_STEPS};
 use crate::problem::OcpQp;
-use crate::solvers::backend::{QpBackend, QpStatus};
+use crate::solvers::backend::{QpBackend, QpStatus, SolveInfo, SolveProgress};
 use crate::solvers::{IpmSettings, RiccatiIpm};
 
 /// What a [`SteppingMpc`] is built from. Defaults: formulation D, DESIGN's parameters,
@@ -140,6 +140,9 @@ pub struct SteppingMpc {
     solver: RiccatiIpm,
     /// The formulation's measured state (its first `model_states` entries) and COP.
     x0: [f64; 4],
+    /// The state and COP of the last finished tick (what its command's rate is
+    /// computed from; `x0` moves on when the next tick begins).
+    solved_x0: [f64; 4],
     measured_cop: f64,
     inputs: DMatrix<f64>,
     states: DMatrix<f64>,
@@ -147,6 +150,9 @@ pub struct SteppingMpc {
     cop: Vec<f64>,
     com: Vec<f64>,
     last: Option<(QpStatus, CommandSource, u32, Duration)>,
+    /// A tick begun and not finished ([`SteppingMpc::begin`]): the solver time spent
+    /// on it so far and the measured COP.
+    pending: Option<(Duration, f64)>,
 }
 
 impl SteppingMpc {
@@ -171,7 +177,9 @@ impl SteppingMpc {
             cop: vec![0.0; dims.n],
             com: vec![0.0; dims.n],
             last: None,
+            pending: None,
             x0: [0.0; 4],
+            solved_x0: [0.0; 4],
             measured_cop: 0.0,
             structure,
             qp,
@@ -197,16 +205,76 @@ impl SteppingMpc {
         self.solver.reset();
         self.have_plan = false;
         self.last = None;
+        self.pending = None;
     }
 
     /// One control tick. Allocation-free.
     pub fn step(&mut self, m: &Measurement, preview: &SteppingPreview<'_>) -> Result<SteppingCommand<'_>, StepError> {
+        let mut progress = self.begin(m, preview, u32::MAX)?;
+        while progress == TickProgress::Running {
+            progress = self.advance(u32::MAX);
+        }
+        Ok(self.command())
+    }
+
+    /// Starts a tick with at most `max_iterations` solver iterations now;
+    /// [`SteppingMpc::advance`] continues it (the same QP, the same answer: a
+    /// real-time loop spreads one QP over several of its ticks). A bad measurement or
+    /// preview is refused before anything changes; a new `begin` abandons a tick in
+    /// progress. Allocation-free.
+    pub fn begin(
+        &mut self,
+        m: &Measurement,
+        preview: &SteppingPreview<'_>,
+        max_iterations: u32,
+    ) -> Result<TickProgress, StepError> {
         self.validate(m, preview)?;
         let started = Instant::now();
         self.x0 = m.state_of(self.config.formulation);
-        self.measured_cop = m.p;
         self.structure.fill(&mut self.qp, &self.x0, preview);
-        let info = self.solver.solve(&self.qp);
+        self.pending = Some((Duration::ZERO, m.p));
+        let progress = self.solver.start(&self.qp, max_iterations);
+        Ok(self.after_slice(progress, started))
+    }
+
+    /// Continues the tick in progress for at most `max_iterations` iterations
+    /// (`Ready` at once without one).
+    pub fn advance(&mut self, max_iterations: u32) -> TickProgress {
+        if self.pending.is_none() {
+            return TickProgress::Ready;
+        }
+        let started = Instant::now();
+        let progress = self.solver.resume(&self.qp, max_iterations);
+        self.after_slice(progress, started)
+    }
+
+    /// Whether a tick is in progress (begun, not finished).
+    pub fn in_progress(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    fn after_slice(&mut self, progress: SolveProgress, started: Instant) -> TickProgress {
+        let Some((spent, p)) = self.pending.as_mut() else {
+            return TickProgress::Ready;
+        };
+        *spent += started.elapsed();
+        match progress {
+            SolveProgress::Running { .. } => TickProgress::Running,
+            SolveProgress::Finished(info) => {
+                let (spent, p) = (*spent, *p);
+                self.pending = None;
+                self.finish(info, p, spent);
+                TickProgress::Ready
+            }
+        }
+    }
+
+    /// Books a finished solve: its plan, or the shifted plan (Hold before any), and
+    /// the predicted COP and COM.
+    fn finish(&mut self, info: SolveInfo, p: f64, spent: Duration) {
+        let started = Instant::now();
+        self.measured_cop = p;
+        self.solved_x0 = self.x0;
         let source = if info.status.is_optimal() {
             self.inputs.copy_from(self.solver.inputs());
             self.states.copy_from(self.solver.states());
@@ -217,7 +285,7 @@ impl SteppingMpc {
                 CommandSource::Solver
             }
         } else {
-            self.shift_plan(m.p)
+            self.shift_plan(p)
         };
         let n = self.horizon();
         for i in 1..=n {
@@ -225,11 +293,10 @@ impl SteppingMpc {
             self.cop[i - 1] = self.structure.cop_row.iter().zip(x.iter()).map(|(c, v)| c * v).sum();
             self.com[i - 1] = x[0];
         }
-        self.last = Some((info.status, source, info.iterations, started.elapsed()));
-        Ok(self.command())
+        self.last = Some((info.status, source, info.iterations, spent + started.elapsed()));
     }
 
-    /// The last tick's command (a Hold one before the first).
+    /// The last finished tick's command (a Hold one before the first).
     pub fn command(&self) -> SteppingCommand<'_> {
         let (status, source, iterations, solve_time) =
             self.last
@@ -239,7 +306,7 @@ impl SteppingMpc {
         let next_cop = self.cop[0];
         let cop_rate = match self.config.formulation {
             Formulation::E => (next_cop - self.measured_cop) / self.config.params.dt,
-            _ => self.structure.cop_rate(&self.x0, u0),
+            _ => self.structure.cop_rate(&self.solved_x0, u0),
         };
         SteppingCommand {
             u0,

@@ -59,6 +59,20 @@ pub struct Support {
 }
 
 impl FootstepPlan {
+    /// Becomes a copy of `other`, reusing the position buffer (no allocation while it
+    /// has room).
+    pub fn assign(&mut self, other: &FootstepPlan) {
+        self.positions.clear();
+        self.positions.extend_from_slice(&other.positions);
+        self.initial_double_support = other.initial_double_support;
+        self.single_support = other.single_support;
+        self.double_support = other.double_support;
+        self.foot_half_length = other.foot_half_length;
+        self.initial_stance = other.initial_stance;
+        self.initial_shift = other.initial_shift;
+        self.final_stance = other.final_stance;
+    }
+
     /// DESIGN §5 `walk-10s`: 8 steps of 0.2 m, 0.6 s single and 0.2 s double
     /// support after 1 s of double support, standing at 1.6 m from 7.4 s.
     pub fn walk_10s() -> Self {

@@ -9,7 +9,7 @@ use crate::problem::{Output, SteppingPreview, SupportOwner, ADAPTED_STEPS};
 /// the foot before it. `mirrored`: a step in the negative direction has the bounds
 /// (−max, −min) — the lateral axis, where a left step goes left by at least `min` and
 /// a right step right, so the legs never cross.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepReach {
     pub min: f64,
     pub max: f64,

@@ -306,6 +306,7 @@ class WalkResult(TypedDict):
     pelvis_height: FloatArray
     support_usage: FloatArray
     stance: FloatArray
+    footstep_offsets: FloatArray
 
 def walk(
     scenario: Literal["g1-stand", "g1-walk", "g1-walk-pitch5", "g1-walk-roll10"] = "g1-walk",
@@ -319,6 +320,9 @@ def walk(
     state: Literal["truth", "estimated"] = "truth",
     sensors: Literal["ideal", "realistic", "harsh"] = "realistic",
     sensor_seed: int = 1,
+    stepping: bool = False,
+    step_weight: float | None = None,
+    aim_threshold: float | None = None,
     log: str | os.PathLike[str] | None = None,
     log_every: int = 20,
 ) -> WalkResult:
@@ -330,6 +334,9 @@ def walk(
     per-axis ones are (n, 2) arrays of x and y, ``com`` is (n, 3). ``log`` writes a
     Foxglove MCAP of the robot (every ``log_every``-th plant step) and adds
     ``"log": {"path", "records", "dropped", "bytes"}`` to the result.
+    ``stepping=True`` adapts footsteps (see ``WalkingController``); the result's
+    ``footstep_offsets`` (n, 4) are then x₁, x₂, y₁, y₂ of the next two footsteps
+    from their nominal places at each MPC tick ((0, 4) without).
     """
 
 def bench_disturbance(
@@ -736,7 +743,15 @@ class WalkingController:
         swing_apex: float = 0.05,
         max_steps: int = 64,
         joint_gains: tuple[float, float] = (0.0, 0.0),
-    ) -> None: ...
+        stepping: bool = False,
+        step_weight: float | None = None,
+        aim_threshold: float | None = None,
+    ) -> None:
+        """``stepping=True`` adapts footsteps (DESIGN §14): the MPC chooses the next
+        two footsteps within G1-sized reach boxes, the swing foot follows offsets of
+        at least ``aim_threshold`` m (default 0.02) until 0.1 s before its horizontal
+        motion ends, and an early touch-down re-times the walk. ``step_weight`` is W
+        of ½ W δ² per footstep (default 1000)."""
     def step(
         self,
         t: float,

@@ -4,6 +4,13 @@
 //! support of step 3 with the right foot in stance), sagittally (+x) and laterally
 //! (+y, toward the swing foot), for each scheme × objective.
 //!
+//! With [`Footsteps::Adaptive`] rows (`--stepping`, DESIGN §14) the schemes with a
+//! footstep-adapting form (all but E clip) also run with the MPC choosing the next
+//! two footsteps and the swing foot re-targeted
+//! ([`poise_humanoid::StepAdaptation`]). The humanoid has no pinned rows: its fixed
+//! rows already sample supports as the plant judges them (the WBC tracks the COP
+//! command, not the MPC's stage samples).
+//!
 //! The impulse is searched with [`max_rejectable`]: a 2 N·s grid from 0 up to the
 //! first fall, bisected to 0.25 N·s. A cell that falls unpushed reports `None`.
 //! Cells run in parallel (rayon); each run is the full scenario to its end.
@@ -12,9 +19,9 @@ use poise_mpc_core::Output;
 
 use super::scenario::{HumanoidScenario, PelvisPush};
 use super::walk::{run_walk, FallReason, NoWalkObserver, StateSource, WalkConfig, WalkError, WalkOutcome};
-use crate::benchmark::{max_rejectable, SearchSettings};
+use crate::benchmark::{max_rejectable, Footsteps, SearchSettings};
 use crate::multibody::SensorPreset;
-use poise_humanoid::Scheme;
+use poise_humanoid::{Scheme, StepAdaptation};
 
 /// Standing or walking.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -146,12 +153,21 @@ poise_settings::settings! {
         pub state: StateSource = StateSource::Truth,
         pub sensors: SensorPreset = SensorPreset::Realistic,
         pub sensor_seed: u64 = 1,
+        /// The footstep rows: fixed, adaptive (pinned is refused: see the module docs).
+        pub footsteps: Vec<Footsteps> = vec![Footsteps::Fixed],
+        /// The adaptation of the adaptive rows.
+        pub stepping: StepAdaptation = StepAdaptation::default(),
     }
 }
 
 impl HumanoidBenchConfig {
-    /// Accepts every value: each walk checks its own settings.
+    /// Refuses pinned rows; each walk checks its own settings.
     pub fn validate(&self) -> Result<(), WalkError> {
+        if self.footsteps.contains(&Footsteps::Pinned) {
+            return Err(WalkError::Unsupported(
+                "pinned footsteps are a LIPM benchmark row (bench-disturbance --stepping)",
+            ));
+        }
         Ok(())
     }
 }
@@ -162,6 +178,7 @@ pub struct HumanoidCell {
     pub scheme: Scheme,
     pub objective: Output,
     pub column: BenchColumn,
+    pub footsteps: Footsteps,
     /// The largest impulse survived, N·s; `None` if the unpushed run falls.
     pub max_impulse: Option<f64>,
     /// The smallest impulse that failed and why.
@@ -175,16 +192,19 @@ pub fn bench_humanoid(
     on_cell: &(dyn Fn(&HumanoidCell) + Sync),
 ) -> Result<Vec<HumanoidCell>, WalkError> {
     use rayon::prelude::*;
+    config.validate()?;
     let mut jobs = Vec::new();
-    for &scheme in &config.schemes {
-        for &objective in &config.objectives {
-            for &column in &config.columns {
-                jobs.push((scheme, objective, column));
+    for &footsteps in &config.footsteps {
+        for &scheme in config.schemes.iter().filter(|&&s| footsteps.applies_to(s)) {
+            for &objective in &config.objectives {
+                for &column in &config.columns {
+                    jobs.push((scheme, objective, column, footsteps));
+                }
             }
         }
     }
     jobs.par_iter()
-        .map(|&(scheme, objective, column)| {
+        .map(|&(scheme, objective, column, footsteps)| {
             let mut error = None;
             let search = max_rejectable(&config.search, |impulse| {
                 let mut walk = WalkConfig::new(column.scenario(impulse, config.push_duration));
@@ -193,6 +213,7 @@ pub fn bench_humanoid(
                 walk.state = config.state;
                 walk.sensors = config.sensors;
                 walk.sensor_seed = config.sensor_seed;
+                walk.stepping = (footsteps == Footsteps::Adaptive).then_some(config.stepping);
                 match run_walk(&walk, &mut NoWalkObserver) {
                     Ok(r) => match r.outcome {
                         WalkOutcome::Survived => Ok(()),
@@ -213,6 +234,7 @@ pub fn bench_humanoid(
                 scheme,
                 objective,
                 column,
+                footsteps,
                 max_impulse: search.max_accel,
                 first_failure: search.first_failure.map(|(i, f)| (i, f.describe())),
                 runs: search.runs,

@@ -18,8 +18,8 @@ use poise_mpc_core::Output;
 use poise_wbc::WbcStatus;
 
 use poise_humanoid::{
-    GaitPlan, Observation, PdPosture, RobotDescription, Side, StackConfig, WalkingConfig, WalkingController,
-    WalkingError,
+    GaitPlan, Observation, PdPosture, RobotDescription, Side, StackConfig, StepAdaptation, WalkingConfig,
+    WalkingController, WalkingError,
 };
 use poise_rbd::Force;
 
@@ -59,6 +59,8 @@ poise_settings::settings! {
         /// The sensors when `state` is [`StateSource::Estimated`], and their seed.
         [setup] pub sensors: SensorPreset,
         [setup] pub sensor_seed: u64,
+        /// Footstep adaptation (DESIGN §14); `None`: the scenario's footsteps, fixed.
+        [setup] pub stepping: Option<StepAdaptation>,
     }
 }
 
@@ -107,6 +109,7 @@ impl WalkConfig {
             state: StateSource::Truth,
             sensors: SensorPreset::Realistic,
             sensor_seed: 1,
+            stepping: None,
         }
     }
 
@@ -123,6 +126,7 @@ impl WalkConfig {
             mpc_iterations_per_tick: self.mpc_iterations_per_tick,
             control_period: self.wbc_dt,
             max_steps: defaults.max_steps.max(self.scenario.steps + 1),
+            stepping: self.stepping,
             ..defaults
         }
     }
@@ -147,6 +151,8 @@ pub enum WalkError {
     Periods { wbc_dt: f64, plant_dt: f64 },
     #[error("settle time must be finite and >= 0, got {0}")]
     Settle(f64),
+    #[error("unsupported: {0}")]
+    Unsupported(&'static str),
     /// An update changed a field fixed when the walk was built
     /// (`WalkConfig::validate_as_update`).
     #[error(transparent)]
@@ -240,6 +246,9 @@ pub struct WalkTrace {
     pub support_usage: Vec<f64>,
     /// Left, right in stance by the controller's contact logic.
     pub stance: Vec<[bool; 2]>,
+    /// With footstep adaptation: the offsets of the next two footsteps from their
+    /// nominal places, `[[x₁, x₂], [y₁, y₂]]`, m (empty without).
+    pub footstep_offsets: Vec<[[f64; 2]; 2]>,
 }
 
 impl WalkTrace {
@@ -257,6 +266,7 @@ impl WalkTrace {
             pelvis_height: Vec::with_capacity(n),
             support_usage: Vec::with_capacity(n),
             stance: Vec::with_capacity(n),
+            footstep_offsets: Vec::new(),
         }
     }
 }
@@ -503,6 +513,8 @@ pub fn pelvis_height(plant: &MultibodyPlant) -> f64 {
 pub struct WalkRules {
     standing_height: f64,
     touchdown: [Option<[f64; 2]>; 2],
+    /// Where the controller last aimed each swinging foot ([`WalkRules::aim`]).
+    aimed: [Option<[f64; 2]>; 2],
     was_stance: [bool; 2],
     unsolved: usize,
     /// Largest slide of a stance foot from where it touched down, m.
@@ -516,6 +528,7 @@ impl WalkRules {
         Self {
             standing_height: pelvis_height(plant),
             touchdown: [None, None],
+            aimed: [None, None],
             was_stance: [true, true],
             unsolved: 0,
             max_slip: 0.0,
@@ -525,6 +538,17 @@ impl WalkRules {
 
     pub fn standing_height(&self) -> f64 {
         self.standing_height
+    }
+
+    /// Where the controller aims each swinging foot now (`None` for a foot it does
+    /// not swing): a foot that touches down is judged against its last aim, which
+    /// with adapted footsteps is not the gait's nominal place.
+    pub fn aim(&mut self, aims: [Option<[f64; 2]>; 2]) {
+        for (slot, aim) in self.aimed.iter_mut().zip(aims) {
+            if aim.is_some() {
+                *slot = aim;
+            }
+        }
     }
 
     /// After a controller tick whose WBC did (`wbc_solved`) or did not solve: a
@@ -563,8 +587,8 @@ impl WalkRules {
             let k = side.index();
             let at = [soles[k].x, soles[k].y];
             if stance[k] && !self.was_stance[k] {
-                // A touch-down: where the plan put this foot.
-                let planned = gait.foot_target(side, t_plan);
+                // A touch-down: where the controller last aimed it, or the plan put it.
+                let planned = self.aimed[k].take().unwrap_or_else(|| gait.foot_target(side, t_plan));
                 let error = (at[0] - planned[0]).hypot(at[1] - planned[1]);
                 self.landings.push(Landing {
                     foot: k,
@@ -659,6 +683,7 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
                 mpc_us.push(m);
             }
             wbc_us.push(w);
+            rules.aim(Side::BOTH.map(|side| stack.swing_target(side)));
             if let Some(reason) = rules.after_tick(stack.wbc().output().status == WbcStatus::Solved) {
                 outcome = fell(t, reason);
                 break 'run;
@@ -684,6 +709,9 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
                 trace.pref.push([sp[0][2], sp[1][2]]);
                 trace.pelvis_height.push(pelvis_height(&plant));
                 trace.stance.push(stack.stance());
+                if let Some(offsets) = stack.footstep_offsets() {
+                    trace.footstep_offsets.push(offsets);
+                }
             }
             tick += 1;
         }

@@ -1,0 +1,255 @@
+//! The stack's per-axis MPC: the fixed-footstep [`LipmController`] or the
+//! footstep-adapting [`SteppingLipmController`] (DESIGN §14). One interface, so the
+//! stack's scheduling (QPs spread over WBC ticks, one axis at a time) is the same
+//! for both.
+
+use poise_mpc_core::{FootstepPlan, Measurement, StepError, StepReach, TickProgress};
+
+use crate::lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
+use crate::lipm_stepping::{Landing, SteppingLipmConfig, SteppingLipmController};
+
+/// Footstep adaptation in the humanoid stack (DESIGN §14): the MPC chooses the next
+/// two footsteps, and the swing foot is re-targeted to the first of them until too
+/// little of its swing is left, when the MPC is told the foot's place is final.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepAdaptation {
+    /// W of ½ W δ² per adapted footstep (1/m², the tracking cost's units).
+    pub step_weight: f64,
+    /// Reach of a step along x and along y, sole centre to sole centre.
+    pub reach: [StepReach; 2],
+    /// The least horizontal swing motion a re-target leaves the leg, s. Later the
+    /// foot lands where it is aimed, and the MPC plans with that place.
+    pub min_swing_remaining: f64,
+    /// The smallest offset the swing foot follows, m: below it the foot is aimed at
+    /// its nominal place. On G1 the lateral COP command alternates between two
+    /// values from one MPC tick to the next in single support, and the footstep QP
+    /// answers with offsets of up to 5 cm (W = 3000) that the next tick takes back;
+    /// a swing foot that followed them would land centimetres off its plan with no
+    /// push at all. A push moves the footstep by far more.
+    pub aim_threshold: f64,
+    /// Track the plan moved by the last tick's offsets
+    /// ([`SteppingLipmConfig::reference_follows`]). Off by default here: the COP
+    /// reference then stays on the nominal feet and anchors the offsets, which the
+    /// support rows alone leave free wherever the moved supports still hold the
+    /// reference; with it on, G1's footsteps drifted 3–22 cm off the plan in
+    /// unpushed walks for W from 1 to 30.
+    pub reference_follows: bool,
+}
+
+impl Default for StepAdaptation {
+    /// W = 1000, G1-sized reach boxes ([`StepReach::sagittal`],
+    /// [`StepReach::lateral`]), 0.1 s, 2 cm, the nominal reference: a footstep
+    /// moves when the soft support rows would otherwise be violated, not to trim
+    /// the tracking cost.
+    fn default() -> Self {
+        Self {
+            step_weight: 1000.0,
+            reach: [StepReach::sagittal(), StepReach::lateral()],
+            min_swing_remaining: 0.1,
+            aim_threshold: 0.02,
+            reference_follows: false,
+        }
+    }
+}
+
+impl StepAdaptation {
+    /// The setting that is not finite and positive, with its value.
+    pub fn bad_setting(&self) -> Option<(&'static str, f64)> {
+        let reach_ok = self
+            .reach
+            .iter()
+            .all(|r| r.min.is_finite() && r.max.is_finite() && r.min <= r.max);
+        if !reach_ok {
+            return Some(("stepping.reach", f64::NAN));
+        }
+        if !(self.aim_threshold.is_finite() && self.aim_threshold >= 0.0) {
+            return Some(("stepping.aim_threshold", self.aim_threshold));
+        }
+        [
+            ("stepping.step_weight", self.step_weight),
+            ("stepping.min_swing_remaining", self.min_swing_remaining),
+        ]
+        .into_iter()
+        .find(|(_, v)| !(v.is_finite() && *v > 0.0))
+    }
+}
+
+pub(super) enum StackMpc {
+    Fixed(LipmController),
+    Stepping {
+        controller: SteppingLipmController,
+        /// Whether each axis has finished a tick.
+        answered: [bool; 2],
+        /// The MPC tick of the plan's time 0, T, and how far the plan has been
+        /// advanced by early touch-downs, s ([`StackMpc::advance_plan`]).
+        origin: usize,
+        dt: f64,
+        advanced: f64,
+    },
+}
+
+impl StackMpc {
+    /// The MPC of `plans` (x, y) under `config`, adapting footsteps when `stepping`
+    /// says so, with room for re-plans of `capacity` seconds and `positions` feet.
+    pub(super) fn new(
+        plans: &[FootstepPlan; 2],
+        duration: f64,
+        capacity: f64,
+        positions: usize,
+        config: &LipmConfig,
+        stepping: Option<&StepAdaptation>,
+    ) -> Result<Self, LipmError> {
+        let Some(stepping) = stepping else {
+            return Ok(Self::Fixed(LipmController::with_capacity(
+                plans, duration, capacity, config,
+            )?));
+        };
+        let config = SteppingLipmConfig {
+            lipm: *config,
+            step_weight: stepping.step_weight,
+            reach: stepping.reach,
+            reference_follows: stepping.reference_follows,
+            ..SteppingLipmConfig::default()
+        };
+        Ok(Self::Stepping {
+            controller: SteppingLipmController::with_capacity(plans, duration, positions, &config)?,
+            answered: [false; 2],
+            origin: 0,
+            dt: config.lipm.params.dt,
+            advanced: 0.0,
+        })
+    }
+
+    /// The footstep-adapting controller, if this is one.
+    pub(super) fn stepping(&self) -> Option<&SteppingLipmController> {
+        match self {
+            Self::Stepping { controller, .. } => Some(controller),
+            Self::Fixed(_) => None,
+        }
+    }
+
+    pub(super) fn stepping_mut(&mut self) -> Option<&mut SteppingLipmController> {
+        match self {
+            Self::Stepping { controller, .. } => Some(controller),
+            Self::Fixed(_) => None,
+        }
+    }
+
+    /// The plan time of MPC tick k, s.
+    fn plan_time(origin: usize, dt: f64, advanced: f64, k: usize) -> f64 {
+        k.saturating_sub(origin) as f64 * dt + advanced
+    }
+
+    /// Moves the footstep-adapting plan `by` seconds ahead (a foot landed that much
+    /// early); the fixed plan keeps its time.
+    pub(super) fn advance_plan(&mut self, by: f64) {
+        if let Self::Stepping { advanced, .. } = self {
+            *advanced += by;
+        }
+    }
+
+    /// Commits the feet that have landed by MPC tick k (footstep adaptation only).
+    pub(super) fn land(&mut self, k: usize) -> [Option<Landing>; 2] {
+        match self {
+            Self::Stepping {
+                controller,
+                origin,
+                dt,
+                advanced,
+                ..
+            } => controller.land(Self::plan_time(*origin, *dt, *advanced, k)),
+            Self::Fixed(_) => [None; 2],
+        }
+    }
+
+    /// Starts MPC tick k of `axis` with at most `max_iterations` solver iterations now.
+    pub(super) fn begin(
+        &mut self,
+        axis: usize,
+        k: usize,
+        m: &Measurement,
+        max_iterations: u32,
+    ) -> Result<TickProgress, StepError> {
+        match self {
+            Self::Fixed(c) => c.begin(axis, k, m, max_iterations),
+            Self::Stepping {
+                controller,
+                answered,
+                origin,
+                dt,
+                advanced,
+            } => {
+                let t = Self::plan_time(*origin, *dt, *advanced, k);
+                let progress = controller.begin(axis, t, m, max_iterations)?;
+                answered[axis] = true;
+                Ok(progress)
+            }
+        }
+    }
+
+    pub(super) fn advance(&mut self, axis: usize, max_iterations: u32) -> TickProgress {
+        match self {
+            Self::Fixed(c) => c.advance(axis, max_iterations),
+            Self::Stepping { controller, .. } => controller.advance(axis, max_iterations),
+        }
+    }
+
+    pub(super) fn command(&self, axis: usize) -> Option<AxisCommand> {
+        match self {
+            Self::Fixed(c) => c.command(axis),
+            Self::Stepping {
+                controller, answered, ..
+            } => (answered[axis] && !controller.in_progress(axis)).then(|| controller.command(axis)),
+        }
+    }
+
+    pub(super) fn predicted_com(&self, axis: usize) -> &[f64] {
+        match self {
+            Self::Fixed(c) => c.predicted_com(axis),
+            Self::Stepping { controller, .. } => controller.predicted_com(axis),
+        }
+    }
+
+    /// `[pmin, pmax, pref]` of `axis` at MPC tick k.
+    pub(super) fn support_at(&self, axis: usize, k: usize) -> [f64; 3] {
+        match self {
+            Self::Fixed(c) => {
+                let tl = c.timeline(axis);
+                let i = k.saturating_sub(c.origin()).min(tl.len().saturating_sub(1));
+                [tl.pmin[i], tl.pmax[i], tl.pref[i]]
+            }
+            Self::Stepping {
+                controller,
+                origin,
+                dt,
+                advanced,
+                ..
+            } => {
+                let s = controller
+                    .plan(axis)
+                    .support_at(Self::plan_time(*origin, *dt, *advanced, k));
+                [s.pmin, s.pmax, s.pref]
+            }
+        }
+    }
+
+    /// New references between ticks, their time 0 at MPC tick `origin`.
+    pub(super) fn replan(&mut self, plans: &[FootstepPlan; 2], duration: f64, origin: usize) -> Result<(), LipmError> {
+        match self {
+            Self::Fixed(c) => c.replan(plans, duration, origin),
+            Self::Stepping {
+                controller,
+                answered,
+                origin: o,
+                advanced,
+                ..
+            } => {
+                controller.replan(plans)?;
+                *answered = [false; 2];
+                *o = origin;
+                *advanced = 0.0;
+                Ok(())
+            }
+        }
+    }
+}
