@@ -43,6 +43,11 @@ pub struct BenchHumanoidArgs {
     /// footstep-adapting form (all but E clip), beside the fixed ones.
     #[arg(long)]
     stepping: bool,
+    /// Search each walking cell with the push at K instants spread over one step
+    /// cycle from 2.6 s (1: at 2.6 s only); the table then shows the smallest and
+    /// the mean threshold over them.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    phase_sweep: usize,
     /// The adaptive rows' W of ½ W δ² per adapted footstep (1/m²).
     #[arg(long, default_value_t = poise::humanoid::StepAdaptation::default().step_weight)]
     step_weight: f64,
@@ -70,6 +75,8 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
     };
     config.search.grid_step = args.grid;
     config.search.resolution = args.resolution;
+    config.push_phases = args.phase_sweep;
+    config.validate()?;
     if args.stepping {
         if !(args.step_weight.is_finite() && args.step_weight > 0.0) {
             anyhow::bail!("--step-weight must be finite and > 0 (got {})", args.step_weight);
@@ -83,7 +90,11 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
         .map(|f| config.schemes.iter().filter(|&&s| f.applies_to(s)).count())
         .sum::<usize>()
         * config.objectives.len()
-        * config.columns.len();
+        * config
+            .columns
+            .iter()
+            .map(|&c| config.push_starts(c).len())
+            .sum::<usize>();
     let bar = crate::bench_cmd::progress_bar(total, args.quiet);
     let started = std::time::Instant::now();
     let cells = bench_humanoid(&config, &|cell: &HumanoidCell| {
@@ -119,6 +130,25 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A cell's threshold, or over a phase sweep "min / mean" of its instants' ("falls"
+/// when an unpushed run falls: that instant's threshold counts as 0 in the mean).
+fn cell_text(instants: &[&HumanoidCell]) -> String {
+    match instants {
+        [] => String::new(),
+        [one] => one.max_impulse.map_or_else(|| "falls".into(), |x| format!("{x:.2}")),
+        many => {
+            let values: Vec<f64> = many.iter().map(|c| c.max_impulse.unwrap_or(0.0)).collect();
+            let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let mean = values.iter().sum::<f64>() / values.len() as f64;
+            if many.iter().all(|c| c.max_impulse.is_none()) {
+                "falls".into()
+            } else {
+                format!("{min:.2} / {mean:.2}")
+            }
+        }
+    }
+}
+
 /// "D COP", or "D COP step" for an adaptive-footstep row.
 fn row_label(scheme: Scheme, objective: Output, footsteps: Footsteps) -> String {
     let suffix = if footsteps == Footsteps::Adaptive { " step" } else { "" };
@@ -134,8 +164,13 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "Largest pelvis push survived, N·s (force × {:.2} s; standing pushed at 1 s, walking at 2.6 s) | G1, MPC + WBC, {} | {:.0} s",
+        "Largest pelvis push survived, N·s (force × {:.2} s; standing pushed at 1 s, walking at {}) | G1, MPC + WBC, {} | {:.0} s",
         config.push_duration,
+        if config.push_phases > 1 {
+            format!("{} instants over one step cycle from 2.6 s: min / mean", config.push_phases)
+        } else {
+            "2.6 s".into()
+        },
         match config.state {
             StateSource::Truth => "ground truth".to_string(),
             StateSource::Estimated => format!(
@@ -148,7 +183,7 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
     );
     let _ = write!(out, "{:<12}", "");
     for c in &config.columns {
-        let _ = write!(out, "{:>12}", c.label());
+        let _ = write!(out, "{:>16}", c.label());
     }
     out.push('\n');
     for &footsteps in &config.footsteps {
@@ -156,14 +191,16 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
             for &objective in &config.objectives {
                 let _ = write!(out, "{:<12}", row_label(scheme, objective, footsteps));
                 for col in &config.columns {
-                    let cell = cells.iter().find(|c| {
-                        c.scheme == scheme && c.objective == objective && c.column == *col && c.footsteps == footsteps
-                    });
-                    let text = match cell.and_then(|c| c.max_impulse) {
-                        Some(x) => format!("{x:.2}"),
-                        None => "falls".into(),
-                    };
-                    let _ = write!(out, "{text:>12}");
+                    let of_cell: Vec<&HumanoidCell> = cells
+                        .iter()
+                        .filter(|c| {
+                            c.scheme == scheme
+                                && c.objective == objective
+                                && c.column == *col
+                                && c.footsteps == footsteps
+                        })
+                        .collect();
+                    let _ = write!(out, "{:>16}", cell_text(&of_cell));
                 }
                 out.push('\n');
             }
@@ -174,9 +211,10 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
         if let Some((impulse, reason)) = &c.first_failure {
             let _ = writeln!(
                 out,
-                "  {:<12} {:<8} {impulse:>6.2} N·s: {reason}",
+                "  {:<12} {:<8} pushed at {:.2} s, {impulse:>6.2} N·s: {reason}",
                 row_label(c.scheme, c.objective, c.footsteps),
-                c.column.label()
+                c.column.label(),
+                c.push_start
             );
         }
     }
@@ -207,15 +245,18 @@ fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
                 .iter()
                 .enumerate()
                 .filter_map(|(i, &scheme)| {
+                    // Over a phase sweep, the smallest threshold of the instants.
                     cells
                         .iter()
-                        .find(|c| {
+                        .filter(|c| {
                             c.scheme == scheme
                                 && c.objective == objective
                                 && c.column == *col
                                 && c.footsteps == footsteps
                         })
-                        .map(|c| (i as f64, c.max_impulse.unwrap_or(0.0)))
+                        .map(|c| c.max_impulse.unwrap_or(0.0))
+                        .reduce(f64::min)
+                        .map(|x| (i as f64, x))
                 })
                 .collect();
             let suffix = if footsteps == Footsteps::Adaptive {
@@ -251,6 +292,7 @@ mod tests {
                         objective,
                         column,
                         footsteps: Footsteps::Fixed,
+                        push_start: column.push_start(),
                         max_impulse: (i > 0).then_some(2.0 * i as f64),
                         first_failure: None,
                         runs: 1,

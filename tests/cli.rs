@@ -450,6 +450,7 @@ fn walk_rejects_bad_arguments() {
         &["walk", "--stepping", "on", "--step-weight", "0"],
         &["walk", "--stepping", "on", "--aim-threshold", "nan"],
         &["bench-humanoid", "--stepping", "--step-weight", "-1"],
+        &["bench-humanoid", "--phase-sweep", "0"],
         &["plant", "--robot", "g1", "--rt-priority", "0"],
         // The humanoid pair's flags: a robot that does not walk, a LIPM scenario for
         // the robot, a pelvis push in the wrong syntax, humanoid flags without a robot.

@@ -473,10 +473,10 @@ mod tests {
     fn a_replan_starts_the_new_plan_fresh() {
         let plan = FootstepPlan::walk_10s();
         let config = SteppingLipmConfig::default();
-        let mut c = SteppingLipmController::with_capacity(&[plan.clone()], 10.0, 20, &config).unwrap();
+        let mut c = SteppingLipmController::with_capacity(std::slice::from_ref(&plan), 10.0, 20, &config).unwrap();
         c.freeze_next_step(0, 0.03);
         let shorter = FootstepPlan::straight(3, 0.1);
-        c.replan(&[shorter.clone()]).unwrap();
+        c.replan(std::slice::from_ref(&shorter)).unwrap();
         assert_eq!(c.plan(0), &shorter);
         assert!(!c.next_step_frozen(0));
         assert_eq!(c.offsets(0), [0.0; ADAPTED_STEPS]);

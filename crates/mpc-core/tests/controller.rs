@@ -370,10 +370,38 @@ fn soft_constraints_always_have_a_solution() {
         xdd: 0.0,
         p: 0.3,
     };
+    // The COP starts 0.3 m outside the support and moves at most 2 m/s: the hard QP
+    // is infeasible, so every soft optimum leaves the support. They are one optimum:
+    // every backend's first input and predicted COP equal the first backend's.
+    let mut first: Option<(BackendKind, f64, Vec<f64>)> = None;
     for kind in BackendKind::ALL {
         let mut mpc = Mpc::new(MpcConfig::default().backend(kind).constraints(ConstraintSet::soft())).unwrap();
         let cmd = mpc.step(&runaway, &preview).unwrap();
         assert_eq!(cmd.status, QpStatus::Solved, "{kind:?}");
+        let violation: f64 = cmd
+            .predicted_cop
+            .iter()
+            .zip(preview.pmin.iter().zip(preview.pmax))
+            .map(|(p, (lo, hi))| (lo - p).max(0.0) + (p - hi).max(0.0))
+            .sum();
+        assert!(
+            violation > 1e-2,
+            "{kind:?}: the soft optimum leaves the support by only {violation}"
+        );
+        match &first {
+            None => first = Some((kind, cmd.u0, cmd.predicted_cop.to_vec())),
+            Some((reference, u0, cop)) => {
+                let (close, rel) = rel_close(&[cmd.u0], &[*u0], 1e-4);
+                assert!(close, "{kind:?} u0 {} against {reference:?}'s {u0} ({rel:.1e})", cmd.u0);
+                let d = cmd
+                    .predicted_cop
+                    .iter()
+                    .zip(cop)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(d < 1e-4, "{kind:?}: predicted COP {d} m from {reference:?}'s");
+            }
+        }
     }
 }
 

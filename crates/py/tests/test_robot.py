@@ -203,7 +203,8 @@ def test_integrate_keeps_unit_quaternion():
 @pytest.mark.parametrize("floating", [True, False], ids=["floating", "fixed"])
 @pytest.mark.parametrize("name", list(URDF))
 def test_matches_pinocchio(name, floating):
-    pin = pytest.importorskip("pinocchio")
+    # A test requirement (requirements-test.txt): missing, this fails, never skips.
+    import pinocchio as pin
     path = ROBOTS / URDF[name]
     if not path.exists():
         pytest.skip(f"{path} not found (tests run outside the repository)")

@@ -133,11 +133,22 @@ def test_single_stance(robot):
     check_physics(robot, wbc, q, v, out, stance=FEET[:1])
     assert np.all(out["forces"][1] == 0) and np.all(np.isnan(out["cop"][1]))
     assert out["errors"]["swing"][0] == 0 and out["errors"]["swing"][1] > 0
-    # A swing target moves the swing error.
+    # A swing target 5 cm above the foot accelerates the foot up, toward it: the
+    # foot origin's acceleration J qdd + J̇ v (the drift by a second difference, as
+    # com_acceleration) gains an upward part, and far more than any sideways one.
     target = robot.frame_placement(q, FEET[1])
     target[2, 3] += 0.05
     lifted = wbc.solve(q, v, contacts="left", right_foot=target)
-    assert lifted["errors"]["swing"][1] != out["errors"]["swing"][1]
+    check_physics(robot, wbc, q, v, lifted, stance=FEET[:1])
+
+    def foot_acceleration(qdd, h=1e-4):
+        p = lambda x: robot.frame_placement(x, FEET[1])[:3, 3]
+        drift = (p(robot.integrate(q, v, h)) - 2 * p(q) + p(robot.integrate(q, v, -h))) / h**2
+        return robot.frame_jacobian(q, FEET[1])[:3] @ qdd + drift
+
+    up = foot_acceleration(lifted["qdd"]) - foot_acceleration(out["qdd"])
+    assert up[2] > 1.0, f"the foot's acceleration changed by {up} m/s²"
+    assert abs(up[2]) > 3 * np.hypot(up[0], up[1]), up
 
 
 def test_cop_reference_moves_the_cop(robot):

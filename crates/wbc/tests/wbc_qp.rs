@@ -559,32 +559,30 @@ fn ipm_solves_every_tick_of_a_varied_sequence() {
     println!("varied: mean {:.1} iterations, max {max_it}", total_it as f64 / 300.0);
 }
 
-/// Prints the mean tick time over 200 ticks (run with `--release --nocapture`);
-/// timing is reported, never asserted (DESIGN §9).
+/// The same tick repeated gives the same answer (the tick keeps no state that
+/// changes it: warm starts shorten solves, they do not move the optimum beyond the
+/// solver's tolerance), solved every time. How long a tick takes is measured by
+/// `cargo bench --bench wbc_tick` (`./scripts/bench_wbc.sh`), never here.
 #[test]
-fn timing_report() {
+fn a_repeated_tick_gives_the_same_answer() {
     for solver in WbcSolver::ALL {
-        timing_with(solver);
+        let (mut ctl, mut data, q, v, mut r) = setup(solver);
+        r.com_acc = Vector3::new(0.1, 0.05, 0.0);
+        let first = ctl.step(&mut data, &q, &v, &r).unwrap().clone();
+        assert!(
+            first.status.usable() && !first.fallback,
+            "{solver:?}: {:?}",
+            first.status
+        );
+        for k in 0..20 {
+            let out = ctl.step(&mut data, &q, &v, &r).unwrap();
+            assert!(
+                out.status.usable() && !out.fallback,
+                "{solver:?} tick {k}: {:?}",
+                out.status
+            );
+            let d = (&out.tau - &first.tau).amax();
+            assert!(d < 1e-6, "{solver:?} tick {k}: torques {d} N·m from the first tick's");
+        }
     }
-}
-
-fn timing_with(solver: WbcSolver) {
-    let (mut ctl, mut data, q, v, mut r) = setup(solver);
-    r.com_acc = Vector3::new(0.1, 0.05, 0.0);
-    let n = 200;
-    let t0 = std::time::Instant::now();
-    let mut solve = 0.0;
-    let mut iters = 0;
-    for _ in 0..n {
-        let out = ctl.step(&mut data, &q, &v, &r).unwrap();
-        solve += out.solve_time;
-        iters += out.iterations;
-    }
-    let tick = t0.elapsed().as_secs_f64() / n as f64;
-    println!(
-        "{solver:?} G1 two feet: tick {:.3} ms, solve {:.3} ms, {:.1} iterations",
-        tick * 1e3,
-        solve / n as f64 * 1e3,
-        iters as f64 / n as f64
-    );
 }

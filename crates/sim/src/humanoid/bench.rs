@@ -11,6 +11,12 @@
 //! rows already sample supports as the plant judges them (the WBC tracks the COP
 //! command, not the MPC's stage samples).
 //!
+//! With a phase sweep ([`HumanoidBenchConfig::push_phases`] = K, `--phase-sweep K`)
+//! each walking cell is searched K times, the push starting at K instants spread
+//! evenly over one step cycle (0.8 s) from 2.6 s (step 3's single support, then its double
+//! support): a threshold of a chaotic closed loop at one instant says little, its
+//! spread over the gait's phase says more. Standing cells keep their one instant.
+//!
 //! The impulse is searched with [`max_rejectable`]: a 2 N·s grid from 0 up to the
 //! first fall, bisected to 0.25 N·s. A cell that falls unpushed reports `None`.
 //! Cells run in parallel (rayon); each run is the full scenario to its end.
@@ -88,11 +94,19 @@ impl BenchColumn {
         }
     }
 
-    /// The scenario with a push of `impulse` N·s.
-    pub fn scenario(&self, impulse: f64, duration: f64) -> HumanoidScenario {
-        let (name, start) = match self.mode {
-            BenchMode::Standing => ("g1-stand", 1.0),
-            BenchMode::Walking => ("g1-walk", 2.6),
+    /// When the push starts by default, s: 1 s into standing, 2.6 s into walking.
+    pub fn push_start(&self) -> f64 {
+        match self.mode {
+            BenchMode::Standing => 1.0,
+            BenchMode::Walking => 2.6,
+        }
+    }
+
+    /// The scenario with a push of `impulse` N·s starting at `start` s.
+    pub fn scenario(&self, impulse: f64, start: f64, duration: f64) -> HumanoidScenario {
+        let name = match self.mode {
+            BenchMode::Standing => "g1-stand",
+            BenchMode::Walking => "g1-walk",
         };
         let push =
             (impulse > 0.0).then(|| PelvisPush::impulse(impulse, start, duration, self.axis == PushAxis::Lateral));
@@ -157,12 +171,18 @@ poise_settings::settings! {
         pub footsteps: Vec<Footsteps> = vec![Footsteps::Fixed],
         /// The adaptation of the adaptive rows.
         pub stepping: StepAdaptation = StepAdaptation::default(),
+        /// Push instants per walking cell over one step cycle (module docs); 1: at
+        /// 2.6 s only.
+        pub push_phases: usize = 1,
     }
 }
 
 impl HumanoidBenchConfig {
     /// Refuses pinned rows; each walk checks its own settings.
     pub fn validate(&self) -> Result<(), WalkError> {
+        if !(1..=Self::MAX_PUSH_PHASES).contains(&self.push_phases) {
+            return Err(WalkError::BadPushPhases(self.push_phases));
+        }
         if self.footsteps.contains(&Footsteps::Pinned) {
             return Err(WalkError::Unsupported(
                 "pinned footsteps are a LIPM benchmark row (bench-disturbance --stepping)",
@@ -170,15 +190,32 @@ impl HumanoidBenchConfig {
         }
         Ok(())
     }
+
+    /// The most push instants a walking cell may be searched at.
+    pub const MAX_PUSH_PHASES: usize = 64;
+
+    /// The push instants of `column`, s.
+    pub fn push_starts(&self, column: BenchColumn) -> Vec<f64> {
+        let phases = match column.mode {
+            BenchMode::Standing => 1,
+            BenchMode::Walking => self.push_phases.max(1),
+        };
+        // The walks' step cycle: single then double support (WalkConfig's timing).
+        let timing = poise_humanoid::WalkingConfig::default().timing;
+        let cycle = (timing.single_support + timing.double_support) / phases as f64;
+        (0..phases).map(|i| column.push_start() + i as f64 * cycle).collect()
+    }
 }
 
-/// One cell: a scheme × objective × column.
+/// One cell: a scheme × objective × column (× push instant).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct HumanoidCell {
     pub scheme: Scheme,
     pub objective: Output,
     pub column: BenchColumn,
     pub footsteps: Footsteps,
+    /// When the push started, s.
+    pub push_start: f64,
     /// The largest impulse survived, N·s; `None` if the unpushed run falls.
     pub max_impulse: Option<f64>,
     /// The smallest impulse that failed and why.
@@ -198,16 +235,18 @@ pub fn bench_humanoid(
         for &scheme in config.schemes.iter().filter(|&&s| footsteps.applies_to(s)) {
             for &objective in &config.objectives {
                 for &column in &config.columns {
-                    jobs.push((scheme, objective, column, footsteps));
+                    for start in config.push_starts(column) {
+                        jobs.push((scheme, objective, column, footsteps, start));
+                    }
                 }
             }
         }
     }
     jobs.par_iter()
-        .map(|&(scheme, objective, column, footsteps)| {
+        .map(|&(scheme, objective, column, footsteps, start)| {
             let mut error = None;
             let search = max_rejectable(&config.search, |impulse| {
-                let mut walk = WalkConfig::new(column.scenario(impulse, config.push_duration));
+                let mut walk = WalkConfig::new(column.scenario(impulse, start, config.push_duration));
                 walk.scheme = scheme;
                 walk.objective = objective;
                 walk.state = config.state;
@@ -235,6 +274,7 @@ pub fn bench_humanoid(
                 objective,
                 column,
                 footsteps,
+                push_start: start,
                 max_impulse: search.max_accel,
                 first_failure: search.first_failure.map(|(i, f)| (i, f.describe())),
                 runs: search.runs,
@@ -256,5 +296,33 @@ mod tests {
             assert_eq!(column.name().replace('-', " "), column.label());
         }
         assert!("stand-z".parse::<BenchColumn>().is_err());
+    }
+
+    #[test]
+    fn a_phase_sweep_spreads_the_walking_pushes_over_one_step_cycle() {
+        let config = HumanoidBenchConfig {
+            push_phases: 4,
+            ..HumanoidBenchConfig::default()
+        };
+        let [stand, _, walk, _] = BenchColumn::ALL;
+        assert_eq!(config.push_starts(stand), vec![1.0]);
+        let starts = config.push_starts(walk);
+        assert_eq!(starts.len(), 4);
+        for (i, t) in starts.iter().enumerate() {
+            assert!((t - (2.6 + 0.2 * i as f64)).abs() < 1e-12, "{starts:?}");
+        }
+        assert_eq!(HumanoidBenchConfig::default().push_starts(walk), vec![2.6]);
+        for bad in [0, HumanoidBenchConfig::MAX_PUSH_PHASES + 1] {
+            let config = HumanoidBenchConfig {
+                push_phases: bad,
+                ..HumanoidBenchConfig::default()
+            };
+            assert!(matches!(config.validate(), Err(WalkError::BadPushPhases(_))));
+        }
+        let pinned = HumanoidBenchConfig {
+            footsteps: vec![Footsteps::Pinned],
+            ..HumanoidBenchConfig::default()
+        };
+        assert!(matches!(pinned.validate(), Err(WalkError::Unsupported(_))));
     }
 }

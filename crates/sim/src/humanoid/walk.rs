@@ -153,6 +153,8 @@ pub enum WalkError {
     Settle(f64),
     #[error("unsupported: {0}")]
     Unsupported(&'static str),
+    #[error("push_phases must be in 1..=64, got {0}")]
+    BadPushPhases(usize),
     /// An update changed a field fixed when the walk was built
     /// (`WalkConfig::validate_as_update`).
     #[error(transparent)]
