@@ -53,6 +53,10 @@ pub struct SteppingArgs {
     /// With `--stepping on`: W of ½ W δ² per adapted footstep (1/m²).
     #[arg(long, default_value_t = StepAdaptation::default().step_weight)]
     pub step_weight: f64,
+    /// With `--stepping on`: W_c of ½ W_c (δ − δ_last)², the cost of moving a
+    /// footstep from where the last MPC tick put it (1/m²).
+    #[arg(long, default_value_t = StepAdaptation::default().change_weight)]
+    pub step_change_weight: f64,
     /// With `--stepping on`: the smallest footstep offset the swing foot follows, m.
     #[arg(long, default_value_t = StepAdaptation::default().aim_threshold)]
     pub aim_threshold: f64,
@@ -71,11 +75,18 @@ impl SteppingArgs {
         if !(self.step_weight.is_finite() && self.step_weight > 0.0) {
             anyhow::bail!("--step-weight must be finite and > 0 (got {})", self.step_weight);
         }
+        if !(self.step_change_weight.is_finite() && self.step_change_weight >= 0.0) {
+            anyhow::bail!(
+                "--step-change-weight must be finite and >= 0 (got {})",
+                self.step_change_weight
+            );
+        }
         if !(self.aim_threshold.is_finite() && self.aim_threshold >= 0.0) {
             anyhow::bail!("--aim-threshold must be finite and >= 0 (got {})", self.aim_threshold);
         }
         Ok((self.stepping == OnOff::On).then(|| StepAdaptation {
             step_weight: self.step_weight,
+            change_weight: self.step_change_weight,
             aim_threshold: self.aim_threshold,
             ..StepAdaptation::default()
         }))

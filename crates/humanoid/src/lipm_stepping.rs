@@ -42,6 +42,9 @@ poise_settings::settings! {
         [setup] pub lipm: LipmConfig = LipmConfig::default(),
         /// W of ½ W δ² per adapted footstep (1/m², the tracking cost's units).
         [setup] pub step_weight: f64 = 1.0,
+        /// W_c of ½ W_c (δ − δ_last)², the cost of moving a footstep from where the
+        /// last tick put it (1/m²; 0: none).
+        [setup] pub step_change_weight: f64 = 0.0,
         /// Reach of a step along x and along y.
         #[serde(skip)]
         [setup] pub reach: [StepReach; 2] = [StepReach::sagittal(), StepReach::lateral()],
@@ -82,6 +85,7 @@ impl SteppingLipmConfig {
             pd_max: lipm.pd_max,
             constraints,
             step_weight: self.step_weight,
+            step_change_weight: self.step_change_weight,
             ..SteppingConfig::default()
         })
     }
@@ -257,6 +261,8 @@ impl SteppingLipmController {
         let (p, objective) = (self.params, self.objective);
         let a = &mut self.axes[axis];
         a.plan.stepping_into(t, p.dt, p.n, &a.reach, &mut a.timeline);
+        // The change cost's anchor: the last tick's offsets (shifted at a landing).
+        a.timeline.anchor = a.offsets;
         if let (Some(f), Some((lo, hi))) = (a.frozen, a.timeline.reach[0]) {
             // The foot is committed to its place: δ₁ held there (a box of ± 0.1 mm,
             // inside the reach box the offset came from).

@@ -194,10 +194,17 @@ fn the_riccati_optimum_of_the_stepping_qp_is_clarabels() {
         (Formulation::E, ConstraintSet::soft(), 1.1, -0.3),
         (Formulation::E, ConstraintSet::ZmpAndRate, 1.65, 0.05),
     ];
-    for (formulation, constraints, t, dv) in cases {
-        let structure = SteppingStructure::new(formulation, Output::Cop, &params, 2.0, constraints, 1.0).unwrap();
+    // Each case also with the change cost toward an anchor (W_c = 50, the last
+    // tick's offsets made up): its linear input term at stage 0 is the QP's too.
+    let with_change = cases.iter().map(|&c| (c, 50.0, [-0.04, -0.06]));
+    let cases = cases.iter().map(|&c| (c, 0.0, [0.0; 2])).chain(with_change);
+    for ((formulation, constraints, t, dv), change_weight, anchor) in cases {
+        let structure = SteppingStructure::new(formulation, Output::Cop, &params, 2.0, constraints, 1.0)
+            .unwrap()
+            .with_change_weight(change_weight);
         let mut qp: OcpQp = structure.template.clone();
         plan.stepping_into(t, params.dt, params.n, &StepReach::lateral(), &mut timeline);
+        timeline.anchor = anchor;
         let s = plan.support_at(t);
         let m = Measurement {
             x: s.pref,
@@ -399,4 +406,47 @@ fn a_sliced_tick_equals_the_whole_tick() {
         assert_eq!(b.iterations, iterations, "tick {k}");
     }
     assert!(slices_seen > 0, "no tick needed more than one slice");
+}
+
+/// The change cost pulls the offsets toward its anchor: at W_c ≫ W the first offset
+/// is the anchor's, at W_c = 0 the anchor is ignored.
+#[test]
+fn the_change_cost_holds_a_footstep_where_the_last_tick_put_it() {
+    let config = SteppingConfig {
+        constraints: ConstraintSet::soft(),
+        ..SteppingConfig::default()
+    };
+    let params = config.params;
+    let plan = lateral_plan(6);
+    let mut timeline = SteppingTimeline::with_capacity(params.n);
+    let t = 1.1;
+    plan.stepping_into(t, params.dt, params.n, &StepReach::lateral(), &mut timeline);
+    let s = plan.support_at(t);
+    let m = Measurement {
+        x: s.pref,
+        xd: -0.3,
+        xdd: 0.0,
+        p: s.pref,
+    };
+    let offsets = |change_weight: f64, anchor: [f64; 2]| {
+        let mut mpc = SteppingMpc::new(SteppingConfig {
+            step_change_weight: change_weight,
+            ..config
+        })
+        .unwrap();
+        let mut tl = timeline.clone();
+        tl.anchor = anchor;
+        mpc.step(&m, &tl.preview()).unwrap().offsets
+    };
+    let free = offsets(0.0, [0.0; 2]);
+    assert!(free[0] < -0.02, "the push moved the next step by {} m", free[0]);
+    assert_eq!(offsets(0.0, [-0.01, -0.01]), free, "W_c = 0 ignores the anchor");
+    let anchor = [free[0] + 0.03, free[1] + 0.03];
+    let held = offsets(1e6, anchor);
+    assert!(
+        (held[0] - anchor[0]).abs() < 2e-3,
+        "held at {held:?}, anchor {anchor:?}"
+    );
+    let between = offsets(100.0, anchor);
+    assert!(between[0] > free[0] && between[0] < anchor[0], "{between:?}");
 }

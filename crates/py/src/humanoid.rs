@@ -298,7 +298,8 @@ impl PyWalkingController {
         robot = RobotArg::Name("g1".into()), *, formulation = "D", objective = "cop", backend = "riccati",
         horizon = 250, mpc_iterations = Some(3), control_period = 1e-3, single_support = 0.6,
         double_support = 0.2, initial_double_support = 1.0, weight_shift = 0.4, swing_apex = 0.05,
-        max_steps = 64, joint_gains = (0.0, 0.0), stepping = false, step_weight = None, aim_threshold = None
+        max_steps = 64, joint_gains = (0.0, 0.0), stepping = false, step_weight = None, step_change_weight = None,
+        aim_threshold = None
     ))]
     fn new(
         py: Python<'_>,
@@ -318,6 +319,7 @@ impl PyWalkingController {
         joint_gains: (f64, f64),
         stepping: bool,
         step_weight: Option<f64>,
+        step_change_weight: Option<f64>,
         aim_threshold: Option<f64>,
     ) -> PyResult<Self> {
         let robot = match robot {
@@ -345,7 +347,7 @@ impl PyWalkingController {
             max_steps,
             joint_kp: joint_gains.0,
             joint_kd: joint_gains.1,
-            stepping: crate::walk::step_adaptation(stepping, step_weight, aim_threshold)?,
+            stepping: crate::walk::step_adaptation(stepping, step_weight, step_change_weight, aim_threshold)?,
             ..WalkingConfig::default()
         };
         let (nq, nv) = (robot.model().nq, robot.model().nv);

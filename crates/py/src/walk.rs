@@ -127,6 +127,8 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///     stepping: footstep adaptation (DESIGN §14): the MPC chooses the next two
 ///         footsteps and the swing foot follows them.
 ///     step_weight: W of ½ W δ² per adapted footstep (None: the default).
+///     step_change_weight: W_c of ½ W_c (δ − δ_last)², the cost of moving a
+///         footstep from where the last MPC tick put it (None: the default).
 ///     aim_threshold: the smallest offset the swing foot follows, m (None: the
 ///         default).
 ///     log: write a Foxglove MCAP of the robot here (``poise walk --log``).
@@ -148,7 +150,8 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 #[pyo3(signature = (
     scenario = "g1-walk", formulation = "D", objective = "cop", push = None, *, backend = "riccati",
     horizon = 250, mpc_iterations = Some(3), state = "truth", sensors = "realistic", sensor_seed = 1,
-    stepping = false, step_weight = None, aim_threshold = None, log = None, log_every = 20
+    stepping = false, step_weight = None, step_change_weight = None, aim_threshold = None, log = None,
+    log_every = 20
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn walk<'py>(
@@ -165,6 +168,7 @@ pub fn walk<'py>(
     sensor_seed: u64,
     stepping: bool,
     step_weight: Option<f64>,
+    step_change_weight: Option<f64>,
     aim_threshold: Option<f64>,
     log: Option<std::path::PathBuf>,
     log_every: usize,
@@ -213,7 +217,7 @@ pub fn walk<'py>(
         }
     };
     config.sensor_seed = sensor_seed;
-    config.stepping = step_adaptation(stepping, step_weight, aim_threshold)?;
+    config.stepping = step_adaptation(stepping, step_weight, step_change_weight, aim_threshold)?;
     let mut observer = log.map(|path| {
         let metadata = [("command", "poise.walk"), ("scenario", config.scenario.name.as_str())]
             .map(|(k, v)| (k.to_string(), v.to_string()))
@@ -247,27 +251,29 @@ pub fn walk<'py>(
     Ok(d)
 }
 
-/// The footstep adaptation of ``stepping=True`` with the given W and aim threshold
-/// (None: the defaults); a bad value is a ValueError.
+/// The footstep adaptation of ``stepping=True`` with the given W, W_c and aim
+/// threshold (None: the defaults); a bad value is a ValueError.
 pub fn step_adaptation(
     stepping: bool,
     step_weight: Option<f64>,
+    step_change_weight: Option<f64>,
     aim_threshold: Option<f64>,
 ) -> PyResult<Option<poise_humanoid::StepAdaptation>> {
     let defaults = poise_humanoid::StepAdaptation::default();
     let adaptation = poise_humanoid::StepAdaptation {
         step_weight: step_weight.unwrap_or(defaults.step_weight),
+        change_weight: step_change_weight.unwrap_or(defaults.change_weight),
         aim_threshold: aim_threshold.unwrap_or(defaults.aim_threshold),
         ..defaults
     };
     if let Some((name, value)) = adaptation.bad_setting() {
         return Err(PyValueError::new_err(format!(
-            "bad {name} = {value} (must be finite and > 0)"
+            "bad {name} = {value} (not finite, or out of its range)"
         )));
     }
-    if !stepping && (step_weight.is_some() || aim_threshold.is_some()) {
+    if !stepping && (step_weight.is_some() || step_change_weight.is_some() || aim_threshold.is_some()) {
         return Err(PyValueError::new_err(
-            "step_weight and aim_threshold need stepping=True",
+            "step_weight, step_change_weight and aim_threshold need stepping=True",
         ));
     }
     Ok(stepping.then_some(adaptation))

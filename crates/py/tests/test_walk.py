@@ -79,12 +79,15 @@ def test_bad_arguments_raise_value_error(kwargs):
 
 
 def test_adapted_footsteps_step_out_of_a_lateral_push():
-    """With footstep adaptation a 4.5 N·s lateral push toward the swing foot moves that
-    foot's landing outward, and the foot lands where it was aimed."""
-    push = "45N:2.6:0.1:y"
+    """A 6 N·s lateral push toward the swing foot, which G1 falls from on the fixed
+    footsteps, is survived with footstep adaptation: the left foot lands outward of
+    its plan, where it was aimed."""
+    push = "60N:2.6:0.1:y"
     fixed = poise.walk("g1-walk", push=push)
+    assert not fixed["survived"]
     assert fixed["footstep_offsets"].shape == (0, 4)
     r = poise.walk("g1-walk", push=push, stepping=True)
+    assert r["survived"], r["failure"]
     assert r["footstep_offsets"].shape == (len(r["t"]), 4)
     # The step after the push (the third, the left foot's) aimed and landed outward.
     nominal = poise.walk("g1-walk")["landings"]["planned"]

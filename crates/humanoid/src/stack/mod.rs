@@ -34,8 +34,9 @@
 //! [`StepAdaptation::aim_threshold`] off its nominal place, until less than
 //! [`StepAdaptation::min_swing_remaining`] of that motion is left, or it lands early;
 //! from then on the MPC plans with the place the foot will land on. A landed foot
-//! moves the gait's later footsteps with it. A foot that lands early re-times the
-//! walk: gait and MPC plan move ahead to that foot's planned touch-down, so the
+//! moves the gait's later footsteps with it. A foot lands early only once its
+//! horizontal motion is done (before, meeting the ground is a scuff on the way to a
+//! moved footstep, and it swings on); one that does re-times the walk: gait and MPC plan move ahead to that foot's planned touch-down, so the
 //! double support, in which the COP can reach the new foot, starts at once (with
 //! fixed footsteps the plan keeps its clock, as DESIGN §11 says).
 //!
@@ -705,7 +706,16 @@ impl HumanoidStack {
                 Some(step) if self.landed_early[k] == step => FootState::Stance,
                 Some(step) => match self.feet[k] {
                     FootState::Swing { step: current, swing } if current == step => {
-                        if late_half && loaded {
+                        // With adapted footsteps a foot lands early only once it has
+                        // reached its aim: a foot that meets the ground on the way to
+                        // a moved footstep (the body pitched toward it) scuffs, and
+                        // swings on.
+                        let may_land = if self.mpc.stepping().is_some() {
+                            t >= swing.horizontal_end()
+                        } else {
+                            late_half
+                        };
+                        if may_land && loaded {
                             self.landed_early[k] = step;
                             self.freeze_footstep(step, [sole.x, sole.y]);
                             if self.mpc.stepping().is_some() {

@@ -15,6 +15,12 @@ use crate::lipm_stepping::{Landing, SteppingLipmConfig, SteppingLipmController};
 pub struct StepAdaptation {
     /// W of ½ W δ² per adapted footstep (1/m², the tracking cost's units).
     pub step_weight: f64,
+    /// W_c of ½ W_c (δ − δ_last)², the cost of moving a footstep from where the
+    /// last MPC tick put it (1/m²). Without it the footstep QP's answer on G1 flips
+    /// between 0 and its reach box's edge from one tick to the next (the exact-L1
+    /// support rows meet a measured COP that alternates by 1–2 cm between ticks);
+    /// with it a footstep moves when the push keeps asking for it.
+    pub change_weight: f64,
     /// Reach of a step along x and along y, sole centre to sole centre.
     pub reach: [StepReach; 2],
     /// The least horizontal swing motion a re-target leaves the leg, s. Later the
@@ -37,13 +43,14 @@ pub struct StepAdaptation {
 }
 
 impl Default for StepAdaptation {
-    /// W = 1000, G1-sized reach boxes ([`StepReach::sagittal`],
+    /// W = 1000, W_c = 1000, G1-sized reach boxes ([`StepReach::sagittal`],
     /// [`StepReach::lateral`]), 0.1 s, 2 cm, the nominal reference: a footstep
     /// moves when the soft support rows would otherwise be violated, not to trim
-    /// the tracking cost.
+    /// the tracking cost, and stays moved while they would.
     fn default() -> Self {
         Self {
             step_weight: 1000.0,
+            change_weight: 1000.0,
             reach: [StepReach::sagittal(), StepReach::lateral()],
             min_swing_remaining: 0.1,
             aim_threshold: 0.02,
@@ -64,6 +71,9 @@ impl StepAdaptation {
         }
         if !(self.aim_threshold.is_finite() && self.aim_threshold >= 0.0) {
             return Some(("stepping.aim_threshold", self.aim_threshold));
+        }
+        if !(self.change_weight.is_finite() && self.change_weight >= 0.0) {
+            return Some(("stepping.change_weight", self.change_weight));
         }
         [
             ("stepping.step_weight", self.step_weight),
@@ -107,6 +117,7 @@ impl StackMpc {
         let config = SteppingLipmConfig {
             lipm: *config,
             step_weight: stepping.step_weight,
+            step_change_weight: stepping.change_weight,
             reach: stepping.reach,
             reference_follows: stepping.reference_follows,
             ..SteppingLipmConfig::default()

@@ -45,6 +45,9 @@ pub struct SteppingConfig {
     /// W of ½ W δ², the cost of moving a footstep by δ from its nominal place, in the
     /// tracking cost's units (Q = 1 per m² and stage).
     pub step_weight: f64,
+    /// W_c of ½ W_c (δ − anchor)², the cost of moving a footstep from where the last
+    /// tick put it ([`SteppingStructure::with_change_weight`]); 0: none.
+    pub step_change_weight: f64,
     pub ipm: IpmSettings,
 }
 
@@ -57,6 +60,7 @@ impl Default for SteppingConfig {
             pd_max: 2.0,
             constraints: ConstraintSet::soft(),
             step_weight: 1.0,
+            step_change_weight: 0.0,
             ipm: IpmSettings::default(),
         }
     }
@@ -98,6 +102,9 @@ impl SteppingConfig {
         }
         if !(self.step_weight.is_finite() && self.step_weight > 0.0) {
             return Err(MpcSetupError::BadStepWeight(self.step_weight));
+        }
+        if !(self.step_change_weight.is_finite() && self.step_change_weight >= 0.0) {
+            return Err(MpcSetupError::BadStepWeight(self.step_change_weight));
         }
         if self.params.n > Self::MAX_HORIZON {
             return Err(MpcSetupError::HorizonTooLong {
@@ -165,7 +172,8 @@ impl SteppingMpc {
             config.pd_max,
             config.constraints,
             config.step_weight,
-        )?;
+        )?
+        .with_change_weight(config.step_change_weight);
         let qp = structure.template.clone();
         let solver = RiccatiIpm::new(&qp, config.ipm).map_err(crate::BackendSetupError::from)?;
         let dims = qp.dims;

@@ -62,6 +62,8 @@ pub struct SteppingTimeline {
     pub reach: [Option<(f64, f64)>; ADAPTED_STEPS],
     /// The plan's indices of the adapted steps.
     pub steps: [Option<usize>; ADAPTED_STEPS],
+    /// The change cost's anchor ([`SteppingPreview::anchor`]); the caller's to set.
+    pub anchor: [f64; ADAPTED_STEPS],
 }
 
 impl SteppingTimeline {
@@ -76,6 +78,7 @@ impl SteppingTimeline {
             upper_owner: Vec::with_capacity(n),
             reach: [None; ADAPTED_STEPS],
             steps: [None; ADAPTED_STEPS],
+            anchor: [0.0; ADAPTED_STEPS],
         }
     }
 
@@ -98,6 +101,7 @@ impl SteppingTimeline {
             lower_owner: &self.lower_owner,
             upper_owner: &self.upper_owner,
             reach: self.reach,
+            anchor: self.anchor,
         }
     }
 }

@@ -91,6 +91,9 @@ pub struct SteppingPreview<'a> {
     /// Bounds on δ₁ and on δ₂ − δ₁ (the change of step j's offset from the foot
     /// before it), m; `None`: the step is not in the horizon, its offset stays 0.
     pub reach: [Option<(f64, f64)>; ADAPTED_STEPS],
+    /// The offsets the change cost ½ W_c (δ − anchor)² pulls toward (the last
+    /// tick's; [`SteppingStructure::with_change_weight`]), m.
+    pub anchor: [f64; ADAPTED_STEPS],
 }
 
 /// The constant structure of one axis' footstep-adapting QP (module docs).
@@ -103,6 +106,9 @@ pub struct SteppingStructure {
     pub constraints: ConstraintSet,
     /// W, the cost of a footstep offset: ½ W δ² (scaled as the tracking cost, 1/m²).
     pub step_weight: f64,
+    /// W_c, the cost of moving a footstep from where the last tick put it
+    /// ([`SteppingStructure::with_change_weight`]; 0: none).
+    pub change_weight: f64,
     pub model: LipmModel,
     /// COP of a stage state (of its formulation part: the offsets enter the step rows).
     pub cop_row: RowDVector<f64>,
@@ -190,12 +196,25 @@ impl SteppingStructure {
             pd_max,
             constraints,
             step_weight,
+            change_weight: 0.0,
             model,
             cop_row,
             track_row,
             offset_states,
             template: qp,
         })
+    }
+
+    /// Adds the change cost ½ W_c (δ_j − anchor_j)² per adapted footstep, the anchor
+    /// given per tick ([`SteppingPreview::anchor`]): a footstep the last tick moved
+    /// moves again only for a gain worth W_c, so that an answer flipping from tick
+    /// to tick on a noisy measurement stays where it was. `weight` ≥ 0.
+    pub fn with_change_weight(mut self, weight: f64) -> Self {
+        for j in 0..ADAPTED_STEPS {
+            self.template.r[(1 + j, 1 + j)] += weight;
+        }
+        self.change_weight = weight;
+        self
     }
 
     pub fn dims(&self) -> OcpDims {
@@ -248,6 +267,11 @@ impl SteppingStructure {
                     qp.upper_terminal[terminal(up_row)] = up;
                 }
             }
+        }
+        // ½ W_c (w_j − a_j)² at stage 0, where w_j sets δ_j: W_c on the diagonal
+        // (with_change_weight), −W_c a_j here.
+        for j in 0..ADAPTED_STEPS {
+            qp.r_lin[(1 + j, 0)] = -self.change_weight * preview.anchor[j];
         }
         for (j, &row) in REACH_ROWS.iter().enumerate() {
             for k in 0..n {

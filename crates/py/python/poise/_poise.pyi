@@ -322,6 +322,7 @@ def walk(
     sensor_seed: int = 1,
     stepping: bool = False,
     step_weight: float | None = None,
+    step_change_weight: float | None = None,
     aim_threshold: float | None = None,
     log: str | os.PathLike[str] | None = None,
     log_every: int = 20,
@@ -745,13 +746,16 @@ class WalkingController:
         joint_gains: tuple[float, float] = (0.0, 0.0),
         stepping: bool = False,
         step_weight: float | None = None,
+        step_change_weight: float | None = None,
         aim_threshold: float | None = None,
     ) -> None:
         """``stepping=True`` adapts footsteps (DESIGN §14): the MPC chooses the next
         two footsteps within G1-sized reach boxes, the swing foot follows offsets of
         at least ``aim_threshold`` m (default 0.02) until 0.1 s before its horizontal
         motion ends, and an early touch-down re-times the walk. ``step_weight`` is W
-        of ½ W δ² per footstep (default 1000)."""
+        of ½ W δ² per footstep (default 1000), ``step_change_weight`` W_c of
+        ½ W_c (δ − δ_last)², the cost of moving a footstep from where the last MPC
+        tick put it (default 1000)."""
     def step(
         self,
         t: float,
