@@ -3,13 +3,16 @@
 //! scenarios, with an optional pelvis push. Prints survived or failed with the
 //! reason, the distance walked, the COP margin used, foot slip and landing errors,
 //! and the tick-time percentiles of MPC, WBC and plant; optionally writes a
-//! Foxglove MCAP of the robot and the paper-style per-axis plots.
+//! Foxglove MCAP of the robot and the paper-style per-axis plots. Ctrl-C or SIGTERM
+//! ends the walk at the next plant step and writes all of that for the part walked
+//! (exit 0, as `poise run`; a second signal exits at once with 130).
 
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
 use poise::humanoid::{StepAdaptation, WalkingController};
+use poise::log::install_interrupt_flag;
 use poise::mpc::{BackendKind, Output};
 use poise::sim::humanoid::{
     estimate_sample, run_walk, HumanoidScenario, PelvisPush, StateSource, WalkConfig, WalkObserver, WalkResult,
@@ -186,12 +189,19 @@ impl WalkArgs {
 struct McapObserver {
     log: PlantLog,
     estimated: bool,
+    /// Set by Ctrl-C or SIGTERM: the walk ends at the next plant step, and its log
+    /// and outputs are written as after any other ending.
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl WalkObserver for McapObserver {
     fn on_step(&mut self, plant: &MultibodyPlant, controller: &WalkingController) {
         let estimate = self.estimated.then(|| estimate_sample(plant, controller));
         self.log.record(plant, estimate);
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 
@@ -209,6 +219,7 @@ pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
     let mut observer = McapObserver {
         log,
         estimated: config.state == StateSource::Estimated,
+        stop: install_interrupt_flag()?,
     };
     let result = run_walk(&config, &mut observer)?;
     observer.log.check()?;
@@ -255,6 +266,9 @@ fn print_summary(r: &WalkResult) {
         }
         poise::sim::humanoid::WalkOutcome::Fell { time, reason } => {
             println!("FAILED at t = {time:.3} s: {}", reason.describe())
+        }
+        poise::sim::humanoid::WalkOutcome::Interrupted { time } => {
+            println!("INTERRUPTED at t = {time:.3} s")
         }
     }
     println!(

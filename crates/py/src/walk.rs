@@ -47,7 +47,8 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
     let d = PyDict::new(py);
     d.set_item("survived", r.survived())?;
     match &r.outcome {
-        WalkOutcome::Survived => d.set_item("failure", py.None())?,
+        // Python's walks have no observer that stops them: never interrupted.
+        WalkOutcome::Survived | WalkOutcome::Interrupted { .. } => d.set_item("failure", py.None())?,
         WalkOutcome::Fell { time, reason } => {
             let f = PyDict::new(py);
             f.set_item("time", time)?;

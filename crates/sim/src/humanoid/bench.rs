@@ -257,6 +257,10 @@ pub fn bench_humanoid(
                     Ok(r) => match r.outcome {
                         WalkOutcome::Survived => Ok(()),
                         WalkOutcome::Fell { reason, .. } => Err(reason),
+                        // The bench's walks have no observer that stops them.
+                        WalkOutcome::Interrupted { .. } => Err(FallReason::Controller {
+                            message: "interrupted".into(),
+                        }),
                     },
                     Err(e) => {
                         error.get_or_insert(e);

@@ -216,7 +216,15 @@ impl FallReason {
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum WalkOutcome {
     Survived,
-    Fell { time: f64, reason: FallReason },
+    Fell {
+        time: f64,
+        reason: FallReason,
+    },
+    /// Stopped at `time` because the observer asked ([`WalkObserver::stop_requested`],
+    /// e.g. Ctrl-C); neither survived nor fallen.
+    Interrupted {
+        time: f64,
+    },
 }
 
 /// One touch-down: foot, time, planned and reached sole centre (x, y).
@@ -408,6 +416,12 @@ fn sole_positions(plant: &MultibodyPlant, local: &[Vector3<f64>; 2]) -> [Vector3
 /// Called after every plant step (for logging; the default does nothing).
 pub trait WalkObserver {
     fn on_step(&mut self, _plant: &MultibodyPlant, _controller: &WalkingController) {}
+
+    /// Polled after every plant step: `true` ends the walk there as
+    /// [`WalkOutcome::Interrupted`] (a CLI's Ctrl-C or SIGTERM flag).
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// The walking controller's estimate of the robot beside the plant's truth (the
@@ -726,6 +740,10 @@ pub fn run_walk(config: &WalkConfig, observer: &mut dyn WalkObserver) -> Result<
         observer.on_step(&plant, &controller);
         let stack = controller.stack();
         let t = plant.time() - t_start;
+        if observer.stop_requested() {
+            outcome = WalkOutcome::Interrupted { time: t };
+            break;
+        }
         let rule = rules.after_step(
             &plant,
             t,
