@@ -130,6 +130,19 @@ pub fn run(args: &BenchHumanoidArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The cells of one row and column: one per push instant.
+fn instants(
+    cells: &[HumanoidCell],
+    scheme: Scheme,
+    objective: Output,
+    column: BenchColumn,
+    footsteps: Footsteps,
+) -> impl Iterator<Item = &HumanoidCell> {
+    cells.iter().filter(move |c| {
+        c.scheme == scheme && c.objective == objective && c.column == column && c.footsteps == footsteps
+    })
+}
+
 /// A cell's threshold, or over a phase sweep "min / mean" of its instants' ("falls"
 /// when an unpushed run falls: that instant's threshold counts as 0 in the mean).
 fn cell_text(instants: &[&HumanoidCell]) -> String {
@@ -191,15 +204,7 @@ fn render_table(config: &HumanoidBenchConfig, cells: &[HumanoidCell], elapsed: f
             for &objective in &config.objectives {
                 let _ = write!(out, "{:<12}", row_label(scheme, objective, footsteps));
                 for col in &config.columns {
-                    let of_cell: Vec<&HumanoidCell> = cells
-                        .iter()
-                        .filter(|c| {
-                            c.scheme == scheme
-                                && c.objective == objective
-                                && c.column == *col
-                                && c.footsteps == footsteps
-                        })
-                        .collect();
+                    let of_cell: Vec<&HumanoidCell> = instants(cells, scheme, objective, *col, footsteps).collect();
                     let _ = write!(out, "{:>16}", cell_text(&of_cell));
                 }
                 out.push('\n');
@@ -246,14 +251,7 @@ fn figure(config: &HumanoidBenchConfig, cells: &[HumanoidCell]) -> Figure {
                 .enumerate()
                 .filter_map(|(i, &scheme)| {
                     // Over a phase sweep, the smallest threshold of the instants.
-                    cells
-                        .iter()
-                        .filter(|c| {
-                            c.scheme == scheme
-                                && c.objective == objective
-                                && c.column == *col
-                                && c.footsteps == footsteps
-                        })
+                    instants(cells, scheme, objective, *col, footsteps)
                         .map(|c| c.max_impulse.unwrap_or(0.0))
                         .reduce(f64::min)
                         .map(|x| (i as f64, x))

@@ -37,7 +37,7 @@ pub use estimation::{EstimatorConfig, SensorReading, StateEstimator};
 pub use footsteps::{axis_plans, axis_plans_into, empty_plan, StepTiming};
 pub use gait::{GaitError, GaitPlan, Phase, Side};
 pub use lipm::{AxisCommand, LipmConfig, LipmController, LipmError};
-pub use lipm_stepping::{Landing, SteppingLipmConfig, SteppingLipmController};
+pub use lipm_stepping::{Landing, NextStep, SteppingLipmConfig, SteppingLipmController};
 pub use posture::{PdPosture, SafeHold};
 pub use robot::{RobotDescription, RobotError};
 pub use scheme::{ConstraintMode, QpForm, Scheme};

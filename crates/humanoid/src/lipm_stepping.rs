@@ -91,6 +91,17 @@ impl SteppingLipmConfig {
     }
 }
 
+/// The next foot to land on one axis ([`SteppingLipmController::next_step`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NextStep {
+    /// The plan's index of the foot.
+    pub index: usize,
+    /// Its nominal place (the plan's, with the landed feet's offsets), m.
+    pub nominal: f64,
+    /// Where the last tick put it: the nominal place plus the first offset, m.
+    pub place: f64,
+}
+
 /// A foot committed where it landed.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Landing {
@@ -373,12 +384,15 @@ impl SteppingLipmController {
         self.axes[axis].mpc.command().predicted_com
     }
 
-    /// The plan index of the next foot to land on `axis` and where the last tick put
-    /// it (its nominal place plus the first offset); `None` after the last foot.
-    pub fn next_step(&self, axis: usize) -> Option<(usize, f64)> {
+    /// The next foot to land on `axis`; `None` after the last one.
+    pub fn next_step(&self, axis: usize) -> Option<NextStep> {
         let a = &self.axes[axis];
-        let j = a.landed + 1;
-        a.plan.positions.get(j).map(|c| (j, c + a.offsets[0]))
+        let index = a.landed + 1;
+        a.plan.positions.get(index).map(|&nominal| NextStep {
+            index,
+            nominal,
+            place: nominal + a.offsets[0],
+        })
     }
 
     /// Holds the next foot's offset on `axis` at `offset` from the next tick until
@@ -445,8 +459,10 @@ mod tests {
         let mut c = controller();
         // walk-10s: step 1 swings 1.0–1.6 s, lands at 1.6 s (plan index 1).
         let t = 1.3;
-        assert_eq!(c.next_step(0).map(|(j, _)| j), Some(1));
-        let nominal = c.plan(0).positions[1];
+        let next = c.next_step(0).unwrap();
+        assert_eq!(next.index, 1);
+        let nominal = next.nominal;
+        assert_eq!(nominal, c.plan(0).positions[1]);
         // A forward push: the COM ahead of and faster than the plan's.
         let pushed = Measurement {
             x: 0.1,

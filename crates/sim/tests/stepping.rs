@@ -29,6 +29,19 @@ fn stepping(scenario: &Scenario, pushes: &[Disturbance], constraints: Constraint
     .unwrap()
 }
 
+/// Soft rows: the fixed footsteps fall from `push`, adaptive ones survive it; the
+/// adaptive run.
+fn beyond_the_fixed_footsteps(scenario: &Scenario, push: &[Disturbance]) -> RunResult {
+    let fixed = run(scenario, push, &config(ConstraintMode::Soft), &mut NoObserver, None).unwrap();
+    assert!(
+        !fixed.survived(),
+        "fixed footsteps survived: the push is too weak for this test"
+    );
+    let adaptive = stepping(scenario, push, ConstraintMode::Soft);
+    assert!(adaptive.survived(), "{:?}", adaptive.outcome);
+    adaptive
+}
+
 #[test]
 fn without_a_push_stepping_walks_the_fixed_walk() {
     let scenario = Scenario::walk_10s_2d();
@@ -58,13 +71,7 @@ fn a_push_beyond_the_fixed_limit_is_survived() {
     // fixed footsteps take (`poise bench-disturbance --qp sparse --constraints soft`).
     let scenario = Scenario::walk_10s();
     let push = [Disturbance::impulse(2.60, 6.3)];
-    let fixed = run(&scenario, &push, &config(ConstraintMode::Soft), &mut NoObserver, None).unwrap();
-    assert!(
-        !fixed.survived(),
-        "fixed footsteps survived: the push is too weak for this test"
-    );
-    let adaptive = stepping(&scenario, &push, ConstraintMode::Soft);
-    assert!(adaptive.survived(), "{:?}", adaptive.outcome);
+    let adaptive = beyond_the_fixed_footsteps(&scenario, &push);
     // The plan moves the next step while the push lasts, but by the landing the
     // recovered COP fits the nominal foot: footsteps are adapted only while a support
     // side binds (`SteppingStructure`), so this push lands every foot where planned.
@@ -102,13 +109,7 @@ fn a_lateral_push_lands_the_next_foot_outward() {
             accel: -PUSH,
         },
     ];
-    let fixed = run(&scenario, &push, &config(ConstraintMode::Soft), &mut NoObserver, None).unwrap();
-    assert!(
-        !fixed.survived(),
-        "fixed footsteps survived: the push is too weak for this test"
-    );
-    let adaptive = stepping(&scenario, &push, ConstraintMode::Soft);
-    assert!(adaptive.survived(), "{:?}", adaptive.outcome);
+    let adaptive = beyond_the_fixed_footsteps(&scenario, &push);
     let y: Vec<_> = adaptive.landings.iter().filter(|l| l.axis == 1).collect();
     let next = y.iter().find(|l| l.time > 1.9).expect("a landing after the push");
     assert!(

@@ -88,14 +88,27 @@ pub(super) enum StackMpc {
     Fixed(LipmController),
     Stepping {
         controller: SteppingLipmController,
-        /// Whether each axis has finished a tick.
-        answered: [bool; 2],
-        /// The MPC tick of the plan's time 0, T, and how far the plan has been
-        /// advanced by early touch-downs, s ([`StackMpc::advance_plan`]).
-        origin: usize,
-        dt: f64,
-        advanced: f64,
+        /// How the swing feet follow the footsteps (the stack's part of the settings).
+        adaptation: StepAdaptation,
+        clock: PlanClock,
     },
+}
+
+/// The footstep-adapting plan's time at an MPC tick: the tick of the plan's time 0,
+/// T, and how far early touch-downs have moved the plan ahead
+/// ([`StackMpc::advance_plan`]), s.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct PlanClock {
+    origin: usize,
+    dt: f64,
+    advanced: f64,
+}
+
+impl PlanClock {
+    /// The plan time of MPC tick k, s.
+    fn time(&self, k: usize) -> f64 {
+        k.saturating_sub(self.origin) as f64 * self.dt + self.advanced
+    }
 }
 
 impl StackMpc {
@@ -124,10 +137,12 @@ impl StackMpc {
         };
         Ok(Self::Stepping {
             controller: SteppingLipmController::with_capacity(plans, duration, positions, &config)?,
-            answered: [false; 2],
-            origin: 0,
-            dt: config.lipm.params.dt,
-            advanced: 0.0,
+            adaptation: *stepping,
+            clock: PlanClock {
+                origin: 0,
+                dt: config.lipm.params.dt,
+                advanced: 0.0,
+            },
         })
     }
 
@@ -139,36 +154,28 @@ impl StackMpc {
         }
     }
 
-    pub(super) fn stepping_mut(&mut self) -> Option<&mut SteppingLipmController> {
+    /// The footstep-adapting controller and its settings, if this is one.
+    pub(super) fn stepping_mut(&mut self) -> Option<(&mut SteppingLipmController, &StepAdaptation)> {
         match self {
-            Self::Stepping { controller, .. } => Some(controller),
+            Self::Stepping {
+                controller, adaptation, ..
+            } => Some((controller, adaptation)),
             Self::Fixed(_) => None,
         }
-    }
-
-    /// The plan time of MPC tick k, s.
-    fn plan_time(origin: usize, dt: f64, advanced: f64, k: usize) -> f64 {
-        k.saturating_sub(origin) as f64 * dt + advanced
     }
 
     /// Moves the footstep-adapting plan `by` seconds ahead (a foot landed that much
     /// early); the fixed plan keeps its time.
     pub(super) fn advance_plan(&mut self, by: f64) {
-        if let Self::Stepping { advanced, .. } = self {
-            *advanced += by;
+        if let Self::Stepping { clock, .. } = self {
+            clock.advanced += by;
         }
     }
 
     /// Commits the feet that have landed by MPC tick k (footstep adaptation only).
     pub(super) fn land(&mut self, k: usize) -> [Option<Landing>; 2] {
         match self {
-            Self::Stepping {
-                controller,
-                origin,
-                dt,
-                advanced,
-                ..
-            } => controller.land(Self::plan_time(*origin, *dt, *advanced, k)),
+            Self::Stepping { controller, clock, .. } => controller.land(clock.time(k)),
             Self::Fixed(_) => [None; 2],
         }
     }
@@ -183,18 +190,7 @@ impl StackMpc {
     ) -> Result<TickProgress, StepError> {
         match self {
             Self::Fixed(c) => c.begin(axis, k, m, max_iterations),
-            Self::Stepping {
-                controller,
-                answered,
-                origin,
-                dt,
-                advanced,
-            } => {
-                let t = Self::plan_time(*origin, *dt, *advanced, k);
-                let progress = controller.begin(axis, t, m, max_iterations)?;
-                answered[axis] = true;
-                Ok(progress)
-            }
+            Self::Stepping { controller, clock, .. } => controller.begin(axis, clock.time(k), m, max_iterations),
         }
     }
 
@@ -208,9 +204,8 @@ impl StackMpc {
     pub(super) fn command(&self, axis: usize) -> Option<AxisCommand> {
         match self {
             Self::Fixed(c) => c.command(axis),
-            Self::Stepping {
-                controller, answered, ..
-            } => (answered[axis] && !controller.in_progress(axis)).then(|| controller.command(axis)),
+            // Read by the stack only once a tick it began is ready.
+            Self::Stepping { controller, .. } => (!controller.in_progress(axis)).then(|| controller.command(axis)),
         }
     }
 
@@ -229,16 +224,8 @@ impl StackMpc {
                 let i = k.saturating_sub(c.origin()).min(tl.len().saturating_sub(1));
                 [tl.pmin[i], tl.pmax[i], tl.pref[i]]
             }
-            Self::Stepping {
-                controller,
-                origin,
-                dt,
-                advanced,
-                ..
-            } => {
-                let s = controller
-                    .plan(axis)
-                    .support_at(Self::plan_time(*origin, *dt, *advanced, k));
+            Self::Stepping { controller, clock, .. } => {
+                let s = controller.plan(axis).support_at(clock.time(k));
                 [s.pmin, s.pmax, s.pref]
             }
         }
@@ -248,17 +235,10 @@ impl StackMpc {
     pub(super) fn replan(&mut self, plans: &[FootstepPlan; 2], duration: f64, origin: usize) -> Result<(), LipmError> {
         match self {
             Self::Fixed(c) => c.replan(plans, duration, origin),
-            Self::Stepping {
-                controller,
-                answered,
-                origin: o,
-                advanced,
-                ..
-            } => {
+            Self::Stepping { controller, clock, .. } => {
                 controller.replan(plans)?;
-                *answered = [false; 2];
-                *o = origin;
-                *advanced = 0.0;
+                clock.origin = origin;
+                clock.advanced = 0.0;
                 Ok(())
             }
         }
