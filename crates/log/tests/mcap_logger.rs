@@ -162,7 +162,7 @@ fn round_trip_is_exact() {
             assert_eq!(got, want.as_slice(), "{axis}.{name}");
         }
         let predicted = &data.channel("/command").unwrap().columns[&format!("{axis}.predicted_cop")];
-        assert!(matches!(predicted, Column::Rows { width: N, .. }));
+        assert!(matches!(predicted, Column::Arrays { .. }) && predicted.shape() == Some(&[N][..]));
         assert_eq!(predicted.len(), 1000);
         for (k, s) in written.iter().enumerate() {
             let row = predicted.row(k).unwrap();

@@ -31,7 +31,7 @@ pub fn analyze<'py>(
     cells
         .iter()
         .map(|c| {
-            let d = PyDict::new(py);
+            let d = convert::record(py, "Analysis")?;
             d.set_item("formulation", c.formulation.label())?;
             d.set_item("output", c.output.label())?;
             d.set_item("horizon_s", c.horizon_s)?;

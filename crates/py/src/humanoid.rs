@@ -3,7 +3,7 @@
 
 use nalgebra::{DVector, Vector3};
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use poise_humanoid::{
     Observation, RobotDescription, RobotError, Scheme, Side, StackError, StepTiming, WalkingConfig, WalkingController,
     WalkingError,
@@ -14,7 +14,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{fill, vector};
+use crate::convert::{self, fill, vector, Matrix, Vector};
 use crate::error::{config_error, model_error, IntoPyErr, ResultExt};
 use crate::mpc::backend_kind;
 
@@ -58,8 +58,8 @@ impl IntoPyErr for LayoutError {
     }
 }
 
-fn corners(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<[Vector3<f64>; 4]> {
-    let a = a.as_array();
+fn corners(name: &str, a: &Matrix<'_>) -> PyResult<[Vector3<f64>; 4]> {
+    let a = a.view(name)?;
     if a.shape() != [4, 3] || !a.iter().all(|x| x.is_finite()) {
         return Err(config_error(format!(
             "{name}: sole corners must be a finite (4, 3) array, got shape {:?}",
@@ -97,10 +97,10 @@ impl PyRobotDescription {
     fn new(
         py: Python<'_>,
         urdf: &str,
-        feet: Vec<(String, PyReadonlyArray2<'_, f64>)>,
-        standing: Option<PyReadonlyArray1<'_, f64>>,
+        feet: Vec<(String, Matrix<'_>)>,
+        standing: Option<Vector<'_>>,
         standing_joints: Option<std::collections::HashMap<String, f64>>,
-        torque_limits: Option<PyReadonlyArray1<'_, f64>>,
+        torque_limits: Option<Vector<'_>>,
         name: Option<String>,
     ) -> PyResult<Self> {
         let text = if urdf.trim_start().starts_with('<') {
@@ -137,7 +137,7 @@ impl PyRobotDescription {
         let name = name.unwrap_or_else(|| model.name.clone());
         let mut inner = RobotDescription::new(name, model, feet, q).py()?;
         if let Some(t) = torque_limits {
-            let t = t.as_array();
+            let t = t.view("torque_limits")?;
             inner.set_torque_limits(&t.iter().copied().collect::<Vec<_>>()).py()?;
         }
         Ok(Self { inner })
@@ -252,7 +252,7 @@ pub struct PyWalkingController {
 
 /// A joint command as the dict `step` returns.
 fn command_dict<'py>(py: Python<'py>, c: &poise_humanoid::JointCommand) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let d = convert::record(py, "JointCommand")?;
     d.set_item("tau", vector(py, c.tau.as_slice()))?;
     d.set_item("q_des", vector(py, c.q_des.as_slice()))?;
     d.set_item("v_des", vector(py, c.v_des.as_slice()))?;
@@ -263,17 +263,12 @@ fn command_dict<'py>(py: Python<'py>, c: &poise_humanoid::JointCommand) -> PyRes
 
 impl PyWalkingController {
     /// Copies a (2, 6) foot-wrench array into `wrenches`; whether one was given.
-    fn read_wrenches(&mut self, foot_wrenches: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<bool> {
+    fn read_wrenches(&mut self, foot_wrenches: Option<Matrix<'_>>) -> PyResult<bool> {
         let Some(w) = foot_wrenches else {
             return Ok(false);
         };
-        let w = w.as_array();
-        if w.shape() != [2, 6] {
-            return Err(model_error(format!(
-                "foot_wrenches must be a (2, 6) array, got shape {:?}",
-                w.shape()
-            )));
-        }
+        let w = w.view("foot_wrenches")?;
+        convert::check_shape("foot_wrenches", w.shape(), &[2, 6])?;
         for (k, wrench) in self.wrenches.iter_mut().enumerate() {
             for r in 0..6 {
                 wrench[r] = w[(k, r)];
@@ -368,9 +363,9 @@ impl PyWalkingController {
         &mut self,
         py: Python<'py>,
         t: f64,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
-        foot_wrenches: Option<PyReadonlyArray2<'py, f64>>,
+        q: Vector<'py>,
+        v: Vector<'py>,
+        foot_wrenches: Option<Matrix<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         fill("q", &q, &mut self.q)?;
         fill("v", &v, &mut self.v)?;
@@ -402,12 +397,12 @@ impl PyWalkingController {
         &mut self,
         py: Python<'py>,
         t: f64,
-        joint_positions: PyReadonlyArray1<'py, f64>,
-        joint_velocities: PyReadonlyArray1<'py, f64>,
+        joint_positions: Vector<'py>,
+        joint_velocities: Vector<'py>,
         imu_quat: [f64; 4],
         imu_gyro: [f64; 3],
         imu_acc: [f64; 3],
-        foot_wrenches: Option<PyReadonlyArray2<'py, f64>>,
+        foot_wrenches: Option<Matrix<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         fill("joint_positions", &joint_positions, &mut self.joint_positions)?;
         fill("joint_velocities", &joint_velocities, &mut self.joint_velocities)?;
@@ -454,7 +449,7 @@ impl PyWalkingController {
     /// Walk through ``steps`` ((n, 2): the touch-down places of the swinging feet,
     /// alternating, ``first_swing`` = "left" or "right" first).
     #[pyo3(signature = (steps, first_swing = "left"))]
-    fn set_footsteps(&mut self, steps: PyReadonlyArray2<'_, f64>, first_swing: &str) -> PyResult<()> {
+    fn set_footsteps(&mut self, steps: Matrix<'_>, first_swing: &str) -> PyResult<()> {
         let side = match first_swing {
             "left" => Side::Left,
             "right" => Side::Right,
@@ -464,11 +459,11 @@ impl PyWalkingController {
                 )))
             }
         };
-        let a = steps.as_array();
+        let a = steps.view("steps")?;
         if a.ncols() != 2 {
             return Err(config_error(format!(
-                "steps must be an (n, 2) array, got shape {:?}",
-                a.shape()
+                "steps has shape {}, expected (n, 2)",
+                convert::shape_text(a.shape())
             )));
         }
         let list: Vec<[f64; 2]> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
@@ -562,12 +557,8 @@ type StatePair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 /// Raises:
 ///     ModelError: sizes that are not a floating base's, a zero quaternion.
 #[pyfunction]
-pub fn from_mujoco<'py>(
-    py: Python<'py>,
-    qpos: PyReadonlyArray1<'py, f64>,
-    qvel: PyReadonlyArray1<'py, f64>,
-) -> PyResult<StatePair<'py>> {
-    let (qpos, qvel) = (qpos.as_array().to_vec(), qvel.as_array().to_vec());
+pub fn from_mujoco<'py>(py: Python<'py>, qpos: Vector<'py>, qvel: Vector<'py>) -> PyResult<StatePair<'py>> {
+    let (qpos, qvel) = (qpos.view("qpos")?.to_vec(), qvel.view("qvel")?.to_vec());
     let (mut q, mut v) = (vec![0.0; qpos.len()], vec![0.0; qvel.len()]);
     poise_rbd::from_mujoco(&qpos, &qvel, &mut q, &mut v).py()?;
     Ok((q.into_pyarray(py), v.into_pyarray(py)))
@@ -578,12 +569,8 @@ pub fn from_mujoco<'py>(
 /// Raises:
 ///     ModelError: sizes that are not a floating base's, a zero quaternion.
 #[pyfunction]
-pub fn to_mujoco<'py>(
-    py: Python<'py>,
-    q: PyReadonlyArray1<'py, f64>,
-    v: PyReadonlyArray1<'py, f64>,
-) -> PyResult<StatePair<'py>> {
-    let (q, v) = (q.as_array().to_vec(), v.as_array().to_vec());
+pub fn to_mujoco<'py>(py: Python<'py>, q: Vector<'py>, v: Vector<'py>) -> PyResult<StatePair<'py>> {
+    let (q, v) = (q.view("q")?.to_vec(), v.view("v")?.to_vec());
     let (mut qpos, mut qvel) = (vec![0.0; q.len()], vec![0.0; v.len()]);
     poise_rbd::to_mujoco(&q, &v, &mut qpos, &mut qvel).py()?;
     Ok((qpos.into_pyarray(py), qvel.into_pyarray(py)))

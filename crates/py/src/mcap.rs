@@ -6,12 +6,12 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use numpy::ndarray::{Array1, Array2};
+use numpy::ndarray::{Array1, ArrayD, IxDyn};
 use numpy::IntoPyArray;
 use poise_log::{self as log, Column, LogCompression, LogError, LogSink, LoggerConfig};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 
 use crate::error::PoiseError;
 
@@ -24,14 +24,35 @@ fn log_err(err: LogError) -> PyErr {
     }
 }
 
+fn format_err(e: impl std::fmt::Display) -> PyErr {
+    PoiseError::new_err(e.to_string())
+}
+
+/// One column as numpy: numbers and arrays as float64 of shape (rows, ...), texts as
+/// a unicode array of the same shapes, a field of mixed kinds as a list of Python
+/// values.
 fn column<'py>(py: Python<'py>, rows: usize, column: Column) -> PyResult<Bound<'py, PyAny>> {
+    let shaped = |shape: &[usize]| [&[rows][..], shape].concat();
     Ok(match column {
         Column::Numbers(v) => Array1::from_vec(v).into_pyarray(py).into_any(),
         Column::Texts(v) => py.import("numpy")?.call_method1("array", (v, "U"))?.into_any(),
-        Column::Rows { width, values } => Array2::from_shape_vec((rows, width), values)
-            .map_err(|e| PoiseError::new_err(e.to_string()))?
+        Column::Arrays { shape, values } => ArrayD::from_shape_vec(IxDyn(&shaped(&shape)), values)
+            .map_err(format_err)?
             .into_pyarray(py)
             .into_any(),
+        Column::TextArrays { shape, values } => {
+            let numpy = py.import("numpy")?;
+            let flat = numpy.call_method1("array", (values, "U"))?;
+            flat.call_method1("reshape", (shaped(&shape),))?
+        }
+        Column::Values(values) => {
+            let loads = py.import("json")?.getattr("loads")?;
+            let items = values
+                .iter()
+                .map(|v| loads.call1((v.to_string(),)))
+                .collect::<PyResult<Vec<_>>>()?;
+            PyList::new(py, items)?.into_any()
+        }
     })
 }
 

@@ -1,12 +1,12 @@
 //! Python mirrors of the model types (`Formulation`, `Output`, `Params`) and the
 //! model-level functions. Mirrors convert with `to_internal()` (Clarabel's pattern).
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2};
 use poise_mpc_core as core;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert;
+use crate::convert::{self, Vector};
 use crate::error::ResultExt;
 
 /// A state-space formulation of the LIPM (DESIGN §2).
@@ -301,8 +301,8 @@ pub fn qp_matrices<'py>(
     formulation: FormulationArg,
     output: OutputArg,
     n: usize,
-    x: PyReadonlyArray1<'py, f64>,
-    zref: PyReadonlyArray1<'py, f64>,
+    x: Vector<'py>,
+    zref: Vector<'py>,
     params: Option<PyParams>,
 ) -> PyResult<HessianAndGradient<'py>> {
     let p = params_or_default(params);

@@ -2,14 +2,13 @@
 //! the planner, with numpy in and out.
 
 use nalgebra::{DMatrix, DVector};
-use numpy::PyReadonlyArray1;
 use poise_mpc_core as core;
 use poise_mpc_core::CondensedOcp;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert;
+use crate::convert::{self, Vector};
 use crate::model::{params_or_default, FormulationArg, OutputArg, PyParams};
 
 pub(crate) fn backend_kind(name: &str) -> PyResult<core::BackendKind> {
@@ -107,18 +106,18 @@ impl PyMpc {
         xd: f64,
         xdd: f64,
         p: f64,
-        reference: PyReadonlyArray1<'py, f64>,
-        pmin: PyReadonlyArray1<'py, f64>,
-        pmax: PyReadonlyArray1<'py, f64>,
+        reference: Vector<'py>,
+        pmin: Vector<'py>,
+        pmax: Vector<'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (reference, pmin, pmax) = (reference.as_slice()?, pmin.as_slice()?, pmax.as_slice()?);
+        let (reference, pmin, pmax) = (reference.slice("reference")?, pmin.slice("pmin")?, pmax.slice("pmax")?);
         let m = core::Measurement { x, xd, xdd, p };
         let preview = core::Preview { reference, pmin, pmax };
         let cmd = self
             .inner
             .step(&m, &preview)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let d = PyDict::new(py);
+        let d = convert::record(py, "MpcCommand")?;
         d.set_item("u0", cmd.u0)?;
         d.set_item("cop_rate", cmd.cop_rate)?;
         d.set_item("next_cop", cmd.next_cop)?;
@@ -145,7 +144,7 @@ impl PyMpc {
         cond.linear_term_into(qp, &mut f);
         let mut b = DVector::zeros(cond.sides.len());
         cond.bounds_into(qp, &mut b);
-        let d = PyDict::new(py);
+        let d = convert::record(py, "CondensedQp")?;
         d.set_item("H", convert::matrix(py, &cond.h))?;
         d.set_item("f", convert::vector(py, f.as_slice()))?;
         d.set_item("G", convert::matrix(py, &cond.g))?;
@@ -161,7 +160,7 @@ impl PyMpc {
     /// d_terminal, lower_terminal, upper_terminal, soft_weight_terminal, x0.
     fn stage_qp<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let qp = self.inner.last_qp();
-        let d = PyDict::new(py);
+        let d = convert::record(py, "StageQp")?;
         let mats: [(&str, &DMatrix<f64>); 13] = [
             ("a", &qp.a),
             ("b", &qp.b),
@@ -213,7 +212,7 @@ pub fn walk_timeline<'py>(
     let samples = p.steps_for(seconds).map_err(|e| PyValueError::new_err(e.to_string()))? + padding + 1;
     let tl = core::FootstepPlan::walk_10s().sample(p.dt, samples, p.omega());
     let t: Vec<f64> = (0..samples).map(|i| i as f64 * p.dt).collect();
-    let d = PyDict::new(py);
+    let d = convert::record(py, "WalkTimeline")?;
     d.set_item("t", convert::vector(py, &t))?;
     d.set_item("pref", convert::vector(py, &tl.pref))?;
     d.set_item("pmin", convert::vector(py, &tl.pmin))?;
@@ -258,7 +257,7 @@ pub fn plan<'py>(
         }
         other => PyRuntimeError::new_err(other.to_string()),
     })?;
-    let d = PyDict::new(py);
+    let d = convert::record(py, "Plan")?;
     d.set_item("n", plan.n)?;
     d.set_item("status", status_label(plan.status))?;
     d.set_item("iterations", plan.iterations)?;

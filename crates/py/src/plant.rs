@@ -8,7 +8,9 @@ use std::sync::Mutex;
 
 use nalgebra::{DVector, Vector2, Vector3};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1};
+
+use crate::convert::{self, Vector};
 use poise_humanoid::PdPosture;
 use poise_log::{RobotLayout, RobotLogger};
 use poise_sim::multibody::{ContactGeometry, MultibodyPlant, Plane, PlantConfig, Robot, Terrain};
@@ -16,7 +18,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::error::{model_error, ResultExt};
+use crate::error::ResultExt;
 
 /// A terrain argument: a preset name or a list of planes
 /// `(height, pitch, roll, origin_x, origin_y)` (m, rad).
@@ -41,15 +43,9 @@ fn terrain(arg: TerrainArg) -> PyResult<Terrain> {
     }
 }
 
-fn copy_in(what: &str, a: &PyReadonlyArray1<'_, f64>, out: &mut DVector<f64>) -> PyResult<()> {
-    let view = a.as_array();
-    if view.len() != out.len() {
-        return Err(model_error(format!(
-            "{what} has length {}, expected {}",
-            view.len(),
-            out.len()
-        )));
-    }
+fn copy_in(what: &str, a: &Vector<'_>, out: &mut DVector<f64>) -> PyResult<()> {
+    let view = a.view(what)?;
+    crate::convert::check_shape(what, view.shape(), &[out.len()])?;
     for (o, x) in out.iter_mut().zip(view.iter()) {
         *o = *x;
     }
@@ -147,7 +143,7 @@ impl PyMultibodyPlant {
     }
 
     /// One step with joint torques ``tau`` (length ``nu``).
-    fn step(&mut self, tau: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+    fn step(&mut self, tau: Vector<'_>) -> PyResult<()> {
         copy_in("tau", &tau, &mut self.tau)?;
         self.plant.step(self.tau.as_slice()).py()?;
         if let Some(log) = self.log.get_mut().unwrap_or_else(|e| e.into_inner()) {
@@ -216,7 +212,7 @@ impl PyMultibodyPlant {
             .logger
             .finish()
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let d = PyDict::new(py);
+        let d = convert::record(py, "LogSummary")?;
         d.set_item("path", summary.path.to_string_lossy().to_string())?;
         d.set_item("records", summary.written)?;
         d.set_item("dropped", summary.dropped)?;
@@ -233,7 +229,7 @@ impl PyMultibodyPlant {
 
     /// Restart at (q, v) (v defaults to zero), t = 0.
     #[pyo3(signature = (q, v = None))]
-    fn reset(&mut self, q: PyReadonlyArray1<'_, f64>, v: Option<PyReadonlyArray1<'_, f64>>) -> PyResult<()> {
+    fn reset(&mut self, q: Vector<'_>, v: Option<Vector<'_>>) -> PyResult<()> {
         copy_in("q", &q, &mut self.q)?;
         match v {
             Some(v) => copy_in("v", &v, &mut self.v)?,
@@ -269,7 +265,7 @@ impl PyMultibodyPlant {
     /// ``non_foot_contact``.
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let p = &self.plant;
-        let d = PyDict::new(py);
+        let d = convert::record(py, "PlantState")?;
         d.set_item("t", p.time())?;
         d.set_item("q", PyArray1::from_slice(py, p.q().as_slice()))?;
         d.set_item("v", PyArray1::from_slice(py, p.v().as_slice()))?;
@@ -290,7 +286,7 @@ impl PyMultibodyPlant {
         let c = self.plant.contacts();
         let n = c.len();
         let rows = |f: &dyn Fn(usize) -> Vector3<f64>| Array2::from_shape_fn((n, 3), |(i, j)| f(i)[j]);
-        let d = PyDict::new(py);
+        let d = convert::record(py, "Contacts")?;
         d.set_item("position", rows(&|i| c[i].position).into_pyarray(py))?;
         d.set_item("force", rows(&|i| c[i].force).into_pyarray(py))?;
         d.set_item(
@@ -340,7 +336,7 @@ impl PyMultibodyPlant {
     #[getter]
     fn contact_params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let p = self.plant.contact_params();
-        let d = PyDict::new(py);
+        let d = convert::record(py, "ContactParams")?;
         d.set_item("stiffness", p.stiffness)?;
         d.set_item("damping", p.damping)?;
         d.set_item("tangential_stiffness", p.tangential_stiffness)?;

@@ -8,13 +8,13 @@
 
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
 use poise_rbd as rbd;
 use poise_rbd::{BaseKind, Data, Model, ReferenceFrame};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{self, fill, vector};
+use crate::convert::{self, fill, vector, Vector};
 use crate::error::ResultExt;
 
 fn base_kind(floating_base: bool) -> BaseKind {
@@ -217,8 +217,8 @@ impl PyRobot {
     fn integrate<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
+        v: Vector<'py>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         fill("q", &q, &mut self.q)?;
@@ -228,11 +228,7 @@ impl PyRobot {
     }
 
     /// Joint-space inertia matrix M(q) (CRBA), full symmetric (nv × nv).
-    fn mass_matrix<'py>(
-        &mut self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn mass_matrix<'py>(&mut self, py: Python<'py>, q: Vector<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         fill("q", &q, &mut self.q)?;
         let m = rbd::crba(&self.model, &mut self.data, &self.q).py()?;
         Ok(convert::matrix(py, m))
@@ -242,9 +238,9 @@ impl PyRobot {
     fn rnea<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
-        a: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
+        v: Vector<'py>,
+        a: Vector<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         fill("q", &q, &mut self.q)?;
         fill("v", &v, &mut self.v)?;
@@ -257,8 +253,8 @@ impl PyRobot {
     fn nonlinear_effects<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
+        v: Vector<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         fill("q", &q, &mut self.q)?;
         fill("v", &v, &mut self.v)?;
@@ -267,7 +263,7 @@ impl PyRobot {
     }
 
     /// Generalised gravity g(q), nv.
-    fn gravity<'py>(&mut self, py: Python<'py>, q: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn gravity<'py>(&mut self, py: Python<'py>, q: Vector<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         fill("q", &q, &mut self.q)?;
         let g = rbd::generalized_gravity(&self.model, &mut self.data, &self.q).py()?;
         Ok(vector(py, g.as_slice()))
@@ -277,9 +273,9 @@ impl PyRobot {
     fn aba<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
-        tau: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
+        v: Vector<'py>,
+        tau: Vector<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         fill("q", &q, &mut self.q)?;
         fill("v", &v, &mut self.v)?;
@@ -292,7 +288,7 @@ impl PyRobot {
     fn frame_placement<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
         frame: FrameArg,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = self.frame_index(&frame)?;
@@ -315,7 +311,7 @@ impl PyRobot {
     fn frame_jacobian<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
         frame: FrameArg,
         reference: &str,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -336,8 +332,8 @@ impl PyRobot {
     fn frame_acceleration_drift<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
+        q: Vector<'py>,
+        v: Vector<'py>,
         frame: FrameArg,
         reference: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
@@ -351,18 +347,14 @@ impl PyRobot {
     }
 
     /// Centre of mass in the world (3).
-    fn com<'py>(&mut self, py: Python<'py>, q: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn com<'py>(&mut self, py: Python<'py>, q: Vector<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         fill("q", &q, &mut self.q)?;
         let c = rbd::center_of_mass(&self.model, &mut self.data, &self.q).py()?;
         Ok(vector(py, c.as_slice()))
     }
 
     /// COM Jacobian (3 × nv, world axes).
-    fn com_jacobian<'py>(
-        &mut self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn com_jacobian<'py>(&mut self, py: Python<'py>, q: Vector<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         fill("q", &q, &mut self.q)?;
         let j = rbd::jacobian_center_of_mass(&self.model, &mut self.data, &self.q).py()?;
         Ok(convert::matrix(py, j))
@@ -370,11 +362,7 @@ impl PyRobot {
 
     /// Centroidal momentum matrix Ag (6 × nv): ``Ag @ v`` is the [linear; angular]
     /// momentum about the COM in world axes (Pinocchio ``computeCentroidalMap``).
-    fn centroidal_map<'py>(
-        &mut self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn centroidal_map<'py>(&mut self, py: Python<'py>, q: Vector<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         fill("q", &q, &mut self.q)?;
         let ag = rbd::centroidal_map(&self.model, &mut self.data, &self.q).py()?;
         Ok(convert::matrix(py, ag))

@@ -1,7 +1,6 @@
 //! `poise.run` and `poise.bench_disturbance`: the closed loop of DESIGN §5 and the
 //! Table III benchmark, with numpy traces out. Both release the GIL while running.
 
-use numpy::PyReadonlyArray1;
 use poise_humanoid::LipmConfig;
 use poise_log::McapLogger;
 use poise_mpc_core as core;
@@ -13,7 +12,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert;
+use crate::convert::{self, Vector};
 use crate::model::{params_or_default, PyParams};
 use crate::mpc::{backend_kind, source_label, status_label};
 
@@ -35,7 +34,7 @@ fn backend_or_form(backend: Option<&str>, qp: &str) -> PyResult<core::BackendKin
 }
 
 fn axis_dict<'py>(py: Python<'py>, a: &AxisTrace) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let d = convert::record(py, "AxisTrace")?;
     for (name, v) in [
         ("x", &a.x),
         ("xd", &a.xd),
@@ -64,7 +63,7 @@ fn axis_dict<'py>(py: Python<'py>, a: &AxisTrace) -> PyResult<Bound<'py, PyDict>
 }
 
 fn result_dict<'py>(py: Python<'py>, r: &RunResult) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let d = convert::record(py, "RunResult")?;
     let (outcome, failure) = match r.outcome {
         Outcome::Survived => ("survived", None),
         Outcome::Failed(f) => ("failed", Some(f)),
@@ -74,7 +73,7 @@ fn result_dict<'py>(py: Python<'py>, r: &RunResult) -> PyResult<Bound<'py, PyDic
     d.set_item("outcome", outcome)?;
     match failure {
         Some(f) => {
-            let fd = PyDict::new(py);
+            let fd = convert::record(py, "Fall")?;
             fd.set_item("time", f.time)?;
             fd.set_item("kind", f.reason.kind())?;
             fd.set_item("reason", f.reason.describe())?;
@@ -85,13 +84,13 @@ fn result_dict<'py>(py: Python<'py>, r: &RunResult) -> PyResult<Bound<'py, PyDic
     d.set_item("saturated_ticks", r.saturated_ticks)?;
     d.set_item("unsolved_ticks", r.unsolved_ticks)?;
     d.set_item("max_sp_usage", r.max_sp_usage)?;
-    let ticks = PyDict::new(py);
+    let ticks = convert::record(py, "Percentiles")?;
     ticks.set_item("median", r.tick_time_us.median)?;
     ticks.set_item("p99", r.tick_time_us.p99)?;
     ticks.set_item("max", r.tick_time_us.max)?;
     d.set_item("tick_time_us", ticks)?;
     d.set_item("t", convert::vector(py, &r.t))?;
-    let axes = PyDict::new(py);
+    let axes = convert::record(py, "Axes")?;
     for (i, a) in r.axes.iter().enumerate() {
         axes.set_item(AXIS_NAMES[i], axis_dict(py, a)?)?;
     }
@@ -137,7 +136,7 @@ pub fn run<'py>(
     objective: &str,
     push: &str,
     push_y: &str,
-    push_profile: Option<PyReadonlyArray1<'py, f64>>,
+    push_profile: Option<Vector<'py>>,
     push_profile_dt: f64,
     push_profile_start: f64,
     constraints: &str,
@@ -156,7 +155,7 @@ pub fn run<'py>(
         Some(samples) => Disturbance::Profile {
             start: push_profile_start,
             dt: push_profile_dt,
-            samples: samples.as_array().to_vec(),
+            samples: samples.view("push_profile")?.to_vec(),
         },
         None => push_arg(push, "push")?,
     };

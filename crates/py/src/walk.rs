@@ -36,7 +36,7 @@ fn rows<'py, const N: usize>(py: Python<'py>, v: &[[f64; N]]) -> Bound<'py, nump
 }
 
 fn percentiles<'py>(py: Python<'py>, p: &Percentiles) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let d = convert::record(py, "Percentiles")?;
     d.set_item("median", p.median)?;
     d.set_item("p99", p.p99)?;
     d.set_item("max", p.max)?;
@@ -44,13 +44,13 @@ fn percentiles<'py>(py: Python<'py>, p: &Percentiles) -> PyResult<Bound<'py, PyD
 }
 
 fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let d = convert::record(py, "WalkResult")?;
     d.set_item("survived", r.survived())?;
     match &r.outcome {
         // Python's walks have no observer that stops them: never interrupted.
         WalkOutcome::Survived | WalkOutcome::Interrupted { .. } => d.set_item("failure", py.None())?,
         WalkOutcome::Fell { time, reason } => {
-            let f = PyDict::new(py);
+            let f = convert::record(py, "Fall")?;
             f.set_item("time", time)?;
             f.set_item("kind", reason.kind())?;
             f.set_item("reason", reason.describe())?;
@@ -63,13 +63,13 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
     d.set_item("cop_margin_p95", r.cop_margin_p95)?;
     d.set_item("max_foot_slip", r.max_foot_slip)?;
     d.set_item("real_time_factor", r.real_time_factor)?;
-    let ticks = PyDict::new(py);
+    let ticks = convert::record(py, "TickTimes")?;
     ticks.set_item("mpc", percentiles(py, &r.mpc_us)?)?;
     ticks.set_item("wbc", percentiles(py, &r.wbc_us)?)?;
     ticks.set_item("controller", percentiles(py, &r.controller_us)?)?;
     ticks.set_item("plant", percentiles(py, &r.plant_us)?)?;
     d.set_item("tick_time_us", ticks)?;
-    let l = PyDict::new(py);
+    let l = convert::record(py, "Landings")?;
     let feet: Vec<f64> = r.landings.iter().map(|x| x.foot as f64).collect();
     let times: Vec<f64> = r.landings.iter().map(|x| x.time).collect();
     let errors: Vec<f64> = r.landings.iter().map(|x| x.error).collect();
@@ -241,7 +241,7 @@ pub fn walk<'py>(
             .finish()
             .map_err(|e| PyRuntimeError::new_err(format!("cannot write the MCAP log: {e}")))?;
         if let Some(s) = summary {
-            let l = PyDict::new(py);
+            let l = convert::record(py, "LogSummary")?;
             l.set_item("path", s.path.to_string_lossy().to_string())?;
             l.set_item("records", s.written)?;
             l.set_item("dropped", s.dropped)?;

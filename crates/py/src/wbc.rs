@@ -4,14 +4,14 @@
 
 use nalgebra::{DVector, Matrix3, Vector2, Vector3};
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1};
 use poise_rbd::{Data, Se3};
 use poise_wbc::{ContactSet, FootConfig, WbcConfig, WbcReference, WbcSolver, WbcWeights, WholeBodyController};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{fill, vector};
+use crate::convert::{self, fill, vector, Matrix, Vector};
 use crate::error::{config_error, model_error, ResultExt};
 use crate::rbd::PyRobot;
 
@@ -38,21 +38,16 @@ fn contact_label(c: ContactSet) -> &'static str {
 }
 
 /// A 3-vector argument: finite, length 3.
-fn vec3(what: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vector3<f64>> {
+fn vec3(what: &str, a: &Vector<'_>) -> PyResult<Vector3<f64>> {
     let mut out = DVector::zeros(3);
     fill(what, a, &mut out)?;
     Ok(Vector3::new(out[0], out[1], out[2]))
 }
 
 /// A 4 × 4 homogeneous transform argument (rotation part used as given).
-fn placement(what: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Se3> {
-    let m = a.as_array();
-    if m.shape() != [4, 4] {
-        return Err(model_error(format!(
-            "{what} has shape {:?}, expected (4, 4)",
-            m.shape()
-        )));
-    }
+fn placement(what: &str, a: &Matrix<'_>) -> PyResult<Se3> {
+    let m = a.view(what)?;
+    crate::convert::check_shape(what, m.shape(), &[4, 4])?;
     if !m.iter().all(|x| x.is_finite()) {
         return Err(model_error(format!("{what} contains a non-finite value")));
     }
@@ -273,16 +268,16 @@ impl PyWholeBodyController {
     fn solve<'py>(
         &mut self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
-        v: PyReadonlyArray1<'py, f64>,
-        com_acc: Option<PyReadonlyArray1<'py, f64>>,
+        q: Vector<'py>,
+        v: Vector<'py>,
+        com_acc: Option<Vector<'py>>,
         contacts: &str,
-        com_pos: Option<PyReadonlyArray1<'py, f64>>,
-        com_vel: Option<PyReadonlyArray1<'py, f64>>,
-        posture: Option<PyReadonlyArray1<'py, f64>>,
+        com_pos: Option<Vector<'py>>,
+        com_vel: Option<Vector<'py>>,
+        posture: Option<Vector<'py>>,
         cop: Option<CopPair>,
-        left_foot: Option<PyReadonlyArray2<'py, f64>>,
-        right_foot: Option<PyReadonlyArray2<'py, f64>>,
+        left_foot: Option<Matrix<'py>>,
+        right_foot: Option<Matrix<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let set = contact_set(contacts)?;
         fill("q", &q, &mut self.q)?;
@@ -315,7 +310,7 @@ impl PyWholeBodyController {
         }
         let (ctl, data, qv, vv) = (&mut self.ctl, &mut self.data, &self.q, &self.v);
         let out = py.detach(|| ctl.step(data, qv, vv, &r).cloned()).py()?;
-        let d = PyDict::new(py);
+        let d = convert::record(py, "WbcSolution")?;
         d.set_item("tau", vector(py, out.tau.as_slice()))?;
         d.set_item("qdd", vector(py, out.qdd.as_slice()))?;
         let forces = Array3::from_shape_fn((2, 4, 3), |(f, c, a)| out.forces[f][c][a]);
@@ -329,7 +324,7 @@ impl PyWholeBodyController {
         d.set_item("fallback", out.fallback)?;
         d.set_item("iterations", out.iterations)?;
         d.set_item("solve_time", out.solve_time)?;
-        let e = PyDict::new(py);
+        let e = convert::record(py, "TaskErrors")?;
         e.set_item("com_acc", vector(py, out.errors.com_acc.as_slice()))?;
         e.set_item("swing", vector(py, &out.errors.swing))?;
         let ce = Array2::from_shape_fn((2, 2), |(f, k)| out.errors.cop[f][k]);

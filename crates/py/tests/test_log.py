@@ -176,3 +176,59 @@ def test_one_axis(tmp_path):
     log = poise.read_log(str(path), strict=True)
     assert all(not key.startswith("y.") for key in log["/state"])
     assert log["/command"]["x.predicted_cop"].shape == (5, 3)
+
+
+def leaves(value, path=(), index=()):
+    """Every leaf of a JSON message: (dotted field name, array indices, value)."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield from leaves(item, (*path, key), index)
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            yield from leaves(item, path, (*index, i))
+    else:
+        yield ".".join(path), index, value
+
+
+def test_a_walk_log_reads_back_every_field_of_every_channel(tmp_path):
+    """Each leaf of each message, as the official ``mcap`` reader gives it, is at its
+    place in ``read_log``'s columns: joint names, frame ids and contact labels as
+    strings, transforms and scene entities as arrays (one axis per JSON array)."""
+    path = tmp_path / "walk.mcap"
+    result = poise.walk("g1-stand", log=str(path), log_every=100)
+    log = poise.read_log(str(path), strict=True)
+    with open(path, "rb") as f:
+        messages = [
+            (channel.topic, json.loads(message.data))
+            for _, channel, message in mcap_reader.make_reader(f).iter_messages(log_time_order=True)
+        ]
+    assert {topic for topic, _ in messages} == set(log)
+    assert {"/tf", "/joint_states", "/contacts", "/contact_forces", "/robot_description"} <= set(log)
+    rows: dict[str, int] = {}
+    checked = {"text": 0, "number": 0}
+    for topic, message in messages:
+        row = rows.get(topic, 0)
+        rows[topic] = row + 1
+        for name, index, value in leaves(message):
+            column = log[topic][name]
+            got = column[row]
+            for i in index:
+                got = got[i]
+            if isinstance(value, str):
+                assert isinstance(got, str) and got == value, (topic, name, row, index)
+                checked["text"] += 1
+            elif value is None:
+                assert np.isnan(got), (topic, name, row, index)
+            else:
+                assert float(got) == float(value), (topic, name, row, index, got, value)
+                checked["number"] += 1
+    assert rows["/joint_states"] == result.log["records"]
+    assert checked["text"] > 1000 and checked["number"] > 10000
+    names = log["/joint_states"]["name"]
+    assert names.shape == (rows["/joint_states"], 29) and names[0, 0] == "left_hip_pitch_joint"
+    assert log["/tf"]["transforms.child_frame_id"][0, 0] != ""
+    assert log["/contact_forces"]["points.position"].shape[1:] == (8, 3)
+    # No field holding text reads as numbers.
+    text_fields = {(t, n) for t, m in messages for n, _, v in leaves(m) if isinstance(v, str)}
+    for topic, name in text_fields:
+        assert log[topic][name].dtype.kind == "U", (topic, name)

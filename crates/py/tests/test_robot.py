@@ -103,11 +103,11 @@ def test_bad_input_raises_value_error_and_robot_stays_usable():
     r = poise.Robot.builtin("g1")
     q, v = r.neutral(), np.zeros(r.nv)
     want = r.rnea(q, v, v)
-    with pytest.raises(ValueError, match=r"q has length 35, expected 36"):
+    with pytest.raises(ValueError, match=r"q has shape \(35,\), expected \(36,\)"):
         r.rnea(q[:-1], v, v)
-    with pytest.raises(ValueError, match=r"v has length 36, expected 35"):
+    with pytest.raises(ValueError, match=r"v has shape \(36,\), expected \(35,\)"):
         r.nonlinear_effects(q, np.zeros(36))
-    with pytest.raises(ValueError, match=r"tau has length"):
+    with pytest.raises(ValueError, match=r"tau has shape"):
         r.aba(q, v, np.zeros(3))
     bad = q.copy()
     bad[10] = np.nan
@@ -216,6 +216,11 @@ def test_matches_pinocchio(name, floating):
     r = poise.Robot.builtin(name, floating_base=floating)
     assert (r.nq, r.nv) == (model.nq, model.nv)
     assert r.joint_names == list(model.names)[1:]
+    # Frames by id and by name, Pinocchio's (universe, root_joint, then body and
+    # joint frames in its URDF walk).
+    assert r.frame_names == [f.name for f in model.frames]
+    for f in model.frames:
+        assert r.frame_id(f.name) == model.getFrameId(f.name), f.name
     np.testing.assert_allclose(r.neutral(), pin.neutral(model), atol=TOL)
     np.testing.assert_allclose(r.effort_limit, model.effortLimit, atol=TOL)
     np.testing.assert_allclose(r.velocity_limit, model.velocityLimit, atol=TOL)
@@ -250,7 +255,6 @@ def test_matches_pinocchio(name, floating):
                 close(r.frame_jacobian(q, frame, ref), pin.getFrameJacobian(model, data, fid, rf), f"{frame} J {ref}")
                 dJ = pin.getFrameJacobianTimeVariation(model, data, fid, rf)
                 close(r.frame_acceleration_drift(q, v, frame, ref), dJ @ v, f"{frame} drift {ref}")
-        # Every frame's placement, by name.
-        for f in model.frames:
-            if f.name in r.frame_names:
-                close(r.frame_placement(q, f.name), data.oMf[model.getFrameId(f.name)].homogeneous, f.name)
+        # Every frame's placement, by id.
+        for fid, f in enumerate(model.frames):
+            close(r.frame_placement(q, fid), data.oMf[fid].homogeneous, f.name)

@@ -74,7 +74,7 @@ def test_a_bad_observation_raises_and_the_next_good_one_works(g1):
     bad[10] = np.nan
     with pytest.raises(poise.ModelError, match="non-finite"):
         wc.step(0.001, bad, v)
-    with pytest.raises(ValueError, match="length"):
+    with pytest.raises(ValueError, match=r"q has shape \(35,\), expected \(36,\)"):
         wc.step(0.001, q[:-1], v)
     with pytest.raises(poise.ModelError, match="quaternion"):
         turned = q.copy()

@@ -175,7 +175,7 @@ def test_failed_solve_returns_the_safe_output(robot):
 def test_bad_input_raises_and_the_controller_stays_usable(robot):
     wbc = poise.WholeBodyController(robot)
     q, v = standing(robot)
-    with pytest.raises(poise.ModelError, match="length"):
+    with pytest.raises(poise.ModelError, match=r"q has shape \(35,\), expected \(36,\)"):
         wbc.solve(q[:-1], v)
     with pytest.raises(ValueError, match="non-finite"):
         wbc.solve(q, v, np.array([np.nan, 0.0, 0.0]))

@@ -192,6 +192,13 @@ fn build(robot: &urdf_rs::Robot, base: BaseKind) -> Result<Model, UrdfError> {
     let mut attach = 0;
     if base == BaseKind::Floating {
         attach = b.add_joint("root_joint", JointKind::FreeFlyer, 0, Se3::identity());
+        // Pinocchio gives the free flyer its joint frame too, so frame ids match its.
+        b.frames.push(Frame {
+            name: "root_joint".into(),
+            kind: FrameKind::Joint,
+            parent_joint: attach,
+            placement: Se3::identity(),
+        });
         let m = f64::MAX;
         b.lower.extend([-m; 7]);
         b.upper.extend([m; 7]);

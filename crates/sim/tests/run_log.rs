@@ -57,8 +57,8 @@ fn a_logged_run_reads_back_equal_to_its_traces() {
             .columns
             .get(&format!("{axis}.predicted_cop"))
         {
-            Some(c @ Column::Rows { width, .. }) => {
-                assert_eq!(*width, config.controller.params.n);
+            Some(c @ Column::Arrays { shape, .. }) => {
+                assert_eq!(shape.as_slice(), &[config.controller.params.n]);
                 for (i, next) in trace.next_cop.iter().enumerate() {
                     assert_eq!(c.row(i).unwrap()[0], *next);
                 }

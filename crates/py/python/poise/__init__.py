@@ -75,6 +75,8 @@ from ._poise import (
     walk_timeline,
     write_synthetic_log,
 )
+from . import _records
+from ._records import *  # noqa: F403  (the result record classes)
 from .sweeps import sweep
 
 __all__ = [
@@ -110,4 +112,5 @@ __all__ = [
     "walk_timeline",
     "write_synthetic_log",
     "sweep",
+    *_records.__all__,
 ]

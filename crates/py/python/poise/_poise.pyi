@@ -6,6 +6,23 @@ from typing import Any, Final, Literal, Sequence, TypedDict, Union
 import numpy as np
 import numpy.typing as npt
 
+from ._records import (
+    Analysis,
+    CondensedQp,
+    ContactParams,
+    Contacts,
+    JointCommand,
+    LogSummary,
+    MpcCommand,
+    Plan,
+    PlantState,
+    RunResult,
+    StageQp,
+    WalkResult,
+    WalkTimeline,
+    WbcSolution,
+)
+
 __version__: Final[str]
 INV_EPS: Final[float]
 """1/eps of float64; a condition number past it leaves no correct digit."""
@@ -54,6 +71,9 @@ class Output:
 FormulationLike = Union[Formulation, Literal["A", "B", "C", "D'", "D", "E"], str]
 OutputLike = Union[Output, Literal["cop", "cp", "com_velocity"], str]
 FloatArray = npt.NDArray[np.float64]
+ArrayLike = npt.ArrayLike
+"""Any array-like of numbers: an array of any dtype or layout, a list, a tuple;
+converted to a C-contiguous float64 array (a wrong shape raises ``ModelError``)."""
 
 class Params:
     """Model, horizon and cost parameters; defaults are the DESIGN values."""
@@ -112,42 +132,17 @@ def qp_matrices(
     formulation: FormulationLike,
     output: OutputLike,
     n: int,
-    x: FloatArray,
-    zref: FloatArray,
+    x: ArrayLike,
+    zref: ArrayLike,
     params: Params | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Condensed QP (H, f): H = Bt^T Bt + (r/q) I, f = Bt^T (At x - zref)."""
 
-class StudyRow(TypedDict):
-    formulation: str
-    output: Literal["cop", "cp"]
-    horizon_s: float
-    n: int
-    cn: float
-    ev: float
-    past_inv_eps: bool
-    bt_last_row: FloatArray
-
-def analyze(horizons: Sequence[float] = ..., params: Params | None = None) -> list[StudyRow]:
+def analyze(horizons: Sequence[float] = ..., params: Params | None = None) -> list[Analysis]:
     """The numerical study (Table II): CN and EV of every formulation and output."""
 
 ConstraintsLike = Literal["hard", "rate_only", "soft"]
 BackendLike = Literal["riccati", "clarabel-sparse", "clarabel-condensed", "dual-active-set"]
-
-class CommandDict(TypedDict):
-    u0: float
-    cop_rate: float
-    next_cop: float
-    predicted_cop: FloatArray
-    predicted_com: FloatArray
-    inputs: FloatArray
-    status: Literal[
-        "solved", "fast_path", "max_iterations", "primal_infeasible", "dual_infeasible", "numerical_error", "not_solved"
-    ]
-    source: Literal["fast_path", "solver", "soft_fallback", "shifted_plan", "hold"]
-    iterations: int
-    solve_time_s: float
-    primal_residual: float
 
 class Mpc:
     """The real-time MPC of one axis: built once, stepped per tick without allocating."""
@@ -172,17 +167,17 @@ class Mpc:
         xd: float,
         xdd: float,
         p: float,
-        reference: FloatArray,
-        pmin: FloatArray,
-        pmax: FloatArray,
-    ) -> CommandDict:
+        reference: ArrayLike,
+        pmin: ArrayLike,
+        pmax: ArrayLike,
+    ) -> MpcCommand:
         """One tick; arrays have length N (steps 1..N). Raises ValueError on bad input."""
-    def condensed_qp(self) -> dict[str, FloatArray | list[int]]:
+    def condensed_qp(self) -> CondensedQp:
         """The last tick's QP: min 1/2 U'HU + f'U s.t. G U <= b (keys H, f, G, b, slack_weights, slack_of_side)."""
-    def stage_qp(self) -> dict[str, FloatArray]:
+    def stage_qp(self) -> StageQp:
         """The last tick's stage-wise QP (all OcpQp fields)."""
 
-def walk_timeline(seconds: float = 10.0, padding: int = 260, params: Params | None = None) -> dict[str, FloatArray]:
+def walk_timeline(seconds: float = 10.0, padding: int = 260, params: Params | None = None) -> WalkTimeline:
     """walk-10s references: t, pref, pmin, pmax, cp_ref."""
 
 def plan(
@@ -192,31 +187,10 @@ def plan(
     backend: BackendLike = "riccati",
     params: Params | None = None,
     pd_max: float = 2.0,
-) -> dict[str, float | int | str | FloatArray]:
+) -> Plan:
     """One long-horizon QP over the walk-10s pattern continued (DESIGN §6)."""
 
 SchemeLike = Literal["C", "D", "D'", "E", "Eclip", "A", "B"]
-
-class Failure(TypedDict):
-    time: float
-    kind: Literal["cop_outside_support", "qp_not_solved", "diverged", "controller"]
-    reason: str
-
-class TickTimes(TypedDict):
-    median: float
-    p99: float
-    max: float
-
-class RunResult(TypedDict):
-    survived: bool
-    outcome: Literal["survived", "failed", "interrupted"]
-    failure: Failure | None
-    saturated_ticks: int
-    unsolved_ticks: int
-    max_sp_usage: float
-    tick_time_us: TickTimes
-    t: FloatArray
-    axes: dict[str, dict[str, FloatArray | list[str]]]
 
 def run(
     scenario: Literal["walk-10s", "walk-10s-2d"] = "walk-10s",
@@ -264,49 +238,6 @@ class BenchReport(TypedDict):
     cells: list[BenchCell]
     elapsed_s: float
 
-
-class WalkFailure(TypedDict):
-    time: float
-    kind: Literal["pelvis_low", "non_foot_contact", "foot_slip", "wbc_unsolved", "controller", "plant"]
-    reason: str
-
-class WalkTickTimes(TypedDict):
-    mpc: TickTimes
-    wbc: TickTimes
-    controller: TickTimes
-    plant: TickTimes
-
-class Landings(TypedDict):
-    foot: FloatArray
-    time: FloatArray
-    planned: FloatArray
-    reached: FloatArray
-    error: FloatArray
-
-class WalkResult(TypedDict):
-    survived: bool
-    failure: WalkFailure | None
-    duration: float
-    distance: float
-    cop_margin_used: float
-    cop_margin_p95: float
-    max_foot_slip: float
-    real_time_factor: float
-    tick_time_us: WalkTickTimes
-    landings: Landings
-    t: FloatArray
-    com: FloatArray
-    com_velocity: FloatArray
-    cop: FloatArray
-    cop_cmd: FloatArray
-    cp: FloatArray
-    pref: FloatArray
-    pmin: FloatArray
-    pmax: FloatArray
-    pelvis_height: FloatArray
-    support_usage: FloatArray
-    stance: FloatArray
-    footstep_offsets: FloatArray
 
 def walk(
     scenario: Literal["g1-stand", "g1-walk", "g1-walk-pitch5", "g1-walk-roll10"] = "g1-walk",
@@ -358,13 +289,24 @@ def bench_disturbance(
     """
 # --- MCAP logs (DESIGN §8) ---------------------------------------------------
 
-def read_log(path: str | os.PathLike[str], strict: bool = False) -> dict[str, dict[str, npt.NDArray[Any]]]:
-    """Reads a poise MCAP log into columns: topic -> field -> array.
+def read_log(
+    path: str | os.PathLike[str], strict: bool = False
+) -> dict[str, dict[str, npt.NDArray[Any] | list[Any]]]:
+    """Reads a poise MCAP log into columns: topic -> field -> array, one row per message.
 
-    Topics are ``/state``, ``/reference``, ``/command``, ``/solver``, ``/disturbance``.
-    Fields are ``t`` (s), ``log_time_ns`` (uint64) and ``<axis>.<name>`` (e.g. ``x.xd``);
-    numbers are float64 (``null``, i.e. a non-finite value, reads as NaN), strings are
-    a numpy unicode array, and ``<axis>.predicted_cop`` is 2-D, (ticks, N).
+    Every channel poise writes decodes: the controller's (``/state``, ``/reference``,
+    ``/command``, ``/solver``, ``/disturbance``, ``/estimate``) and the robot's
+    (``/tf``, ``/joint_states``, ``/contacts``, ``/contact_forces``,
+    ``/robot_description``). Fields flatten to dotted names (``x.xd``,
+    ``header.stamp.sec``) beside ``log_time_ns`` (uint64). Numbers (booleans as 0/1)
+    are float64, ``null`` reading as NaN; strings stay strings (numpy unicode arrays).
+    A JSON array adds an axis: ``x.predicted_cop`` is (messages, N), ``name`` of
+    ``/joint_states`` is (messages, joints) of str. An array of objects gives one
+    column per field: ``transforms.child_frame_id`` (messages, frames) holds the names
+    of ``transforms.translation.x`` (messages, frames); ``/contacts``'
+    ``entities.arrows.pose.position.x`` is (messages, entities, arrows). Arrays that
+    change length are padded (NaN, ""). A field whose kind changes between messages is
+    a list of the decoded JSON values.
 
     The file is streamed from its start, so a log whose writer was killed reads up to
     its last complete chunk; ``strict=True`` raises ``PoiseError`` for such a file
@@ -378,7 +320,7 @@ def read_log(path: str | os.PathLike[str], strict: bool = False) -> dict[str, di
 def log_truncated(path: str | os.PathLike[str]) -> str | None:
     """Why reading the log stopped before its end (unfinalised file), or None if complete."""
 
-class LogSummary(TypedDict):
+class SyntheticLogSummary(TypedDict):
     path: str
     recorded: int
     written: int
@@ -394,7 +336,7 @@ def write_synthetic_log(
     chunk_size: int = 1048576,
     flush_interval_s: float = 1.0,
     compression: Literal["zstd", "none"] = "zstd",
-) -> LogSummary:
+) -> SyntheticLogSummary:
     """Writes ``samples`` ticks of closed-form values through poise's real MCAP logger.
 
     For tests of log readers: tick k has ``t = 0.01 k``, ``x.x = k / 1000``,
@@ -458,65 +400,34 @@ class Robot:
         """The neutral configuration (nq)."""
     def random_configuration(self, seed: int = 0) -> FloatArray:
         """A reproducible random configuration inside the position limits (nq)."""
-    def integrate(self, q: FloatArray, v: FloatArray, dt: float) -> FloatArray:
+    def integrate(self, q: ArrayLike, v: ArrayLike, dt: float) -> FloatArray:
         """``q ⊕ v dt`` on the configuration manifold (nq)."""
-    def mass_matrix(self, q: FloatArray) -> FloatArray:
+    def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """M(q) by CRBA, full symmetric (nv × nv)."""
-    def rnea(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+    def rnea(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> FloatArray:
         """Inverse dynamics tau = M a + h (nv)."""
-    def nonlinear_effects(self, q: FloatArray, v: FloatArray) -> FloatArray:
+    def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """h(q, v) = C(q, v) v + g(q) (nv)."""
-    def gravity(self, q: FloatArray) -> FloatArray:
+    def gravity(self, q: ArrayLike) -> FloatArray:
         """g(q) (nv)."""
-    def aba(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+    def aba(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> FloatArray:
         """Forward dynamics ddq = M⁻¹ (tau - h) by ABA (nv)."""
-    def frame_placement(self, q: FloatArray, frame: FrameLike) -> FloatArray:
+    def frame_placement(self, q: ArrayLike, frame: FrameLike) -> FloatArray:
         """World placement of a frame, 4 × 4 homogeneous."""
     def frame_jacobian(
-        self, q: FloatArray, frame: FrameLike, reference: ReferenceFrameName = "local_world_aligned"
+        self, q: ArrayLike, frame: FrameLike, reference: ReferenceFrameName = "local_world_aligned"
     ) -> FloatArray:
         """Frame Jacobian, 6 × nv, rows [linear; angular]."""
     def frame_acceleration_drift(
-        self, q: FloatArray, v: FloatArray, frame: FrameLike, reference: ReferenceFrameName = "local_world_aligned"
+        self, q: ArrayLike, v: ArrayLike, frame: FrameLike, reference: ReferenceFrameName = "local_world_aligned"
     ) -> FloatArray:
         """The drift ``J̇ v`` (6): ``getFrameJacobianTimeVariation(rf) @ v`` in Pinocchio."""
-    def com(self, q: FloatArray) -> FloatArray:
+    def com(self, q: ArrayLike) -> FloatArray:
         """Centre of mass, world (3)."""
-    def com_jacobian(self, q: FloatArray) -> FloatArray:
+    def com_jacobian(self, q: ArrayLike) -> FloatArray:
         """COM Jacobian (3 × nv)."""
-    def centroidal_map(self, q: FloatArray) -> FloatArray:
+    def centroidal_map(self, q: ArrayLike) -> FloatArray:
         """Centroidal momentum matrix Ag (6 × nv)."""
-
-class WbcErrors(TypedDict):
-    com_acc: FloatArray
-    """Achieved minus desired COM acceleration (3; desired includes the PD term)."""
-    swing: FloatArray
-    """Swing-foot acceleration error norm per foot (2; 0 for a stance foot)."""
-    cop: FloatArray
-    """COP minus reference per foot (2 × 2; 0 without a reference or contact)."""
-    posture: float
-
-class WbcResult(TypedDict):
-    tau: FloatArray
-    """Actuated torques (na = nv - 6), in dof order."""
-    qdd: FloatArray
-    """Joint accelerations (nv); ``M qdd + h = [0; tau] + Σ J_footᵀ wrench``."""
-    forces: FloatArray
-    """Corner forces (2 feet × 4 corners × 3), world axes."""
-    wrench: FloatArray
-    """Per foot (2 × 6) at the sole frame origin, world axes, [force; torque]."""
-    cop: FloatArray
-    """Centre of pressure per foot (2 × 3), NaN without contact."""
-    contacts: Literal["both", "left", "right"]
-    status: Literal[
-        "solved", "almost_solved", "max_iterations", "primal_infeasible", "dual_infeasible", "numerical_error", "not_solved"
-    ]
-    fallback: bool
-    """True when the safe output (qdd = 0, gravity compensation) replaced a failed solve."""
-    iterations: int
-    solve_time: float
-    """The QP solver's time, s."""
-    errors: WbcErrors
 
 class WholeBodyController:
     """The whole-body inverse-dynamics QP (DESIGN §7, paper eqs 22–25) on a robot.
@@ -573,18 +484,18 @@ class WholeBodyController:
     def foot_frames(self) -> tuple[str, str]: ...
     def solve(
         self,
-        q: FloatArray,
-        v: FloatArray,
-        com_acc: FloatArray | None = None,
+        q: ArrayLike,
+        v: ArrayLike,
+        com_acc: ArrayLike | None = None,
         *,
         contacts: Literal["both", "left", "right"] = "both",
-        com_pos: FloatArray | None = None,
-        com_vel: FloatArray | None = None,
-        posture: FloatArray | None = None,
+        com_pos: ArrayLike | None = None,
+        com_vel: ArrayLike | None = None,
+        posture: ArrayLike | None = None,
         cop: tuple[Sequence[float] | None, Sequence[float] | None] | None = None,
-        left_foot: FloatArray | None = None,
-        right_foot: FloatArray | None = None,
-    ) -> WbcResult:
+        left_foot: ArrayLike | None = None,
+        right_foot: ArrayLike | None = None,
+    ) -> WbcSolution:
         """One tick at (q, v). Defaults: zero COM acceleration, COM references at the
         current COM position and velocity, posture q* = q, swing feet held at their
         current placements (4 × 4 world targets otherwise). Raises ``ModelError`` (a
@@ -613,13 +524,13 @@ class MultibodyPlant:
         mu: float | None = None,
         drop: float = 0.02,
     ) -> None: ...
-    def step(self, tau: npt.NDArray[np.float64]) -> None:
+    def step(self, tau: ArrayLike) -> None:
         """One step with one torque per actuated joint (``nu``), saturated at the URDF limits."""
     def step_posture(self, n: int = 1) -> None:
         """``n`` steps holding the robot's standing posture with its joint PD."""
     def posture_torque(self) -> npt.NDArray[np.float64]:
         """The PD posture torques for the current state."""
-    def reset(self, q: npt.NDArray[np.float64], v: npt.NDArray[np.float64] | None = None) -> None:
+    def reset(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
         """Restart at (q, v) at t = 0 (Pinocchio layout, base quaternion xyzw)."""
     def add_push(
         self,
@@ -630,17 +541,17 @@ class MultibodyPlant:
         duration: float = 0.1,
     ) -> None:
         """A force and torque (world) on a link's origin over [start, start + duration)."""
-    def state(self) -> dict[str, Any]:
+    def state(self) -> PlantState:
         """``t``, ``q``, ``v``, ``com``, ``com_velocity``, ``com_acceleration``, ``cop``
         (or None), ``foot_cops`` (None for an unloaded foot), ``non_foot_contact``."""
-    def contacts(self) -> dict[str, Any]:
+    def contacts(self) -> Contacts:
         """Per contact point: ``position``, ``force`` (n × 3, world), ``normal_force``,
         ``depth``, ``in_contact``, ``sliding``, ``foot`` (-1: not a foot)."""
     def start_log(self, path: str | os.PathLike[str], every: int = 10, capacity: int = 4096) -> None:
         """Start the Foxglove robot log (the MCAP writer of ``poise sim --log``): every
         ``every``-th following step is recorded; recording never blocks (drops are
         counted). An open log is finished first."""
-    def stop_log(self) -> dict[str, Any] | None:
+    def stop_log(self) -> LogSummary | None:
         """Finish the log: ``{"path", "records", "dropped", "messages", "bytes"}``, or
         None when no log is open."""
     @property
@@ -658,7 +569,7 @@ class MultibodyPlant:
     @property
     def mass(self) -> float: ...
     @property
-    def contact_params(self) -> dict[str, float]: ...
+    def contact_params(self) -> ContactParams: ...
 
 
 class RobotDescription:
@@ -676,10 +587,10 @@ class RobotDescription:
     def __init__(
         self,
         urdf: str | os.PathLike[str],
-        feet: Sequence[tuple[str, npt.NDArray[np.float64]]],
-        standing: npt.NDArray[np.float64] | None = None,
+        feet: Sequence[tuple[str, ArrayLike]],
+        standing: ArrayLike | None = None,
         standing_joints: dict[str, float] | None = None,
-        torque_limits: npt.NDArray[np.float64] | None = None,
+        torque_limits: ArrayLike | None = None,
         name: str | None = None,
     ) -> None: ...
     @staticmethod
@@ -701,14 +612,6 @@ class RobotDescription:
         """Each sole's corners in its foot frame, (2, 4, 3)."""
     def torque_limits(self) -> npt.NDArray[np.float64]:
         """Joint torque limits (nv - 6), N m."""
-
-
-class JointCommandDict(TypedDict):
-    tau: npt.NDArray[np.float64]
-    q_des: npt.NDArray[np.float64]
-    v_des: npt.NDArray[np.float64]
-    kp: npt.NDArray[np.float64]
-    kd: npt.NDArray[np.float64]
 
 
 class WalkingController:
@@ -759,20 +662,20 @@ class WalkingController:
     def step(
         self,
         t: float,
-        q: npt.NDArray[np.float64],
-        v: npt.NDArray[np.float64],
-        foot_wrenches: npt.NDArray[np.float64] | None = None,
-    ) -> JointCommandDict: ...
+        q: ArrayLike,
+        v: ArrayLike,
+        foot_wrenches: ArrayLike | None = None,
+    ) -> JointCommand: ...
     def step_sensors(
         self,
         t: float,
-        joint_positions: npt.NDArray[np.float64],
-        joint_velocities: npt.NDArray[np.float64],
+        joint_positions: ArrayLike,
+        joint_velocities: ArrayLike,
         imu_quat: tuple[float, float, float, float] | npt.NDArray[np.float64],
         imu_gyro: tuple[float, float, float] | npt.NDArray[np.float64],
         imu_acc: tuple[float, float, float] | npt.NDArray[np.float64],
-        foot_wrenches: npt.NDArray[np.float64] | None = None,
-    ) -> JointCommandDict:
+        foot_wrenches: ArrayLike | None = None,
+    ) -> JointCommand:
         """One tick from the sensors (state estimator in front of ``step``); imu_quat is x, y, z, w."""
     def estimated_state(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """q and v (Pinocchio's layout) the estimator gave at the last ``step_sensors``."""
@@ -780,7 +683,7 @@ class WalkingController:
         """Stand on both feet where they are (refused while walking)."""
     def walk(self, steps: int, step_length: float = 0.2, step_width: float | None = None) -> None:
         """``steps`` steps along +x, left foot first, then close the feet and stand."""
-    def set_footsteps(self, steps: npt.NDArray[np.float64], first_swing: Literal["left", "right"] = "left") -> None:
+    def set_footsteps(self, steps: ArrayLike, first_swing: Literal["left", "right"] = "left") -> None:
         """Walk through the (n, 2) touch-down places of the swinging feet, alternating."""
     def standing_posture(self) -> npt.NDArray[np.float64]: ...
     def sole_corners(self) -> npt.NDArray[np.float64]:
@@ -814,14 +717,14 @@ class WalkingController:
 
 
 def from_mujoco(
-    qpos: npt.NDArray[np.float64], qvel: npt.NDArray[np.float64]
+    qpos: ArrayLike, qvel: ArrayLike
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """MuJoCo (qpos, qvel) -> Pinocchio (q, v): quaternion wxyz -> xyzw, base linear
     velocity world -> base frame; joints unchanged."""
 
 
 def to_mujoco(
-    q: npt.NDArray[np.float64], v: npt.NDArray[np.float64]
+    q: ArrayLike, v: ArrayLike
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Pinocchio (q, v) -> MuJoCo (qpos, qvel); the inverse of ``from_mujoco``."""
 

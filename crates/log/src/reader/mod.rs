@@ -1,150 +1,15 @@
 //! Reads a poise MCAP log, finalised or cut short, back into columns per channel.
 
+mod columns;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use serde_json::Value;
 
+use self::columns::ChannelBuilder;
+pub use self::columns::{ChannelData, Column};
 use super::LogError;
-
-/// One column of a channel: one entry per message.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Column {
-    /// Numbers (integers included); `null` reads as NaN.
-    Numbers(Vec<f64>),
-    /// Strings.
-    Texts(Vec<String>),
-    /// A fixed-width array per message, row-major: `values.len() == rows * width`.
-    /// Shorter rows are padded with NaN, longer ones cut to the first row's width.
-    Rows { width: usize, values: Vec<f64> },
-}
-
-impl Column {
-    /// Messages in the column.
-    pub fn len(&self) -> usize {
-        match self {
-            Column::Numbers(v) => v.len(),
-            Column::Texts(v) => v.len(),
-            Column::Rows { width, values } => values.len().checked_div(*width).unwrap_or(0),
-        }
-    }
-
-    /// True when the column holds no message.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// The numbers, if this is a number column.
-    pub fn numbers(&self) -> Option<&[f64]> {
-        match self {
-            Column::Numbers(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    /// The strings, if this is a string column.
-    pub fn texts(&self) -> Option<&[String]> {
-        match self {
-            Column::Texts(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    /// Row `i` of an array column.
-    pub fn row(&self, i: usize) -> Option<&[f64]> {
-        match self {
-            Column::Rows { width, values } => values.get(i * width..(i + 1) * width),
-            _ => None,
-        }
-    }
-
-    fn pad_to(&mut self, rows: usize) {
-        match self {
-            Column::Numbers(v) => v.resize(rows, f64::NAN),
-            Column::Texts(v) => v.resize(rows, String::new()),
-            Column::Rows { width, values } => values.resize(rows * *width, f64::NAN),
-        }
-    }
-}
-
-/// The messages of one channel, flattened: `t`, then `axis.field` (e.g. `x.xd`).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct ChannelData {
-    /// Messages read.
-    pub rows: usize,
-    /// MCAP log time of each message, ns.
-    pub log_time_ns: Vec<u64>,
-    /// Columns by flattened field name.
-    pub columns: BTreeMap<String, Column>,
-}
-
-impl ChannelData {
-    /// A number column by name.
-    pub fn numbers(&self, name: &str) -> Option<&[f64]> {
-        self.columns.get(name)?.numbers()
-    }
-
-    fn push(&mut self, log_time: u64, message: &Value) {
-        let row = self.rows;
-        flatten(&mut self.columns, row, "", message);
-        self.rows += 1;
-        self.log_time_ns.push(log_time);
-        for column in self.columns.values_mut() {
-            column.pad_to(self.rows);
-        }
-    }
-}
-
-fn flatten(columns: &mut BTreeMap<String, Column>, row: usize, prefix: &str, value: &Value) {
-    let Value::Object(map) = value else {
-        return;
-    };
-    for (key, value) in map {
-        let name = if prefix.is_empty() {
-            key.clone()
-        } else {
-            format!("{prefix}.{key}")
-        };
-        match value {
-            Value::Object(_) => flatten(columns, row, &name, value),
-            Value::Array(items) => {
-                let width = items.len();
-                let column = columns.entry(name).or_insert_with(|| Column::Rows {
-                    width,
-                    values: vec![f64::NAN; row * width],
-                });
-                if let Column::Rows { width, values } = column {
-                    values.extend(items.iter().take(*width).map(number));
-                    values.resize((row + 1) * *width, f64::NAN);
-                }
-            }
-            Value::String(s) => {
-                let column = columns
-                    .entry(name)
-                    .or_insert_with(|| Column::Texts(vec![String::new(); row]));
-                if let Column::Texts(v) = column {
-                    v.push(s.clone());
-                }
-            }
-            other => {
-                let column = columns
-                    .entry(name)
-                    .or_insert_with(|| Column::Numbers(vec![f64::NAN; row]));
-                if let Column::Numbers(v) = column {
-                    v.push(number(other));
-                }
-            }
-        }
-    }
-}
-
-fn number(value: &Value) -> f64 {
-    match value {
-        Value::Number(n) => n.as_f64().unwrap_or(f64::NAN),
-        Value::Bool(b) => f64::from(u8::from(*b)),
-        _ => f64::NAN,
-    }
-}
 
 /// A log read back.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -200,9 +65,14 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogData, LogError> {
     // and a record longer than its uncompressed chunk underflows its bookkeeping
     // (a panic in debug builds). Any other panic of the reader is caught the same way.
     let (readable, damage) = sound_prefix(&bytes);
+    let mut channels = BTreeMap::new();
     let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        read_messages(&bytes[..readable], &mut data)
+        read_messages(&bytes[..readable], &mut data, &mut channels)
     }));
+    data.channels = channels
+        .into_iter()
+        .map(|(topic, b)| (topic, ChannelBuilder::finish(b)))
+        .collect();
     match read {
         Ok(result) => result?,
         Err(_) => {
@@ -313,7 +183,11 @@ fn sound_prefix(bytes: &[u8]) -> (usize, Option<String>) {
 }
 
 /// Streams every message of `bytes` into `data` (see [`read_log`]).
-fn read_messages(bytes: &[u8], data: &mut LogData) -> Result<(), LogError> {
+fn read_messages(
+    bytes: &[u8],
+    data: &mut LogData,
+    channels: &mut BTreeMap<String, ChannelBuilder>,
+) -> Result<(), LogError> {
     for message in mcap::MessageStream::new(bytes)? {
         let message = match message {
             Ok(message) => message,
@@ -347,7 +221,7 @@ fn read_messages(bytes: &[u8], data: &mut LogData) -> Result<(), LogError> {
                 continue;
             }
         };
-        data.channels
+        channels
             .entry(message.channel.topic.clone())
             .or_default()
             .push(message.log_time, &value);
