@@ -20,6 +20,8 @@ echo "==> building the wheel (maturin, release)"
 rm -rf target/wheels
 "$venv/bin/maturin" build --release --manifest-path crates/py/Cargo.toml --out target/wheels --interpreter "$py"
 "$py" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps target/wheels/poise-*.whl
+# The source distribution beside it (crates/py/tests/test_packaging.py checks both).
+"$venv/bin/maturin" sdist --manifest-path crates/py/Cargo.toml --out target/wheels
 
 echo "==> cargo test --workspace"
 cargo test --workspace

@@ -21,3 +21,9 @@ pub use poise_log as log;
 
 /// Plant and controller processes over iceoryx2 shared memory (DESIGN §8).
 pub use poise_ipc as ipc;
+
+/// README.md's Rust blocks, compiled and run as doctests (its shell and Python blocks
+/// are checked by `src/main.rs`'s tests and `crates/py/tests/test_readme.py`).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -104,3 +104,62 @@ fn restore_default_sigpipe() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
+
+#[cfg(test)]
+mod readme {
+    //! Every `poise` command line README.md shows parses with this CLI: a renamed
+    //! flag or subcommand fails here before a reader meets it.
+
+    use clap::Parser;
+
+    use super::Cli;
+
+    /// The `poise …` command lines of the README's `sh` blocks (`cargo run --release --`
+    /// and `./target/release/poise` spelled as `poise`), comments and `&` dropped.
+    fn command_lines() -> Vec<(usize, Vec<String>)> {
+        let readme = include_str!("../README.md");
+        let mut out = Vec::new();
+        let mut in_sh = false;
+        for (i, line) in readme.lines().enumerate() {
+            if line.starts_with("```") {
+                in_sh = !in_sh && line == "```sh";
+                continue;
+            }
+            if !in_sh {
+                continue;
+            }
+            let code = line
+                .split(" #")
+                .next()
+                .unwrap_or("")
+                .trim()
+                .trim_end_matches('&')
+                .trim();
+            let rest = if let Some(rest) = code.strip_prefix("cargo run --release --") {
+                rest
+            } else if code == "cargo run --release" {
+                ""
+            } else if let Some(rest) = code.strip_prefix("poise ") {
+                rest
+            } else {
+                continue;
+            };
+            let args = std::iter::once("poise".to_owned())
+                .chain(rest.split_whitespace().map(str::to_owned))
+                .collect();
+            out.push((i + 1, args));
+        }
+        out
+    }
+
+    #[test]
+    fn every_readme_command_line_parses() {
+        let lines = command_lines();
+        assert!(lines.len() >= 20, "found only {} command lines", lines.len());
+        for (line, args) in lines {
+            if let Err(e) = Cli::try_parse_from(&args) {
+                panic!("README.md line {line}: `{}` does not parse:\n{e}", args.join(" "));
+            }
+        }
+    }
+}

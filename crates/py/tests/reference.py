@@ -1,6 +1,6 @@
 """Independent numpy/scipy reference for the poise wheel tests.
 
-Everything here is built directly from the equations of /work/shared/DESIGN.md
+Everything here is built directly from the equations of docs/DESIGN.md
 (sections 2, 3 and 4), never from output of the Rust code, so that the tests
 compare two implementations that share nothing but the specification.
 
