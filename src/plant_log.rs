@@ -7,7 +7,7 @@ use std::num::NonZeroUsize;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use poise::log::EstimateSample;
+use poise::log::{EstimateSample, RobotLogFormat};
 use poise::sim::multibody::MultibodyPlant;
 
 /// The log the flags asked for (none: records nothing).
@@ -22,10 +22,12 @@ impl PlantLog {
         every: usize,
         records: usize,
         metadata: BTreeMap<String, String>,
+        format: &str,
     ) -> anyhow::Result<Self> {
         let every = NonZeroUsize::new(every).context("--log-every must be at least 1")?;
+        let format: RobotLogFormat = format.parse()?;
         Ok(Self(path.map(|path| {
-            poise::sim::multibody::PlantLog::new(path, urdf, every, records, metadata)
+            poise::sim::multibody::PlantLog::new(path, urdf, every, records, metadata).with_format(format)
         })))
     }
 
@@ -54,7 +56,7 @@ impl PlantLog {
             return Ok(());
         };
         println!(
-            "wrote {} ({} records at {:.0} Hz, {} dropped, {:.1} MB): open it in Foxglove, 3D panel",
+            "wrote {} ({} records at {:.0} Hz, {} dropped, {:.1} MB): open it in Foxglove (3D panel), or ros2 bag play it if written with --log-format ros2",
             summary.path.display(),
             summary.written,
             1.0 / (dt * every as f64),

@@ -43,6 +43,10 @@ pub struct SimArgs {
     /// Log every N-th plant step (10: 200 Hz at the default 0.5 ms).
     #[arg(long, default_value_t = 10, value_name = "N")]
     pub log_every: usize,
+    /// How the MCAP encodes the robot: foxglove (JSON, Foxglove's schemas) or ros2
+    /// (a ROS 2 bag: CDR messages that `ros2 bag play` replays).
+    #[arg(long, default_value = "foxglove", value_parser = ["foxglove", "ros2"], value_name = "FORMAT")]
+    pub log_format: String,
 }
 
 impl SimArgs {
@@ -75,7 +79,14 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
     ]
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .into();
-    let mut log = PlantLog::new(args.log.clone(), robot.urdf(), args.log_every, records, metadata)?;
+    let mut log = PlantLog::new(
+        args.log.clone(),
+        robot.urdf(),
+        args.log_every,
+        records,
+        metadata,
+        &args.log_format,
+    )?;
     // Ctrl-C or SIGTERM ends the drop at the next plant step; the summary, the log
     // and the plot are written for the part run (exit 0, as `poise run` and `walk`).
     let stop = poise::log::install_interrupt_flag()?;

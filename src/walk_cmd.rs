@@ -137,6 +137,10 @@ pub struct WalkArgs {
     /// Record every N-th plant step into the MCAP (2 kHz / N).
     #[arg(long, default_value_t = 20, value_name = "N")]
     pub log_every: usize,
+    /// How the MCAP encodes the robot: foxglove (JSON, Foxglove's schemas) or ros2
+    /// (a ROS 2 bag: CDR messages that `ros2 bag play` replays).
+    #[arg(long, default_value = "foxglove", value_parser = ["foxglove", "ros2"], value_name = "FORMAT")]
+    pub log_format: String,
     /// Write COM, COP, CP and SP per axis (walk.svg) into this directory.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
@@ -215,7 +219,14 @@ pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
     ]
     .map(|(k, v)| (k.to_string(), v.to_string()))
     .into();
-    let log = PlantLog::new(args.log.clone(), Robot::G1.urdf(), args.log_every, 20_000, metadata)?;
+    let log = PlantLog::new(
+        args.log.clone(),
+        Robot::G1.urdf(),
+        args.log_every,
+        20_000,
+        metadata,
+        &args.log_format,
+    )?;
     let mut observer = McapObserver {
         log,
         estimated: config.state == StateSource::Estimated,

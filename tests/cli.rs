@@ -341,6 +341,57 @@ fn sim_log_holds_the_robot_for_foxglove() {
 }
 
 #[test]
+fn sim_log_format_ros2_writes_a_ros2_bag_that_reads_back() {
+    let dir = temp_dir("sim-ros2");
+    let path = dir.join("g1_ros2.mcap");
+    let args = [
+        "sim",
+        "--duration",
+        "0.2",
+        "--log-every",
+        "20",
+        "--log-format",
+        "ros2",
+        "--log",
+    ];
+    let out = poise(&[&args[..], &[path.to_str().unwrap()]].concat());
+    assert!(out.contains("0 dropped"), "{out}");
+    let bytes = std::fs::read(&path).unwrap();
+    let mut counts = std::collections::BTreeMap::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        assert_eq!(message.channel.message_encoding, "cdr");
+        let schema = message.channel.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "ros2msg");
+        *counts
+            .entry((message.channel.topic.clone(), schema.name.clone()))
+            .or_insert(0) += 1;
+    }
+    for (topic, ty) in [
+        ("/tf", "tf2_msgs/msg/TFMessage"),
+        ("/joint_states", "sensor_msgs/msg/JointState"),
+        ("/contacts", "visualization_msgs/msg/MarkerArray"),
+        ("/wrench/left_ankle_roll_link", "geometry_msgs/msg/WrenchStamped"),
+        ("/com", "geometry_msgs/msg/PointStamped"),
+    ] {
+        assert_eq!(counts.get(&(topic.into(), ty.into())), Some(&20), "{topic}: {counts:?}");
+    }
+    // poise's reader decodes it by its schemas.
+    let data = poise::log::read_log(&path).unwrap();
+    assert!(data.skipped.is_empty(), "{:?}", data.skipped);
+    let names = data.channel("/joint_states").unwrap().columns["name"]
+        .text_row(0)
+        .unwrap();
+    assert_eq!(names.len(), 29);
+    let bad = Command::new(env!("CARGO_BIN_EXE_poise"))
+        .args(["sim", "--log-format", "bag"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("[possible values: foxglove, ros2]"));
+}
+
+#[test]
 fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
     let dir = temp_dir("walk");
     let (json, mcap) = (dir.join("walk.json"), dir.join("walk.mcap"));

@@ -32,10 +32,11 @@ pub(crate) type McapWriter = mcap::Writer<BufWriter<File>>;
 /// Creates (truncates) `path` and opens an MCAP writer on it whose chunks reach the
 /// file whole: we end chunks ourselves (by size or time) and flush right after each,
 /// so a killed process never leaves a half-written chunk with placeholder lengths.
-pub(crate) fn open_writer(path: &Path, compression: LogCompression) -> Result<McapWriter, LogError> {
+/// `profile` is the header's (`ros2` for a ROS 2 bag, else empty).
+pub(crate) fn open_writer(path: &Path, compression: LogCompression, profile: &str) -> Result<McapWriter, LogError> {
     let file = File::create(path)?;
     let options = mcap::WriteOptions::new()
-        .profile("")
+        .profile(profile)
         .library(concat!("poise-sim ", env!("CARGO_PKG_VERSION")))
         .compression(match compression {
             LogCompression::None => None,

@@ -1,7 +1,9 @@
 //! [`RobotLogger`]: MCAP logs of a multibody robot that Foxglove's 3D panel plays back
 //! (DESIGN §8, §10), written off the control path like the LIPM logs (§9).
 //!
-//! Channels, all JSON with a JSON schema:
+//! With [`RobotLogFormat::Ros2`] the same record is a ROS 2 bag instead (topics in
+//! `ros2::robot`). In the default [`RobotLogFormat::Foxglove`], the channels are all
+//! JSON with a JSON schema:
 //! - `/robot_description` (`std_msgs/msg/String`, one message at t = 0): the URDF as
 //!   [`display_urdf`](super::display_urdf) rewrites it, primitives for the missing
 //!   meshes. Foxglove's 3D panel loads a URDF from this topic by itself.
@@ -50,6 +52,10 @@ use serde_json::{json, Value};
 use super::estimate::EstimateSample;
 use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WriteCount};
 use super::robot_display::{display_urdf, LinkTree};
+use super::ros2::{
+    self,
+    robot::{Ros2Channels, Ros2Context},
+};
 use super::schema::time_ns;
 use super::writer::{LogCompression, LogSummary};
 use super::LogError;
@@ -81,6 +87,45 @@ poise_settings::settings! {
         [setup] pub compression: LogCompression,
         /// Free-form run description, written as the file's `poise.run` metadata.
         [setup] pub metadata: BTreeMap<String, String>,
+        /// The messages' encoding: Foxglove's JSON channels, or ROS 2 messages.
+        [setup] pub format: RobotLogFormat,
+    }
+}
+
+/// How a [`RobotLogger`] encodes the robot.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum RobotLogFormat {
+    /// JSON with JSON schemas: Foxglove's well-known types (`foxglove.FrameTransforms`,
+    /// `foxglove.SceneUpdate`), the ROS 2 ones Foxglove reads (`/robot_description`,
+    /// `/joint_states`) and poise's own (`/contact_forces`, `/estimate`). The module
+    /// documentation lists the channels.
+    #[default]
+    Foxglove,
+    /// A ROS 2 bag: CDR messages with `ros2msg` schemas, which `ros2 bag play`
+    /// replays (topics in `ros2::robot`).
+    Ros2,
+}
+
+impl RobotLogFormat {
+    /// `foxglove` or `ros2`.
+    pub fn label(self) -> &'static str {
+        match self {
+            RobotLogFormat::Foxglove => "foxglove",
+            RobotLogFormat::Ros2 => "ros2",
+        }
+    }
+}
+
+impl std::str::FromStr for RobotLogFormat {
+    type Err = LogError;
+    fn from_str(s: &str) -> Result<Self, LogError> {
+        match s {
+            "foxglove" => Ok(RobotLogFormat::Foxglove),
+            "ros2" => Ok(RobotLogFormat::Ros2),
+            other => Err(LogError::Config(format!(
+                "unknown log format `{other}` (foxglove, ros2)"
+            ))),
+        }
     }
 }
 
@@ -98,6 +143,7 @@ impl RobotLogConfig {
             flush_interval: Duration::from_secs(1),
             compression: LogCompression::Zstd,
             metadata: BTreeMap::new(),
+            format: RobotLogFormat::Foxglove,
         }
     }
 
@@ -195,6 +241,11 @@ impl RobotLayout {
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
         self.joints.iter().map(|j| j.name.as_str())
     }
+
+    /// The feet's names (their links), in the order of [`RobotSample::feet`].
+    pub fn foot_names(&self) -> &[String] {
+        &self.foot_names
+    }
 }
 
 /// One contact point of one record.
@@ -213,6 +264,9 @@ pub struct FootSample {
     pub cop: [f64; 3],
     /// Total normal force, N.
     pub normal_force: f64,
+    /// The ground's wrench on the foot about its link frame's origin, in that frame,
+    /// `[force; torque]` (what an ankle force/torque sensor reads), N and N m.
+    pub wrench: [f64; 6],
 }
 
 /// One logged instant of a multibody robot. Every buffer is sized at creation; write
@@ -315,14 +369,41 @@ impl std::fmt::Debug for RobotLogger {
     }
 }
 
-/// MCAP channel ids and what the writer thread needs to encode a record.
-pub(crate) struct RobotChannels {
+/// The JSON channels' ids ([`RobotLogFormat::Foxglove`]).
+struct JsonChannels {
     description: u16,
     tf: u16,
     joint_states: u16,
     scene: u16,
     forces: u16,
     estimate: u16,
+}
+
+impl JsonChannels {
+    fn add(writer: &mut McapWriter) -> Result<Self, LogError> {
+        let mut channel = |topic: &str, schema_name: &str, schema: Value| -> Result<u16, LogError> {
+            let schema_id = writer.add_schema(schema_name, "jsonschema", &serde_json::to_vec(&schema)?)?;
+            Ok(writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?)
+        };
+        Ok(Self {
+            description: channel("/robot_description", "std_msgs/msg/String", string_schema())?,
+            tf: channel("/tf", "foxglove.FrameTransforms", frame_transforms_schema())?,
+            joint_states: channel("/joint_states", "sensor_msgs/msg/JointState", joint_state_schema())?,
+            scene: channel("/contacts", "foxglove.SceneUpdate", scene_update_schema())?,
+            forces: channel("/contact_forces", "poise.ContactForces", contact_forces_schema())?,
+            estimate: channel("/estimate", "poise.StateEstimate", super::estimate::schema())?,
+        })
+    }
+}
+
+enum Channels {
+    Json(JsonChannels),
+    Ros2(Ros2Channels),
+}
+
+/// MCAP channel ids and what the writer thread needs to encode a record.
+pub(crate) struct RobotChannels {
+    channels: Channels,
     display_urdf: String,
     world_frame: String,
     force_scale: f64,
@@ -339,17 +420,15 @@ impl RobotLogger {
         let layout = RobotLayout::new(model, tree, &config)?;
         let display = display_urdf(&config.urdf)?;
         let path = path.as_ref().to_path_buf();
-        let mut writer = open_writer(&path, config.compression)?;
-        let mut channel = |topic: &str, schema_name: &str, schema: Value| -> Result<u16, LogError> {
-            let schema_id = writer.add_schema(schema_name, "jsonschema", &serde_json::to_vec(&schema)?)?;
-            Ok(writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?)
+        let profile = match config.format {
+            RobotLogFormat::Foxglove => "",
+            RobotLogFormat::Ros2 => "ros2",
         };
-        let description = channel("/robot_description", "std_msgs/msg/String", string_schema())?;
-        let tf = channel("/tf", "foxglove.FrameTransforms", frame_transforms_schema())?;
-        let joint_states = channel("/joint_states", "sensor_msgs/msg/JointState", joint_state_schema())?;
-        let scene = channel("/contacts", "foxglove.SceneUpdate", scene_update_schema())?;
-        let forces = channel("/contact_forces", "poise.ContactForces", contact_forces_schema())?;
-        let estimate = channel("/estimate", "poise.StateEstimate", super::estimate::schema())?;
+        let mut writer = open_writer(&path, config.compression, profile)?;
+        let channels = match config.format {
+            RobotLogFormat::Foxglove => Channels::Json(JsonChannels::add(&mut writer)?),
+            RobotLogFormat::Ros2 => Channels::Ros2(Ros2Channels::add(&mut writer, &config.foot_names)?),
+        };
         writer.attach(&mcap::Attachment {
             log_time: 0,
             create_time: 0,
@@ -365,12 +444,7 @@ impl RobotLogger {
         })?;
         let records = (0..config.capacity).map(|_| RobotSample::new(&layout)).collect();
         let channels = RobotChannels {
-            description,
-            tf,
-            joint_states,
-            scene,
-            forces,
-            estimate,
+            channels,
             display_urdf: display,
             world_frame: config.world_frame.clone(),
             force_scale: config.force_scale,
@@ -413,6 +487,46 @@ impl PooledRecord for RobotSample {
 
     fn write(&self, writer: &mut McapWriter, ch: &mut RobotChannels, sequence: u32) -> Result<WriteCount, LogError> {
         let time = time_ns(self.t);
+        let mut buf = std::mem::take(&mut ch.buf);
+        let count = match &ch.channels {
+            Channels::Json(json) => self.write_json(writer, ch, json, &mut buf, sequence, time),
+            Channels::Ros2(ros2) => {
+                let ctx = Ros2Context {
+                    layout: &ch.layout,
+                    world_frame: &ch.world_frame,
+                    force_scale: ch.force_scale,
+                    display_urdf: &ch.display_urdf,
+                };
+                ros2::robot::write(self, &ctx, ros2, writer, &mut buf, sequence, time)
+            }
+        };
+        ch.buf = buf;
+        count
+    }
+
+    fn restore(&mut self, ch: &RobotChannels) {
+        let layout = &ch.layout;
+        let joints = layout.joints.len();
+        self.link_poses.resize(layout.tree.links.len(), Se3::identity());
+        self.joint_position.resize(joints, 0.0);
+        self.joint_velocity.resize(joints, 0.0);
+        self.joint_effort.resize(joints, 0.0);
+        self.contacts
+            .resize(layout.contact_names.len(), ContactSample::default());
+        self.feet.resize(layout.foot_names.len(), FootSample::default());
+    }
+}
+
+impl RobotSample {
+    fn write_json(
+        &self,
+        writer: &mut McapWriter,
+        ch: &RobotChannels,
+        json: &JsonChannels,
+        buf: &mut Vec<u8>,
+        sequence: u32,
+        time: u64,
+    ) -> Result<WriteCount, LogError> {
         let stamp = stamp(time);
         let mut count = WriteCount::default();
         let mut put = |writer: &mut McapWriter, buf: &mut Vec<u8>, channel_id: u16, msg: &Value| {
@@ -429,36 +543,22 @@ impl PooledRecord for RobotSample {
             count.messages += 1;
             Ok::<(), LogError>(())
         };
-        let mut buf = std::mem::take(&mut ch.buf);
         if sequence == 0 {
-            put(writer, &mut buf, ch.description, &json!({ "data": ch.display_urdf }))?;
+            put(writer, buf, json.description, &json!({ "data": ch.display_urdf }))?;
         }
-        put(writer, &mut buf, ch.tf, &self.transforms(ch, &stamp))?;
+        put(writer, buf, json.tf, &self.transforms(ch, &stamp))?;
         put(
             writer,
-            &mut buf,
-            ch.joint_states,
+            &mut *buf,
+            json.joint_states,
             &self.joint_states(&ch.layout, &stamp),
         )?;
-        put(writer, &mut buf, ch.scene, &self.scene(ch, &stamp))?;
-        put(writer, &mut buf, ch.forces, &self.forces(&ch.layout))?;
+        put(writer, buf, json.scene, &self.scene(ch, &stamp))?;
+        put(writer, buf, json.forces, &self.forces(&ch.layout))?;
         if let Some(estimate) = &self.estimate {
-            put(writer, &mut buf, ch.estimate, &estimate.message(self.t))?;
+            put(writer, buf, json.estimate, &estimate.message(self.t))?;
         }
-        ch.buf = buf;
         Ok(count)
-    }
-
-    fn restore(&mut self, ch: &RobotChannels) {
-        let layout = &ch.layout;
-        let joints = layout.joints.len();
-        self.link_poses.resize(layout.tree.links.len(), Se3::identity());
-        self.joint_position.resize(joints, 0.0);
-        self.joint_velocity.resize(joints, 0.0);
-        self.joint_effort.resize(joints, 0.0);
-        self.contacts
-            .resize(layout.contact_names.len(), ContactSample::default());
-        self.feet.resize(layout.foot_names.len(), FootSample::default());
     }
 }
 
@@ -486,7 +586,7 @@ impl RobotSample {
 
     fn joint_states(&self, layout: &RobotLayout, stamp: &Value) -> Value {
         json!({
-            "header": { "stamp": stamp, "frame_id": "" },
+            "header": { "stamp": ros_stamp(stamp), "frame_id": "" },
             "name": layout.joint_names().collect::<Vec<_>>(),
             "position": self.joint_position,
             "velocity": self.joint_velocity,
@@ -572,16 +672,21 @@ impl RobotSample {
     }
 }
 
+/// A ROS 2 `builtin_interfaces/Time` (`sec`, `nanosec`) from a Foxglove time (`sec`, `nsec`).
+fn ros_stamp(stamp: &Value) -> Value {
+    json!({ "sec": stamp["sec"], "nanosec": stamp["nsec"] })
+}
+
 fn stamp(time_ns: u64) -> Value {
     json!({ "sec": time_ns / 1_000_000_000, "nsec": time_ns % 1_000_000_000 })
 }
 
-fn quaternion(rotation: &nalgebra::Matrix3<f64>) -> UnitQuaternion<f64> {
+pub(crate) fn quaternion_of(rotation: &nalgebra::Matrix3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*rotation))
 }
 
 fn transform(stamp: &Value, parent: &str, child: &str, pose: &Se3) -> Value {
-    let q = quaternion(&pose.rotation);
+    let q = quaternion_of(&pose.rotation);
     let t = &pose.translation;
     json!({
         "timestamp": stamp,
@@ -641,7 +746,10 @@ fn frame_transforms_schema() -> Value {
 
 fn joint_state_schema() -> Value {
     object(json!({
-        "header": object(json!({ "stamp": time_schema(), "frame_id": { "type": "string" } })),
+        "header": object(json!({
+            "stamp": object(json!({ "sec": { "type": "integer" }, "nanosec": { "type": "integer" } })),
+            "frame_id": { "type": "string" },
+        })),
         "name": { "type": "array", "items": { "type": "string" } },
         "position": numbers(),
         "velocity": numbers(),

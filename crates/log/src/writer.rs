@@ -138,7 +138,7 @@ impl McapLogger {
     pub fn create(path: impl AsRef<Path>, config: LoggerConfig) -> Result<Self, LogError> {
         config.validate()?;
         let path = path.as_ref().to_path_buf();
-        let mut writer = open_writer(&path, config.compression)?;
+        let mut writer = open_writer(&path, config.compression, "")?;
         let mut ids = [0u16; GROUPS.len()];
         for (id, group) in ids.iter_mut().zip(GROUPS) {
             let schema = serde_json::to_vec(&group.schema(&config.axis_names))?;

@@ -85,13 +85,14 @@ fn apply(bytes: &[u8], damages: &[Damage]) -> Vec<u8> {
 fn fuzz(compression: LogCompression, cases: u32) {
     let good = log_bytes(compression, 60);
     let whole = {
-        let path = scratch("whole");
+        // Per compression: the two tests run at once in one process.
+        let path = scratch(&format!("whole-{compression:?}"));
         std::fs::write(&path, &good).unwrap();
         read_log(&path).unwrap()
     };
     let ticks = whole.channels.values().map(|c| c.rows).max().unwrap_or(0);
     assert!(ticks >= 60, "the undamaged log reads whole: {ticks}");
-    let path = scratch("case");
+    let path = scratch(&format!("case-{compression:?}"));
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
         cases,
         failure_persistence: None,

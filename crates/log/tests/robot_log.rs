@@ -85,6 +85,7 @@ fn g1_log_has_what_foxglove_needs_and_the_transforms_follow_the_urdf() {
             s.feet[0] = FootSample {
                 cop: [0.1, 0.1, 0.0],
                 normal_force: 150.0,
+                wrench: [0.0, 0.0, 150.0, 0.0, 0.0, 0.0],
             };
             s.com = [0.0, 0.0, 0.7];
         }));

@@ -175,9 +175,13 @@ impl PyMultibodyPlant {
     /// next step on, every ``every``-th step is recorded (robot description, link
     /// transforms, joint states, contact arrows and forces). ``capacity`` records are
     /// preallocated; recording never blocks, and drops (counted) when the writer lags.
-    /// A log already open is finished first.
-    #[pyo3(signature = (path, every = 10, capacity = 4096))]
-    fn start_log(&mut self, path: std::path::PathBuf, every: usize, capacity: usize) -> PyResult<()> {
+    /// A log already open is finished first. ``format="ros2"`` writes a ROS 2 bag
+    /// (CDR messages with ros2msg schemas) instead of Foxglove's JSON channels.
+    #[pyo3(signature = (path, every = 10, capacity = 4096, format = "foxglove"))]
+    fn start_log(&mut self, path: std::path::PathBuf, every: usize, capacity: usize, format: &str) -> PyResult<()> {
+        let format: poise_log::RobotLogFormat = format
+            .parse()
+            .map_err(|e: poise_log::LogError| PyValueError::new_err(e.to_string()))?;
         if every == 0 || capacity == 0 {
             return Err(PyValueError::new_err("every and capacity must be at least 1"));
         }
@@ -189,6 +193,7 @@ impl PyMultibodyPlant {
         }
         let mut config = self.plant.log_config(self.which.urdf());
         config.capacity = capacity;
+        config.format = format;
         config.metadata.insert("robot".into(), self.robot.clone());
         let logger = RobotLogger::create(&path, self.plant.model(), config)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

@@ -134,6 +134,8 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
 ///         default).
 ///     log: write a Foxglove MCAP of the robot here (``poise walk --log``).
 ///     log_every: record every N-th plant step into it (2 kHz / N).
+///     log_format: "foxglove" (JSON, Foxglove's schemas) or "ros2" (a ROS 2 bag:
+///         CDR messages with ros2msg schemas, which ``ros2 bag play`` replays).
 ///
 /// Returns:
 ///     dict with "survived", "failure" (None or time/kind/reason), "duration",
@@ -152,7 +154,7 @@ fn result_dict<'py>(py: Python<'py>, r: &WalkResult) -> PyResult<Bound<'py, PyDi
     scenario = "g1-walk", formulation = "D", objective = "cop", push = None, *, backend = "riccati",
     horizon = 250, mpc_iterations = Some(3), state = "truth", sensors = "realistic", sensor_seed = 1,
     stepping = false, step_weight = None, step_change_weight = None, aim_threshold = None, log = None,
-    log_every = 20
+    log_every = 20, log_format = "foxglove"
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn walk<'py>(
@@ -173,7 +175,11 @@ pub fn walk<'py>(
     aim_threshold: Option<f64>,
     log: Option<std::path::PathBuf>,
     log_every: usize,
+    log_format: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let log_format: poise_log::RobotLogFormat = log_format
+        .parse()
+        .map_err(|e: poise_log::LogError| PyValueError::new_err(e.to_string()))?;
     let every =
         std::num::NonZeroUsize::new(log_every).ok_or_else(|| PyValueError::new_err("log_every must be at least 1"))?;
     let push = push
@@ -225,7 +231,7 @@ pub fn walk<'py>(
             .into();
         let records = PlantLog::records_for(30.0, config.plant_dt, every);
         LogObserver {
-            log: PlantLog::new(path, config.robot.urdf(), every, records, metadata),
+            log: PlantLog::new(path, config.robot.urdf(), every, records, metadata).with_format(log_format),
             estimated: config.state == StateSource::Estimated,
         }
     });

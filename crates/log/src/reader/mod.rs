@@ -2,13 +2,14 @@
 
 mod columns;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use serde_json::Value;
 
 use self::columns::ChannelBuilder;
 pub use self::columns::{ChannelData, Column};
+use super::ros2::decode::Schema;
 use super::LogError;
 
 /// A log read back.
@@ -188,6 +189,8 @@ fn read_messages(
     data: &mut LogData,
     channels: &mut BTreeMap<String, ChannelBuilder>,
 ) -> Result<(), LogError> {
+    // The parsed ros2msg schema of each CDR channel (or why it does not parse).
+    let mut ros2: HashMap<u16, Result<Schema, String>> = HashMap::new();
     for message in mcap::MessageStream::new(bytes)? {
         let message = match message {
             Ok(message) => message,
@@ -204,20 +207,43 @@ fn read_messages(
             }
             s.count += 1;
         };
-        if message.channel.message_encoding != "json" {
-            skip(format!(
-                "encoding `{}` is not decoded (JSON only)",
-                message.channel.message_encoding
-            ));
-            continue;
-        }
-        let value: Value = match serde_json::from_slice(&message.data) {
-            Ok(value) => value,
-            Err(err) => {
-                skip(format!(
-                    "the message at log time {} ns is not JSON: {err}",
-                    message.log_time
-                ));
+        let value: Value = match message.channel.message_encoding.as_str() {
+            "json" => match serde_json::from_slice(&message.data) {
+                Ok(value) => value,
+                Err(err) => {
+                    skip(format!(
+                        "the message at log time {} ns is not JSON: {err}",
+                        message.log_time
+                    ));
+                    continue;
+                }
+            },
+            "cdr" => {
+                let schema = ros2
+                    .entry(message.channel.id)
+                    .or_insert_with(|| match &message.channel.schema {
+                        Some(s) if s.encoding == "ros2msg" => Schema::parse(&s.name, &String::from_utf8_lossy(&s.data))
+                            .map_err(|e| format!("its ros2msg schema `{}` does not parse: {e}", s.name)),
+                        Some(s) => Err(format!(
+                            "CDR with a `{}` schema is not decoded (ros2msg only)",
+                            s.encoding
+                        )),
+                        None => Err("CDR without a schema is not decoded".to_owned()),
+                    });
+                let decoded = match schema {
+                    Ok(schema) => schema.decode(&message.data),
+                    Err(why) => Err(why.clone()),
+                };
+                match decoded {
+                    Ok(value) => value,
+                    Err(err) => {
+                        skip(format!("the message at log time {} ns: {err}", message.log_time));
+                        continue;
+                    }
+                }
+            }
+            other => {
+                skip(format!("encoding `{other}` is not decoded (JSON and ROS 2 CDR only)"));
                 continue;
             }
         };

@@ -257,6 +257,7 @@ def walk(
     aim_threshold: float | None = None,
     log: str | os.PathLike[str] | None = None,
     log_every: int = 20,
+    log_format: Literal["foxglove", "ros2"] = "foxglove",
 ) -> WalkResult:
     """G1 on the multibody plant under the walking controller: MPC (100 Hz) + WBC
     (1 kHz) (DESIGN §11), ``poise walk``'s loop.
@@ -306,7 +307,10 @@ def read_log(
     of ``transforms.translation.x`` (messages, frames); ``/contacts``'
     ``entities.arrows.pose.position.x`` is (messages, entities, arrows). Arrays that
     change length are padded (NaN, ""). A field whose kind changes between messages is
-    a list of the decoded JSON values.
+    a list of the decoded JSON values. ROS 2 bags (CDR messages with ``ros2msg``
+    schemas, e.g. ``poise walk --log-format ros2``, or any rosbag2 MCAP) decode by
+    their schemas into the same columns (``/tf``'s
+    ``transforms.transform.translation.x``).
 
     The file is streamed from its start, so a log whose writer was killed reads up to
     its last complete chunk; ``strict=True`` raises ``PoiseError`` for such a file
@@ -547,10 +551,17 @@ class MultibodyPlant:
     def contacts(self) -> Contacts:
         """Per contact point: ``position``, ``force`` (n × 3, world), ``normal_force``,
         ``depth``, ``in_contact``, ``sliding``, ``foot`` (-1: not a foot)."""
-    def start_log(self, path: str | os.PathLike[str], every: int = 10, capacity: int = 4096) -> None:
+    def start_log(
+        self,
+        path: str | os.PathLike[str],
+        every: int = 10,
+        capacity: int = 4096,
+        format: Literal["foxglove", "ros2"] = "foxglove",
+    ) -> None:
         """Start the Foxglove robot log (the MCAP writer of ``poise sim --log``): every
         ``every``-th following step is recorded; recording never blocks (drops are
-        counted). An open log is finished first."""
+        counted). An open log is finished first. ``format="ros2"`` writes a ROS 2 bag
+        (CDR messages with ``ros2msg`` schemas) instead of Foxglove's JSON channels."""
     def stop_log(self) -> LogSummary | None:
         """Finish the log: ``{"path", "records", "dropped", "messages", "bytes"}``, or
         None when no log is open."""

@@ -10,8 +10,8 @@ use std::num::NonZeroUsize;
 use std::path::PathBuf;
 
 use poise_log::{
-    ContactSample, EstimateSample, FootSample, LogError, LogSummary, RobotLayout, RobotLogConfig, RobotLogger,
-    RobotSample,
+    ContactSample, EstimateSample, FootSample, LogError, LogSummary, RobotLayout, RobotLogConfig, RobotLogFormat,
+    RobotLogger, RobotSample,
 };
 
 use super::plant::MultibodyPlant;
@@ -80,9 +80,11 @@ impl MultibodyPlant {
                 .map(|c| c.normal_force)
                 .sum();
             let cop = self.foot_cops().get(k).copied().flatten().unwrap_or_default();
+            let wrench = self.foot_wrench(k);
             *slot = FootSample {
                 cop: [cop.x, cop.y, cop.z],
                 normal_force: normal,
+                wrench: std::array::from_fn(|i| wrench[i]),
             };
         }
         let cop = self.cop().unwrap_or_default();
@@ -102,6 +104,7 @@ pub struct PlantLog {
     capacity: usize,
     metadata: BTreeMap<String, String>,
     every: usize,
+    format: RobotLogFormat,
     step: usize,
     log: Option<(RobotLogger, RobotLayout)>,
     error: Option<LogError>,
@@ -128,10 +131,17 @@ impl PlantLog {
             capacity: records.clamp(16, Self::MAX_CAPACITY),
             metadata,
             every: every.get(),
+            format: RobotLogFormat::Foxglove,
             step: 0,
             log: None,
             error: None,
         }
+    }
+
+    /// The same log in another encoding (Foxglove's JSON by default).
+    pub fn with_format(mut self, format: RobotLogFormat) -> Self {
+        self.format = format;
+        self
     }
 
     /// The records a run of `duration` at plant step `dt` needs when every
@@ -156,6 +166,7 @@ impl PlantLog {
         if self.log.is_none() && self.error.is_none() {
             let mut config = plant.log_config(self.urdf);
             config.capacity = self.capacity;
+            config.format = self.format;
             config.metadata.extend(std::mem::take(&mut self.metadata));
             match RobotLogger::create(&self.path, plant.model(), config) {
                 Ok(logger) => {
