@@ -170,3 +170,18 @@ pub fn fill(what: &str, a: &Vector<'_>, out: &mut DVector<f64>) -> PyResult<()> 
     }
     Ok(())
 }
+
+/// Locks `mutex`, waiting for it with the GIL released: a Python thread blocked on
+/// an object another thread is using (inside a call that released the GIL) lets the
+/// rest of the interpreter run, and never sees pyo3's "Already borrowed". A poisoned
+/// lock (a panic inside a call, already raised as an error) is taken as it is: every
+/// call validates its input and leaves the state consistent before it can fail.
+pub fn lock<'a, T: Send>(py: Python<'_>, mutex: &'a std::sync::Mutex<T>) -> std::sync::MutexGuard<'a, T> {
+    loop {
+        match mutex.try_lock() {
+            Ok(guard) => return guard,
+            Err(std::sync::TryLockError::Poisoned(p)) => return p.into_inner(),
+            Err(std::sync::TryLockError::WouldBlock) => py.detach(|| drop(mutex.lock())),
+        }
+    }
+}

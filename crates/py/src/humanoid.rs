@@ -238,10 +238,13 @@ pub enum RobotArg<'py> {
 ///         compute.
 #[pyclass(name = "WalkingController", module = "poise")]
 pub struct PyWalkingController {
-    /// In a mutex only because a pyclass must be `Sync` and the MPC's backends are
-    /// `Send` only; `&mut self` serialises every access, so it is never locked
-    /// (`get_mut`).
-    ctl: std::sync::Mutex<WalkingController>,
+    /// Locked per call (waiting with the GIL released), so threads may share one
+    /// controller: `step` and `step_sensors` release the GIL while they run.
+    state: std::sync::Mutex<WalkingState>,
+}
+
+struct WalkingState {
+    ctl: WalkingController,
     q: DVector<f64>,
     v: DVector<f64>,
     wrenches: [Force; 2],
@@ -262,6 +265,12 @@ fn command_dict<'py>(py: Python<'py>, c: &poise_humanoid::JointCommand) -> PyRes
 }
 
 impl PyWalkingController {
+    fn locked(&self, py: Python<'_>) -> std::sync::MutexGuard<'_, WalkingState> {
+        convert::lock(py, &self.state)
+    }
+}
+
+impl WalkingState {
     /// Copies a (2, 6) foot-wrench array into `wrenches`; whether one was given.
     fn read_wrenches(&mut self, foot_wrenches: Option<Matrix<'_>>) -> PyResult<bool> {
         let Some(w) = foot_wrenches else {
@@ -275,13 +284,6 @@ impl PyWalkingController {
             }
         }
         Ok(true)
-    }
-
-    fn inner(&self) -> std::sync::MutexGuard<'_, WalkingController> {
-        self.ctl.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
-    }
-    fn inner_mut(&mut self) -> &mut WalkingController {
-        self.ctl.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 }
 
@@ -348,30 +350,33 @@ impl PyWalkingController {
         let (nq, nv) = (robot.model().nq, robot.model().nv);
         let ctl = py.detach(|| WalkingController::new(robot, config)).py()?;
         Ok(Self {
-            ctl: std::sync::Mutex::new(ctl),
-            q: DVector::zeros(nq),
-            v: DVector::zeros(nv),
-            wrenches: [Force::zeros(); 2],
-            joint_positions: DVector::zeros(nv - 6),
-            joint_velocities: DVector::zeros(nv - 6),
+            state: std::sync::Mutex::new(WalkingState {
+                ctl,
+                q: DVector::zeros(nq),
+                v: DVector::zeros(nv),
+                wrenches: [Force::zeros(); 2],
+                joint_positions: DVector::zeros(nv - 6),
+                joint_velocities: DVector::zeros(nv - 6),
+            }),
         })
     }
 
     /// One control tick; see the class docs.
     #[pyo3(signature = (t, q, v, foot_wrenches = None))]
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         q: Vector<'py>,
         v: Vector<'py>,
         foot_wrenches: Option<Matrix<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        fill("q", &q, &mut self.q)?;
-        fill("v", &v, &mut self.v)?;
-        let with_wrenches = self.read_wrenches(foot_wrenches)?;
-        let ctl = self.ctl.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let (q, v, wrenches) = (&self.q, &self.v, &self.wrenches);
+        let s = &mut *self.locked(py);
+        fill("q", &q, &mut s.q)?;
+        fill("v", &v, &mut s.v)?;
+        let with_wrenches = s.read_wrenches(foot_wrenches)?;
+        let ctl = &mut s.ctl;
+        let (q, v, wrenches) = (&s.q, &s.v, &s.wrenches);
         let obs = Observation {
             t,
             q,
@@ -394,7 +399,7 @@ impl PyWalkingController {
     #[pyo3(signature = (t, joint_positions, joint_velocities, imu_quat, imu_gyro, imu_acc, foot_wrenches = None))]
     #[allow(clippy::too_many_arguments)]
     fn step_sensors<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         joint_positions: Vector<'py>,
@@ -404,23 +409,24 @@ impl PyWalkingController {
         imu_acc: [f64; 3],
         foot_wrenches: Option<Matrix<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        fill("joint_positions", &joint_positions, &mut self.joint_positions)?;
-        fill("joint_velocities", &joint_velocities, &mut self.joint_velocities)?;
-        let with_wrenches = self.read_wrenches(foot_wrenches)?;
+        let s = &mut *self.locked(py);
+        fill("joint_positions", &joint_positions, &mut s.joint_positions)?;
+        fill("joint_velocities", &joint_velocities, &mut s.joint_velocities)?;
+        let with_wrenches = s.read_wrenches(foot_wrenches)?;
         let quaternion = nalgebra::Quaternion::new(imu_quat[3], imu_quat[0], imu_quat[1], imu_quat[2]);
         let norm = quaternion.norm();
         if norm.is_nan() || (norm - 1.0).abs() > 1e-3 {
             return Err(model_error(format!("imu_quat has norm {norm}, not 1")));
         }
-        let ctl = self.ctl.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let ctl = &mut s.ctl;
         let reading = poise_humanoid::SensorReading {
             t,
-            joint_positions: &self.joint_positions,
-            joint_velocities: &self.joint_velocities,
+            joint_positions: &s.joint_positions,
+            joint_velocities: &s.joint_velocities,
             imu_orientation: nalgebra::UnitQuaternion::new_unchecked(quaternion / norm),
             imu_angular_velocity: imu_gyro.into(),
             imu_specific_force: imu_acc.into(),
-            foot_wrenches: with_wrenches.then_some(&self.wrenches),
+            foot_wrenches: with_wrenches.then_some(&s.wrenches),
         };
         py.detach(|| ctl.step_sensors(&reading).map(|_| ())).py()?;
         command_dict(py, ctl.command())
@@ -429,27 +435,31 @@ impl PyWalkingController {
     /// The q and v (Pinocchio's layout) the estimator gave at the last
     /// ``step_sensors``.
     fn estimated_state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let ctl = self.inner();
+        let s = &mut *self.locked(py);
+        let ctl = &s.ctl;
         let (q, v) = ctl.estimated_state();
         (vector(py, q.as_slice()), vector(py, v.as_slice()))
     }
 
     /// Stand on both feet where they are (refused while walking).
-    fn stand(&mut self) -> PyResult<()> {
-        self.inner_mut().stand().py()
+    fn stand(&self, py: Python<'_>) -> PyResult<()> {
+        let s = &mut *self.locked(py);
+        s.ctl.stand().py()
     }
 
     /// Walk ``steps`` steps of ``step_length`` m along +x, left foot first, the feet
     /// ``step_width`` m apart (None: as they stand), then close the feet and stand.
     #[pyo3(signature = (steps, step_length = 0.2, step_width = None))]
-    fn walk(&mut self, steps: usize, step_length: f64, step_width: Option<f64>) -> PyResult<()> {
-        self.inner_mut().walk(steps, step_length, step_width).py()
+    fn walk(&self, py: Python<'_>, steps: usize, step_length: f64, step_width: Option<f64>) -> PyResult<()> {
+        let s = &mut *self.locked(py);
+        s.ctl.walk(steps, step_length, step_width).py()
     }
 
     /// Walk through ``steps`` ((n, 2): the touch-down places of the swinging feet,
     /// alternating, ``first_swing`` = "left" or "right" first).
     #[pyo3(signature = (steps, first_swing = "left"))]
-    fn set_footsteps(&mut self, steps: Matrix<'_>, first_swing: &str) -> PyResult<()> {
+    fn set_footsteps(&self, py: Python<'_>, steps: Matrix<'_>, first_swing: &str) -> PyResult<()> {
+        let s = &mut *self.locked(py);
         let side = match first_swing {
             "left" => Side::Left,
             "right" => Side::Right,
@@ -467,69 +477,81 @@ impl PyWalkingController {
             )));
         }
         let list: Vec<[f64; 2]> = a.rows().into_iter().map(|r| [r[0], r[1]]).collect();
-        self.inner_mut().set_footsteps(side, &list).py()
+        s.ctl.set_footsteps(side, &list).py()
     }
 
     /// The standing posture the controller holds (nq).
     fn standing_posture<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector(py, self.inner().robot().standing().as_slice())
+        let s = &mut *self.locked(py);
+        vector(py, s.ctl.robot().standing().as_slice())
     }
 
     /// Each sole's corners in its foot frame, (2, 4, 3).
     fn sole_corners<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
-        sole_corners(py, self.inner().robot())
+        let s = &mut *self.locked(py);
+        sole_corners(py, s.ctl.robot())
     }
 
     /// The actuated joints' names, in command order.
     #[getter]
-    fn joint_names(&self) -> Vec<String> {
-        self.inner().robot().joint_names().map(str::to_owned).collect()
+    fn joint_names(&self, py: Python<'_>) -> Vec<String> {
+        let s = &mut *self.locked(py);
+        s.ctl.robot().joint_names().map(str::to_owned).collect()
     }
     /// The foot frames (left, right).
     #[getter]
-    fn foot_frames(&self) -> (String, String) {
-        let ctl = self.inner();
+    fn foot_frames(&self, py: Python<'_>) -> (String, String) {
+        let s = &mut *self.locked(py);
+        let ctl = &s.ctl;
         let f = ctl.robot().feet();
         (f[0].frame.clone(), f[1].frame.clone())
     }
     #[getter]
-    fn nq(&self) -> usize {
-        self.q.len()
+    fn nq(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.q.len()
     }
     #[getter]
-    fn nv(&self) -> usize {
-        self.v.len()
+    fn nv(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.v.len()
     }
     /// Whether each foot (left, right) is in stance.
     #[getter]
-    fn stance(&self) -> (bool, bool) {
-        let s = self.inner().stance();
+    fn stance(&self, py: Python<'_>) -> (bool, bool) {
+        let s = &mut *self.locked(py);
+        let s = s.ctl.stance();
         (s[0], s[1])
     }
     /// Whether the robot stands (a new walk is taken).
     #[getter]
-    fn is_standing(&self) -> bool {
-        self.inner().is_standing()
+    fn is_standing(&self, py: Python<'_>) -> bool {
+        let s = &mut *self.locked(py);
+        s.ctl.is_standing()
     }
     /// The COP commanded at the last tick (world x, y), m.
     #[getter]
     fn cop_command<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector(py, &self.inner().cop_command())
+        let s = &mut *self.locked(py);
+        vector(py, &s.ctl.cop_command())
     }
     /// The measured COP of the last tick (world), None without foot wrenches.
     #[getter]
     fn measured_cop<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.inner().measured_cop().map(|c| vector(py, c.as_slice()))
+        let s = &mut *self.locked(py);
+        s.ctl.measured_cop().map(|c| vector(py, c.as_slice()))
     }
     /// COM (world) of the last observation.
     #[getter]
     fn com<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector(py, self.inner().com().0.as_slice())
+        let s = &mut *self.locked(py);
+        vector(py, s.ctl.com().0.as_slice())
     }
     /// The COM the MPC predicts over its horizon, (2, N): x and y rows, m.
     #[getter]
     fn predicted_com<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let ctl = self.inner();
+        let s = &mut *self.locked(py);
+        let ctl = &s.ctl;
         let (x, y) = (ctl.predicted_com(0), ctl.predicted_com(1));
         let n = x.len().min(y.len());
         Array2::from_shape_fn((2, n), |(a, i)| if a == 0 { x[i] } else { y[i] }).into_pyarray(py)
@@ -537,13 +559,15 @@ impl PyWalkingController {
     /// The MPC's support box now, [[xmin, xmax], [ymin, ymax]] (world), m.
     #[getter]
     fn support_polygon<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let s = self.inner().support_polygon();
+        let s = &mut *self.locked(py);
+        let s = s.ctl.support_polygon();
         Array2::from_shape_fn((2, 2), |(a, i)| s[a][i]).into_pyarray(py)
     }
     /// Time since the first observation, s.
     #[getter]
-    fn time(&self) -> f64 {
-        self.inner().time()
+    fn time(&self, py: Python<'_>) -> f64 {
+        let s = &mut *self.locked(py);
+        s.ctl.time()
     }
 }
 

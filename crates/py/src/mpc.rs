@@ -50,9 +50,17 @@ pub(crate) fn source_label(s: core::CommandSource) -> &'static str {
 ///
 /// Raises:
 ///     ValueError: for an invalid configuration.
-#[pyclass(name = "Mpc", module = "poise", unsendable)]
+#[pyclass(name = "Mpc", module = "poise")]
 pub struct PyMpc {
-    inner: core::Mpc,
+    /// Locked per call, so threads may share one controller (a pyclass must be
+    /// `Sync`; the backends are `Send`).
+    state: std::sync::Mutex<core::Mpc>,
+}
+
+impl PyMpc {
+    fn locked(&self, py: Python<'_>) -> std::sync::MutexGuard<'_, core::Mpc> {
+        convert::lock(py, &self.state)
+    }
 }
 
 #[pymethods]
@@ -80,13 +88,16 @@ impl PyMpc {
             .fast_path(fast_path)
             .fallback_soft_weight(Some(soft_weight));
         let inner = core::Mpc::new(config).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(Self { inner })
+        Ok(Self {
+            state: std::sync::Mutex::new(inner),
+        })
     }
 
     /// Horizon N.
     #[getter]
-    fn horizon(&self) -> usize {
-        self.inner.horizon()
+    fn horizon(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.horizon()
     }
 
     /// One tick. `reference`, `pmin`, `pmax` are float arrays of length N (steps 1..N).
@@ -100,7 +111,7 @@ impl PyMpc {
     #[pyo3(signature = (x, xd, xdd, p, reference, pmin, pmax))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         x: f64,
         xd: f64,
@@ -113,8 +124,8 @@ impl PyMpc {
         let (reference, pmin, pmax) = (reference.slice("reference")?, pmin.slice("pmin")?, pmax.slice("pmax")?);
         let m = core::Measurement { x, xd, xdd, p };
         let preview = core::Preview { reference, pmin, pmax };
-        let cmd = self
-            .inner
+        let mut mpc = self.locked(py);
+        let cmd = mpc
             .step(&m, &preview)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let d = convert::record(py, "MpcCommand")?;
@@ -138,7 +149,8 @@ impl PyMpc {
     /// each, column `slack_columns[s]` of side s, or −1): the dict then also holds
     /// `slack_weights` and `slack_of_side`.
     fn condensed_qp<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let qp = self.inner.last_qp();
+        let s = &mut *self.locked(py);
+        let qp = s.last_qp();
         let cond = CondensedOcp::new(qp);
         let mut f = DVector::zeros(cond.h.nrows());
         cond.linear_term_into(qp, &mut f);
@@ -159,7 +171,8 @@ impl PyMpc {
     /// a, b, q, s, r, q_terminal, q_lin, r_lin, d, e, lower, upper, soft_weight,
     /// d_terminal, lower_terminal, upper_terminal, soft_weight_terminal, x0.
     fn stage_qp<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let qp = self.inner.last_qp();
+        let s = &mut *self.locked(py);
+        let qp = s.last_qp();
         let d = convert::record(py, "StageQp")?;
         let mats: [(&str, &DMatrix<f64>); 13] = [
             ("a", &qp.a),

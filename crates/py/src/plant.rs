@@ -68,17 +68,27 @@ fn vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
 /// the base frame).
 #[pyclass(name = "MultibodyPlant", module = "poise")]
 pub struct PyMultibodyPlant {
+    /// Locked per call (waiting with the GIL released), so threads may share one
+    /// plant: `step_posture` releases the GIL while it steps.
+    state: Mutex<PlantState>,
+    robot: String,
+    which: Robot,
+}
+
+struct PlantState {
     plant: MultibodyPlant,
     pd: PdPosture,
     tau: DVector<f64>,
     q: DVector<f64>,
     v: DVector<f64>,
-    robot: String,
-    which: Robot,
-    /// The Foxglove robot log, when `start_log` opened one. In a mutex only because a
-    /// pyclass must be `Sync` and the logger's rings are `Send` only: it is never
-    /// contended (the GIL or `&mut self` already serialise every access).
-    log: Mutex<Option<PlantLog>>,
+    /// The robot log, when `start_log` opened one.
+    log: Option<PlantLog>,
+}
+
+impl PyMultibodyPlant {
+    fn locked(&self, py: Python<'_>) -> std::sync::MutexGuard<'_, PlantState> {
+        crate::convert::lock(py, &self.state)
+    }
 }
 
 /// A running robot log: the logger, its layout, and the decimation.
@@ -131,23 +141,26 @@ impl PyMultibodyPlant {
         plant.reset_above_terrain(&q, drop).py()?;
         let (nu, nq, nv) = (plant.actuated(), plant.model().nq, plant.model().nv);
         Ok(PyMultibodyPlant {
-            plant,
-            pd,
-            tau: DVector::zeros(nu),
-            q: DVector::zeros(nq),
-            v: DVector::zeros(nv),
+            state: Mutex::new(PlantState {
+                plant,
+                pd,
+                tau: DVector::zeros(nu),
+                q: DVector::zeros(nq),
+                v: DVector::zeros(nv),
+                log: None,
+            }),
             robot: robot.to_string(),
             which,
-            log: Mutex::new(None),
         })
     }
 
     /// One step with joint torques ``tau`` (length ``nu``).
-    fn step(&mut self, tau: Vector<'_>) -> PyResult<()> {
-        copy_in("tau", &tau, &mut self.tau)?;
-        self.plant.step(self.tau.as_slice()).py()?;
-        if let Some(log) = self.log.get_mut().unwrap_or_else(|e| e.into_inner()) {
-            log.after_step(&self.plant);
+    fn step(&self, py: Python<'_>, tau: Vector<'_>) -> PyResult<()> {
+        let s = &mut *self.locked(py);
+        copy_in("tau", &tau, &mut s.tau)?;
+        s.plant.step(s.tau.as_slice()).py()?;
+        if let Some(log) = &mut s.log {
+            log.after_step(&s.plant);
         }
         Ok(())
     }
@@ -155,9 +168,10 @@ impl PyMultibodyPlant {
     /// ``n`` steps holding the robot's standing posture with its PD (the drop test),
     /// with the GIL released.
     #[pyo3(signature = (n = 1))]
-    fn step_posture(&mut self, py: Python<'_>, n: usize) -> PyResult<()> {
-        let log = self.log.get_mut().unwrap_or_else(|e| e.into_inner());
-        let (plant, pd, tau) = (&mut self.plant, &self.pd, &mut self.tau);
+    fn step_posture(&self, py: Python<'_>, n: usize) -> PyResult<()> {
+        let s = &mut *self.locked(py);
+        let log = &mut s.log;
+        let (plant, pd, tau) = (&mut s.plant, &s.pd, &mut s.tau);
         py.detach(|| {
             for _ in 0..n {
                 pd.torque(plant.q(), plant.v(), tau.as_mut_slice());
@@ -178,25 +192,33 @@ impl PyMultibodyPlant {
     /// A log already open is finished first. ``format="ros2"`` writes a ROS 2 bag
     /// (CDR messages with ros2msg schemas) instead of Foxglove's JSON channels.
     #[pyo3(signature = (path, every = 10, capacity = 4096, format = "foxglove"))]
-    fn start_log(&mut self, path: std::path::PathBuf, every: usize, capacity: usize, format: &str) -> PyResult<()> {
+    fn start_log(
+        &self,
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        every: usize,
+        capacity: usize,
+        format: &str,
+    ) -> PyResult<()> {
+        let s = &mut *self.locked(py);
         let format: poise_log::RobotLogFormat = format
             .parse()
             .map_err(|e: poise_log::LogError| PyValueError::new_err(e.to_string()))?;
         if every == 0 || capacity == 0 {
             return Err(PyValueError::new_err("every and capacity must be at least 1"));
         }
-        let slot = self.log.get_mut().unwrap_or_else(|e| e.into_inner());
+        let slot = &mut s.log;
         if let Some(old) = slot.take() {
             old.logger
                 .finish()
                 .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         }
-        let mut config = self.plant.log_config(self.which.urdf());
+        let mut config = s.plant.log_config(self.which.urdf());
         config.capacity = capacity;
         config.format = format;
         config.metadata.insert("robot".into(), self.robot.clone());
-        let logger = RobotLogger::create(&path, self.plant.model(), config)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let logger =
+            RobotLogger::create(&path, s.plant.model(), config).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         let layout = logger.layout().clone();
         *slot = Some(PlantLog {
             logger,
@@ -209,8 +231,9 @@ impl PyMultibodyPlant {
 
     /// Finishes the log (summary, index) and returns ``{"path", "records",
     /// "dropped", "messages", "bytes"}``; None when no log is open.
-    fn stop_log<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(log) = self.log.get_mut().unwrap_or_else(|e| e.into_inner()).take() else {
+    fn stop_log<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let s = &mut *self.locked(py);
+        let Some(log) = s.log.take() else {
             return Ok(None);
         };
         let summary = log
@@ -227,34 +250,38 @@ impl PyMultibodyPlant {
     }
 
     /// The PD posture torques for the current state (length ``nu``).
-    fn posture_torque<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.pd.torque(self.plant.q(), self.plant.v(), self.tau.as_mut_slice());
-        PyArray1::from_slice(py, self.tau.as_slice())
+    fn posture_torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let s = &mut *self.locked(py);
+        s.pd.torque(s.plant.q(), s.plant.v(), s.tau.as_mut_slice());
+        PyArray1::from_slice(py, s.tau.as_slice())
     }
 
     /// Restart at (q, v) (v defaults to zero), t = 0.
     #[pyo3(signature = (q, v = None))]
-    fn reset(&mut self, q: Vector<'_>, v: Option<Vector<'_>>) -> PyResult<()> {
-        copy_in("q", &q, &mut self.q)?;
+    fn reset(&self, py: Python<'_>, q: Vector<'_>, v: Option<Vector<'_>>) -> PyResult<()> {
+        let s = &mut *self.locked(py);
+        copy_in("q", &q, &mut s.q)?;
         match v {
-            Some(v) => copy_in("v", &v, &mut self.v)?,
-            None => self.v.fill(0.0),
+            Some(v) => copy_in("v", &v, &mut s.v)?,
+            None => s.v.fill(0.0),
         }
-        self.plant.reset(&self.q, &self.v).py()
+        s.plant.reset(&s.q, &s.v).py()
     }
 
     /// Schedule a force (N, world) and torque (N m, world) on a link's origin over
     /// ``[start, start + duration)`` s.
     #[pyo3(signature = (link, force, torque = (0.0, 0.0, 0.0), start = 0.0, duration = 0.1))]
     fn add_push(
-        &mut self,
+        &self,
+        py: Python<'_>,
         link: &str,
         force: (f64, f64, f64),
         torque: (f64, f64, f64),
         start: f64,
         duration: f64,
     ) -> PyResult<()> {
-        self.plant
+        let s = &mut *self.locked(py);
+        s.plant
             .add_push(
                 link,
                 Vector3::new(force.0, force.1, force.2),
@@ -269,7 +296,8 @@ impl PyMultibodyPlant {
     /// ``cop`` (overall, or None), ``foot_cops`` (one per foot, None when unloaded),
     /// ``non_foot_contact``.
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.plant;
+        let s = &mut *self.locked(py);
+        let p = &s.plant;
         let d = convert::record(py, "PlantState")?;
         d.set_item("t", p.time())?;
         d.set_item("q", PyArray1::from_slice(py, p.q().as_slice()))?;
@@ -288,7 +316,8 @@ impl PyMultibodyPlant {
     /// ``normal_force``, ``depth`` (n), ``in_contact``, ``sliding`` (bool n), ``foot``
     /// (foot index, -1 for a non-foot point).
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.plant.contacts();
+        let s = &mut *self.locked(py);
+        let c = s.plant.contacts();
         let n = c.len();
         let rows = |f: &dyn Fn(usize) -> Vector3<f64>| Array2::from_shape_fn((n, 3), |(i, j)| f(i)[j]);
         let d = convert::record(py, "Contacts")?;
@@ -313,34 +342,41 @@ impl PyMultibodyPlant {
         &self.robot
     }
     #[getter]
-    fn nq(&self) -> usize {
-        self.plant.model().nq
+    fn nq(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.plant.model().nq
     }
     #[getter]
-    fn nv(&self) -> usize {
-        self.plant.model().nv
+    fn nv(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.plant.model().nv
     }
     /// Number of actuated joints (the length of ``step``'s torque vector).
     #[getter]
-    fn nu(&self) -> usize {
-        self.plant.actuated()
+    fn nu(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.plant.actuated()
     }
     #[getter]
-    fn dt(&self) -> f64 {
-        self.plant.dt()
+    fn dt(&self, py: Python<'_>) -> f64 {
+        let s = &mut *self.locked(py);
+        s.plant.dt()
     }
     #[getter]
-    fn time(&self) -> f64 {
-        self.plant.time()
+    fn time(&self, py: Python<'_>) -> f64 {
+        let s = &mut *self.locked(py);
+        s.plant.time()
     }
     #[getter]
-    fn mass(&self) -> f64 {
-        self.plant.mass()
+    fn mass(&self, py: Python<'_>) -> f64 {
+        let s = &mut *self.locked(py);
+        s.plant.mass()
     }
     /// The contact law: stiffness, damping, tangential_stiffness, tangential_damping, mu.
     #[getter]
     fn contact_params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = self.plant.contact_params();
+        let s = &mut *self.locked(py);
+        let p = s.plant.contact_params();
         let d = convert::record(py, "ContactParams")?;
         d.set_item("stiffness", p.stiffness)?;
         d.set_item("damping", p.damping)?;
@@ -350,15 +386,16 @@ impl PyMultibodyPlant {
         Ok(d)
     }
 
-    fn __repr__(&self) -> String {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let s = &mut *self.locked(py);
         format!(
             "MultibodyPlant({:?}, nq={}, nv={}, nu={}, dt={}, t={:.4})",
             self.robot,
-            self.plant.model().nq,
-            self.plant.model().nv,
-            self.plant.actuated(),
-            self.plant.dt(),
-            self.plant.time()
+            s.plant.model().nq,
+            s.plant.model().nv,
+            s.plant.actuated(),
+            s.plant.dt(),
+            s.plant.time()
         )
     }
 }

@@ -2,6 +2,8 @@
 //! (paper eqs 22–25) on a `Robot`'s model; one tick per `solve`, which releases the
 //! GIL (a tick is hundreds of microseconds) and returns a dict of numpy arrays.
 
+use std::sync::Mutex;
+
 use nalgebra::{DVector, Matrix3, Vector2, Vector3};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1};
@@ -94,10 +96,22 @@ fn set_weight(w: &mut WbcWeights, key: &str, value: f64) -> PyResult<()> {
 ///     ConfigError: a bad setting, an unknown frame or weight, a fixed-base robot.
 #[pyclass(name = "WholeBodyController", module = "poise")]
 pub struct PyWholeBodyController {
+    /// Locked per call (waiting with the GIL released), so threads may share one
+    /// controller: `solve` releases the GIL while the QP runs.
+    state: Mutex<WbcState>,
+}
+
+struct WbcState {
     ctl: WholeBodyController,
     data: Data,
     q: DVector<f64>,
     v: DVector<f64>,
+}
+
+impl PyWholeBodyController {
+    fn locked(&self, py: Python<'_>) -> std::sync::MutexGuard<'_, WbcState> {
+        convert::lock(py, &self.state)
+    }
 }
 
 #[pymethods]
@@ -190,51 +204,61 @@ impl PyWholeBodyController {
         let data = Data::new(&model);
         let ctl = py.detach(|| WholeBodyController::new(model, cfg)).py()?;
         Ok(PyWholeBodyController {
-            ctl,
-            data,
-            q: DVector::zeros(nq),
-            v: DVector::zeros(nv),
+            state: Mutex::new(WbcState {
+                ctl,
+                data,
+                q: DVector::zeros(nq),
+                v: DVector::zeros(nv),
+            }),
         })
     }
 
     /// Configuration and velocity dimensions of the robot.
     #[getter]
-    fn nq(&self) -> usize {
-        self.ctl.model().nq
+    fn nq(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.ctl.model().nq
     }
     #[getter]
-    fn nv(&self) -> usize {
-        self.ctl.model().nv
+    fn nv(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.ctl.model().nv
     }
     /// Number of actuated dofs (length of ``tau``): nv − 6.
     #[getter]
-    fn na(&self) -> usize {
-        self.ctl.torque_limits().len()
+    fn na(&self, py: Python<'_>) -> usize {
+        let s = &mut *self.locked(py);
+        s.ctl.torque_limits().len()
     }
     /// "ipm" or "clarabel".
     #[getter]
-    fn solver(&self) -> &'static str {
-        self.ctl.config().solver.label()
+    fn solver(&self, py: Python<'_>) -> &'static str {
+        let s = &mut *self.locked(py);
+        s.ctl.config().solver.label()
     }
     /// Friction coefficient μ of the cones.
     #[getter]
-    fn friction(&self) -> f64 {
-        self.ctl.config().friction
+    fn friction(&self, py: Python<'_>) -> f64 {
+        let s = &mut *self.locked(py);
+        s.ctl.config().friction
     }
     /// Velocity damping k of the stance rows J q̈ + J̇v = −k J v, 1/s.
     #[getter]
-    fn contact_damping(&self) -> f64 {
-        self.ctl.config().contact_damping
+    fn contact_damping(&self, py: Python<'_>) -> f64 {
+        let s = &mut *self.locked(py);
+        s.ctl.config().contact_damping
     }
     /// Torque limits of the actuated dofs (URDF effort × torque_limit_scale).
     #[getter]
     fn torque_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector(py, self.ctl.torque_limits().as_slice())
+        let s = &mut *self.locked(py);
+        vector(py, s.ctl.torque_limits().as_slice())
     }
     /// Left and right sole frame names.
     #[getter]
-    fn foot_frames(&self) -> (String, String) {
-        let f = &self.ctl.config().feet;
+    fn foot_frames(&self, py: Python<'_>) -> (String, String) {
+        let s = &mut *self.locked(py);
+        let f = &s.ctl.config().feet;
         (f[0].frame.clone(), f[1].frame.clone())
     }
 
@@ -266,7 +290,7 @@ impl PyWholeBodyController {
         cop = None, left_foot = None, right_foot = None
     ))]
     fn solve<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         q: Vector<'py>,
         v: Vector<'py>,
@@ -279,10 +303,11 @@ impl PyWholeBodyController {
         left_foot: Option<Matrix<'py>>,
         right_foot: Option<Matrix<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let s = &mut *self.locked(py);
         let set = contact_set(contacts)?;
-        fill("q", &q, &mut self.q)?;
-        fill("v", &v, &mut self.v)?;
-        let mut r = WbcReference::hold(&self.ctl, &mut self.data, &self.q, &self.v).py()?;
+        fill("q", &q, &mut s.q)?;
+        fill("v", &v, &mut s.v)?;
+        let mut r = WbcReference::hold(&s.ctl, &mut s.data, &s.q, &s.v).py()?;
         r.contacts = set;
         if let Some(a) = com_acc {
             r.com_acc = vec3("com_acc", &a)?;
@@ -308,7 +333,7 @@ impl PyWholeBodyController {
         if let Some(m) = right_foot {
             r.feet[1].placement = placement("right_foot", &m)?;
         }
-        let (ctl, data, qv, vv) = (&mut self.ctl, &mut self.data, &self.q, &self.v);
+        let (ctl, data, qv, vv) = (&mut s.ctl, &mut s.data, &s.q, &s.v);
         let out = py.detach(|| ctl.step(data, qv, vv, &r).cloned()).py()?;
         let d = convert::record(py, "WbcSolution")?;
         d.set_item("tau", vector(py, out.tau.as_slice()))?;
@@ -335,12 +360,13 @@ impl PyWholeBodyController {
         Ok(d)
     }
 
-    fn __repr__(&self) -> String {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let s = &mut *self.locked(py);
         format!(
             "WholeBodyController(robot={}, nv={}, solver={})",
-            self.ctl.model().name,
-            self.ctl.model().nv,
-            self.ctl.config().solver.label()
+            s.ctl.model().name,
+            s.ctl.model().nv,
+            s.ctl.config().solver.label()
         )
     }
 }
