@@ -91,6 +91,9 @@ pub struct PlantArgs {
     /// Log every tick to this MCAP file (the run logger's channels).
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
+    /// Exit non-zero (after writing everything) if the log lost any record.
+    #[arg(long)]
+    pub log_strict: bool,
     /// Write the traces, faults and summary as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -181,6 +184,10 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
         None => run_plant(ep, &scenario, &pushes, &config, &settings, &mut NoObserver, &stop)?,
         Some(path) => {
             let mut log_config = run_logger_config(config.controller.params.n, scenario.axes.len());
+            if args.mode == Mode::Realtime {
+                // The wall clock paces the plant: never block it, count what is lost.
+                log_config.when_full = poise::log::WhenFull::Drop;
+            }
             log_config.metadata = BTreeMap::from([
                 ("scenario".to_string(), scenario.name.clone()),
                 ("process".to_string(), format!("poise plant ({} mode)", args.mode)),
@@ -201,6 +208,7 @@ pub fn run(args: &PlantArgs) -> anyhow::Result<()> {
                 s.written,
                 s.dropped
             );
+            crate::plant_log::check_strict(args.log_strict, s.dropped)?;
             result
         }
     };

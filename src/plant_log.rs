@@ -47,8 +47,9 @@ impl PlantLog {
         }
     }
 
-    /// Finishes the file and says what it holds; `dt` is the plant step.
-    pub fn finish(mut self, dt: f64) -> anyhow::Result<()> {
+    /// Finishes the file and says what it holds; `dt` is the plant step. With
+    /// `strict`, a record lost is an error (after the file is complete).
+    pub fn finish(mut self, dt: f64, strict: bool) -> anyhow::Result<()> {
         self.check()?;
         let Some(log) = self.0 else { return Ok(()) };
         let every = log.every();
@@ -63,6 +64,14 @@ impl PlantLog {
             summary.dropped,
             summary.bytes as f64 / 1e6
         );
-        Ok(())
+        check_strict(strict, summary.dropped)
     }
+}
+
+/// `--log-strict`: a log that lost records is a failure.
+pub fn check_strict(strict: bool, dropped: u64) -> anyhow::Result<()> {
+    if strict && dropped > 0 {
+        anyhow::bail!("the log lost {dropped} record(s) (--log-strict)");
+    }
+    Ok(())
 }

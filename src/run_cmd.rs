@@ -86,6 +86,9 @@ pub struct RunArgs {
     /// Log every tick to this MCAP file (Foxglove-ready JSON channels).
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
+    /// Exit non-zero (after writing everything) if the log lost any record.
+    #[arg(long)]
+    pub log_strict: bool,
     /// Write the traces as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -101,6 +104,7 @@ impl RunArgs {
             scenario: ScenarioArgs::default(),
             controller: ControllerArgs::default(),
             log: Some(PathBuf::from("poise-run.mcap")),
+            log_strict: false,
             json: None,
             plot: Some(PathBuf::from("poise-run")),
         }
@@ -185,6 +189,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 summary.dropped,
                 summary.bytes as f64 / 1e6
             );
+            crate::plant_log::check_strict(args.log_strict, summary.dropped)?;
             result
         }
     };

@@ -43,6 +43,9 @@ pub struct SimArgs {
     /// Log every N-th plant step (10: 200 Hz at the default 0.5 ms).
     #[arg(long, default_value_t = 10, value_name = "N")]
     pub log_every: usize,
+    /// Exit non-zero (after writing everything) if the log lost any record.
+    #[arg(long)]
+    pub log_strict: bool,
     /// How the MCAP encodes the robot: foxglove (JSON, Foxglove's schemas) or ros2
     /// (a ROS 2 bag: CDR messages that `ros2 bag play` replays).
     #[arg(long, default_value = "foxglove", value_parser = ["foxglove", "ros2"], value_name = "FORMAT")]
@@ -103,7 +106,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<()> {
         println!("INTERRUPTED at t = {:.3} s (of {} s)", plant.time(), args.duration);
     }
     print_summary(args, &plant, &r);
-    log.finish(args.dt)?;
+    log.finish(args.dt, args.log_strict)?;
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("sim.svg");

@@ -137,6 +137,9 @@ pub struct WalkArgs {
     /// Record every N-th plant step into the MCAP (2 kHz / N).
     #[arg(long, default_value_t = 20, value_name = "N")]
     pub log_every: usize,
+    /// Exit non-zero (after writing everything) if the log lost any record.
+    #[arg(long)]
+    pub log_strict: bool,
     /// How the MCAP encodes the robot: foxglove (JSON, Foxglove's schemas) or ros2
     /// (a ROS 2 bag: CDR messages that `ros2 bag play` replays).
     #[arg(long, default_value = "foxglove", value_parser = ["foxglove", "ros2"], value_name = "FORMAT")]
@@ -235,7 +238,7 @@ pub fn run(args: &WalkArgs) -> anyhow::Result<()> {
     let result = run_walk(&config, &mut observer)?;
     observer.log.check()?;
     print_summary(&result);
-    observer.log.finish(config.plant_dt)?;
+    observer.log.finish(config.plant_dt, args.log_strict)?;
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("walk.svg");

@@ -341,6 +341,41 @@ fn sim_log_holds_the_robot_for_foxglove() {
 }
 
 #[test]
+fn a_100_s_run_log_under_a_cpu_hog_loses_no_tick() {
+    // Two busy threads (this machine's cores) for as long as the run takes.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let hogs: Vec<_> = (0..2)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                }
+                x
+            })
+        })
+        .collect();
+    let dir = temp_dir("log-hog");
+    let path = dir.join("run100.mcap");
+    let out = poise(&[
+        "run",
+        "--duration",
+        "100",
+        "--log-strict",
+        "--log",
+        path.to_str().unwrap(),
+    ]);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for h in hogs {
+        h.join().unwrap();
+    }
+    assert!(out.contains("(10000 ticks, 0 dropped"), "{out}");
+    let data = poise::log::read_log(&path).unwrap();
+    assert_eq!(data.channel("/state").unwrap().rows, 10_000);
+}
+
+#[test]
 fn sim_log_format_ros2_writes_a_ros2_bag_that_reads_back() {
     let dir = temp_dir("sim-ros2");
     let path = dir.join("g1_ros2.mcap");

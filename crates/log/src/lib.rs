@@ -49,6 +49,7 @@
 mod estimate;
 mod interrupt;
 mod pool;
+pub use pool::WhenFull;
 mod reader;
 mod robot;
 mod robot_display;

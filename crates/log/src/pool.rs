@@ -92,15 +92,29 @@ pub(crate) struct RecordPool<R: PooledRecord> {
     path: PathBuf,
     recorded: u64,
     dropped: u64,
+    when_full: WhenFull,
 }
 
-/// How often the writer thread hands a chunk to the OS.
+/// How often the writer thread hands a chunk to the OS, and what a full pool does.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FlushPolicy {
     /// Target uncompressed chunk size, bytes.
     pub chunk_size: u64,
     /// A chunk is finished at least this often while data comes.
     pub flush_interval: Duration,
+    /// What `record_with` does when the writer lags by the whole pool.
+    pub when_full: WhenFull,
+}
+
+/// What recording does when the writer thread lags by the whole pool.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum WhenFull {
+    /// Drop the record and count it: recording never blocks (a real-time loop).
+    #[default]
+    Drop,
+    /// Wait for the writer to free a record, so none is lost (an offline run, whose
+    /// clock is not the wall's). A record is dropped only if the writer has stopped.
+    Wait,
 }
 
 impl<R: PooledRecord> RecordPool<R> {
@@ -148,15 +162,29 @@ impl<R: PooledRecord> RecordPool<R> {
             path,
             recorded: 0,
             dropped: 0,
+            when_full: policy.when_full,
         })
     }
 
-    /// Fills a free record in place and queues it; never blocks or allocates. Returns
-    /// false (and counts a drop) when no record is free; `fill` is then not called.
+    /// Fills a free record in place and queues it; never allocates. With
+    /// [`WhenFull::Drop`] it never blocks: it returns false (and counts a drop) when no
+    /// record is free, and `fill` is not called. With [`WhenFull::Wait`] it waits for
+    /// the writer to free one (sleeping 50 µs at a time), dropping only if the writer
+    /// thread has ended.
     pub fn record_with<F: FnOnce(&mut R)>(&mut self, fill: F) -> bool {
-        let Ok(mut record) = self.free.pop() else {
-            self.dropped += 1;
-            return false;
+        let mut record = loop {
+            match self.free.pop() {
+                Ok(record) => break record,
+                Err(_)
+                    if self.when_full == WhenFull::Wait && self.thread.as_ref().is_some_and(|t| !t.is_finished()) =>
+                {
+                    std::thread::sleep(Duration::from_micros(50));
+                }
+                Err(_) => {
+                    self.dropped += 1;
+                    return false;
+                }
+            }
         };
         fill(&mut record);
         // Cannot fail: the pool holds `capacity` records and this ring has that many

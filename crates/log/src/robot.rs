@@ -50,7 +50,7 @@ use poise_rbd::{Data, FrameKind, JointKind, Model, Se3};
 use serde_json::{json, Value};
 
 use super::estimate::EstimateSample;
-use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WriteCount};
+use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WhenFull, WriteCount};
 use super::robot_display::{display_urdf, LinkTree};
 use super::ros2::{
     self,
@@ -89,6 +89,9 @@ poise_settings::settings! {
         [setup] pub metadata: BTreeMap<String, String>,
         /// The messages' encoding: Foxglove's JSON channels, or ROS 2 messages.
         [setup] pub format: RobotLogFormat,
+        /// What recording does when the writer lags by the whole pool: drop (never
+        /// block, the default) or wait (no record lost: offline runs).
+        [setup] pub when_full: WhenFull,
     }
 }
 
@@ -144,6 +147,7 @@ impl RobotLogConfig {
             compression: LogCompression::Zstd,
             metadata: BTreeMap::new(),
             format: RobotLogFormat::Foxglove,
+            when_full: WhenFull::Drop,
         }
     }
 
@@ -452,6 +456,7 @@ impl RobotLogger {
             buf: Vec::with_capacity(64 * 1024),
         };
         let policy = FlushPolicy {
+            when_full: config.when_full,
             chunk_size: config.chunk_size,
             flush_interval: config.flush_interval,
         };

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WriteCount};
+use super::pool::{open_writer, FlushPolicy, McapWriter, PooledRecord, RecordPool, WhenFull, WriteCount};
 use super::sample::{LogSample, MAX_AXES};
 use super::schema::{encode, time_ns, GROUPS};
 use super::{LogError, LogSink};
@@ -40,6 +40,9 @@ poise_settings::settings! {
         [setup] pub compression: LogCompression = LogCompression::Zstd,
         /// Free-form run description, written as the file's `poise.run` metadata.
         [setup] pub metadata: BTreeMap<String, String> = BTreeMap::new(),
+        /// What recording does when the writer lags by the whole pool: drop (never
+        /// block, for real-time loops) or wait (no record lost: offline runs).
+        [setup] pub when_full: WhenFull = WhenFull::Drop,
     }
 }
 
@@ -159,6 +162,7 @@ impl McapLogger {
             .map(|_| LogSample::new(config.horizon, axis_count))
             .collect();
         let policy = FlushPolicy {
+            when_full: config.when_full,
             chunk_size: config.chunk_size,
             flush_interval: config.flush_interval,
         };

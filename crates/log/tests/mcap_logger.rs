@@ -9,7 +9,8 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use poise_log::{
-    install_interrupt_flag, read_log, Column, LogData, LogSample, LogSink, LoggerConfig, McapLogger, NoLog, GROUPS,
+    install_interrupt_flag, read_log, Column, LogData, LogSample, LogSink, LoggerConfig, McapLogger, NoLog, WhenFull,
+    GROUPS,
 };
 
 const N: usize = 250;
@@ -260,6 +261,28 @@ fn full_ring_drops_and_counts() {
     assert_eq!(summary.written, summary.recorded);
     let data = read_log(&path).unwrap();
     assert_numbers(&data, "/state", "t", &kept);
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn a_full_ring_that_waits_loses_nothing() {
+    // The same pool of 4 as above, whose writer cannot keep up, set to wait.
+    let path = temp_path("full_ring_wait.mcap");
+    let config = LoggerConfig {
+        capacity: 4,
+        when_full: WhenFull::Wait,
+        ..LoggerConfig::new(N)
+    };
+    let mut logger = McapLogger::create(&path, config).unwrap();
+    for k in 0..10_000 {
+        assert!(logger.record_with(|s| s.t = k as f64));
+    }
+    assert_eq!((logger.recorded(), logger.dropped()), (10_000, 0));
+    let summary = logger.finish().unwrap();
+    assert_eq!(summary.written, 10_000);
+    let data = read_log(&path).unwrap();
+    let every: Vec<f64> = (0..10_000).map(|k| k as f64).collect();
+    assert_numbers(&data, "/state", "t", &every);
     std::fs::remove_file(&path).ok();
 }
 

@@ -216,6 +216,8 @@ impl PyMultibodyPlant {
         let mut config = s.plant.log_config(self.which.urdf());
         config.capacity = capacity;
         config.format = format;
+        // Python steps the plant at its own pace: wait for the writer, lose nothing.
+        config.when_full = poise_log::WhenFull::Wait;
         config.metadata.insert("robot".into(), self.robot.clone());
         let logger =
             RobotLogger::create(&path, s.plant.model(), config).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;

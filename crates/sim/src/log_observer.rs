@@ -7,6 +7,8 @@ use crate::runner::{AxisTick, TickObserver, AXIS_NAMES};
 /// The logger settings for a run with `axis_count` axes (named x, y) and horizon `n`.
 pub fn run_logger_config(n: usize, axis_count: usize) -> LoggerConfig {
     let mut config = LoggerConfig::new(n);
+    // An offline loop waits for the writer rather than lose a tick.
+    config.when_full = poise_log::WhenFull::Wait;
     config.axis_names = AXIS_NAMES[..axis_count.min(AXIS_NAMES.len())]
         .iter()
         .map(|s| s.to_string())

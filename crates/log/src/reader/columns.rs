@@ -286,6 +286,9 @@ fn stack(cells: Vec<Option<Cell>>) -> Cell {
             Cell::Numbers { shape, .. } => shape.as_slice(),
             _ => &[],
         }));
+        if !padding_is_sane(n, &inner, &cells) {
+            return values_of(cells);
+        }
         let mut values = Vec::with_capacity(n * inner.iter().product::<usize>());
         for cell in &cells {
             match cell {
@@ -303,6 +306,9 @@ fn stack(cells: Vec<Option<Cell>>) -> Cell {
             Cell::Texts { shape, .. } => shape.as_slice(),
             _ => &[],
         }));
+        if !padding_is_sane(n, &inner, &cells) {
+            return values_of(cells);
+        }
         let mut values = Vec::with_capacity(n * inner.iter().product::<usize>());
         for cell in &cells {
             match cell {
@@ -315,9 +321,31 @@ fn stack(cells: Vec<Option<Cell>>) -> Cell {
             values,
         };
     }
+    values_of(cells)
+}
+
+fn values_of(cells: Vec<Option<Cell>>) -> Cell {
     Cell::Value(Value::Array(
         cells.into_iter().map(|c| c.map_or(Value::Null, to_value)).collect(),
     ))
+}
+
+/// Whether padding `n` arrays to `inner` stays within a small multiple of what they
+/// hold: arrays ragged in several dimensions at once (a damaged file, or a field no
+/// fixed shape describes) would pad to the product of every maximum, so they are
+/// kept as JSON values instead.
+fn padding_is_sane(n: usize, inner: &[usize], cells: &[Option<Cell>]) -> bool {
+    let held: usize = cells
+        .iter()
+        .flatten()
+        .map(|c| match c {
+            Cell::Numbers { values, .. } => values.len(),
+            Cell::Texts { values, .. } => values.len(),
+            _ => 0,
+        })
+        .sum();
+    let padded = inner.iter().try_fold(n, |acc, &d| acc.checked_mul(d));
+    padded.is_some_and(|p| p <= 16 * (held + n) + 4096)
 }
 
 /// The smallest shape holding every one of `shapes` (all of one dimension).
@@ -477,6 +505,15 @@ mod tests {
         let cop = &c.columns["cop"];
         assert!(cop.row(0).unwrap().iter().all(|x| x.is_nan()));
         assert_eq!(cop.row(1).unwrap(), &[0.1, 0.2, 0.0]);
+    }
+
+    #[test]
+    fn arrays_ragged_in_every_dimension_stay_json_instead_of_padding_to_the_product() {
+        // Padded, these would be 5 x 1000 x 1000; they hold 2,000 numbers.
+        let wide = json!({"m": [vec![0.0; 1000]]});
+        let tall = json!({"m": vec![vec![1.0]; 1000]});
+        let c = channel(&[wide.clone(), tall, wide.clone(), wide.clone(), wide]);
+        assert!(matches!(&c.columns["m"], Column::Values(v) if v.len() == 5));
     }
 
     #[test]

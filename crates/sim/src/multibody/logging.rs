@@ -167,6 +167,8 @@ impl PlantLog {
             let mut config = plant.log_config(self.urdf);
             config.capacity = self.capacity;
             config.format = self.format;
+            // Offline: wait for the writer rather than lose a record.
+            config.when_full = poise_log::WhenFull::Wait;
             config.metadata.extend(std::mem::take(&mut self.metadata));
             match RobotLogger::create(&self.path, plant.model(), config) {
                 Ok(logger) => {
