@@ -114,6 +114,25 @@ fn scratch(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("poise-fuzz-read-{name}-{}.mcap", std::process::id()))
 }
 
+/// What the fuzzer found: a zstd log whose last chunk's length was flipped to run
+/// past the end of the file (`tests/fixtures/fuzz_cut_chunk_huge_size.mcap`). The
+/// `mcap` reader took that chunk's header at its word and allocated the 2.9e17
+/// bytes it claimed, which aborted the process; now the log reads as cut there.
+#[test]
+fn the_fuzzers_cut_chunk_claiming_a_huge_size_reads_as_cut() {
+    for name in ["fuzz_cut_chunk_huge_size.mcap", "fuzz_cut_chunk_huge_size_2.mcap"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures")
+            .join(name);
+        let data = read_log(&path).expect("a log cut at a chunk reads up to it");
+        assert!(data.truncated.is_some(), "{name}");
+        // The whole chunks before the cut, every tick in them, in order.
+        if let Some(t) = data.channel("/state").and_then(|c| c.numbers("t")) {
+            assert!(t.windows(2).all(|w| w[1] > w[0]), "{name}");
+        }
+    }
+}
+
 #[test]
 fn a_damaged_uncompressed_log_is_read_or_refused() {
     fuzz(LogCompression::None, 10_000);

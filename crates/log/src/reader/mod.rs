@@ -116,8 +116,7 @@ fn first_overrun(records: &[u8]) -> Option<usize> {
 /// decompresses to it, and records that tile it. Records are `opcode u8, length u64 LE`; a
 /// chunk (opcode 6) holds start and end times (u64), the uncompressed size (u64)
 /// and CRC (u32), the compression (u32-prefixed string) and its records
-/// (u64-prefixed bytes). A record running past the end is left to the reader,
-/// which reports the cut.
+/// (u64-prefixed bytes). A record running past the end of the file cuts it there.
 fn sound_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     const CHUNK: u8 = 0x06;
     let u64_at = |at: usize| -> Option<u64> { Some(u64::from_le_bytes(bytes.get(at..at + 8)?.try_into().ok()?)) };
@@ -130,7 +129,15 @@ fn sound_prefix(bytes: &[u8]) -> (usize, Option<String>) {
             .and_then(|l| body.checked_add(l))
             .filter(|&e| e <= bytes.len())
         else {
-            break;
+            // A record cut by the end of the file (a killed writer's last chunk): the
+            // reader would still take a chunk's header at its word and allocate the
+            // size it claims, so the file reads as cut here.
+            return (
+                at,
+                Some(format!(
+                    "the record at byte {at} runs past the end of the file: read up to it"
+                )),
+            );
         };
         if opcode == CHUNK {
             let cut = |why: String| {
