@@ -76,6 +76,30 @@ pub(crate) struct WriteCount {
     pub messages: u64,
 }
 
+impl WriteCount {
+    /// Writes one encoded message on `channel_id` at `time` (log and publish time)
+    /// and counts it.
+    pub fn put(
+        &mut self,
+        writer: &mut McapWriter,
+        channel_id: u16,
+        sequence: u32,
+        time: u64,
+        message: &[u8],
+    ) -> Result<(), LogError> {
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence,
+            log_time: time,
+            publish_time: time,
+        };
+        writer.write_to_known_channel(&header, message)?;
+        self.bytes += message.len() as u64;
+        self.messages += 1;
+        Ok(())
+    }
+}
+
 /// Counts of a finished writer thread.
 #[derive(Debug, Default, Clone, Copy)]
 pub(crate) struct WriterStats {

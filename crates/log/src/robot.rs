@@ -110,6 +110,14 @@ pub enum RobotLogFormat {
 }
 
 impl RobotLogFormat {
+    /// The MCAP header's profile: `ros2` for a ROS 2 bag, none for Foxglove's JSON.
+    fn mcap_profile(self) -> &'static str {
+        match self {
+            RobotLogFormat::Foxglove => "",
+            RobotLogFormat::Ros2 => "ros2",
+        }
+    }
+
     /// `foxglove` or `ros2`.
     pub fn label(self) -> &'static str {
         match self {
@@ -424,11 +432,7 @@ impl RobotLogger {
         let layout = RobotLayout::new(model, tree, &config)?;
         let display = display_urdf(&config.urdf)?;
         let path = path.as_ref().to_path_buf();
-        let profile = match config.format {
-            RobotLogFormat::Foxglove => "",
-            RobotLogFormat::Ros2 => "ros2",
-        };
-        let mut writer = open_writer(&path, config.compression, profile)?;
+        let mut writer = open_writer(&path, config.compression, config.format.mcap_profile())?;
         let channels = match config.format {
             RobotLogFormat::Foxglove => Channels::Json(JsonChannels::add(&mut writer)?),
             RobotLogFormat::Ros2 => Channels::Ros2(Ros2Channels::add(&mut writer, &config.foot_names)?),
@@ -537,16 +541,7 @@ impl RobotSample {
         let mut put = |writer: &mut McapWriter, buf: &mut Vec<u8>, channel_id: u16, msg: &Value| {
             buf.clear();
             serde_json::to_writer(&mut *buf, msg)?;
-            let header = mcap::records::MessageHeader {
-                channel_id,
-                sequence,
-                log_time: time,
-                publish_time: time,
-            };
-            writer.write_to_known_channel(&header, buf)?;
-            count.bytes += buf.len() as u64;
-            count.messages += 1;
-            Ok::<(), LogError>(())
+            count.put(writer, channel_id, sequence, time, buf)
         };
         if sequence == 0 {
             put(writer, buf, json.description, &json!({ "data": ch.display_urdf }))?;
@@ -570,23 +565,33 @@ impl RobotSample {
 impl RobotSample {
     /// `world` → root, then parent → child for every URDF joint.
     fn transforms(&self, ch: &RobotChannels, stamp: &Value) -> Value {
-        let tree = &ch.layout.tree;
-        let mut transforms = Vec::with_capacity(tree.edges.len() + 1);
-        if let Some(root) = self.link_poses.get(tree.root) {
-            transforms.push(transform(stamp, &ch.world_frame, &tree.links[tree.root], root));
-        }
-        for edge in &tree.edges {
-            if let (Some(parent), Some(child)) = (self.link_poses.get(edge.parent), self.link_poses.get(edge.child)) {
-                let relative = parent.inverse().compose(child);
-                transforms.push(transform(
-                    stamp,
-                    &tree.links[edge.parent],
-                    &tree.links[edge.child],
-                    &relative,
-                ));
-            }
-        }
+        let transforms: Vec<Value> = self
+            .link_transforms(&ch.layout.tree, &ch.world_frame)
+            .map(|(parent, child, pose)| transform(stamp, parent, child, &pose))
+            .collect();
         json!({ "transforms": transforms })
+    }
+
+    /// `world` → root link, then parent → child link (relative placement) for every
+    /// URDF joint: the transforms of `/tf` in either format.
+    pub(crate) fn link_transforms<'a>(
+        &'a self,
+        tree: &'a LinkTree,
+        world_frame: &'a str,
+    ) -> impl Iterator<Item = (&'a str, &'a str, Se3)> + 'a {
+        let root = self
+            .link_poses
+            .get(tree.root)
+            .map(|pose| (world_frame, tree.links[tree.root].as_str(), *pose));
+        let edges = tree.edges.iter().filter_map(|edge| {
+            let (parent, child) = (self.link_poses.get(edge.parent)?, self.link_poses.get(edge.child)?);
+            Some((
+                tree.links[edge.parent].as_str(),
+                tree.links[edge.child].as_str(),
+                parent.inverse().compose(child),
+            ))
+        });
+        root.into_iter().chain(edges)
     }
 
     fn joint_states(&self, layout: &RobotLayout, stamp: &Value) -> Value {
@@ -605,12 +610,7 @@ impl RobotSample {
             .contacts
             .iter()
             .filter_map(|c| {
-                let f = Vector3::from(c.force);
-                let norm = f.norm();
-                (norm > 1e-9 && norm.is_finite()).then(|| {
-                    // Foxglove arrows point along their pose's +x axis.
-                    let rotation = UnitQuaternion::rotation_between(&Vector3::x(), &(f / norm))
-                        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+                force_arrow(c).map(|(rotation, norm)| {
                     let length = norm * ch.force_scale;
                     json!({
                         "pose": pose(&c.position, &rotation),
@@ -680,6 +680,19 @@ impl RobotSample {
 /// A ROS 2 `builtin_interfaces/Time` (`sec`, `nanosec`) from a Foxglove time (`sec`, `nsec`).
 fn ros_stamp(stamp: &Value) -> Value {
     json!({ "sec": stamp["sec"], "nanosec": stamp["nsec"] })
+}
+
+/// The orientation of an arrow along a contact force (arrows, in Foxglove and in
+/// RViz, point along their pose's +x axis) and the force's magnitude; None for a
+/// contact that carries no (finite) force.
+pub(crate) fn force_arrow(contact: &ContactSample) -> Option<(UnitQuaternion<f64>, f64)> {
+    let f = Vector3::from(contact.force);
+    let norm = f.norm();
+    (norm > 1e-9 && norm.is_finite()).then(|| {
+        let rotation = UnitQuaternion::rotation_between(&Vector3::x(), &(f / norm))
+            .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+        (rotation, norm)
+    })
 }
 
 fn stamp(time_ns: u64) -> Value {

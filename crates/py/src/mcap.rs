@@ -15,7 +15,7 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::error::PoiseError;
 
-fn log_err(err: LogError) -> PyErr {
+pub(crate) fn log_err(err: LogError) -> PyErr {
     match err {
         LogError::Config(_) => PyValueError::new_err(err.to_string()),
         LogError::Io(io) => io.into(),
@@ -54,6 +54,11 @@ fn column<'py>(py: Python<'py>, rows: usize, column: Column) -> PyResult<Bound<'
             PyList::new(py, items)?.into_any()
         }
     })
+}
+
+/// A log format by name (`foxglove`, `ros2`); `ValueError` for another.
+pub(crate) fn log_format(name: &str) -> PyResult<poise_log::RobotLogFormat> {
+    name.parse().map_err(log_err)
 }
 
 /// `poise.read_log(path, strict=False)`: channel -> field -> numpy array.

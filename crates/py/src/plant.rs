@@ -201,9 +201,7 @@ impl PyMultibodyPlant {
         format: &str,
     ) -> PyResult<()> {
         let s = &mut *self.locked(py);
-        let format: poise_log::RobotLogFormat = format
-            .parse()
-            .map_err(|e: poise_log::LogError| PyValueError::new_err(e.to_string()))?;
+        let format = crate::mcap::log_format(format)?;
         if every == 0 || capacity == 0 {
             return Err(PyValueError::new_err("every and capacity must be at least 1"));
         }

@@ -177,9 +177,7 @@ pub fn walk<'py>(
     log_every: usize,
     log_format: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let log_format: poise_log::RobotLogFormat = log_format
-        .parse()
-        .map_err(|e: poise_log::LogError| PyValueError::new_err(e.to_string()))?;
+    let log_format = crate::mcap::log_format(log_format)?;
     let every =
         std::num::NonZeroUsize::new(log_every).ok_or_else(|| PyValueError::new_err("log_every must be at least 1"))?;
     let push = push

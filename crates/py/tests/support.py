@@ -64,3 +64,16 @@ def assert_norm_close(actual, expected, rtol=1e-12, what=""):
     assert np.all(np.isfinite(actual)), f"{what}: non-finite entries"
     err = rel_err(actual, expected)
     assert err <= rtol, f"{what}: relative error {err:.3e} > {rtol:.1e}"
+
+
+def g1_standing(robot, hip=-0.3, knee=0.6, ankle=-0.3, height=0.75):
+    """G1's q with bent knees and flat feet (hip pitch + knee + ankle pitch = 0) and
+    the base at ``height``. Every G1 joint after the free flyer has one coordinate,
+    at q index 7 + (joint index - 1)."""
+    q = robot.neutral()
+    q[2] = height
+    names = robot.joint_names
+    for side in ("left", "right"):
+        for joint, angle in (("hip_pitch", hip), ("knee", knee), ("ankle_pitch", ankle)):
+            q[7 + names.index(f"{side}_{joint}_joint") - 1] = angle
+    return q

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import poise
+from support import g1_standing
 
 N = 100
 
@@ -106,13 +107,8 @@ def test_rnea_takes_int_arrays_and_names_a_wrong_shape(robot):
 
 
 def standing(robot):
-    q = robot.neutral()
-    q[2] = 0.75
-    names = robot.joint_names
-    for side in ("left", "right"):
-        for joint, angle in (("hip_pitch", -0.25), ("knee", 0.5), ("ankle_pitch", -0.25)):
-            q[7 + names.index(f"{side}_{joint}_joint") - 1] = angle
-    return q
+    """G1 standing at angles exact in float32, so the float32 kind is exact too."""
+    return g1_standing(robot, hip=-0.25, knee=0.5, ankle=-0.25)
 
 
 @pytest.mark.parametrize("kind", list(kinds(np.zeros(1))))

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import poise
+from support import g1_standing
 
 N = 100
 
@@ -77,18 +78,8 @@ def g1():
     return poise.Robot.builtin("g1")
 
 
-def standing(robot):
-    q = robot.neutral()
-    q[2] = 0.75
-    names = robot.joint_names
-    for side in ("left", "right"):
-        for joint, angle in (("hip_pitch", -0.3), ("knee", 0.6), ("ankle_pitch", -0.3)):
-            q[7 + names.index(f"{side}_{joint}_joint") - 1] = angle
-    return q
-
-
 def test_one_wbc_shared_by_four_threads_gives_every_thread_the_single_thread_answer(g1):
-    q, v = standing(g1), np.zeros(g1.nv)
+    q, v = g1_standing(g1), np.zeros(g1.nv)
     com_acc = np.array([0.2, 0.0, 0.0])
     want = poise.WholeBodyController(g1).solve(q, v, com_acc=com_acc).tau
     wbc = poise.WholeBodyController(g1)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import poise
+from support import g1_standing
 
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")
 
@@ -25,13 +26,7 @@ def robot():
 def standing(robot):
     """Bent knees with flat feet (hip pitch + knee + ankle pitch = 0), base at
     0.75 m, and a small generic velocity (as the Rust tests)."""
-    q = robot.neutral()
-    q[2] = 0.75
-    names = robot.joint_names
-    for side in ("left", "right"):
-        for joint, angle in (("hip_pitch", -0.3), ("knee", 0.6), ("ankle_pitch", -0.3)):
-            # Every G1 joint after the free-flyer has one coordinate: q index 7 + k - 1.
-            q[7 + names.index(f"{side}_{joint}_joint") - 1] = angle
+    q = g1_standing(robot)
     v = 0.05 * np.sin(0.7 * np.arange(robot.nv))
     return q, v
 

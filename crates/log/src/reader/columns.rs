@@ -76,10 +76,7 @@ impl Column {
     /// Message `i`'s array of a number-array column, row-major.
     pub fn row(&self, i: usize) -> Option<&[f64]> {
         match self {
-            Column::Arrays { shape, values } => {
-                let width: usize = shape.iter().product();
-                values.get(i * width..(i + 1) * width)
-            }
+            Column::Arrays { shape, values } => message(shape, values, i),
             _ => None,
         }
     }
@@ -87,13 +84,16 @@ impl Column {
     /// Message `i`'s array of a text-array column, row-major.
     pub fn text_row(&self, i: usize) -> Option<&[String]> {
         match self {
-            Column::TextArrays { shape, values } => {
-                let width: usize = shape.iter().product();
-                values.get(i * width..(i + 1) * width)
-            }
+            Column::TextArrays { shape, values } => message(shape, values, i),
             _ => None,
         }
     }
+}
+
+/// Message `i`'s block of a row-major array column whose messages have `shape`.
+fn message<'a, T>(shape: &[usize], values: &'a [T], i: usize) -> Option<&'a [T]> {
+    let width: usize = shape.iter().product();
+    values.get(i * width..(i + 1) * width)
 }
 
 /// The messages of one channel, flattened into columns by dotted field name.
@@ -282,46 +282,47 @@ fn stack(cells: Vec<Option<Cell>>) -> Cell {
     let first = present().next().and_then(ndim);
     let same_ndim = |c: &Cell| ndim(c).is_some() && ndim(c) == first;
     if present().all(|c| matches!(c, Cell::Numbers { .. }) && same_ndim(c)) {
-        let inner = max_shape(present().map(|c| match c {
-            Cell::Numbers { shape, .. } => shape.as_slice(),
-            _ => &[],
-        }));
-        if !padding_is_sane(n, &inner, &cells) {
-            return values_of(cells);
+        let parts = cells.iter().map(|c| match c {
+            Some(Cell::Numbers { shape, values }) => Some((shape.as_slice(), values.as_slice())),
+            _ => None,
+        });
+        if let Some((shape, values)) = stack_arrays(parts, f64::NAN) {
+            return Cell::Numbers { shape, values };
         }
-        let mut values = Vec::with_capacity(n * inner.iter().product::<usize>());
-        for cell in &cells {
-            match cell {
-                Some(Cell::Numbers { shape, values: v }) => pad_into(v, shape, &inner, f64::NAN, &mut values),
-                _ => values.extend(std::iter::repeat_n(f64::NAN, inner.iter().product())),
-            }
+    } else if present().all(|c| matches!(c, Cell::Texts { .. }) && same_ndim(c)) {
+        let parts = cells.iter().map(|c| match c {
+            Some(Cell::Texts { shape, values }) => Some((shape.as_slice(), values.as_slice())),
+            _ => None,
+        });
+        if let Some((shape, values)) = stack_arrays(parts, String::new()) {
+            return Cell::Texts { shape, values };
         }
-        return Cell::Numbers {
-            shape: [vec![n], inner].concat(),
-            values,
-        };
-    }
-    if present().all(|c| matches!(c, Cell::Texts { .. }) && same_ndim(c)) {
-        let inner = max_shape(present().map(|c| match c {
-            Cell::Texts { shape, .. } => shape.as_slice(),
-            _ => &[],
-        }));
-        if !padding_is_sane(n, &inner, &cells) {
-            return values_of(cells);
-        }
-        let mut values = Vec::with_capacity(n * inner.iter().product::<usize>());
-        for cell in &cells {
-            match cell {
-                Some(Cell::Texts { shape, values: v }) => pad_into(v, shape, &inner, String::new(), &mut values),
-                _ => values.extend(std::iter::repeat_n(String::new(), inner.iter().product())),
-            }
-        }
-        return Cell::Texts {
-            shape: [vec![n], inner].concat(),
-            values,
-        };
     }
     values_of(cells)
+}
+
+/// Arrays of one dimension (`None`: absent), stacked along a new leading axis and
+/// padded with `fill` to the smallest shape holding each; None when that padding
+/// would be far more than they hold (see [`padding_is_sane`]).
+fn stack_arrays<'c, T: Clone + 'c>(
+    parts: impl Iterator<Item = Option<(&'c [usize], &'c [T])>> + Clone,
+    fill: T,
+) -> Option<(Vec<usize>, Vec<T>)> {
+    let n = parts.clone().count();
+    let inner = max_shape(parts.clone().flatten().map(|(shape, _)| shape));
+    let held = parts.clone().flatten().map(|(_, values)| values.len()).sum();
+    if !padding_is_sane(n, &inner, held) {
+        return None;
+    }
+    let width: usize = inner.iter().product();
+    let mut values = Vec::with_capacity(n * width);
+    for part in parts {
+        match part {
+            Some((shape, v)) => pad_into(v, shape, &inner, fill.clone(), &mut values),
+            None => values.extend(std::iter::repeat_n(fill.clone(), width)),
+        }
+    }
+    Some(([vec![n], inner].concat(), values))
 }
 
 fn values_of(cells: Vec<Option<Cell>>) -> Cell {
@@ -334,16 +335,7 @@ fn values_of(cells: Vec<Option<Cell>>) -> Cell {
 /// hold: arrays ragged in several dimensions at once (a damaged file, or a field no
 /// fixed shape describes) would pad to the product of every maximum, so they are
 /// kept as JSON values instead.
-fn padding_is_sane(n: usize, inner: &[usize], cells: &[Option<Cell>]) -> bool {
-    let held: usize = cells
-        .iter()
-        .flatten()
-        .map(|c| match c {
-            Cell::Numbers { values, .. } => values.len(),
-            Cell::Texts { values, .. } => values.len(),
-            _ => 0,
-        })
-        .sum();
+fn padding_is_sane(n: usize, inner: &[usize], held: usize) -> bool {
     let padded = inner.iter().try_fold(n, |acc, &d| acc.checked_mul(d));
     padded.is_some_and(|p| p <= 16 * (held + n) + 4096)
 }

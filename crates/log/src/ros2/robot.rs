@@ -17,12 +17,12 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::UnitQuaternion;
 
 use super::cdr::Cdr;
 use super::msgs::{self, MessageType};
 use crate::pool::{McapWriter, WriteCount};
-use crate::robot::{quaternion_of, RobotLayout, RobotSample};
+use crate::robot::{force_arrow, quaternion_of, RobotLayout, RobotSample};
 use crate::LogError;
 
 /// The channel ids of a ROS 2 robot log.
@@ -83,18 +83,8 @@ pub(crate) fn write(
     time: u64,
 ) -> Result<WriteCount, LogError> {
     let mut count = WriteCount::default();
-    let mut put = |writer: &mut McapWriter, channel_id: u16, buf: &[u8]| -> Result<(), LogError> {
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence,
-            log_time: time,
-            publish_time: time,
-        };
-        writer.write_to_known_channel(&header, buf)?;
-        count.bytes += buf.len() as u64;
-        count.messages += 1;
-        Ok(())
-    };
+    let mut put =
+        |writer: &mut McapWriter, channel_id: u16, buf: &[u8]| count.put(writer, channel_id, sequence, time, buf);
     if sequence == 0 {
         Cdr::new(buf).string(ctx.display_urdf);
         put(writer, ch.description, buf)?;
@@ -124,39 +114,13 @@ fn xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
 }
 
 fn transforms(sample: &RobotSample, ctx: &Ros2Context<'_>, time: u64, buf: &mut Vec<u8>) {
-    let tree = ctx.layout.tree();
-    let edges: Vec<_> = tree
-        .edges
-        .iter()
-        .filter_map(|e| Some((e, sample.link_poses.get(e.parent)?, sample.link_poses.get(e.child)?)))
-        .collect();
-    let root = sample.link_poses.get(tree.root);
+    let transforms = || sample.link_transforms(ctx.layout.tree(), ctx.world_frame);
     let w = &mut Cdr::new(buf);
-    w.len(edges.len() + usize::from(root.is_some()));
-    if let Some(pose) = root {
+    w.len(transforms().count());
+    for (parent, child, pose) in transforms() {
         let t = &pose.translation;
         let q = quaternion_of(&pose.rotation);
-        msgs::transform_stamped(
-            w,
-            time,
-            ctx.world_frame,
-            &tree.links[tree.root],
-            [t.x, t.y, t.z],
-            xyzw(&q),
-        );
-    }
-    for (edge, parent, child) in edges {
-        let relative = parent.inverse().compose(child);
-        let t = &relative.translation;
-        let q = quaternion_of(&relative.rotation);
-        msgs::transform_stamped(
-            w,
-            time,
-            &tree.links[edge.parent],
-            &tree.links[edge.child],
-            [t.x, t.y, t.z],
-            xyzw(&q),
-        );
+        msgs::transform_stamped(w, time, parent, child, [t.x, t.y, t.z], xyzw(&q));
     }
 }
 
@@ -178,23 +142,16 @@ fn markers(sample: &RobotSample, ctx: &Ros2Context<'_>, time: u64, buf: &mut Vec
         .iter()
         .enumerate()
         .filter_map(|(i, c)| {
-            let f = Vector3::from(c.force);
-            let norm = f.norm();
-            (norm > 1e-9 && norm.is_finite()).then(|| {
-                // An arrow marker points along its pose's +x axis.
-                let rotation = UnitQuaternion::rotation_between(&Vector3::x(), &(f / norm))
-                    .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
-                msgs::Marker {
-                    frame_id: ctx.world_frame,
-                    ns: "poise.contacts",
-                    id: i as i32,
-                    kind: msgs::ARROW,
-                    action: msgs::ADD,
-                    position: c.position,
-                    orientation: xyzw(&rotation),
-                    scale: [norm * ctx.force_scale, 0.008, 0.02],
-                    color: [1.0, 0.35, 0.1, 1.0],
-                }
+            force_arrow(c).map(|(rotation, norm)| msgs::Marker {
+                frame_id: ctx.world_frame,
+                ns: "poise.contacts",
+                id: i as i32,
+                kind: msgs::ARROW,
+                action: msgs::ADD,
+                position: c.position,
+                orientation: xyzw(&rotation),
+                scale: [norm * ctx.force_scale, 0.008, 0.02],
+                color: [1.0, 0.35, 0.1, 1.0],
             })
         })
         .collect();
