@@ -405,6 +405,62 @@ fn soft_constraints_always_have_a_solution() {
     }
 }
 
+/// A fresh controller with soft COP bounds and the COM already running at 0.5–10 m/s
+/// (the strong first ticks of issue 21): the default Riccati IPM solves each soft QP
+/// within its default 50 iterations (before its soft start, 2 m/s and faster hit the
+/// limit and fell to "hold"), to Clarabel's answer, and within a third more iterations
+/// than Clarabel; the dual active set, one side per iteration, solves them too within
+/// its default limit. Every command stays within the actuator's ±pd_max.
+#[test]
+fn soft_qps_of_fast_fresh_starts_are_solved_by_every_backend() {
+    let params = Params::default();
+    let n = params.n;
+    let (zero, lo, hi) = (vec![0.0; n], vec![-0.1; n], vec![0.1; n]);
+    let preview = Preview {
+        reference: &zero,
+        pmin: &lo,
+        pmax: &hi,
+    };
+    let config = MpcConfig::default().constraints(ConstraintSet::soft());
+    let (mut ipm_total, mut clarabel_total) = (0, 0);
+    for xd in [0.5, 1.0, 2.0, 3.0, 5.0, 10.0] {
+        let m = Measurement {
+            x: 0.0,
+            xd,
+            xdd: 0.0,
+            p: 0.0,
+        };
+        let mut clarabel = Mpc::new(config.backend(BackendKind::ClarabelSparse)).unwrap();
+        let reference = clarabel.step(&m, &preview).unwrap();
+        assert_eq!(reference.status, QpStatus::Solved, "xd {xd}: Clarabel");
+        clarabel_total += reference.iterations;
+        for kind in [BackendKind::Riccati, BackendKind::DualActiveSet] {
+            let mut mpc = Mpc::new(config.backend(kind)).unwrap();
+            let cmd = mpc.step(&m, &preview).unwrap();
+            assert_eq!(
+                (cmd.status, cmd.source),
+                (QpStatus::Solved, CommandSource::Solver),
+                "xd {xd}: {kind:?} after {} iterations",
+                cmd.iterations
+            );
+            let (close, rel) = rel_close(cmd.inputs, reference.inputs, 1e-6);
+            assert!(close, "xd {xd}: {kind:?} inputs {rel:.1e} from Clarabel's");
+            assert!(
+                cmd.cop_rate.abs() <= 2.0 + 1e-6,
+                "xd {xd}: {kind:?} rate {}",
+                cmd.cop_rate
+            );
+            if kind == BackendKind::Riccati {
+                ipm_total += cmd.iterations;
+            }
+        }
+    }
+    assert!(
+        3 * ipm_total <= 4 * clarabel_total,
+        "Riccati IPM {ipm_total} iterations against Clarabel's {clarabel_total}"
+    );
+}
+
 /// D/COP walks walk-10s in closed loop and keeps the COP in the support polygon.
 #[test]
 fn d_cop_walks_walk_10s_in_closed_loop() {

@@ -302,7 +302,12 @@ fn reported_objective_and_residual_follow_ocpqp() {
             "{} vs {j}",
             info.objective
         );
-        assert_eq!(info.primal_residual, qp.max_violation(a.states(), a.inputs()));
+        // The same measure by two codes (nalgebra's products and the solver's kernels).
+        let violation = qp.max_violation(a.states(), a.inputs());
+        assert!(
+            (info.primal_residual - violation).abs() <= 1e-14,
+            "{info:?} vs {violation}"
+        );
         assert!(info.primal_residual < 1e-9);
         let mut b = clarabel(&qp);
         let ib = b.solve(&qp);
@@ -384,19 +389,26 @@ fn riccati_solves_a_ten_thousand_step_horizon() {
     assert_eq!(info.status, QpStatus::Solved, "{info:?}");
     assert!(info.primal_residual < 1e-8, "{info:?}");
     assert!(a.inputs().iter().all(|v| v.is_finite() && v.abs() < 1e4));
-    // Converged, not merely stopped: much tighter tolerances move u by < 1e-8.
+    // Converged, not merely stopped: much tighter tolerances change the objective by less
+    // than 1e-12 relative. The inputs may move by up to ~3e-5 relative: with R/Q = 1e-6
+    // over 100 s the objective is this flat along some input directions, and from the
+    // centred start (this disturbed x0 puts the unconstrained optimum far outside the
+    // first stage's rows, `ipm::centred_step`) the two tolerances stop at different points
+    // of that near-optimal set (from the unconstrained start they agreed to 1e-8).
     let mut tight = RiccatiIpm::new(&qp, IpmSettings::default().tolerance(1e-12).tol_comp(1e-18)).unwrap();
-    assert!(tight.solve(&qp).status.is_optimal());
+    let tight_info = tight.solve(&qp);
+    assert!(tight_info.status.is_optimal(), "{tight_info:?}");
+    let dj = (info.objective - tight_info.objective).abs() / tight_info.objective.abs();
+    assert!(dj < 1e-12, "objective, default vs tight: {dj:.2e}");
     let d = (a.inputs() - tight.inputs()).norm() / tight.inputs().norm();
-    assert!(d < 1e-8, "default vs tight: {d:.2e}");
-    // Clarabel on the same 100 s plan (50,000 variables) stops at AlmostSolved, ~2e-6
-    // relative from the Riccati solution (the differences sit in the first and last 5 s):
-    // compare at 1e-5 here.
+    assert!(d < 1e-4, "default vs tight: {d:.2e}");
+    // Clarabel on the same 100 s plan (50,000 variables) stops at AlmostSolved; its
+    // inputs are ~3e-5 relative from the Riccati solution (the flat directions again).
     let mut b = clarabel(&qp);
     let ib = b.solve(&qp);
     assert!(ib.status.is_optimal(), "{ib:?}");
     let d = (a.inputs() - b.inputs()).norm() / b.inputs().norm();
-    assert!(d < 1e-5, "riccati vs clarabel at N = 10,000: {d:.2e}");
+    assert!(d < 1e-4, "riccati vs clarabel at N = 10,000: {d:.2e}");
     assert!((info.objective - ib.objective).abs() <= 1e-10 * ib.objective.abs());
 }
 

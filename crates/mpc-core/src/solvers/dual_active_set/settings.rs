@@ -26,8 +26,10 @@ poise_settings::settings! {
     #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
     pub struct DasSettings => OcpSetupError {
         /// Iterations (one constraint added, dropped or saturated each) before stopping with
-        /// `MaxIterations` (default 2000; hard LIPM ticks at N = 250 take tens to a few hundred).
-        pub max_iter: u32 = 2000,
+        /// `MaxIterations` (default 10,000). Hard LIPM ticks at N = 250 take tens to a few
+        /// hundred; a soft QP whose every COP row is violated (a fresh controller with the
+        /// COM at 1–2 m/s) takes 4,000–5,200, each violated side entering and then saturating.
+        pub max_iter: u32 = 10_000,
         /// A side counts as violated when G U − b exceeds this, in the rows' units (m for
         /// the COP, m/s for the rate; default 1e-9, the controller's fast-path tolerance).
         pub primal_tol: f64 = 1e-9,

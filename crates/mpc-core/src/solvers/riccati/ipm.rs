@@ -106,7 +106,7 @@ impl RiccatiIpm {
                 return Some(self.finish_with(qp, status, steps));
             }
         } else {
-            init_rows(sz, m, w, &st);
+            init_rows(sz, m, w, &st, false);
         }
         self.run = Some(Run {
             pscale,
@@ -298,6 +298,7 @@ pub(super) fn load(m: &Model, w: &mut Work, qp: &OcpQp) -> (f64, f64) {
     w.bound[1][n * ng..].copy_from_slice(qp.upper_terminal.as_slice());
     let mut pscale = qp.x0.amax();
     let mut count = 0;
+    w.has_soft = false;
     for r in 0..n * ng + ngt {
         let mut f = 0;
         for s in 0..2 {
@@ -311,6 +312,7 @@ pub(super) fn load(m: &Model, w: &mut Work, qp: &OcpQp) -> (f64, f64) {
         if f != 0 && m.rho[r] > 0.0 {
             f |= SOFT;
             count += 1;
+            w.has_soft = true;
         }
         w.flag[r] = f;
     }
@@ -400,14 +402,66 @@ pub(super) fn cold_start<S: Sz>(
         // The unconstrained optimum is feasible, hence optimal (all λ = 0).
         return Err((QpStatus::FastPath, 0));
     }
+    // Judged at the unconstrained optimum, before the dual start moves the point.
+    let centred = w.has_soft && far_outside(w, m.ng);
     if st.dual_start {
         let (tol_primal, _) = tolerances(st, scales.0, scales.1, &start);
         if let Some(steps) = dual_start::solve(sz, m, w, qp, tol_primal) {
             return Err((QpStatus::Solved, steps));
         }
     }
-    init_rows(sz, m, w, st);
+    if centred && !centred_step(sz, m, w, qp, scales.1) {
+        return Err((QpStatus::NumericalError, 0));
+    }
+    init_rows(sz, m, w, st, centred);
     Ok(())
+}
+
+/// Whether some two-sided row of the first stage (the rows of u_0, the command applied
+/// now), at the current point (g, as `satisfies_rows` left it), lies outside its bounds
+/// by more than their width: then the unconstrained optimum is a poor start (see
+/// [`centred_step`]). Far violations deep in a long horizon alone (a 100 s plan) keep the
+/// usual start: there it ends within 2e-6 of Clarabel, where the centred one stops 3e-5
+/// away along the flat directions of R/Q = 1e-6 (the same objective to 1e-15).
+fn far_outside(w: &Work, ng: usize) -> bool {
+    (0..ng.min(w.flag.len())).any(|r| {
+        let (lo, up) = (w.bound[0][r], w.bound[1][r]);
+        w.flag[r] & (LO | UP) == (LO | UP) && (lo - w.g[r]).max(w.g[r] - up) > up - lo
+    })
+}
+
+/// The IPM's start for a QP with soft rows whose unconstrained optimum lies far outside
+/// their bounds ([`far_outside`]): replaces the primal iterate by the minimiser
+/// of the cost plus ½ w0 (g − c)² on every two-sided row, c the middle of its bounds and
+/// w0 the dual scale (for soft rows about ρ, the price of a unit of violation). It is the
+/// kind of point Clarabel starts its QPs from (the cost plus ½‖Ax − b‖²), in one Riccati
+/// factorisation and solve. The unconstrained optimum is a poor start when rows are far
+/// violated: a fresh controller with the COM at 2–10 m/s commands COP rates of hundreds
+/// of m/s there, and from it the IPM needed 45–85 iterations where from this point it
+/// needs 13–19 (`tests/controller.rs`, the fast fresh starts). `false` if the
+/// factorisation fails.
+pub(super) fn centred_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, w0: f64) -> bool {
+    init_primal(m, w, qp, false);
+    start_terms(sz, m, w, qp);
+    for r in 0..w.flag.len() {
+        if w.flag[r] & (LO | UP) == (LO | UP) {
+            let centre = 0.5 * (w.bound[0][r] + w.bound[1][r]);
+            w.wagg[r] = w0;
+            w.cagg[r] = w0 * (w.g[r] - centre);
+        } else {
+            w.wagg[r] = 0.0;
+            w.cagg[r] = 0.0;
+        }
+    }
+    if !factor(sz, m, w) {
+        return false;
+    }
+    solve_step(sz, m, w, true);
+    add_primal_step(w);
+    for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
+        *p += d;
+    }
+    true
 }
 
 /// Whether the rows of the current iterate (g after `solve_step`: g + Δg) lie within

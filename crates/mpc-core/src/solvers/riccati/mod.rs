@@ -52,8 +52,12 @@
 //! (`dual_start`, module `dual_start`): constraints join one at a time, each costing a
 //! Riccati vector pass with the unconstrained factors, until none is violated;
 //! `iterations` then counts its steps. It gives up past 16 active sides (a strong push)
-//! and the IPM runs. Its slacks start at max(h(z), 0.1) and duals at 0.1 / t; soft rows
-//! start dual-feasible (λ_l + λ_u + λ_v = ρ) with v = 0.1.
+//! and the IPM runs. Its slacks start at max(h(z), 0.1) and duals at 0.1 / t. A QP with
+//! soft rows starts instead from the cost's minimiser with every two-sided row pulled to
+//! the middle of its bounds (`centred_step`; the unconstrained optimum of a strongly
+//! disturbed fresh start violates the rate rows by hundreds of m/s), its soft rows
+//! dual-feasible (λ_l + λ_u + λ_v = ρ) with v covering the start's violation, and its
+//! hard sides' duals raised to the mean complementarity (`init_rows`).
 //!
 //! # Termination
 //!

@@ -46,17 +46,35 @@ pub(super) fn ratio(alpha: f64, t: f64, dt: f64) -> f64 {
     }
 }
 
-/// Slacks t = max(h(z), thr0), violations v = max(violation, 0) + thr0, duals λ = μ0 / t.
-pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings) {
+/// Slacks t = max(h(z), thr0) (h with v for soft rows), violations v = the start's
+/// violation + thr0, duals λ = μ0 / t; soft rows dual-feasible (λ_l + λ_u + λ_v = ρ);
+/// then, from a `centred` start (`ipm::centred_step`) whose soft rows raised the mean
+/// complementarity above μ0, every hard side's λ = mean / t.
+pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings, centred: bool) {
     row_values(sz, m, &w.x, &w.u, &mut w.g);
     let thr = st.init_slack;
     let mu0 = st.init_mu;
+    let mut comp = 0.0;
     for r in 0..w.flag.len() {
         let f = w.flag[r];
         let g = w.g[r];
+        // From a centred start, a soft row's violation variable starts past the point's
+        // violation, so that every side's slack t = h + v ≥ thr leaves no primal
+        // residual: the start is feasible in (t, v), as an elastic-mode start should be.
+        let cover = if f & SOFT != 0 && centred {
+            let mut excess = 0.0f64;
+            for s in 0..2 {
+                if f & SIDE[s] != 0 {
+                    excess = excess.max(-SIGN[s] * (g - w.bound[s][r]));
+                }
+            }
+            Some(excess + thr)
+        } else {
+            None
+        };
         for s in 0..2 {
             if f & SIDE[s] != 0 {
-                let h = SIGN[s] * (g - w.bound[s][r]);
+                let h = SIGN[s] * (g - w.bound[s][r]) + cover.unwrap_or(0.0);
                 w.t[s][r] = h.max(thr);
                 w.lam[s][r] = mu0 / w.t[s][r];
             } else {
@@ -66,9 +84,6 @@ pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings)
         }
         if f & SOFT != 0 {
             // Dual feasibility in v from the start: λ_l + λ_u + λ_v = ρ with λ_v ≥ ρ/2.
-            // v = thr rather than the centred μ0 / λ_v (≈ 1e-4 for ρ = 1e3), whose
-            // barrier makes v too stiff to grow where the row must end up violated
-            // (50+ iterations instead of ~20 on pushed plans that are infeasible as hard).
             let rho = m.rho[r];
             let sum = w.lam[0][r] + w.lam[1][r];
             if sum > 0.5 * rho {
@@ -77,10 +92,37 @@ pub(super) fn init_rows<S: Sz>(sz: S, m: &Model, w: &mut Work, st: &IpmSettings)
                 w.lam[1][r] *= scale;
             }
             w.lv[r] = rho - w.lam[0][r] - w.lam[1][r];
-            w.v[r] = (mu0 / w.lv[r]).max(thr);
+            // Otherwise v = thr rather than the centred μ0 / λ_v (≈ 1e-4 for ρ = 1e3),
+            // whose barrier makes v too stiff to grow where the row must end up violated
+            // (50+ iterations instead of ~20 on pushed plans that are infeasible as hard).
+            w.v[r] = cover.unwrap_or((mu0 / w.lv[r]).max(thr));
+            comp += w.lv[r] * w.v[r];
         } else {
             w.lv[r] = 0.0;
             w.v[r] = 0.0;
+        }
+        for s in 0..2 {
+            if f & SIDE[s] != 0 {
+                comp += w.t[s][r] * w.lam[s][r];
+            }
+        }
+    }
+    // Soft rows start with λ_v v ~ ρ/2 · thr and more, hard sides with μ0: pairs a
+    // factor 1e4 and more apart, and the hard ones, far closer to their boundary than
+    // μ allows, cut every step short (45–85 iterations on the fast fresh starts). Hard
+    // sides are raised to the mean, so that the start is centred.
+    let mean = comp / w.m.max(1) as f64;
+    if centred && mean > mu0 {
+        for r in 0..w.flag.len() {
+            let f = w.flag[r];
+            if f & SOFT != 0 {
+                continue;
+            }
+            for s in 0..2 {
+                if f & SIDE[s] != 0 {
+                    w.lam[s][r] = mean / w.t[s][r];
+                }
+            }
         }
     }
 }

@@ -151,6 +151,8 @@ pub(super) struct Work {
     pub(super) dual: dual_start::DualWork,
     // Number of complementarity pairs of this solve.
     pub(super) m: usize,
+    /// Whether this solve has a soft row with a finite side (set by `load`).
+    pub(super) has_soft: bool,
 }
 
 pub(super) fn zeros(n: usize) -> Vec<f64> {
@@ -225,6 +227,7 @@ impl Work {
             target: zeros(nr),
             dual: dual_start::DualWork::new(nr),
             m: 0,
+            has_soft: false,
         }
     }
 }
