@@ -69,7 +69,9 @@ pub struct PlantArgs {
     /// With --robot: put every plant step's applied torques into the JSON.
     #[arg(long)]
     pub torques: bool,
-    /// What to do when the controller is lost: wait (for a reconnection) or end.
+    /// What to do when the controller is lost: wait (for a reconnection) or end. While
+    /// waiting, lockstep freezes sim time; real time balances the robot on the plant side
+    /// (LIPM: the last plan, then a capture-point law; robot: the posture hold).
     #[arg(long, value_enum, default_value_t = OnControllerLoss::Wait)]
     pub on_controller_loss: OnControllerLoss,
     /// How long to wait for a controller, at the start and after a loss, s.

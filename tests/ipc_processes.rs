@@ -373,6 +373,83 @@ fn realtime_mode_steps_on_the_wall_clock() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// Issue 21's real-time kill test: the controller of a real-time plant is SIGKILLed
+/// mid-walk, the plant balances the LIPM by itself (the last plan continued, then the
+/// capture-point law) for 10 s of wall-clock time while it walks on, and a restarted
+/// controller takes the robot back; the run survives to its end and exits 0.
+#[test]
+fn a_realtime_plant_keeps_the_robot_up_for_ten_seconds_without_its_controller() {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("rt-loss");
+    let d = dir("rt-loss");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let p = kids.plant(
+        &ns,
+        &["--mode", "realtime", "--duration", "15", "--connect-timeout", "30"],
+        &json,
+        &d.join("plant.log"),
+    );
+    let c1 = kids.controller(&ns, &d.join("controller1.log"));
+    wait_for_tick(&ns, 150);
+    kids.kill(c1);
+    std::thread::sleep(Duration::from_secs(10));
+    let c2 = kids.controller(&ns, &d.join("controller2.log"));
+    kids.succeeds(p, "plant");
+    kids.succeeds(c2, "controller");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived", "{}", log_of(&d.join("plant.log")));
+    assert_eq!(plant["t"].as_array().unwrap().len(), 1500);
+    let faults = plant["summary"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    let f = &faults[0];
+    assert_eq!(f["kind"], "controller_dead");
+    assert_eq!(f["fallback"], "plan_then_capture_point");
+    let reconnected = f["reconnected_after_ms"]
+        .as_f64()
+        .expect("the restarted controller answered");
+    assert!(reconnected >= 10_000.0, "reconnected after {reconnected} ms");
+    // While alone the plant moved the COP itself (a zero rate would have let the
+    // robot fall within half a second), and the restarted controller's answers came
+    // from its solver again.
+    let tick = f["tick"].as_u64().unwrap() as usize;
+    let axis = &plant["axes"][0];
+    let applied = axis["cop_rate_applied"].as_array().unwrap();
+    let moving = applied[tick + 1..tick + 900]
+        .iter()
+        .filter(|r| r.as_f64().unwrap().abs() > 1e-6)
+        .count();
+    assert!(moving > 300, "the fallback moved the COP in only {moving} of 900 ticks");
+    let sources = axis["source"].as_array().unwrap();
+    assert!(
+        sources[1400..].iter().all(|s| s != "hold"),
+        "the new controller did not take over"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Two plants in one namespace would read each other's commands and both 'survive':
+/// the second is refused at once, with a message, and exits non-zero; the first runs on.
+#[test]
+fn a_second_plant_in_a_namespace_is_refused() {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("two-plants");
+    let d = dir("two-plants");
+    let mut kids = Children::new();
+    let first = kids.plant(&ns, &["--duration", "1"], &d.join("p1.json"), &d.join("p1.log"));
+    std::thread::sleep(Duration::from_millis(500));
+    let second = kids.plant(&ns, &["--duration", "1"], &d.join("p2.json"), &d.join("p2.log"));
+    let status = kids.wait(second, "second plant");
+    assert!(!status.success(), "a second plant of the namespace exited 0");
+    let log = log_of(&d.join("p2.log"));
+    assert!(log.contains("already has a live plant"), "{log}");
+    let c = kids.controller(&ns, &d.join("controller.log"));
+    kids.succeeds(first, "first plant");
+    kids.succeeds(c, "controller");
+    assert_eq!(read_json(&d.join("p1.json"))["outcome"], "survived");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn on_controller_loss_end_ends_the_run_and_exits_non_zero() {
     let _one_at_a_time = one_at_a_time();

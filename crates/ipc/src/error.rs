@@ -16,9 +16,14 @@ pub enum IpcError {
     /// Sending or receiving a sample failed.
     #[error("{what}: {detail}")]
     Transfer { what: &'static str, detail: String },
-    /// Another live controller holds the namespace's lifeline.
-    #[error("namespace `{namespace}` already has a live controller (pid {pid})")]
-    Occupied { namespace: String, pid: u32 },
+    /// Another live process of the same role (controller or plant) holds the
+    /// namespace's lifeline of that role.
+    #[error("namespace `{namespace}` already has a live {role} (pid {pid}); stop it or use another --namespace")]
+    Occupied {
+        namespace: String,
+        role: &'static str,
+        pid: u32,
+    },
     /// A message failed validation (counted by the endpoint, never acted on).
     #[error("rejected message: {0}")]
     Rejected(#[from] Invalid),

@@ -81,11 +81,13 @@ fn os_error(what: &str) -> IpcError {
 }
 
 impl Mapping {
-    /// Maps (creating if needed) the lifeline of `ns` and initialises its mutex
-    /// once, whichever process comes first.
-    fn open(ns: &Namespace) -> Result<Self, IpcError> {
+    /// Maps (creating if needed) the lifeline of `role` in `ns` and initialises its
+    /// mutex once, whichever process comes first.
+    fn open(ns: &Namespace, role: Role) -> Result<Self, IpcError> {
         // Namespaces are [A-Za-z0-9_-]: a valid shm name, without a NUL.
-        let name = CString::new(format!("/poise.{}.lifeline", ns.as_str())).expect("namespace has no NUL");
+        let Ok(name) = CString::new(format!("/poise.{}.{}", ns.as_str(), role.file())) else {
+            return Err(IpcError::Namespace(ns.as_str().to_string()));
+        };
         let size = std::mem::size_of::<Shared>();
         // SAFETY: a NUL-terminated name; the returned fd is checked and closed below.
         let fd = unsafe { libc::shm_open(name.as_ptr(), libc::O_RDWR | libc::O_CREAT | libc::O_CLOEXEC, 0o600) };
@@ -230,7 +232,34 @@ impl Mapping {
     }
 }
 
-/// The holder's side: the controller holds its namespace's lifeline from a
+/// Whose lifeline: one process of each role holds its namespace's at a time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The controller's, watched by the plant (its death is a fault to act on).
+    Controller,
+    /// The plant's: held only so that a second plant of the namespace is refused
+    /// (two plants would read each other's commands and both 'survive').
+    Plant,
+}
+
+impl Role {
+    fn file(self) -> &'static str {
+        match self {
+            Role::Controller => "lifeline",
+            Role::Plant => "plant-lifeline",
+        }
+    }
+
+    /// "controller" or "plant", for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Controller => "controller",
+            Role::Plant => "plant",
+        }
+    }
+}
+
+/// The holder's side: a process holds its role's lifeline of the namespace from a
 /// thread of its own until it is dropped (or the process dies).
 pub struct Lifeline {
     stop: Arc<AtomicBool>,
@@ -238,11 +267,17 @@ pub struct Lifeline {
 }
 
 impl Lifeline {
-    /// Takes the lifeline of `ns`, waiting up to `timeout` for a live holder to
-    /// let go: [`IpcError::Occupied`] when another live controller holds it past
-    /// the timeout.
+    /// Takes the controller's lifeline of `ns`, waiting up to `timeout` for a live
+    /// holder to let go: [`IpcError::Occupied`] when another live controller holds it
+    /// past the timeout.
     pub fn hold(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
-        let mapping = Mapping::open(ns)?;
+        Self::hold_as(ns, Role::Controller, timeout)
+    }
+
+    /// Takes the lifeline of `role` in `ns` ([`Self::hold`] for any role). A holder
+    /// that died leaves it to the next at once (the robust mutex's EOWNERDEAD).
+    pub fn hold_as(ns: &Namespace, role: Role, timeout: Duration) -> Result<Self, IpcError> {
+        let mapping = Mapping::open(ns, role)?;
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, rx) = mpsc::channel::<Result<(), IpcError>>();
         let thread_stop = stop.clone();
@@ -264,6 +299,7 @@ impl Lifeline {
                             let error = if rc == libc::ETIMEDOUT {
                                 IpcError::Occupied {
                                     namespace,
+                                    role: role.name(),
                                     pid: mapping.shared().holder_pid.load(Ordering::Acquire),
                                 }
                             } else {
@@ -337,7 +373,7 @@ pub struct LifelineWatch {
 impl LifelineWatch {
     /// Maps the lifeline of `ns` and starts the watching thread.
     pub fn start(ns: &Namespace) -> Result<Self, IpcError> {
-        let mapping = Arc::new(Mapping::open(ns)?);
+        let mapping = Arc::new(Mapping::open(ns, Role::Controller)?);
         // SAFETY: plain eventfd creation; the fd is checked and owned by the watch.
         let event = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
         if event < 0 {
@@ -478,6 +514,26 @@ mod tests {
         assert!(!std::path::Path::new(&path).exists(), "{path} left behind");
     }
 
+    #[test]
+    fn one_plant_per_namespace_beside_its_controller() {
+        let ns = namespace("plant");
+        let controller = Lifeline::hold(&ns, Duration::from_secs(1)).unwrap();
+        // The plant's lifeline is its own: a controller does not occupy it.
+        let plant = Lifeline::hold_as(&ns, Role::Plant, Duration::from_secs(1)).unwrap();
+        let second = Lifeline::hold_as(&ns, Role::Plant, Duration::from_millis(50));
+        match second {
+            Err(e @ IpcError::Occupied { role: "plant", .. }) => {
+                assert!(e.to_string().contains("already has a live plant"), "{e}")
+            }
+            other => panic!("a second plant: {:?}", other.map(|_| ())),
+        }
+        drop(plant);
+        let next = Lifeline::hold_as(&ns, Role::Plant, Duration::from_secs(1)).unwrap();
+        drop((next, controller));
+        let path = format!("/dev/shm/poise.{}.plant-lifeline", ns.as_str());
+        assert!(!std::path::Path::new(&path).exists(), "{path} left behind");
+    }
+
     /// Run as a child process by the next test: holds the lifeline of the
     /// namespace in `POISE_LIFELINE_CHILD` until killed.
     #[test]
@@ -524,7 +580,7 @@ mod tests {
     #[test]
     fn a_death_nobody_watched_reads_dead_until_the_next_holder() {
         let ns = namespace("unwatched");
-        let mapping = Mapping::open(&ns).unwrap();
+        let mapping = Mapping::open(&ns, Role::Controller).unwrap();
         let mut child = std::process::Command::new(std::env::current_exe().unwrap())
             .args(["--exact", "lifeline::tests::lifeline_holder_child", "--nocapture"])
             .env("POISE_LIFELINE_CHILD", ns.as_str())

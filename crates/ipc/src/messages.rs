@@ -9,6 +9,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use poise_mpc_core::{CommandSource, QpStatus};
+use poise_sim::lipm_fallback::PLAN_TICKS;
 
 /// Axes a message carries (x, y), as the LIPM runner has.
 pub const MAX_AXES: usize = 2;
@@ -111,7 +112,11 @@ pub struct AxisCommand {
     pub source: u32,
     /// Solver iterations.
     pub iterations: u32,
-    pub _pad: u32,
+    /// Entries of `plan_cop` in use (0: no plan, as after a hold).
+    pub plan_len: u32,
+    /// The COP the MPC predicts for t_{k+1}, …, t_{k+plan_len}, m: what the plant
+    /// continues if this controller is lost ([`poise_sim::LossFallback`]).
+    pub plan_cop: [f64; PLAN_TICKS],
 }
 
 /// The controller's answer to one [`PlantState`], written to the blackboard
@@ -548,6 +553,10 @@ impl ControllerCommand {
         for a in self.axes() {
             if !all_finite(&[a.cop_rate, a.u0, a.next_cop, a.solve_time_us]) {
                 return Err(Invalid::NonFinite("axes"));
+            }
+            check_count("plan_len", a.plan_len, 0, PLAN_TICKS as u32)?;
+            if !all_finite(&a.plan_cop[..a.plan_len as usize]) {
+                return Err(Invalid::NonFinite("plan_cop"));
             }
         }
         if !all_finite(&self.tau[..self.tau_count as usize]) {

@@ -19,7 +19,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::blackboard;
 
 use crate::error::IpcError;
-use crate::lifeline::{Holder, LifelineWatch};
+use crate::lifeline::{Holder, Lifeline, LifelineWatch, Role};
 use crate::messages::{CommandMessage, ControllerCommand, PlantState, StateMessage, ROLE_PLANT};
 use crate::service::{open_command, open_services_for, Ipc, Namespace, Services, COMMAND_KEY};
 use crate::watchdog::{monotonic_ns, peer_state, wait_for_either, Heartbeater, Peer, Rejections};
@@ -51,6 +51,8 @@ pub struct PlantEndpoint<S: StateMessage = PlantState, C: CommandMessage = Contr
     spin: Duration,
     /// The watch on the controller's lifeline (None where `/dev/shm` cannot hold one).
     lifeline: Option<LifelineWatch>,
+    /// The plant's own lifeline, held so that a second plant of the namespace is refused.
+    _plant_lifeline: Option<Lifeline>,
 }
 
 /// The plant's hold on the command blackboard. Fields drop in this order, the
@@ -91,7 +93,19 @@ impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
     /// transient races) and the plant's ports. A new run id is drawn from the
     /// clock and the pid, so that a controller tells a restarted plant's run from
     /// the previous one.
+    ///
+    /// A second plant of a namespace whose plant lives is refused with
+    /// [`IpcError::Occupied`] (after `timeout`, or 0.2 s if shorter, in case the first
+    /// is just leaving) before it touches the services.
     pub fn open_for(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
+        let plant_lifeline = match Lifeline::hold_as(ns, Role::Plant, timeout.min(Duration::from_millis(200))) {
+            Ok(l) => Some(l),
+            Err(e @ IpcError::Occupied { .. }) => return Err(e),
+            Err(e) => {
+                eprintln!("plant: no plant lifeline ({e}); a second plant of the namespace cannot be refused");
+                None
+            }
+        };
         let services = open_services_for::<S>(ns, "plant", timeout)?;
         let state = services.state_publisher()?;
         let state_ready = services.notifier(&services.state_ready, "state_ready")?;
@@ -116,6 +130,7 @@ impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
             last_accepted: 0,
             spin: crate::DEFAULT_SPIN,
             lifeline,
+            _plant_lifeline: plant_lifeline,
         })
     }
 

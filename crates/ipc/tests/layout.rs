@@ -46,10 +46,11 @@ fn controller_command_layout() {
         offset_of!(AxisCommand, qp_status),
         offset_of!(AxisCommand, source),
         offset_of!(AxisCommand, iterations),
-        offset_of!(AxisCommand, _pad),
+        offset_of!(AxisCommand, plan_len),
+        offset_of!(AxisCommand, plan_cop),
     ];
-    assert_eq!(axis, [0, 8, 16, 24, 32, 36, 40, 44]);
-    assert_eq!(size_of::<AxisCommand>(), 48);
+    assert_eq!(axis, [0, 8, 16, 24, 32, 36, 40, 44, 48]);
+    assert_eq!(size_of::<AxisCommand>(), 208);
     let offsets = [
         offset_of!(ControllerCommand, run_id),
         offset_of!(ControllerCommand, seq),
@@ -62,8 +63,8 @@ fn controller_command_layout() {
         offset_of!(ControllerCommand, _pad),
         offset_of!(ControllerCommand, tau),
     ];
-    assert_eq!(offsets, [0, 8, 16, 24, 32, 36, 40, 136, 140, 144]);
-    assert_eq!(size_of::<ControllerCommand>(), 656);
+    assert_eq!(offsets, [0, 8, 16, 24, 32, 36, 40, 456, 460, 464]);
+    assert_eq!(size_of::<ControllerCommand>(), 976);
     assert_eq!(align_of::<ControllerCommand>(), 8);
 }
 

@@ -19,6 +19,7 @@
 pub mod benchmark;
 pub mod disturbance;
 pub mod humanoid;
+pub mod lipm_fallback;
 pub mod lipm_plant;
 pub mod lipm_world;
 pub mod log_observer;
@@ -28,6 +29,7 @@ pub mod scenario;
 pub mod sweep;
 
 pub use disturbance::Disturbance;
+pub use lipm_fallback::{CopPlan, FallbackPhase, LossFallback};
 pub use lipm_plant::LipmPlant;
 pub use lipm_world::LipmWorld;
 pub use log_observer::{fill_sample, run_logger_config, LogObserver};

@@ -11,20 +11,27 @@
 //!
 //! Faults (DESIGN §8): a controller that dies (its lifeline reads dead, at
 //! once; or its iceoryx2 node, checked after 2 ms of silence, then every 2 ms)
-//! is detected within one control period. The fallback is to hold the COP still: the COP-rate command
-//! is replaced by zero for the tick (the last feasible command, set to zero), the
-//! fault is printed and recorded, the dead controller's stale resources are
-//! removed, and the plant then waits for a controller to reconnect
-//! ([`OnControllerLoss::Wait`], sim time frozen in lockstep, the fallback held
-//! in real time) or ends the run ([`OnControllerLoss::End`]). A live controller
-//! whose answer is later than the answer timeout gets the same fallback for that tick.
+//! is detected within one control period. The fault is printed and recorded, the dead
+//! controller's stale resources are removed, and the plant then waits for a controller
+//! to reconnect ([`OnControllerLoss::Wait`]) or ends the run ([`OnControllerLoss::End`]).
+//! While it waits, in lockstep, sim time is frozen and the fault's tick holds the COP
+//! still (its COP-rate command replaced by zero: `cop_rate_zero`); in real time the
+//! robot cannot wait, so the plant balances it itself (`plan_then_capture_point`,
+//! [`poise_sim::LossFallback`]): the COP the controller last predicted is followed for
+//! up to 0.2 s, then the capture-point balance law tracks the scenario's reference,
+//! 1 ms step by 1 ms step, until a controller answers again (tested: 10 s alone
+//! mid-walk, then a restarted controller takes over). A live controller whose answer
+//! is later than the answer timeout gets `cop_rate_zero` for that tick (lockstep) or
+//! has its last command held (real time).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
 use poise_mpc_core::{CommandSource, Measurement, QpStatus, Timeline};
 use poise_sim::runner::{AxisTick, AxisTrace, Percentiles};
-use poise_sim::{ConstraintMode, Disturbance, FailReason, Failure, LipmWorld, RunConfig, Scenario, TickObserver};
+use poise_sim::{
+    ConstraintMode, Disturbance, FailReason, Failure, LipmWorld, LossFallback, RunConfig, Scenario, TickObserver,
+};
 
 use super::plant_modes::{LIVENESS_AFTER, LIVENESS_EVERY};
 use super::{LoopError, Mode, OnControllerLoss, PlantSettings};
@@ -46,7 +53,8 @@ pub struct Fault {
     pub waited_ms: f64,
     /// Wall clock of the detection, ns since the Unix epoch (for tests).
     pub detected_unix_ns: u128,
-    /// What replaced the command: `cop_rate_zero` (the LIPM pair), `pd_hold` (the
+    /// What replaced the command: `cop_rate_zero` (the LIPM pair in lockstep),
+    /// `plan_then_capture_point` (the LIPM pair in real time), `pd_hold` (the
     /// humanoid pair).
     pub fallback: &'static str,
     /// Wall time until a controller answered again, ms (None: never).
@@ -298,8 +306,21 @@ impl Plant<'_> {
         }
     }
 
+    /// A fault whose fallback holds the COP still (`cop_rate_zero`).
     pub(super) fn fault(&mut self, kind: &'static str, k: usize, t: f64, sent: Instant) {
-        let fault = Fault::detected(kind, t, k as u64, sent, "cop_rate_zero", "COP rate held at zero");
+        self.fault_with(kind, k, t, sent, ("cop_rate_zero", "COP rate held at zero"));
+    }
+
+    /// A fault with its fallback's (name, description).
+    pub(super) fn fault_with(
+        &mut self,
+        kind: &'static str,
+        k: usize,
+        t: f64,
+        sent: Instant,
+        fallback: (&'static str, &str),
+    ) {
+        let fault = Fault::detected(kind, t, k as u64, sent, fallback.0, fallback.1);
         self.faults.push(fault);
         self.fallback_ticks += 1;
         let cleaned = self.ep.cleanup_dead();
@@ -308,6 +329,14 @@ impl Plant<'_> {
         }
         self.connected = false;
         self.lost_at = Some(Instant::now());
+    }
+
+    /// The fallback's COP rates at time t of the real-time loop's `world`, saturated.
+    pub(super) fn fallback_rates(&self, fallback: &LossFallback, world: &LipmWorld, t: f64, applied: &mut [f64; 2]) {
+        for (i, a) in applied.iter_mut().enumerate().take(world.axis_count()) {
+            let (rate, _) = fallback.cop_rate(i, t, &world.measure(i, t), &self.timelines[i]);
+            *a = world.saturate(i, rate);
+        }
     }
 
     /// Records tick k (with the command's view or the fallback's) and lets the observer see it.

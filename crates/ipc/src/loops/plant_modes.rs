@@ -6,7 +6,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use poise_mpc_core::Measurement;
-use poise_sim::{LipmWorld, TickObserver};
+use poise_sim::{CopPlan, LipmWorld, LossFallback, TickObserver};
 
 use super::plant::{apply, state_of, Ending, LoopOptions, Plant};
 use super::LoopError;
@@ -17,6 +17,19 @@ use crate::watchdog::Peer;
 /// Lost controllers are judged after this much silence, then this often.
 pub(super) const LIVENESS_AFTER: Duration = Duration::from_millis(2);
 pub(super) const LIVENESS_EVERY: Duration = Duration::from_millis(2);
+
+/// The real-time plant's fallback once its controller is dead: (name, description).
+const BALANCE_FALLBACK: (&str, &str) = (
+    "plan_then_capture_point",
+    "the last plan continued, then the capture-point balance law",
+);
+
+/// The COP plan of axis `i` of `cmd`, if it carries one.
+fn plan_of(cmd: &ControllerCommand, i: usize) -> Option<CopPlan> {
+    let a = cmd.axes.get(i)?;
+    let len = (a.plan_len as usize).min(a.plan_cop.len());
+    (len > 0).then(|| CopPlan::from_prediction(cmd.tick as usize, &a.plan_cop[..len]))
+}
 
 impl Plant<'_> {
     pub(super) fn lockstep(
@@ -98,6 +111,9 @@ impl Plant<'_> {
         let slot = Duration::from_secs_f64(h);
         let mut applied = [0.0; 2];
         let mut current: Option<ControllerCommand>;
+        // Without a controller the plant balances itself (module `poise_sim::lipm_fallback`).
+        let mut fallback = LossFallback::new(&self.config.controller.params, self.config.controller.pd_max);
+        let mut lost = false;
 
         // The first state is answered before the clock starts (either process may start first).
         let (mut state, m) = state_of(&world, 0, 0.0, STATE_RUNNING, false);
@@ -149,6 +165,7 @@ impl Plant<'_> {
                         self.record_answer(sent, &cmd);
                         apply(&world, &cmd, &mut applied);
                         current = Some(cmd);
+                        lost = false;
                         self.observe(observer, pk, pt, &pm, current.as_ref(), &applied);
                         pending = None;
                         if let Some(f) = self.judge(pt, &cmd) {
@@ -160,12 +177,15 @@ impl Plant<'_> {
                     {
                         last_check = Instant::now();
                         if self.ep.controller() != Peer::Alive {
-                            self.fault("controller_dead", pk, pt, sent);
+                            self.fault_with("controller_dead", pk, pt, sent, BALANCE_FALLBACK);
                             if opts.end_on_loss {
                                 return Ok(Ending::ControllerLost { time: pt });
                             }
+                            for i in 0..n {
+                                fallback.start(i, current.as_ref().and_then(|c| plan_of(c, i)));
+                            }
                             current = None;
-                            applied = [0.0; 2];
+                            lost = true;
                         }
                     }
                 }
@@ -178,6 +198,9 @@ impl Plant<'_> {
                     break;
                 }
                 self.ep.wait_event((slot_end - now).min(LIVENESS_EVERY))?;
+            }
+            if lost {
+                self.fallback_rates(&fallback, &world, t, &mut applied);
             }
             if let Err(f) = world.advance(t, &applied[..n]) {
                 return Ok(Ending::Failed(f));

@@ -8,7 +8,8 @@ use crate::messages::{
     qp_status_code, source_code, AxisCommand, ControllerCommand, PlantState, COMMAND_FAILED, COMMAND_OK,
 };
 use poise_humanoid::LipmController;
-use poise_mpc_core::Measurement;
+use poise_mpc_core::{CommandSource, Measurement};
+use poise_sim::lipm_fallback::PLAN_TICKS;
 
 /// One control tick: every axis's MPC on the state's measurement, answered with
 /// the state's run id and seq. Allocation-free.
@@ -43,7 +44,14 @@ pub fn tick(controller: &mut LipmController, state: &PlantState, received: Insta
                     qp_status: qp_status_code(c.status),
                     source: source_code(c.source),
                     iterations: c.iterations,
-                    _pad: 0,
+                    ..AxisCommand::default()
+                };
+                // The plan the plant continues if this controller is lost; a hold has none.
+                if c.source != CommandSource::Hold {
+                    let plan = controller.predicted_cop(i);
+                    let len = plan.len().min(PLAN_TICKS);
+                    out.plan_cop[..len].copy_from_slice(&plan[..len]);
+                    out.plan_len = len as u32;
                 }
             }
             Err(_) => cmd.status = COMMAND_FAILED,
