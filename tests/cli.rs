@@ -185,13 +185,26 @@ fn bench_disturbance_writes_the_table_json() {
     assert_eq!(doc["params"]["n"], 250);
     let cells = doc["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 2);
+    // The committed Table III (results/table3_hard_sparse.json) has the same cells.
+    let committed: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/results/table3_hard_sparse.json")).unwrap(),
+    )
+    .unwrap();
     for c in cells {
         assert_eq!(c["disturbance"], "const");
-        assert!(c["max_accel"].as_f64().unwrap() > 0.0);
         assert!(c["fail_reason"].is_string() && c["saturated_ticks"].is_u64());
+        let same = committed["cells"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["formulation"] == c["formulation"] && r["objective"] == "cop" && r["disturbance"] == "const")
+            .unwrap();
+        assert_eq!(c["max_accel"], same["max_accel"], "{} COP const", c["formulation"]);
     }
-    let best = cells.iter().filter(|c| c["ratio"] == 1.0).count();
-    assert_eq!(best, 1, "exactly one row is the column's best");
+    // D COP survives the most constant push, 7.9x E COP (1.03 against 0.13 m/s²).
+    let best: Vec<_> = cells.iter().filter(|c| c["ratio"] == 1.0).collect();
+    assert_eq!(best.len(), 1, "exactly one row is the column's best");
+    assert_eq!(best[0]["formulation"], "D");
 }
 
 /// `--stepping` adds pinned and adaptive rows for the formulations that have them (not

@@ -85,6 +85,8 @@ fn runs_too_large_for_memory_are_refused_before_they_allocate() {
     ] {
         refused(args, 1, "budget");
     }
+    // The walking MPC's horizon has a limit of its own (5,000 steps, 50 s).
+    refused(&["walk", "--horizon", "100000000"], 1, "horizon must be in 1..=5000");
 }
 
 /// An output that cannot be written fails before the run, not after it.
@@ -102,6 +104,12 @@ fn unwritable_outputs_fail_before_the_run() {
         "/nonexistent-dir/run.mcap",
     );
     refused(&["plan", "--csv", "/"], 1, "directory");
+    // A figure directory under a regular file cannot be made.
+    let file = std::env::temp_dir().join(format!("poise-hostile-{}", std::process::id()));
+    std::fs::write(&file, b"").unwrap();
+    let under = file.join("figures");
+    refused(&["run", "--plot", under.to_str().unwrap()], 1, "cannot create");
+    let _ = std::fs::remove_file(&file);
     // A 10 s walk takes seconds; refusing its output takes none of them.
     assert!(started.elapsed() < Duration::from_secs(5), "{:?}", started.elapsed());
 }

@@ -20,6 +20,18 @@ CHILD = textwrap.dedent(
     import resource, sys
     resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
     import poise
+
+    def link_urdf(mass="1.0", inertia=(0.01, 0.01, 0.01)):
+        ixx, iyy, izz = inertia
+        return (
+            '<robot name="r"><link name="base"/><joint name="j" type="revolute">'
+            '<parent link="base"/><child link="body"/><axis xyz="0 0 1"/>'
+            '<limit effort="1" velocity="1" lower="-1" upper="1"/></joint>'
+            f'<link name="body"><inertial><mass value="{{mass}}"/>'
+            f'<inertia ixx="{{ixx}}" ixy="0" ixz="0" iyy="{{iyy}}" iyz="0" izz="{{izz}}"/>'
+            "</inertial></link></robot>"
+        )
+
     try:
         {call}
     except ValueError as e:
@@ -53,6 +65,17 @@ CHILD = textwrap.dedent(
         ("r = poise.Robot.builtin('g1'); q = r.neutral(); q[6] = 1.01; r.mass_matrix(q)", "norm"),
         ("r = poise.Robot.builtin('g1'); q = r.neutral(); q[6] = 1.01; r.aba(q, q[:-1] * 0, q[:-1] * 0)", "norm"),
         ("p = poise.MultibodyPlant('g1'); q = p.state()['q'].copy(); q[3:7] *= 1.01; p.reset(q)", "norm"),
+        # The WBC 'solved' such a q with 22x the torque.
+        (
+            "r = poise.Robot.builtin('g1'); q = r.neutral(); q[6] = 1.01; "
+            "poise.WholeBodyController(r).solve(q, q[:-1] * 0, [0.0, 0.0, 0.0])",
+            "norm",
+        ),
+        # Physically impossible links loaded: a negative mass, an inertia violating the
+        # triangle inequality, a mass of 1e308. The error names the link.
+        ("poise.Robot.from_urdf_string(link_urdf(mass='-1'))", "body"),
+        ("poise.Robot.from_urdf_string(link_urdf(inertia=(1.0, 1.0, 3.0)))", "body"),
+        ("poise.Robot.from_urdf_string(link_urdf(mass='1e308'))", "body"),
         # xd = 1e300 answered cop_rate = 1e300.
         (
             "t = poise.walk_timeline(3.0); poise.Mpc().step(0.0, 1e300, 0.0, 0.0, t['pref'][1:251], t['pmin'][1:251], t['pmax'][1:251])",
@@ -69,3 +92,39 @@ def test_too_large_a_request_is_a_value_error_not_a_crash(call, says):
     )
     assert out.returncode == 0, f"{call}: exit {out.returncode}\n{out.stdout}\n{out.stderr[-2000:]}"
     assert "ValueError:" in out.stdout and says in out.stdout, out.stdout
+
+
+def test_a_ten_thousand_link_chain_loads_without_a_crash():
+    # The recursive loader segfaulted the interpreter on this chain.
+    call = textwrap.dedent(
+        """
+        links = ['<link name="l0"/>']
+        for i in range(1, 10_000):
+            links.append(f'<link name="l{i}"><inertial><mass value="0.1"/>'
+                         '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>')
+            links.append(f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
+                         '<origin xyz="0 0 0.01"/><axis xyz="0 0 1"/>'
+                         '<limit effort="1" velocity="1" lower="-1" upper="1"/></joint>')
+        robot = poise.Robot.from_urdf_string('<robot name="chain">' + ''.join(links) + '</robot>', floating_base=False)
+        print("loaded", robot.nv)
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", "import poise\n" + call], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "loaded 9999" in out.stdout, out.stdout
+
+
+def test_a_fresh_soft_controller_with_a_fast_com_is_solved_within_the_rate_limit():
+    # The Riccati IPM stopped at its iteration limit on these soft QPs from 2 m/s and
+    # the controller fell to "hold"; Clarabel and the dual active set solved them.
+    import numpy as np
+
+    import poise
+
+    n = 250
+    for xd in (2.0, 5.0, 10.0):
+        for backend in ("riccati", "clarabel-sparse"):
+            mpc = poise.Mpc(constraints="soft", backend=backend)
+            cmd = mpc.step(0.0, xd, 0.0, 0.0, np.zeros(n), np.full(n, -0.1), np.full(n, 0.1))
+            assert (cmd.status, cmd.source) == ("solved", "solver"), (xd, backend, cmd.status, cmd.iterations)
+            assert abs(cmd.cop_rate) <= 2.0 + 1e-6, (xd, backend, cmd.cop_rate)

@@ -9,6 +9,7 @@ raises and leaves the plant unchanged.
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -72,14 +73,48 @@ def test_push_changes_the_momentum_by_its_impulse():
     assert abs(dp[1]) < 1e-6 and abs(dp[2]) < 1e-6
 
 
-def test_terrain_planes_and_presets():
-    slope = poise.MultibodyPlant("solo12", terrain=[(0.0, 0.0, 0.0, 0.0, 0.0), (0.05, 0.0, 0.0, 5.0, 0.0)])
-    assert slope.nu == 12 and slope.nq == 19
-    for name in ["flat", "pitch5", "roll10"]:
-        p = poise.MultibodyPlant("solo12", terrain=name)
-        p.step_posture(10)
-        assert p.time == pytest.approx(10 * p.dt)
-    with pytest.raises(ValueError):
+TAN5, TAN10 = math.tan(math.radians(5.0)), math.tan(math.radians(10.0))
+
+
+@pytest.mark.parametrize(
+    "terrain, height",
+    [
+        ("flat", lambda x, y: 0.0),
+        ("pitch5", lambda x, y: TAN5 * x),
+        ("roll10", lambda x, y: TAN10 * y),
+        # The upper envelope of two planes: a 5 cm platform everywhere above z = 0.
+        ([(0.0, 0.0, 0.0, 0.0, 0.0), (0.05, 0.0, 0.0, 5.0, 0.0)], lambda x, y: 0.05),
+        # One plane pitched 0.1 rad and rolled -0.05 rad about (0.3, 0.2), 2 cm down.
+        (
+            [(-0.02, 0.1, -0.05, 0.3, 0.2)],
+            lambda x, y: -0.02 + math.tan(0.1) * (x - 0.3) + math.tan(-0.05) * (y - 0.2),
+        ),
+    ],
+)
+def test_terrain_planes_and_presets(terrain, height):
+    plant = poise.MultibodyPlant("solo12", terrain=terrain)
+    plant.step_posture(4000)  # 2 s: dropped, landed and settled
+    c = plant.contacts()
+    on = [i for i, f in enumerate(c.in_contact) if f]
+    assert len(on) == 4, c  # the four feet
+    for i in on:
+        x, y, z = c.position[i]
+        below = height(x, y) - z
+        # Each foot rests on its plane: a few millimetres into it, and the reported
+        # depth (along the normal) is that vertical gap times the normal's z.
+        assert 0.0 < below < 5e-3, (i, below)
+        assert c.depth[i] <= below + 1e-12 and c.depth[i] > 0.5 * below
+    # Standing still, the contact forces carry the weight: vertical, m g, friction
+    # balancing the slope's pull.
+    total = np.asarray(c.force)[on].sum(axis=0)
+    weight = plant.mass * 9.81
+    assert total[2] == pytest.approx(weight, rel=0.02), total
+    assert abs(total[0]) < 0.02 * weight and abs(total[1]) < 0.02 * weight, total
+    assert np.linalg.norm(plant.state().v) < 1e-2
+
+
+def test_an_unknown_terrain_is_refused():
+    with pytest.raises(ValueError, match="unknown terrain"):
         poise.MultibodyPlant("g1", terrain="moon")
 
 

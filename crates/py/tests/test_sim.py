@@ -1,10 +1,15 @@
 """poise.run and poise.bench_disturbance: the closed loop of DESIGN §5 from Python,
-checked against the physics it must obey (not against recorded numbers)."""
+checked against the physics it must obey, and Table III against its committed results."""
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import poise
+
+REPO = Path(__file__).resolve().parents[3]
 
 OMEGA = np.sqrt(9.81 / 1.05)
 
@@ -65,17 +70,31 @@ def test_two_axes_run_and_bad_arguments_raise_value_error():
             poise.run(**kwargs)
 
 
-def test_bench_disturbance_one_row():
-    rep = poise.bench_disturbance(formulations=["D"], objectives=["cop"], qp="sparse")
+def test_bench_disturbance_rows_are_table_iii_and_keep_its_ranking():
+    rep = poise.bench_disturbance(formulations=["D", "E"], objectives=["cop"], qp="sparse")
     cells = rep["cells"]
-    assert [c["disturbance"] for c in cells] == ["const", "imp2.40", "imp2.60", "imp2.80"]
+    pushes = ["const", "imp2.40", "imp2.60", "imp2.80"]
+    assert [(c["formulation"], c["disturbance"]) for c in cells] == [(f, p) for f in "DE" for p in pushes]
+    live = {(c["formulation"], c["disturbance"]): c["max_accel"] for c in cells}
     for c in cells:
-        assert c["formulation"] == "D" and c["ratio"] == 1.0
         a = c["max_accel"]
-        assert a is not None and 0.0 < a < 10.0
         # The reported threshold is a bracket: a survives, a + 0.01 does not.
         assert c["fail_accel"] == pytest.approx(a + 0.01)
-    const = cells[0]["max_accel"]
+        assert c["ratio"] == pytest.approx(a / max(live[(f, c["disturbance"])] for f in "DE"))
+    # The same cells as the committed Table III (`poise bench-disturbance --qp sparse`,
+    # results/table3_hard_sparse.json): the wheel runs the protocol the CLI does.
+    table = json.loads((REPO / "results" / "table3_hard_sparse.json").read_text())
+    committed = {
+        (c["formulation"], c["disturbance"]): c["max_accel"]
+        for c in table["cells"]
+        if c["objective"] == "cop" and c["formulation"] in ("D", "E")
+    }
+    assert live == committed
+    # The paper's ranking: D COP survives the most, E fails early (D ≥ 3× E in
+    # every column: 7.9× under the constant push, 3.1-3.5× under impulses).
+    for p in pushes:
+        assert live[("D", p)] >= 3.0 * live[("E", p)], p
+    const = live[("D", "const")]
     assert poise.run(push=f"const:{const}")["survived"]
     assert not poise.run(push=f"const:{const + 0.01}")["survived"]
 

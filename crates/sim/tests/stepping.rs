@@ -67,10 +67,10 @@ fn without_a_push_stepping_walks_the_fixed_walk() {
 
 #[test]
 fn a_push_beyond_the_fixed_limit_is_survived() {
-    // Soft ZMP rows, 50 ms of 6.3 m/s² at 2.60 s (0.32 m/s): beyond the 6.02 m/s² the
+    // Soft ZMP rows, 50 ms of 7.0 m/s² at 2.60 s (0.35 m/s): beyond the 6.54 m/s² the
     // fixed footsteps take (`poise bench-disturbance --qp sparse --constraints soft`).
     let scenario = Scenario::walk_10s();
-    let push = [Disturbance::impulse(2.60, 6.3)];
+    let push = [Disturbance::impulse(2.60, 7.0)];
     let adaptive = beyond_the_fixed_footsteps(&scenario, &push);
     // The plan moves the next step while the push lasts, but by the landing the
     // recovered COP fits the nominal foot: footsteps are adapted only while a support
