@@ -450,6 +450,32 @@ fn a_second_plant_in_a_namespace_is_refused() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// A second controller of a namespace whose controller lives is refused with a message
+/// and exits non-zero, without touching the run; the first answers to the end and
+/// exits 0 on the plant's END, as does the plant.
+#[test]
+fn a_second_controller_in_a_namespace_is_refused_and_the_first_exits_on_end() {
+    let _one_at_a_time = one_at_a_time();
+    let ns = namespace("two-controllers");
+    let d = dir("two-controllers");
+    let json = d.join("plant.json");
+    let mut kids = Children::new();
+    let p = kids.plant(&ns, &["--pace", "0.5", "--duration", "3"], &json, &d.join("plant.log"));
+    let first = kids.controller(&ns, &d.join("controller1.log"));
+    wait_for_tick(&ns, 20);
+    let second = kids.controller(&ns, &d.join("controller2.log"));
+    let status = kids.wait(second, "second controller");
+    assert!(!status.success(), "a second controller of the namespace exited 0");
+    let log = log_of(&d.join("controller2.log"));
+    assert!(log.contains("already has a live controller"), "{log}");
+    kids.succeeds(p, "plant");
+    kids.succeeds(first, "first controller");
+    let plant = read_json(&json);
+    assert_eq!(plant["outcome"], "survived");
+    assert_eq!(plant["summary"]["faults"].as_array().unwrap().len(), 0);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn on_controller_loss_end_ends_the_run_and_exits_non_zero() {
     let _one_at_a_time = one_at_a_time();

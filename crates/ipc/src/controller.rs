@@ -22,6 +22,10 @@ use crate::service::{open_command, open_services_for, Ipc, Namespace, Services, 
 use crate::watchdog::{peer_state, wait_for, Heartbeater, Peer, Rejections, SeqGuard};
 use crate::HEARTBEAT_PERIOD;
 
+/// How long a new controller (or plant: `PlantEndpoint::open_for`) waits for the live
+/// holder of its namespace's lifeline to let go before it is refused.
+pub(crate) const OCCUPIED_WAIT: Duration = Duration::from_millis(500);
+
 /// The controller's ports on the services of one namespace, for state messages
 /// `S` and command messages `C` (the LIPM pair by default; the humanoid pair is
 /// [`HumanoidControllerEndpoint`]).
@@ -75,8 +79,10 @@ impl<S: StateMessage, C: CommandMessage> ControllerEndpoint<S, C> {
     /// retried up to `timeout`.
     pub fn open_for(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
         // First, so that a second controller of the namespace is refused before it
-        // touches the services.
-        let lifeline = match Lifeline::hold(ns, timeout) {
+        // touches the services. A short wait covers a controller that is just leaving
+        // (a dead one lets go at once); waiting `timeout` made a second controller a
+        // silent standby that took over after the first's END and idled.
+        let lifeline = match Lifeline::hold(ns, timeout.min(OCCUPIED_WAIT)) {
             Ok(l) => Some(l),
             Err(e @ IpcError::Occupied { .. }) => return Err(e),
             Err(e) => {

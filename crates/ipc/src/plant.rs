@@ -95,10 +95,11 @@ impl<S: StateMessage, C: CommandMessage> PlantEndpoint<S, C> {
     /// the previous one.
     ///
     /// A second plant of a namespace whose plant lives is refused with
-    /// [`IpcError::Occupied`] (after `timeout`, or 0.2 s if shorter, in case the first
+    /// [`IpcError::Occupied`] (after 0.5 s, or `timeout` if shorter, in case the first
     /// is just leaving) before it touches the services.
     pub fn open_for(ns: &Namespace, timeout: Duration) -> Result<Self, IpcError> {
-        let plant_lifeline = match Lifeline::hold_as(ns, Role::Plant, timeout.min(Duration::from_millis(200))) {
+        let wait = timeout.min(crate::controller::OCCUPIED_WAIT);
+        let plant_lifeline = match Lifeline::hold_as(ns, Role::Plant, wait) {
             Ok(l) => Some(l),
             Err(e @ IpcError::Occupied { .. }) => return Err(e),
             Err(e) => {
