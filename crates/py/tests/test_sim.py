@@ -2,6 +2,7 @@
 checked against the physics it must obey, and Table III against its committed results."""
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -94,6 +95,30 @@ def test_bench_disturbance_rows_are_table_iii_and_keep_its_ranking():
     # every column: 7.9× under the constant push, 3.1-3.5× under impulses).
     for p in pushes:
         assert live[("D", p)] >= 3.0 * live[("E", p)], p
+    # The constant push against its closed form. The push a starts at t = 0 on the LIPM
+    # at rest over the first foot (support c0 ± h, h = 0.12 m, 1 mm tolerance); the
+    # capture point's offset e = ξ − c0 obeys ė = ω (e − (p − c0)) + a/ω, and no
+    # controller can move the COP faster than pd_max to the front edge: p − c0 ≤
+    # min(pd_max t, h + tol). At t1 = (h + tol)/pd_max, e(t1) = (a/ω²)(E − 1) −
+    # (pd_max/ω)(E − 1 − ω t1), E = e^{ω t1}; the robot is held on that foot only if
+    # e(t1) ≤ h + tol − a/ω², i.e. a ≤ a* = ω² [h + tol + (pd_max/ω)(E − 1 − ω t1)] / E
+    # = 1.032 m/s². The walk's first step widens the support only 1.6 s later, when an
+    # excess would have grown e^{ω·1.54} ≈ 110-fold: about 0.015 m/s² more can be caught.
+    omega = math.sqrt(9.81 / 1.05)
+    edge = 0.12 + 1e-3
+    t1 = edge / 2.0
+    big_e = math.exp(omega * t1)
+    a_star = omega**2 * (edge + (2.0 / omega) * (big_e - 1.0 - omega * t1)) / big_e
+    assert a_star == pytest.approx(1.032, abs=1e-3)
+    # D COP reaches it to the bisection's 0.01; no row of the committed tables beats it
+    # by more (adaptive footsteps reach 1.04: their first step lands 1.6 s in, too).
+    assert a_star - 0.01 <= live[("D", "const")] <= a_star
+    tables = ("hard_sparse", "soft_sparse", "soft_condensed", "hard_sparse_stepping", "soft_sparse_stepping")
+    for name in tables:
+        cells = json.loads((REPO / "results" / f"table3_{name}.json").read_text())["cells"]
+        for c in cells:
+            if c["disturbance"] == "const" and c["max_accel"] is not None:
+                assert c["max_accel"] <= a_star + 0.02, (name, c["formulation"], c["objective"], c["max_accel"])
     const = live[("D", "const")]
     assert poise.run(push=f"const:{const}")["survived"]
     assert not poise.run(push=f"const:{const + 0.01}")["survived"]
