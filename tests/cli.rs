@@ -34,6 +34,11 @@ fn temp_dir(name: &str) -> std::path::PathBuf {
     dir
 }
 
+/// The JSON document at `path`.
+fn read_json(path: impl AsRef<std::path::Path>) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn assert_svg(path: &std::path::Path) {
     let text = std::fs::read_to_string(path).unwrap();
     assert!(
@@ -62,7 +67,7 @@ fn analyze_prints_the_table_and_writes_json_and_svg() {
     ] {
         assert!(out.lines().any(|l| l.starts_with(row)), "row {row} missing:\n{out}");
     }
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = read_json(&json);
     let rows = doc["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 20);
     let d = rows
@@ -98,7 +103,7 @@ fn plan_reports_and_writes_csv_json_svg() {
     assert!(out.contains("Solved"), "{out}");
     let lines = std::fs::read_to_string(&csv).unwrap().lines().count();
     assert_eq!(lines, 502, "header + N + 1 rows");
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = read_json(&json);
     assert_eq!(doc.as_array().unwrap().len(), 2, "E beside D");
     assert_svg(&dir.join("plan.svg"));
 }
@@ -140,7 +145,7 @@ fn run_prints_a_summary_and_writes_json_and_svg() {
     ]);
     assert!(out.contains("survived 10.00 s"), "{out}");
     assert!(out.contains("max SP margin used") && out.contains("p99"), "{out}");
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = read_json(&json);
     assert_eq!(doc["outcome"]["outcome"], "survived");
     assert_eq!(doc["axes"][0]["x"].as_array().unwrap().len(), 1000);
     assert_svg(&dir.join("run.svg"));
@@ -181,15 +186,12 @@ fn bench_disturbance_writes_the_table_json() {
         json.to_str().unwrap(),
     ]);
     assert!(out.contains("D COP") && out.contains("E COP"), "{out}");
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = read_json(&json);
     assert_eq!(doc["params"]["n"], 250);
     let cells = doc["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 2);
     // The committed Table III (results/table3_hard_sparse.json) has the same cells.
-    let committed: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/results/table3_hard_sparse.json")).unwrap(),
-    )
-    .unwrap();
+    let committed = read_json(concat!(env!("CARGO_MANIFEST_DIR"), "/results/table3_hard_sparse.json"));
     for c in cells {
         assert_eq!(c["disturbance"], "const");
         assert!(c["fail_reason"].is_string() && c["saturated_ticks"].is_u64());
@@ -232,7 +234,7 @@ fn bench_disturbance_with_stepping_adds_its_rows() {
         assert!(out.contains(row), "no `{row}` row: {out}");
     }
     assert!(!out.contains("E clip COP step"), "{out}");
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let doc = read_json(&json);
     let cells = doc["cells"].as_array().unwrap();
     let groups: Vec<&str> = cells.iter().map(|c| c["footsteps"].as_str().unwrap()).collect();
     assert_eq!(groups, ["fixed", "fixed", "pinned", "adaptive"]);
@@ -458,7 +460,7 @@ fn walk_pushes_g1_standing_and_writes_json_svg_and_mcap() {
     ]);
     assert!(out.contains("SURVIVED"), "{out}");
     assert!(out.contains("tick times") && out.contains("real time"), "{out}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v = read_json(&json);
     assert_eq!(v["outcome"]["outcome"], "survived");
     assert_eq!(v["config"]["scenario"]["name"], "g1-stand");
     assert!(v["trace"]["t"].as_array().unwrap().len() > 390);
@@ -528,7 +530,7 @@ fn walk_with_stepping_traces_the_footstep_offsets() {
         json.to_str().unwrap(),
     ]);
     assert!(out.contains("SURVIVED"), "{out}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v = read_json(&json);
     let offsets = v["trace"]["footstep_offsets"].as_array().unwrap();
     assert_eq!(offsets.len(), v["trace"]["t"].as_array().unwrap().len());
     assert!(v["config"]["stepping"]["step_weight"].as_f64().unwrap() > 0.0);
@@ -584,7 +586,7 @@ fn a_terminated_walk_writes_its_outputs() {
         "--log",
         mcap.to_str().unwrap(),
     ]);
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v = read_json(&json);
     assert_eq!(v["outcome"]["outcome"], "interrupted");
     let stopped = v["outcome"]["time"].as_f64().unwrap();
     assert!(stopped > 0.0 && stopped < 11.3, "stopped at {stopped} s");

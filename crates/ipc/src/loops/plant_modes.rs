@@ -112,8 +112,8 @@ impl Plant<'_> {
         let mut applied = [0.0; 2];
         let mut current: Option<ControllerCommand>;
         // Without a controller the plant balances itself (module `poise_sim::lipm_fallback`).
+        // Only a loss clears `current` (the first state was answered before the clock).
         let mut fallback = LossFallback::new(&self.config.controller.params, self.config.controller.pd_max);
-        let mut lost = false;
 
         // The first state is answered before the clock starts (either process may start first).
         let (mut state, m) = state_of(&world, 0, 0.0, STATE_RUNNING, false);
@@ -165,7 +165,6 @@ impl Plant<'_> {
                         self.record_answer(sent, &cmd);
                         apply(&world, &cmd, &mut applied);
                         current = Some(cmd);
-                        lost = false;
                         self.observe(observer, pk, pt, &pm, current.as_ref(), &applied);
                         pending = None;
                         if let Some(f) = self.judge(pt, &cmd) {
@@ -185,7 +184,6 @@ impl Plant<'_> {
                                 fallback.start(i, current.as_ref().and_then(|c| plan_of(c, i)));
                             }
                             current = None;
-                            lost = true;
                         }
                     }
                 }
@@ -199,7 +197,7 @@ impl Plant<'_> {
                 }
                 self.ep.wait_event((slot_end - now).min(LIVENESS_EVERY))?;
             }
-            if lost {
+            if current.is_none() {
                 self.fallback_rates(&fallback, &world, t, &mut applied);
             }
             if let Err(f) = world.advance(t, &applied[..n]) {

@@ -358,9 +358,23 @@ pub(super) fn init_primal(m: &Model, w: &mut Work, qp: &OcpQp, warm: bool) {
 /// optimum (dynamics only): one Newton step with no rows, π's too when `duals` (the IPM
 /// starts from it). The start point's terms, or None if the factorisation fails.
 pub(super) fn unconstrained_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, duals: bool) -> Option<Residuals> {
+    start_step(sz, m, w, qp, duals, 0.0)
+}
+
+/// One Newton step from the initial point of [`init_primal`] on the cost plus
+/// ½ `pull` (g − c)² on every two-sided row, c the middle of its bounds (0: no rows, the
+/// unconstrained optimum), π's too when `duals`. The start point's terms, or None if the
+/// factorisation fails.
+fn start_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, duals: bool, pull: f64) -> Option<Residuals> {
     let start = start_terms(sz, m, w, qp);
-    w.wagg.fill(0.0);
-    w.cagg.fill(0.0);
+    for r in 0..w.flag.len() {
+        (w.wagg[r], w.cagg[r]) = if pull > 0.0 && w.flag[r] & (LO | UP) == (LO | UP) {
+            let centre = 0.5 * (w.bound[0][r] + w.bound[1][r]);
+            (pull, pull * (w.g[r] - centre))
+        } else {
+            (0.0, 0.0)
+        };
+    }
     if !factor(sz, m, w) {
         return None;
     }
@@ -442,26 +456,7 @@ fn far_outside(w: &Work, ng: usize) -> bool {
 /// factorisation fails.
 pub(super) fn centred_step<S: Sz>(sz: S, m: &Model, w: &mut Work, qp: &OcpQp, w0: f64) -> bool {
     init_primal(m, w, qp, false);
-    start_terms(sz, m, w, qp);
-    for r in 0..w.flag.len() {
-        if w.flag[r] & (LO | UP) == (LO | UP) {
-            let centre = 0.5 * (w.bound[0][r] + w.bound[1][r]);
-            w.wagg[r] = w0;
-            w.cagg[r] = w0 * (w.g[r] - centre);
-        } else {
-            w.wagg[r] = 0.0;
-            w.cagg[r] = 0.0;
-        }
-    }
-    if !factor(sz, m, w) {
-        return false;
-    }
-    solve_step(sz, m, w, true);
-    add_primal_step(w);
-    for (p, d) in w.pi.iter_mut().zip(&w.dpi) {
-        *p += d;
-    }
-    true
+    start_step(sz, m, w, qp, true, w0).is_some()
 }
 
 /// Whether the rows of the current iterate (g after `solve_step`: g + Δg) lie within
